@@ -1,0 +1,28 @@
+# PoI Swarm: 'make demo' runs the main job on defaults, 'make test' runs the tests.
+# Both set everything up first (tools/setup.sh is idempotent and fast when nothing changed).
+SHELL := /bin/bash
+VENV := .venv
+ACTIVATE := source $(VENV)/bin/activate
+DEMO_OUT ?= results/demo
+PYTEST_ARGS ?=
+
+.PHONY: setup demo test test-fast bench lock clean
+
+setup:
+	@bash tools/setup.sh
+
+demo: setup
+	@$(ACTIVATE) && ros2 run experiment_manager sweep --config config/sweeps/quick.yaml --out $(DEMO_OUT) \
+	  && ros2 run experiment_manager report $(DEMO_OUT)
+
+test: setup
+	@$(ACTIVATE) && python -m pytest test $(PYTEST_ARGS)
+
+bench: setup
+	@$(ACTIVATE) && python bench/chain.py && python bench/realtime.py
+
+lock:
+	@$(ACTIVATE) && pip freeze --exclude-editable > /tmp/poi-freeze.txt && echo "review /tmp/poi-freeze.txt and update requirements.lock"
+
+clean:
+	rm -rf build $(VENV) .ros results .pytest_cache

@@ -1,0 +1,18 @@
+# A robot's view of its own chain, published when it changes (and once more when the run ends).
+uint32 robot_id
+uint64 tick
+string engine              # poi | pow | poa
+uint64 height
+uint8[] head_hash
+uint32 forks               # competing blocks seen at an already-known height
+uint32 reorgs
+uint32 orphaned_blocks     # blocks that left the canonical chain in re-orgs
+uint32 rejected_blocks     # total, all reasons
+string[] reject_reasons    # rejection rule names, sorted
+uint32[] reject_counts     # count per reason, same order
+uint32 blocks_sealed
+uint32 txs_sent
+uint32 mempool
+float64 seal_cpu_s
+float64 verify_cpu_s
+bool final

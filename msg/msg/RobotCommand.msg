@@ -1,0 +1,11 @@
+# Robot -> arena, the answer to one SensorTick: wheel speeds, radio to send, and a lease.
+uint64 tick                # the tick being answered
+uint32 robot_id
+float32 left               # wheel speeds, m/s
+float32 right
+RadioPacket[] outbox       # broadcast to every robot in range, delivered at tick + 1
+uint64 sleep_until_tick    # need not be stepped before this tick (0 = next tick)
+bool wake_on_radio         # step me as soon as a packet reaches me
+float32 wake_on_proximity  # step me when any proximity reading >= this (0 = never)
+uint8 opinion              # what the robot shows (its LED), read by the arena's stop condition
+bool byzantine

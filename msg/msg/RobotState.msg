@@ -1,0 +1,13 @@
+# A robot's decision state, published whenever it changes (and once more when the run ends).
+uint8 PHASE_EXPLORATION=0
+uint8 PHASE_DISSEMINATION=1
+uint8 OPINION_WHITE=0
+uint8 OPINION_BLACK=1
+
+uint32 id
+uint64 tick
+uint8 opinion
+float32 quality
+uint8 phase
+bool byzantine
+bool final

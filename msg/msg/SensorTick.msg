@@ -1,0 +1,7 @@
+# Arena -> robot, once per tick in which the robot is stepped: everything it senses at that tick.
+uint64 tick
+uint32 robot_id
+bool final                 # the run has ended at this tick: publish final state and chain status
+GroundColour ground
+Proximity proximity
+RadioPacket[] radio        # packets delivered at this tick (sorted by sender id, then send order)

@@ -1,0 +1,337 @@
+"""pymunk arena: square walls, e-pucks as differential-drive discs.
+
+Why the control looks the way it does
+-------------------------------------
+Chipmunk integrates positions *before* it solves contacts. Writing a robot's velocity
+directly before each step would therefore move it into a wall by ``v * dt`` every step and
+discard the solver's correction. Instead each substep applies the force that brings the
+body's velocity exactly to the wheel-commanded one during the velocity integration
+(``f = m * (v_cmd - v) / dt``), and the contact solver then removes what the walls or other
+robots forbid. Contacts are frictionless and all shapes are circles or straight walls, so
+contact normals pass through the centre and the heading is driven only by the wheels.
+
+Speed: all per-robot reads and writes go through ``pymunk.batch`` (one C call each for the
+whole swarm) and the arithmetic is vectorised with numpy, so a tick costs a few
+microseconds of Python per substep instead of a few per robot per substep.
+
+Determinism: bodies are added in sorted id order, never removed, and never sleep, so the
+native iteration order (checked every tick) and every call sequence are identical between
+runs with the same seed; Chipmunk is deterministic given identical calls.
+"""
+from __future__ import annotations
+
+import math
+from typing import Mapping, Optional
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+
+from .config import ArenaConfig
+from .errors import CommandError, PlacementError, UnknownRobotError
+from .rng import stream_rng
+from .sensors import NO_READING, proximity_readings, wall_clearance
+from .tiles import TileMap
+
+Pose = tuple[float, float, float]
+
+ROBOT_MASS_KG = 0.2          # e-puck ~200 g; only ratios matter with frictionless contacts
+WALL_THICKNESS_M = 0.05      # thick static walls: nothing tunnels through in one substep
+COLLISION_SLOP_M = 2e-4      # pymunk's default (0.1) assumes pixels, not metres
+COLLISION_BIAS = pow(1.0 - 0.3, 50.0)   # fix ~30 % of any overlap per 20 ms substep
+PLACEMENT_GAP_M = 0.01       # free space between initial robots and to the walls
+PLACEMENT_ATTEMPTS = 10_000  # per robot, before giving up
+
+_F = pb.BodyFields
+_GET_MOTION = _F.ANGLE | _F.VELOCITY
+_SET_DRIVE = _F.ANGULAR_VELOCITY | _F.FORCE
+_GET_POSE = _F.BODY_ID | _F.ANGLE | _F.POSITION
+
+
+class Arena:
+    """Physics of the robots on the floor; robot ids are ``0 .. robot_count - 1``."""
+
+    def __init__(self, config: ArenaConfig, tiles: TileMap,
+                 initial_poses: Optional[Mapping[int, Pose]] = None) -> None:
+        self._cfg = config
+        self._tiles = tiles
+        self._ids: tuple[int, ...] = tuple(range(config.robot_count))
+        self._index = {rid: i for i, rid in enumerate(self._ids)}
+        n = len(self._ids)
+        self._size = config.arena_size_m
+        self._radius = config.robot_radius_m
+        self._range = config.proximity_range_m
+        self._vmax = config.max_speed_m_s
+        self._substeps = config.physics_substeps
+        self._dt = 1.0 / (config.ticks_per_second * config.physics_substeps)
+        self._steps = 0
+
+        poses = self._initial_poses(initial_poses)
+        self._space = space = pymunk.Space()
+        space.collision_slop = COLLISION_SLOP_M
+        space.collision_bias = COLLISION_BIAS
+        self._add_walls(space)
+        self._bodies: list[pymunk.Body] = []
+        moment = pymunk.moment_for_circle(ROBOT_MASS_KG, 0.0, self._radius)
+        for rid in self._ids:
+            body = pymunk.Body(ROBOT_MASS_KG, moment)
+            body.position = poses[rid][0], poses[rid][1]
+            body.angle = poses[rid][2]
+            shape = pymunk.Circle(body, self._radius)
+            shape.friction = 0.0
+            shape.elasticity = 0.0
+            space.add(body, shape)
+            self._bodies.append(body)
+
+        # Wheel commands as differential-drive (v, omega), vectorised for the substep loop.
+        self._wheels: list[tuple[float, float]] = [(0.0, 0.0)] * n
+        self._v = np.zeros(n)
+        self._w = np.zeros(n)
+        self._axle = config.axle_length_m
+
+        self._init_batch()
+        self._read_poses()
+
+    # -- construction -------------------------------------------------------------------
+    def _add_walls(self, space: pymunk.Space) -> None:
+        # Segment centre lines sit half a thickness outside the floor so the inner faces
+        # are exactly x = 0, x = L, y = 0, y = L; they overlap at the corners (no gaps).
+        h, lo, hi = WALL_THICKNESS_M, -WALL_THICKNESS_M, self._size + WALL_THICKNESS_M
+        for a, b in (((lo, lo), (hi, lo)), ((hi, lo), (hi, hi)),
+                     ((hi, hi), (lo, hi)), ((lo, hi), (lo, lo))):
+            wall = pymunk.Segment(space.static_body, a, b, h)
+            wall.friction = 0.0
+            wall.elasticity = 0.0
+            space.add(wall)
+
+    def _initial_poses(self, given: Optional[Mapping[int, Pose]]) -> dict[int, Pose]:
+        r, size = self._radius, self._size
+        if given is not None:
+            if sorted(given) != list(self._ids):
+                raise PlacementError(f"initial poses must cover exactly robots "
+                                     f"{list(self._ids)}, got {sorted(given)}")
+            poses = {rid: (float(p[0]), float(p[1]), float(p[2])) for rid, p in given.items()}
+            for rid, (x, y, th) in sorted(poses.items()):
+                if not all(math.isfinite(v) for v in (x, y, th)):
+                    raise PlacementError(f"robot {rid}: non-finite pose {(x, y, th)}")
+                if not (r <= x <= size - r and r <= y <= size - r):
+                    raise PlacementError(f"robot {rid}: pose ({x}, {y}) puts the body "
+                                         f"outside the {size} m arena")
+            for a in self._ids:
+                for b in self._ids[a + 1:]:
+                    d = math.hypot(poses[a][0] - poses[b][0], poses[a][1] - poses[b][1])
+                    if d < 2 * r - 1e-9:
+                        raise PlacementError(f"robots {a} and {b} overlap ({d:.4f} m apart)")
+            return poses
+
+        rng = stream_rng(self._cfg.seed, "placement")
+        lo, hi = r + PLACEMENT_GAP_M, size - r - PLACEMENT_GAP_M
+        min_d2 = (2 * r + PLACEMENT_GAP_M) ** 2
+        placed = np.empty((len(self._ids), 2))
+        poses = {}
+        for i, rid in enumerate(self._ids):
+            for _ in range(PLACEMENT_ATTEMPTS):
+                x, y = rng.uniform(lo, hi, 2)
+                if i == 0 or (((placed[:i] - (x, y)) ** 2).sum(axis=1) >= min_d2).all():
+                    break
+            else:
+                raise PlacementError(f"no room for robot {rid} after {PLACEMENT_ATTEMPTS} "
+                                     f"attempts ({len(self._ids)} robots in {size} m)")
+            placed[i] = x, y
+            poses[rid] = (float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
+        return poses
+
+    def _init_batch(self) -> None:
+        ids_buf = pb.Buffer()
+        pb.get_space_bodies(self._space, _F.BODY_ID, ids_buf)
+        native = np.frombuffer(ids_buf.int_buf(), dtype=np.uintp).copy()
+        row_of = {int(bid): row for row, bid in enumerate(native)}
+        rows = np.array([row_of[b.id] for b in self._bodies], dtype=np.intp)
+        self._native_ids = native
+        # Robots normally come first in native order; a slice then avoids fancy indexing.
+        self._rows = slice(0, len(rows)) if np.array_equal(rows, np.arange(len(rows))) \
+            else rows
+        self._n_records = len(native)
+
+        motion = pb.get_body_layout(_GET_MOTION)
+        self._m_stride = motion.float_stride
+        self._m_angle = motion[_F.ANGLE][0]
+        self._m_vel = motion[_F.VELOCITY][0]
+        drive = pb.get_body_layout(_SET_DRIVE)
+        self._drive = np.zeros((self._n_records, drive.float_stride))
+        self._d_w = drive[_F.ANGULAR_VELOCITY][0]
+        self._d_f = drive[_F.FORCE][0]
+        self._drive_buf = pb.Buffer()
+        self._drive_buf.set_float_buf(self._drive)  # exported: updated in place every substep
+        pose = pb.get_body_layout(_GET_POSE)
+        self._p_stride = pose.float_stride
+        self._p_angle = pose[_F.ANGLE][0]
+        self._p_pos = pose[_F.POSITION][0]
+        self._get_buf = pb.Buffer()
+
+    # -- public API ---------------------------------------------------------------------
+    @property
+    def robot_ids(self) -> tuple[int, ...]:
+        return self._ids
+
+    @property
+    def config(self) -> ArenaConfig:
+        return self._cfg
+
+    @property
+    def tiles(self) -> TileMap:
+        return self._tiles
+
+    @property
+    def steps(self) -> int:
+        """Number of ticks stepped so far."""
+        return self._steps
+
+    @property
+    def time_s(self) -> float:
+        return self._steps / self._cfg.ticks_per_second
+
+    def _idx(self, robot_id: int) -> int:
+        try:
+            return self._index[robot_id]
+        except (KeyError, TypeError):
+            raise UnknownRobotError(robot_id) from None
+
+    def set_wheels(self, robot_id: int, left_m_s: float, right_m_s: float) -> tuple[float, float]:
+        """Command wheel speeds (held until the next command); returns the clamped pair."""
+        i = self._idx(robot_id)
+        for name, value in (("left", left_m_s), ("right", right_m_s)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise CommandError(f"robot {robot_id}: {name} wheel speed {value!r} "
+                                   f"is not a finite number")
+        vmax = self._vmax
+        left = min(max(float(left_m_s), -vmax), vmax)
+        right = min(max(float(right_m_s), -vmax), vmax)
+        self._wheels[i] = (left, right)
+        self._v[i] = 0.5 * (left + right)
+        self._w[i] = (right - left) / self._axle
+        return left, right
+
+    def wheels(self, robot_id: int) -> tuple[float, float]:
+        return self._wheels[self._idx(robot_id)]
+
+    def step(self) -> None:
+        """Advance one tick (``physics_substeps`` fixed solver steps)."""
+        space, rows, dt = self._space, self._rows, self._dt
+        gain = ROBOT_MASS_KG / dt
+        drive, buf = self._drive, self._get_buf
+        v, w = self._v, self._w
+        drive[rows, self._d_w] = w          # frictionless contacts never change omega
+        ia, iv = self._m_angle, self._m_vel
+        fx_col, fy_col = self._d_f, self._d_f + 1
+        for _ in range(self._substeps):
+            buf.clear()
+            pb.get_space_bodies(space, _GET_MOTION, buf)
+            motion = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, self._m_stride)
+            angle = motion[rows, ia]
+            drive[rows, fx_col] = gain * (v * np.cos(angle) - motion[rows, iv])
+            drive[rows, fy_col] = gain * (v * np.sin(angle) - motion[rows, iv + 1])
+            pb.set_space_bodies(space, _SET_DRIVE, self._drive_buf)
+            space.step(dt)
+        self._steps += 1
+        self._read_poses()
+
+    def _read_poses(self) -> None:
+        buf = self._get_buf
+        buf.clear()
+        pb.get_space_bodies(self._space, _GET_POSE, buf)
+        native = np.frombuffer(buf.int_buf(), dtype=np.uintp)
+        if not np.array_equal(native, self._native_ids):
+            raise RuntimeError("pymunk body iteration order changed; determinism is lost")
+        rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, self._p_stride)
+        rows = self._rows
+        # Copies: the batch buffer is reused, and the radio keeps position snapshots.
+        self._xy = rec[rows, self._p_pos:self._p_pos + 2].copy()
+        self._theta = rec[rows, self._p_angle].copy()
+        self._pose_list: Optional[list[list[float]]] = None
+        self._near: Optional[list[list[int]]] = None
+        self._nearest: Optional[list[float]] = None
+        self._prox: dict[int, tuple[float, ...]] = {}
+
+    def _poses_as_lists(self) -> list[list[float]]:
+        if self._pose_list is None:
+            self._pose_list = np.column_stack((self._xy, self._theta)).tolist()
+        return self._pose_list
+
+    def pose(self, robot_id: int) -> Pose:
+        """(x, y, theta) with theta wrapped to [-pi, pi]."""
+        x, y, th = self._poses_as_lists()[self._idx(robot_id)]
+        return x, y, math.remainder(th, math.tau)
+
+    def poses(self) -> dict[int, Pose]:
+        return {rid: self.pose(rid) for rid in self._ids}
+
+    def positions(self) -> np.ndarray:
+        """(N, 2) array of centres in robot-id order (a fresh array each tick; do not
+        mutate)."""
+        return self._xy
+
+    def ground(self, robot_id: int) -> int:
+        """Colour of the tile under the robot centre."""
+        i = self._idx(robot_id)
+        return int(self._tiles.colours_at_clamped(self._xy[i:i + 1, 0], self._xy[i:i + 1, 1])[0])
+
+    def grounds(self) -> np.ndarray:
+        """Colour under every robot, in robot-id order."""
+        return self._tiles.colours_at_clamped(self._xy[:, 0], self._xy[:, 1])
+
+    # -- proximity ----------------------------------------------------------------------
+    def _neighbourhood(self) -> tuple[list[list[int]], list[float]]:
+        """Per robot: indices of robots close enough to be seen by any sensor, and the
+        nearest centre distance. Computed once per tick, only if someone asks."""
+        if self._near is None:
+            n = len(self._ids)
+            near: list[list[int]] = [[] for _ in range(n)]
+            if n > 1:
+                d = self._xy[:, None, :] - self._xy[None, :, :]
+                d2 = np.einsum("ijk,ijk->ij", d, d)
+                np.fill_diagonal(d2, np.inf)
+                reach = 2 * self._radius + self._range
+                for a, b in zip(*np.nonzero(d2 <= reach * reach)):
+                    near[a].append(int(b))
+                nearest = np.sqrt(d2.min(axis=1)).tolist()
+            else:
+                nearest = [math.inf] * n
+            self._near, self._nearest = near, nearest
+        return self._near, self._nearest  # type: ignore[return-value]
+
+    def proximity(self, robot_id: int) -> tuple[float, ...]:
+        """The 8 readings ps0..ps7 in [0, 1] (see ``sensors``); cached per tick."""
+        i = self._idx(robot_id)
+        cached = self._prox.get(i)
+        if cached is not None:
+            return cached
+        x, y, th = self._poses_as_lists()[i]
+        near_walls = wall_clearance(x, y, self._size) - self._radius <= self._range
+        near = self._neighbourhood()[0][i]
+        if not near_walls and not near:
+            reading = NO_READING
+        else:
+            xy = self._poses_as_lists()
+            reading = proximity_readings(x, y, th, self._radius, self._range, self._size,
+                                         near_walls, [(xy[j][0], xy[j][1]) for j in near],
+                                         self._radius)
+        self._prox[i] = reading
+        return reading
+
+    def any_proximity_at_least(self, robot_id: int, threshold: float) -> bool:
+        """True iff some reading >= threshold; rejects cheaply when nothing is that close."""
+        if not (0.0 < threshold <= 1.0):
+            raise CommandError(f"proximity threshold {threshold!r} must be in (0, 1]")
+        i = self._idx(robot_id)
+        cached = self._prox.get(i)
+        if cached is None:
+            # A reading >= t needs an obstacle within (1 - t) * range of the body edge.
+            reach = (1.0 - threshold) * self._range
+            x, y, _ = self._poses_as_lists()[i]
+            if wall_clearance(x, y, self._size) - self._radius > reach and \
+                    self._neighbourhood()[1][i] - 2 * self._radius > reach:
+                return False
+            cached = self.proximity(robot_id)
+        return max(cached) >= threshold

@@ -1,0 +1,257 @@
+"""Range-filtered, lossy broadcast radio with ground-truth positions.
+
+Timing contract (chosen so that delivery never depends on message arrival order):
+a packet sent at tick k is delivered at tick k+1 to exactly the robots other than the
+sender whose centres were within ``comm_range`` of the sender's centre **at tick k**, the
+time of sending. Using send-time positions means the recipients are fixed the moment the
+robot speaks, as with a real radio, and the physics step in between cannot change them.
+
+Loss: each (receiver, packet) delivery is dropped with probability ``loss_prob``. The
+draws come from one seeded stream in a fixed order: by receiver id, then sender id, then
+the sender's send order; the order in which ``send`` was called across senders is
+irrelevant.
+
+Buffering (for the event-driven scheduler): delivered packets are appended to the
+receiver's inbox and stay there until ``take_inbox``; a robot that sleeps for many ticks
+therefore still gets every packet, in (delivery tick, sender id, send order) order. Inboxes
+are bounded by ``max_inbox``; on overflow the oldest packets go and are counted.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Any, Hashable, Mapping, Optional, Sequence
+
+import numpy as np
+
+from .config import ArenaConfig
+from .errors import RadioError, UnknownRobotError
+from .rng import stream_rng
+
+
+def _pairs_within(ids: Sequence[int], xy: np.ndarray, comm_range: float) -> list[list[int]]:
+    """For each index, the sorted indices (self excluded) within range (<=, centre to
+    centre). ``ids`` must be sorted so index order equals id order."""
+    n = len(ids)
+    out: list[list[int]] = [[] for _ in range(n)]
+    if n < 2:
+        return out
+    d = xy[:, None, :] - xy[None, :, :]
+    d2 = np.einsum("ijk,ijk->ij", d, d)
+    np.fill_diagonal(d2, np.inf)
+    for a, b in zip(*np.nonzero(d2 <= comm_range * comm_range)):  # row-major: sorted
+        out[a].append(int(b))
+    return out
+
+
+def within_range(positions: Mapping[int, tuple[float, float]],
+                 comm_range: float) -> dict[int, list[int]]:
+    """Every id -> sorted ids of the *other* robots within ``comm_range`` (centre distance
+    <= range)."""
+    if not (isinstance(comm_range, (int, float)) and comm_range > 0):
+        raise RadioError(f"comm_range={comm_range!r}: must be > 0")
+    ids = sorted(positions)
+    xy = np.array([positions[i][:2] for i in ids], dtype=np.float64).reshape(len(ids), 2)
+    return {ids[a]: [ids[b] for b in row]
+            for a, row in enumerate(_pairs_within(ids, xy, float(comm_range)))}
+
+
+def packet_size(packet: Any) -> int:
+    """Bytes of ``packet.payload`` if it has a sized payload, else 0."""
+    payload = getattr(packet, "payload", None)
+    try:
+        return len(payload) if payload is not None else 0
+    except TypeError:
+        return 0
+
+
+@dataclass(frozen=True)
+class RadioStats:
+    sent: int = 0             # packets handed to send()
+    unheard: int = 0          # sent packets that had no receiver in range
+    delivered: int = 0        # (receiver, packet) deliveries that survived loss
+    dropped: int = 0          # (receiver, packet) deliveries lost to radio_loss_prob
+    inbox_dropped: int = 0    # delivered packets evicted from a full inbox
+    bytes_sent: int = 0
+    bytes_delivered: int = 0
+
+
+@dataclass
+class _Batch:
+    """Everything sent during one tick, with the positions of that tick."""
+    xy: np.ndarray
+    packets: dict[int, list[Any]]   # sender index -> packets in send order
+
+
+class RadioMedium:
+    """Broadcast medium for robots with ids ``robot_ids`` (sorted ints)."""
+
+    def __init__(self, robot_ids: Sequence[int], comm_range_m: float, loss_prob: float = 0.0,
+                 seed: int = 0, max_inbox: int = 256, buffered: bool = True) -> None:
+        ids = tuple(robot_ids)
+        if list(ids) != sorted(set(ids)):
+            raise RadioError(f"robot_ids must be sorted and unique, got {ids!r}")
+        if not (isinstance(comm_range_m, (int, float)) and math.isfinite(comm_range_m)
+                and comm_range_m > 0):
+            raise RadioError(f"comm_range_m={comm_range_m!r}: must be a finite number > 0")
+        if not (isinstance(loss_prob, (int, float)) and 0.0 <= loss_prob <= 1.0):
+            raise RadioError(f"loss_prob={loss_prob!r}: must be within [0, 1]")
+        if isinstance(max_inbox, bool) or not isinstance(max_inbox, int) or max_inbox < 1:
+            raise RadioError(f"max_inbox={max_inbox!r}: must be an int >= 1")
+        self._ids = ids
+        self._index = {rid: i for i, rid in enumerate(ids)}
+        self._range = float(comm_range_m)
+        self._loss = float(loss_prob)
+        self._rng = stream_rng(seed, "radio-loss")
+        self._max_inbox = max_inbox
+        self._buffered = buffered
+        self._inbox: list[deque] = [deque() for _ in ids]
+        self._pos_tick: Optional[int] = None
+        self._xy: Optional[np.ndarray] = None
+        self._neigh: Optional[list[list[int]]] = None
+        self._pending: dict[int, _Batch] = {}
+        self._delivered_through = -1 << 62   # highest tick passed to deliver()
+        self._stats = dict.fromkeys(RadioStats.__dataclass_fields__, 0)
+
+    @classmethod
+    def from_config(cls, config: ArenaConfig, buffered: bool = True) -> "RadioMedium":
+        return cls(range(config.robot_count), config.comm_range_m, config.radio_loss_prob,
+                   config.seed, config.max_inbox, buffered)
+
+    def _idx(self, robot_id: Hashable) -> int:
+        try:
+            return self._index[robot_id]  # type: ignore[index]
+        except (KeyError, TypeError):
+            raise UnknownRobotError(robot_id) from None
+
+    # -- positions ----------------------------------------------------------------------
+    def set_positions(self, tick: int, positions: Mapping[int, tuple[float, float]]) -> None:
+        """Ground-truth centres at ``tick`` (must cover every robot)."""
+        if sorted(positions) != list(self._ids):
+            raise RadioError(f"positions must cover robots {list(self._ids)}")
+        xy = np.array([positions[i][:2] for i in self._ids], dtype=np.float64)
+        self.set_positions_array(tick, xy.reshape(len(self._ids), 2))
+
+    def set_positions_array(self, tick: int, xy: np.ndarray) -> None:
+        """Same as ``set_positions`` with an (N, 2) array in robot-id order; the array is
+        kept as the tick's snapshot, so the caller must not mutate it afterwards."""
+        if xy.shape != (len(self._ids), 2):
+            raise RadioError(f"positions array shape {xy.shape} != ({len(self._ids)}, 2)")
+        if self._pos_tick is not None and tick < self._pos_tick:
+            raise RadioError(f"positions for tick {tick} after tick {self._pos_tick}")
+        self._pos_tick, self._xy, self._neigh = tick, xy, None
+
+    def _neighbour_rows(self) -> list[list[int]]:
+        if self._xy is None:
+            raise RadioError("no positions set yet")
+        if self._neigh is None:  # lazily: a silent tick costs nothing
+            self._neigh = _pairs_within(self._ids, self._xy, self._range)
+        return self._neigh
+
+    def neighbours(self, robot_id: int) -> list[int]:
+        """Sorted ids of the other robots in range at the latest positions."""
+        i = self._idx(robot_id)
+        return [self._ids[j] for j in self._neighbour_rows()[i]]
+
+    # -- traffic ------------------------------------------------------------------------
+    def send(self, tick: int, sender_id: int, packet: Any) -> None:
+        """Broadcast ``packet`` (opaque; ``packet.sender`` must equal ``sender_id``) at
+        ``tick``; it is delivered by ``deliver(tick + 1)``."""
+        i = self._idx(sender_id)
+        if getattr(packet, "sender", None) != sender_id:
+            # The medium knows who transmits; a forged identity belongs in the payload
+            # (where signatures are checked), not in the physical layer.
+            raise RadioError(f"packet.sender={getattr(packet, 'sender', None)!r} sent by "
+                             f"robot {sender_id!r}")
+        if tick != self._pos_tick:
+            raise RadioError(f"send at tick {tick} but positions are for tick "
+                             f"{self._pos_tick}")
+        if tick < self._delivered_through:
+            raise RadioError(f"send at tick {tick} after delivery of tick "
+                             f"{self._delivered_through}")
+        batch = self._pending.get(tick)
+        if batch is None:
+            batch = self._pending[tick] = _Batch(self._xy, {})  # type: ignore[arg-type]
+        batch.packets.setdefault(i, []).append(packet)
+        self._stats["sent"] += 1
+        self._stats["bytes_sent"] += packet_size(packet)
+
+    def deliver(self, tick: int) -> dict[int, list[Any]]:
+        """Deliver everything sent before ``tick``; returns receiver id -> new packets in
+        (send tick, sender id, send order) order, only for receivers that got something.
+        In buffered mode the packets are also appended to the inboxes."""
+        if tick < self._delivered_through:
+            raise RadioError(f"deliver({tick}) after deliver({self._delivered_through})")
+        self._delivered_through = tick
+        due = sorted(t for t in self._pending if t < tick)
+        if not due:
+            return {}
+        out: dict[int, list[Any]] = {}
+        stats = self._stats
+        for send_tick in due:
+            batch = self._pending.pop(send_tick)
+            neigh = _pairs_within(self._ids, batch.xy, self._range)
+            heard = set()
+            # Candidate deliveries in the documented draw order.
+            cand: list[tuple[int, int, Any]] = []
+            for r in range(len(self._ids)):
+                for s in neigh[r]:       # symmetric range: r hears s iff s in neigh[r]
+                    pkts = batch.packets.get(s)
+                    if pkts:
+                        heard.add(s)
+                        cand.extend((r, s, p) for p in pkts)
+            stats["unheard"] += sum(len(p) for s, p in batch.packets.items() if s not in heard)
+            if not cand:
+                continue
+            if self._loss > 0.0:
+                keep = self._rng.random(len(cand)) >= self._loss
+            else:
+                keep = None
+            for k, (r, _s, p) in enumerate(cand):
+                if keep is not None and not keep[k]:
+                    stats["dropped"] += 1
+                    continue
+                out.setdefault(self._ids[r], []).append(p)
+                stats["delivered"] += 1
+                stats["bytes_delivered"] += packet_size(p)
+        if self._buffered:
+            for rid, pkts in out.items():
+                box = self._inbox[self._index[rid]]
+                box.extend(pkts)
+                over = len(box) - self._max_inbox
+                if over > 0:
+                    for _ in range(over):
+                        box.popleft()
+                    stats["inbox_dropped"] += over
+        return out
+
+    # -- inboxes ------------------------------------------------------------------------
+    def _box(self, robot_id: int) -> deque:
+        if not self._buffered:
+            raise RadioError("unbuffered medium has no inboxes")
+        return self._inbox[self._idx(robot_id)]
+
+    def take_inbox(self, robot_id: int) -> list[Any]:
+        """Return and clear the robot's buffered packets, oldest first."""
+        box = self._box(robot_id)
+        packets = list(box)
+        box.clear()
+        return packets
+
+    def inbox_size(self, robot_id: int) -> int:
+        return len(self._box(robot_id))
+
+    def robots_with_mail(self) -> list[int]:
+        """Sorted ids whose inbox is not empty."""
+        if not self._buffered:
+            raise RadioError("unbuffered medium has no inboxes")
+        return [rid for rid, box in zip(self._ids, self._inbox) if box]
+
+    @property
+    def stats(self) -> RadioStats:
+        return RadioStats(**self._stats)
+
+    @property
+    def robot_ids(self) -> tuple[int, ...]:
+        return self._ids

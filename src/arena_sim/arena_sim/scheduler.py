@@ -1,0 +1,135 @@
+"""Which robots must be stepped at a tick, given the leases they answered with.
+
+A robot answering tick t may grant the arena a lease: it need not be stepped again before
+``sleep_until_tick``, unless ``wake_on_radio`` and a packet is waiting for it, or
+``wake_on_proximity`` > 0 and some proximity reading reaches that threshold. While it
+sleeps its wheel command holds and its ground samples are accumulated here.
+
+A lease is consumed when the robot is reported due: until it answers again with a new
+lease it is due every tick (the safe default, also for robots that never sent one).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Mapping, Optional, Sequence
+
+import numpy as np
+
+from .errors import SchedulerError, UnknownRobotError
+from .tiles import BLACK, WHITE
+
+
+@dataclass(frozen=True)
+class Lease:
+    tick: int                    # the tick the robot answered
+    sleep_until_tick: int        # first tick at which it is due regardless of events
+    wake_on_radio: bool
+    wake_on_proximity: float     # threshold in (0, 1]; 0 disables
+
+
+ProximityCheck = Callable[[int, float], bool]
+
+
+class WakeScheduler:
+    def __init__(self, robot_ids: Sequence[int]) -> None:
+        ids = tuple(robot_ids)
+        if list(ids) != sorted(set(ids)):
+            raise SchedulerError(f"robot_ids must be sorted and unique, got {ids!r}")
+        self._ids = ids
+        self._index = {rid: i for i, rid in enumerate(ids)}
+        self._leases: dict[int, Lease] = {}
+        self._last_tick: Optional[int] = None
+        self._last_due: list[int] = []
+        # ground[i] = [white ticks, black ticks] since the robot was last observed
+        self._ground = np.zeros((len(ids), 2), dtype=np.int64)
+        self._rows = np.arange(len(ids))
+
+    def _idx(self, robot_id: int) -> int:
+        try:
+            return self._index[robot_id]
+        except (KeyError, TypeError):
+            raise UnknownRobotError(robot_id) from None
+
+    # -- leases -------------------------------------------------------------------------
+    def set_lease(self, robot_id: int, tick: int, sleep_until: Optional[int] = None,
+                  wake_on_radio: bool = False, wake_on_proximity: float = 0.0) -> Lease:
+        """Record the lease of the robot's answer to ``tick``. ``sleep_until`` of None or
+        <= tick + 1 means "step me next tick"."""
+        self._idx(robot_id)
+        if isinstance(tick, bool) or not isinstance(tick, int):
+            raise SchedulerError(f"tick={tick!r}: must be an int")
+        if sleep_until is None:
+            sleep_until = tick + 1
+        elif isinstance(sleep_until, bool) or not isinstance(sleep_until, int):
+            raise SchedulerError(f"sleep_until_tick={sleep_until!r}: must be an int or None")
+        if isinstance(wake_on_proximity, bool) or \
+                not isinstance(wake_on_proximity, (int, float)) or \
+                not (0.0 <= wake_on_proximity <= 1.0) or math.isnan(wake_on_proximity):
+            raise SchedulerError(f"wake_on_proximity={wake_on_proximity!r}: must be 0 "
+                                 f"(off) or in (0, 1]")
+        if self._last_tick is not None and tick < self._last_tick:
+            raise SchedulerError(f"lease for tick {tick} after due({self._last_tick})")
+        lease = Lease(tick, max(sleep_until, tick + 1), bool(wake_on_radio),
+                      float(wake_on_proximity))
+        self._leases[robot_id] = lease
+        return lease
+
+    def lease(self, robot_id: int) -> Optional[Lease]:
+        self._idx(robot_id)
+        return self._leases.get(robot_id)
+
+    def clear_lease(self, robot_id: int) -> None:
+        self._idx(robot_id)
+        self._leases.pop(robot_id, None)
+
+    def due(self, tick: int, has_radio: Mapping[int, bool],
+            proximity_check: ProximityCheck) -> list[int]:
+        """Sorted ids to step at ``tick``; the leases of those robots are consumed.
+        A second call for the same tick returns the first answer unchanged."""
+        if self._last_tick is not None:
+            if tick == self._last_tick:
+                return list(self._last_due)
+            if tick < self._last_tick:
+                raise SchedulerError(f"due({tick}) after due({self._last_tick})")
+        out = []
+        leases = self._leases
+        for rid in self._ids:
+            lease = leases.get(rid)
+            # Cheapest tests first; the proximity check is the only costly one.
+            if lease is None or tick >= lease.sleep_until_tick \
+                    or (lease.wake_on_radio and has_radio.get(rid, False)) \
+                    or (lease.wake_on_proximity > 0.0
+                        and proximity_check(rid, lease.wake_on_proximity)):
+                out.append(rid)
+                leases.pop(rid, None)
+        self._last_tick, self._last_due = tick, out
+        return list(out)
+
+    # -- ground accumulation ------------------------------------------------------------
+    def record_ground(self, robot_id: int, colour: int) -> None:
+        if colour not in (WHITE, BLACK):
+            raise SchedulerError(f"colour={colour!r}: must be WHITE (0) or BLACK (1)")
+        self._ground[self._idx(robot_id), int(colour)] += 1
+
+    def record_grounds(self, colours: np.ndarray) -> None:
+        """One sample for every robot, ``colours`` aligned with ``robot_ids``."""
+        colours = np.asarray(colours)
+        if colours.shape != (len(self._ids),):
+            raise SchedulerError(f"colours shape {colours.shape} != ({len(self._ids)},)")
+        self._ground[self._rows, colours] += 1
+
+    def peek_ground_counts(self, robot_id: int) -> tuple[int, int]:
+        white, black = self._ground[self._idx(robot_id)].tolist()
+        return white, black
+
+    def take_ground_counts(self, robot_id: int) -> tuple[int, int]:
+        """(white_ticks, black_ticks) since the last take, then reset to zero."""
+        i = self._idx(robot_id)
+        white, black = self._ground[i].tolist()
+        self._ground[i] = 0
+        return white, black
+
+    @property
+    def robot_ids(self) -> tuple[int, ...]:
+        return self._ids

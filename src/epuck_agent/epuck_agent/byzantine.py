@@ -1,0 +1,78 @@
+"""Choosing which robots are Byzantine (Strobel et al. 2018).
+
+Styles: 1 always white, 2 always black, 3 half white / half black, 5 always black with
+reported quality 1.0.  A robot is made Byzantine only if its initial opinion already is
+the colour it will hold.  For style 3, ``count // 2`` robots are drawn among the
+initially-white and ``count - count // 2`` among the initially-black ones (an odd count
+gives the extra robot to black, the minority colour of the thesis' and Strobel's
+arenas); each style-3 Byzantine keeps its initial opinion for ever
+(:func:`epuck_agent.config.byzantine_colour`).
+
+The draw is ``random.Random(f"{seed}/swarm/byzantine")`` sampling from the sorted
+candidate ids, so it is a pure function of its arguments.
+"""
+from __future__ import annotations
+
+import random
+from typing import Hashable, Mapping, Set, Union
+
+from .config import BLACK, WHITE
+
+
+class ByzantineAssignmentError(ValueError):
+    """The requested Byzantine assignment is impossible; attributes name the problem."""
+
+    def __init__(self, problem: str, message: str, **details):
+        self.problem = problem  # 'count' | 'style' | 'opinion' | 'not_enough'
+        self.details = details
+        super().__init__(message)
+
+
+def assign_byzantine(initial_opinions: Mapping[Hashable, int], count: int, style: int,
+                     seed: Union[int, str]) -> Set[Hashable]:
+    """The ids of the ``count`` robots that become Byzantine of ``style``.
+
+    Raises :class:`ByzantineAssignmentError` for a negative count, an unknown style, an
+    initial opinion not in {0, 1}, or fewer qualifying robots than requested.
+    """
+    if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+        raise ByzantineAssignmentError("count", f"Byzantine count must be an int >= 0, got {count!r}",
+                                       count=count)
+    if style not in (1, 2, 3, 5) or isinstance(style, bool):
+        raise ByzantineAssignmentError("style", f"unknown Byzantine style {style!r}; expected 1, 2, 3 or 5",
+                                       style=style)
+    for rid, op in initial_opinions.items():
+        if op not in (WHITE, BLACK) or isinstance(op, bool):
+            raise ByzantineAssignmentError("opinion", f"robot {rid!r} has initial opinion {op!r}; expected 0 or 1",
+                                           robot=rid, opinion=op)
+    if count == 0:
+        return set()
+    if style == 1:
+        need = {WHITE: count}
+    elif style in (2, 5):
+        need = {BLACK: count}
+    else:
+        need = {WHITE: count // 2, BLACK: count - count // 2}
+    rng = random.Random(f"{seed}/swarm/byzantine")
+    chosen: Set[Hashable] = set()
+    for colour in (WHITE, BLACK):
+        n = need.get(colour, 0)
+        if n == 0:
+            continue
+        candidates = sorted((rid for rid, op in initial_opinions.items() if op == colour), key=_sort_key)
+        if len(candidates) < n:
+            name = "white" if colour == WHITE else "black"
+            raise ByzantineAssignmentError(
+                "not_enough",
+                f"style {style} needs {n} robot(s) with initial opinion {name} ({colour}) to make Byzantine, "
+                f"only {len(candidates)} qualify",
+                style=style, colour=colour, needed=n, available=len(candidates))
+        chosen.update(rng.sample(candidates, n))
+    return chosen
+
+
+def _sort_key(rid):
+    return (type(rid).__name__, rid)
+
+
+__all__ = ["assign_byzantine", "ByzantineAssignmentError"]

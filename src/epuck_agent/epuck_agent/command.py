@@ -1,0 +1,41 @@
+"""What the agent returns each time it is stepped."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List
+
+
+@dataclass(frozen=True)
+class OutPacket:
+    """A radio packet to broadcast to the neighbours in range.
+
+    ``kind`` is one of the ``KIND_*`` constants of :mod:`epuck_agent.messages`.
+    """
+
+    kind: int
+    payload: bytes
+
+
+@dataclass(frozen=True)
+class Command:
+    """The agent's reply to one observation.
+
+    - ``left``/``right``: wheel speeds in m/s, held by the arena until the next step.
+    - ``outbox``: packets sent at this tick (in this order).
+    - ``sleep_until_tick``: the agent need not be stepped before this tick (always > the
+      observed tick) unless one of the wake conditions below holds.
+    - ``wake_on_radio``: step the agent at any tick at which a packet is delivered to it;
+      when False the arena buffers the packets and hands them over at the next step.
+    - ``wake_on_proximity``: step the agent at any tick at which ``max(proximity)`` is
+      ``>=`` this value; 0 disables.
+    """
+
+    left: float
+    right: float
+    outbox: List[OutPacket] = field(default_factory=list)
+    sleep_until_tick: int = 0
+    wake_on_radio: bool = False
+    wake_on_proximity: float = 0.0
+
+
+__all__ = ["OutPacket", "Command"]

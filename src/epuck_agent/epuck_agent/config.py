@@ -1,0 +1,185 @@
+"""Configuration of one e-puck agent (pure Python, no ROS).
+
+Every constant of the behaviour is a field of :class:`AgentConfig`; the defaults are
+the values of Valentini et al. (2016) as summarised in the thesis, sections 2.3.4-2.3.5,
+and of Strobel, Castello Ferrer & Dorigo (2018) where the thesis is silent
+(see ``/work/shared/notes/prior-art.md``).
+
+Validation happens in ``__post_init__``; every problem raises :class:`AgentConfigError`
+whose ``key`` and ``value`` attributes (and message) name the offending field.
+
+Strobel-compatible settings (for reproducing ``Pold87/blockchain-swarm-robotics``)::
+
+    AgentConfig(..., heard_window=2, dissemination_extra_s=3.0, listen_last_s=3.0)
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Tuple, Union
+
+WHITE = 0
+BLACK = 1
+OPINIONS = (WHITE, BLACK)
+
+RULES = ("dmmd", "dmvd", "dc")
+
+#: Byzantine styles of Strobel et al. (2018): 0 = honest, 1 = always white,
+#: 2 = always black, 3 = half of the Byzantines white / half black,
+#: 5 = always black *and* always reports quality 1.0.
+BYZANTINE_STYLES = (0, 1, 2, 3, 5)
+
+#: e-puck proximity sensor bearings in degrees (index 0..7), relative to the heading,
+#: positive = counter-clockwise (to the robot's left).
+PROXIMITY_ANGLES_DEG = (17.0, 49.0, 90.0, 150.0, -150.0, -90.0, -49.0, -17.0)
+
+Seed = Union[int, str]
+
+
+class AgentConfigError(ValueError):
+    """A configuration value is invalid. ``key`` names the field, ``value`` is what was given."""
+
+    def __init__(self, key: str, value: Any, reason: str):
+        self.key = key
+        self.value = value
+        self.reason = reason
+        super().__init__(f"invalid agent config {key}={value!r}: {reason}")
+
+
+def byzantine_colour(style: int, initial_opinion: int) -> int:
+    """The colour a Byzantine robot of ``style`` always holds and broadcasts.
+
+    Styles 1 -> white, 2 and 5 -> black.  Style 3 ("half/half") has no colour of its own:
+    :func:`epuck_agent.byzantine.assign_byzantine` picks half of the Byzantines among the
+    initially-white robots and half among the initially-black ones, so a style-3 robot
+    keeps its *initial opinion* for ever (deterministic, and consistent with Strobel's
+    rule that a robot becomes Byzantine only if its initial opinion is that colour).
+    """
+    if style == 1:
+        return WHITE
+    if style in (2, 5):
+        return BLACK
+    if style == 3:
+        return initial_opinion
+    raise AgentConfigError("byzantine_style", style, f"not a Byzantine style (one of {BYZANTINE_STYLES[1:]})")
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_num(v: Any) -> bool:
+    return (isinstance(v, (int, float)) and not isinstance(v, bool)) and math.isfinite(v)
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Parameters of one agent.  Times are simulated seconds unless the name says ticks."""
+
+    robot_id: int
+    rule: str  # 'dmmd' | 'dmvd' | 'dc'
+    seed: Seed
+    initial_opinion: int  # 0 white, 1 black
+    byzantine: bool = False
+    byzantine_style: int = 0  # see BYZANTINE_STYLES; ignored unless byzantine
+    # --- phases (Valentini et al. 2016; thesis 2.3.5) ---
+    exploration_mean_s: float = 10.0  # exploration ~ Exp(mean)
+    dissemination_g_s: float = 10.0  # DMMD/DMVD ~ Exp(g * quality), DC ~ Exp(g)
+    dissemination_extra_s: float = 0.0  # constant added to every dissemination (Strobel: 3.0)
+    listen_last_s: float = 0.0  # only opinions sent in the last N s count; 0 = whole period (Strobel: 3.0)
+    # --- random walk (thesis 2.3.5) ---
+    straight_mean_s: float = 40.0  # straight ~ Exp(mean)
+    turn_max_s: float = 4.5  # turn in place ~ U(0, turn_max), direction 50/50
+    max_speed_m_s: float = 0.16  # e-puck max wheel speed
+    # --- obstacle avoidance ---
+    avoid_threshold: float = 0.1  # proximity value (1 = touching) that triggers avoidance
+    front_sensors: Tuple[int, ...] = (0, 1, 6, 7)  # +17, +49, -49, -17 degrees
+    # --- timing / radio ---
+    ticks_per_second: int = 10
+    heard_window: int = 2  # 0 = every sender heard this period; N = the N most recent senders
+    broadcast_period_ticks: int = 10  # one opinion broadcast every N ticks while disseminating
+
+    def __post_init__(self) -> None:
+        if not _is_int(self.robot_id) or self.robot_id < 0:
+            raise AgentConfigError("robot_id", self.robot_id, "must be a non-negative int")
+        if self.rule not in RULES:
+            raise AgentConfigError("rule", self.rule, f"unknown rule, expected one of {RULES}")
+        if not (_is_int(self.seed) or isinstance(self.seed, str)):
+            raise AgentConfigError("seed", self.seed, "must be an int or a str")
+        if self.initial_opinion not in OPINIONS or not _is_int(self.initial_opinion):
+            raise AgentConfigError("initial_opinion", self.initial_opinion, "must be 0 (white) or 1 (black)")
+        if not isinstance(self.byzantine, bool):
+            raise AgentConfigError("byzantine", self.byzantine, "must be a bool")
+        if not _is_int(self.byzantine_style) or self.byzantine_style not in BYZANTINE_STYLES:
+            raise AgentConfigError("byzantine_style", self.byzantine_style,
+                                   f"unknown Byzantine style, expected one of {BYZANTINE_STYLES}")
+        if self.byzantine:
+            if self.byzantine_style == 0:
+                raise AgentConfigError("byzantine_style", 0, "a Byzantine robot needs a style in (1, 2, 3, 5)")
+            colour = byzantine_colour(self.byzantine_style, self.initial_opinion)
+            if colour != self.initial_opinion:
+                raise AgentConfigError(
+                    "initial_opinion", self.initial_opinion,
+                    f"a style-{self.byzantine_style} Byzantine robot must start with opinion {colour} "
+                    "(a robot becomes Byzantine only if its initial opinion is that colour)")
+        for key in ("exploration_mean_s", "dissemination_g_s", "straight_mean_s", "max_speed_m_s"):
+            v = getattr(self, key)
+            if not _is_num(v) or v <= 0:
+                raise AgentConfigError(key, v, "must be a finite number > 0")
+        for key in ("turn_max_s", "dissemination_extra_s", "listen_last_s"):
+            v = getattr(self, key)
+            if not _is_num(v) or v < 0:
+                raise AgentConfigError(key, v, "must be a finite number >= 0")
+        if not _is_num(self.avoid_threshold) or not 0 < self.avoid_threshold <= 1:
+            raise AgentConfigError("avoid_threshold", self.avoid_threshold, "must be in (0, 1]")
+        fs = self.front_sensors
+        if (not isinstance(fs, tuple) or not fs or len(set(fs)) != len(fs)
+                or not all(_is_int(i) and 0 <= i < len(PROXIMITY_ANGLES_DEG) for i in fs)):
+            raise AgentConfigError("front_sensors", fs, "must be a non-empty tuple of distinct sensor indices 0..7")
+        if not _is_int(self.ticks_per_second) or self.ticks_per_second < 1:
+            raise AgentConfigError("ticks_per_second", self.ticks_per_second, "must be an int >= 1")
+        if not _is_int(self.heard_window) or self.heard_window < 0:
+            raise AgentConfigError("heard_window", self.heard_window, "must be an int >= 0 (0 = whole period)")
+        if not _is_int(self.broadcast_period_ticks) or self.broadcast_period_ticks < 1:
+            raise AgentConfigError("broadcast_period_ticks", self.broadcast_period_ticks, "must be an int >= 1")
+
+    # ------------------------------------------------------------------ helpers
+    def seconds_to_ticks(self, seconds: float) -> int:
+        """Round a duration to whole ticks, at least one tick."""
+        return max(1, int(round(seconds * self.ticks_per_second)))
+
+    @property
+    def fixed_opinion(self) -> int | None:
+        """The opinion a Byzantine robot holds for ever, ``None`` for an honest one."""
+        if not self.byzantine:
+            return None
+        return byzantine_colour(self.byzantine_style, self.initial_opinion)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> "AgentConfig":
+        """Build from a plain mapping (e.g. ROS parameters); unknown keys are an error.
+
+        Lists are accepted for tuple fields (``front_sensors``).
+        """
+        names = {f.name for f in dataclasses.fields(cls)}
+        for key in sorted(values):
+            if key not in names:
+                raise AgentConfigError(key, values[key], "unknown config key")
+        kwargs = dict(values)
+        if isinstance(kwargs.get("front_sensors"), list):
+            kwargs["front_sensors"] = tuple(kwargs["front_sensors"])
+        missing = [f.name for f in dataclasses.fields(cls)
+                   if f.default is dataclasses.MISSING and f.name not in kwargs]
+        if missing:
+            raise AgentConfigError(missing[0], None, "required config key missing")
+        return cls(**kwargs)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+__all__ = [
+    "AgentConfig", "AgentConfigError", "WHITE", "BLACK", "OPINIONS", "RULES",
+    "BYZANTINE_STYLES", "PROXIMITY_ANGLES_DEG", "byzantine_colour",
+]

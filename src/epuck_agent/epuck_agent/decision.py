@@ -1,0 +1,199 @@
+"""Decision backends: how a robot turns what it heard into a new opinion.
+
+:class:`epuck_agent.behaviour.Agent` runs the exploration/dissemination cycle and the
+opinion broadcasts itself; everything rule-specific goes through a
+:class:`DecisionBackend`.  :class:`ClassicalBackend` applies the classical rules
+(:mod:`epuck_agent.rules`) to the opinion packets received over the radio; a blockchain
+backend (votes as transactions, opinion from a contract) implements the same protocol.
+
+Which opinions count as "heard" (ClassicalBackend)
+--------------------------------------------------
+An opinion packet counts for the decision taken at the end of a dissemination period
+``[start, end)`` iff its ``stamp_tick`` (the tick it was *sent*, not delivered) lies in
+``[listen_start, end]``, where ``listen_start = start`` unless ``listen_last_s > 0``
+(Strobel listens only in the last 3 s: ``listen_start = max(start, end - 3 s)``).
+Using the send stamp makes the result independent of when the arena hands buffered
+packets over, i.e. of how often the agent is stepped.
+
+Packets are de-duplicated per sender, keeping the sender's latest (highest stamp) one,
+so one chatty neighbour counts once -- this is what Valentini's and Strobel's
+controllers do (``receivedOpinions`` skips a sender already saved) and what the thesis
+(8.4.3.1) credits for the classical approach's better exit probability.
+
+``heard_window`` then limits how many senders count:
+
+- ``0``: every distinct sender heard in the window (Valentini et al. 2016 -- "the
+  opinions of the neighbours received during dissemination").
+- ``N > 0`` (default ``2``): only the ``N`` senders heard most recently (latest stamp
+  first; senders tied on the stamp are ordered by a shuffle of the ``rule`` stream, not
+  by id, so low or high ids are not favoured).  Strobel's classical controller uses the
+  last ``num_pack_saved = 2`` opinions received, and the thesis' classical runs reuse
+  that controller (prior-art notes), so ``2`` is the default that reproduces the results
+  this project compares against.  (Strobel's ``MajorityRule`` silently does nothing when
+  more than ``num_pack_saved`` opinions were received -- a bug not reproduced here.)
+
+If nothing counts, :meth:`ClassicalBackend.decide` returns ``None`` and the robot keeps
+its opinion.  Malformed opinion payloads are dropped and counted in ``malformed``;
+packets of other kinds (chain traffic) and the robot's own packets are ignored.
+"""
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Protocol, runtime_checkable
+
+from . import rules
+from .command import OutPacket
+from .config import AgentConfig, RULES
+from .messages import KIND_OPINION, MalformedPacket, decode_opinion
+
+EXPLORATION = 0
+DISSEMINATION = 1
+
+
+@dataclass(frozen=True)
+class AgentState:
+    """Snapshot of the agent handed to the backend (and to the node).
+
+    ``quality`` is the quality of the last completed exploration (0.0 before the first
+    one ends) -- the value the robot reports; ``phase_end_tick`` is the tick at which the
+    current phase ends; ``listen_start_tick`` is the first send tick that counts for the
+    current dissemination (``None`` while exploring).
+    """
+
+    robot_id: int
+    rule: str
+    tick: int
+    opinion: int
+    quality: float
+    phase: int
+    byzantine: bool
+    byzantine_style: int
+    phase_start_tick: int
+    phase_end_tick: int
+    listen_start_tick: Optional[int]
+
+    @property
+    def public(self) -> tuple:
+        """The fields the node publishes: (opinion, quality, phase, byzantine)."""
+        return (self.opinion, self.quality, self.phase, self.byzantine)
+
+
+@runtime_checkable
+class DecisionBackend(Protocol):
+    """What :class:`~epuck_agent.behaviour.Agent` needs from a decision backend.
+
+    Call order within one step at tick ``k``: ``on_step`` (with the state before any
+    phase change at ``k``), then, if exploration ends at ``k``, ``on_dissemination_start``,
+    or, if dissemination ends at ``k``, ``decide``; finally ``wants_every_tick`` and
+    ``wake_on_radio`` (with the state after the step) to schedule the next step.
+    Returned packets are appended to the step's outbox in that order.
+
+    Optional extra: ``next_wake_tick(agent_state) -> int | None``, the next tick the
+    backend needs a step at (cheaper than ``wants_every_tick`` for e.g. a vote every 5
+    ticks); the agent uses it when present.
+    """
+
+    def on_dissemination_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]: ...
+
+    def on_step(self, obs, agent_state: AgentState) -> List[OutPacket]: ...
+
+    def decide(self, agent_state: AgentState, tick: int, rng: random.Random) -> Optional[int]: ...
+
+    def wants_every_tick(self, agent_state: AgentState) -> bool: ...
+
+    def wake_on_radio(self, agent_state: AgentState) -> bool: ...
+
+
+@dataclass(frozen=True)
+class HeardOpinion:
+    sender: int
+    opinion: int
+    quality: float
+    stamp_tick: int
+
+
+class ClassicalBackend:
+    """Valentini's DMMD / DMVD / DC over the radio opinions (see module docstring)."""
+
+    def __init__(self, rule: str, heard_window: int = 2):
+        if rule not in RULES:
+            raise ValueError(f"unknown rule {rule!r}; expected one of {RULES}")
+        if isinstance(heard_window, bool) or not isinstance(heard_window, int) or heard_window < 0:
+            raise ValueError(f"heard_window must be an int >= 0, got {heard_window!r}")
+        self.rule = rule
+        self.heard_window = heard_window
+        self.malformed = 0
+        self.last_heard: List[HeardOpinion] = []
+        self._latest: Dict[int, tuple] = {}  # sender -> ((stamp, seq), HeardOpinion)
+        self._seq = 0
+
+    @classmethod
+    def from_config(cls, config: AgentConfig) -> "ClassicalBackend":
+        return cls(config.rule, config.heard_window)
+
+    # ------------------------------------------------------------------ protocol
+    def on_step(self, obs, agent_state: AgentState) -> List[OutPacket]:
+        if agent_state.phase == DISSEMINATION:
+            earliest = agent_state.listen_start_tick
+        else:  # only packets sent from the next dissemination on can ever count
+            earliest = agent_state.phase_end_tick
+        for pkt in obs.radio:
+            if pkt.kind != KIND_OPINION or pkt.sender == agent_state.robot_id:
+                continue
+            try:
+                msg = decode_opinion(pkt.payload)
+            except MalformedPacket:
+                self.malformed += 1
+                continue
+            if pkt.stamp_tick < earliest:
+                continue
+            self._seq += 1
+            key = (pkt.stamp_tick, self._seq)
+            old = self._latest.get(pkt.sender)
+            if old is None or key > old[0]:
+                self._latest[pkt.sender] = (key, HeardOpinion(pkt.sender, msg.opinion, msg.quality, pkt.stamp_tick))
+        return []
+
+    def on_dissemination_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]:
+        start = agent_state.listen_start_tick
+        self._latest = {s: v for s, v in self._latest.items() if v[1].stamp_tick >= start}
+        return []
+
+    def heard(self, agent_state: AgentState, tick: int, rng: random.Random) -> List[HeardOpinion]:
+        """The opinions that count for a decision at ``tick``, sorted by sender."""
+        lo = agent_state.listen_start_tick
+        if lo is None:
+            return []
+        cands = [v[1] for _s, v in sorted(self._latest.items()) if lo <= v[1].stamp_tick <= tick]
+        n = self.heard_window
+        if n and len(cands) > n:
+            rng.shuffle(cands)
+            cands.sort(key=lambda h: -h.stamp_tick)
+            cands = sorted(cands[:n], key=lambda h: h.sender)
+        return cands
+
+    def decide(self, agent_state: AgentState, tick: int, rng: random.Random) -> Optional[int]:
+        heard = self.heard(agent_state, tick, rng)
+        self.last_heard = heard
+        self._latest.clear()
+        if not heard:
+            return None
+        if self.rule == "dmmd":
+            return rules.dmmd(agent_state.opinion, [h.opinion for h in heard])
+        if self.rule == "dmvd":
+            return rules.dmvd(agent_state.opinion, [h.opinion for h in heard], rng)
+        return rules.dc(agent_state.opinion, agent_state.quality,
+                        [(h.opinion, h.quality) for h in heard], rng)
+
+    def wants_every_tick(self, agent_state: AgentState) -> bool:
+        return False
+
+    def wake_on_radio(self, agent_state: AgentState) -> bool:
+        return False
+
+
+__all__ = [
+    "EXPLORATION", "DISSEMINATION", "AgentState", "DecisionBackend", "HeardOpinion",
+    "ClassicalBackend",
+]

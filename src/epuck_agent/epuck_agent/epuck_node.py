@@ -1,0 +1,175 @@
+"""One e-puck as a ROS 2 node: a thin adapter around :class:`epuck_agent.behaviour.Agent`.
+
+It answers each ``SensorTick`` from the arena with exactly one ``RobotCommand`` (wheels,
+radio, lease), and publishes its decision state on ``/epuck_<id>/state`` whenever it
+changes. Its clock follows simulated time: the tick message carries the same time as
+``/clock``, so the robot needs no second subscription per tick.
+"""
+from __future__ import annotations
+
+import dataclasses
+import re
+import sys
+from typing import Optional
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+
+from poi_interfaces.msg import RadioPacket, RobotCommand, RobotState, SensorTick
+
+from epuck_agent.behaviour import Agent
+from epuck_agent.config import AgentConfig
+
+HELLO_TICK = 2**64 - 1
+LOCKSTEP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=8,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+STATE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+# Parameters that are not AgentConfig fields.
+NODE_PARAMETERS = {"approach": "classical"}
+
+
+class EpuckNode(Node):
+    def __init__(self, robot_id: int = 0, backend_factory=None, **kwargs) -> None:
+        super().__init__(f"epuck_{robot_id}", **kwargs)
+        self.robot_id = robot_id
+        self.declare_parameter("robot_id", robot_id)
+        self.agent_config = self._agent_config_from_parameters(robot_id)
+        self.approach = self.declare_parameter("approach", NODE_PARAMETERS["approach"]).value
+        backend = backend_factory(self, self.agent_config) if backend_factory is not None else None
+        self.backend = backend
+        self.agent = Agent(self.agent_config, decision_backend=backend)
+        self._tps = self.agent_config.ticks_per_second
+        self._last_state: Optional[tuple] = None
+        self.done = False
+
+        self.cmd_pub = self.create_publisher(RobotCommand, "/arena/commands", LOCKSTEP_QOS)
+        self.state_pub = self.create_publisher(RobotState, f"/epuck_{robot_id}/state", STATE_QOS)
+        self.create_subscription(SensorTick, f"/epuck_{robot_id}/sense", self._on_tick, LOCKSTEP_QOS)
+        self.get_clock()._set_ros_time_is_active(True)  # simulated time, fed from the tick message
+        self._set_clock(0)
+        self._publish_state(tick=0, final=False)
+        # "I am up": the arena starts tick 0 once every robot has said it.
+        self.cmd_pub.publish(self._command_msg(HELLO_TICK, None))
+
+    def _agent_config_from_parameters(self, robot_id: int) -> AgentConfig:
+        values = {}
+        for field in dataclasses.fields(AgentConfig):
+            if field.name == "robot_id":
+                continue
+            default = field.default
+            if default is dataclasses.MISSING:
+                default = {"rule": "dmmd", "seed": 1, "initial_opinion": robot_id % 2}[field.name]
+            if isinstance(default, tuple):
+                default = list(default)
+            values[field.name] = self.declare_parameter(field.name, default).value
+        values["robot_id"] = robot_id
+        return AgentConfig.from_mapping(values)
+
+    def _set_clock(self, tick: int) -> None:
+        self.get_clock().set_ros_time_override(
+            Time(seconds=tick // self._tps, nanoseconds=(tick % self._tps) * (1_000_000_000 // self._tps),
+                 clock_type=self.get_clock().clock_type))
+
+    # -- the tick ----------------------------------------------------------------------
+    def _on_tick(self, msg: SensorTick) -> None:
+        if self.done:
+            return
+        tick = int(msg.tick)
+        self._set_clock(tick)
+        if msg.final:
+            self.done = True
+            if self.backend is not None and hasattr(self.backend, "publish_final"):
+                self.backend.publish_final(tick)
+            self._publish_state(tick, final=True)
+            self.cmd_pub.publish(self._command_msg(tick, None))
+            return
+        command = self.agent.step(_Observation(msg))
+        self._publish_state(tick, final=False)
+        self.cmd_pub.publish(self._command_msg(tick, command))
+
+    def _command_msg(self, tick: int, command) -> RobotCommand:
+        state = self.agent.state
+        msg = RobotCommand(tick=tick, robot_id=self.robot_id, opinion=int(state.opinion), byzantine=bool(state.byzantine))
+        if command is not None:
+            msg.left = float(command.left)
+            msg.right = float(command.right)
+            msg.outbox = [RadioPacket(sender=self.robot_id, kind=p.kind, payload=p.payload, stamp_tick=tick)
+                          for p in command.outbox]
+            msg.sleep_until_tick = int(command.sleep_until_tick)
+            msg.wake_on_radio = bool(command.wake_on_radio)
+            msg.wake_on_proximity = float(command.wake_on_proximity)
+        return msg
+
+    def _publish_state(self, tick: int, final: bool) -> None:
+        s = self.agent.state
+        key = (int(s.opinion), round(float(s.quality), 6), int(s.phase), bool(s.byzantine))
+        if key == self._last_state and not final:
+            return
+        self._last_state = key
+        self.state_pub.publish(RobotState(
+            id=self.robot_id, tick=tick, opinion=key[0], quality=float(s.quality), phase=key[2],
+            byzantine=key[3], final=final))
+
+
+class _Observation:
+    """The agent reads attributes; this view converts the message lazily and cheaply."""
+
+    __slots__ = ("tick", "robot_id", "ground", "ground_white_ticks", "ground_black_ticks", "proximity", "radio")
+
+    def __init__(self, msg: SensorTick) -> None:
+        self.tick = int(msg.tick)
+        self.robot_id = int(msg.robot_id)
+        self.ground = int(msg.ground.colour)
+        self.ground_white_ticks = int(msg.ground.white_ticks)
+        self.ground_black_ticks = int(msg.ground.black_ticks)
+        self.proximity = tuple(float(v) for v in msg.proximity.readings)
+        self.radio = [_Packet(p) for p in msg.radio]
+
+
+class _Packet:
+    __slots__ = ("sender", "kind", "payload", "stamp_tick")
+
+    def __init__(self, p: RadioPacket) -> None:
+        self.sender = int(p.sender)
+        self.kind = int(p.kind)
+        self.payload = bytes(p.payload)
+        self.stamp_tick = int(p.stamp_tick)
+
+
+def robot_id_from_args(argv) -> int:
+    """The robot id is part of the node name, so it is read before the node exists."""
+    for arg in argv:
+        m = re.fullmatch(r"robot_id:=(\d+)", arg)
+        if m:
+            return int(m.group(1))
+    return 0
+
+
+def main(args=None) -> None:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    argv = sys.argv if args is None else args
+    rclpy.init(args=argv)
+    executor = EventsExecutor()
+    node = EpuckNode(robot_id=robot_id_from_args(argv))
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

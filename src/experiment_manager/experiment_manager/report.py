@@ -1,0 +1,636 @@
+"""Plots and a Markdown report of a results directory (matplotlib, Agg backend; no ROS).
+
+Figures (PNG, in the output directory):
+
+* ``exit_probability.png`` — exit probability vs difficulty, one panel per rule, one line
+  per approach with 95 % Wilson intervals (thesis Figure 15). With ``compare`` the other
+  data set's exit probabilities are overlaid dashed.
+* ``consensus_time.png`` — box plots of the correct runs' consensus times per difficulty,
+  one panel per rule, one box per approach (thesis Figure 16).
+* ``byzantine.png`` — exit probability vs number of Byzantine robots (only when such runs
+  exist).
+* ``trajectory.png`` — one run's opinions over time, from ``trajectories/<run_id>.csv``
+  (columns ``tick,time_s,robot_id,opinion``; rows may be changes only, they are carried
+  forward). Skipped with a note when absent.
+* ``arena.png`` — an arena snapshot from ``snapshots/<run_id>.json``::
+
+      {"run_id": "...", "time_s": 12.3, "size_m": 2.0, "origin": "corner" | "center",
+       "tiles": [[0, 1, ...], ...],          # row 0 at y = lowest; 0/"white", 1/"black"
+       "poses": [{"id": 0, "x": 0.4, "y": 1.1, "theta": 0.3,
+                  "opinion": 0, "byzantine": false}, ...]}
+
+  (``grid`` is accepted for ``tiles``; a pose may also be ``[x, y, theta]``). Skipped with a
+  note when absent or unreadable.
+
+When a results directory holds several swarm sizes, figures 15/16 are drawn per size
+(``exit_probability_n20.png`` ...). Figures 15/16 use the runs without Byzantine robots (or the
+fewest Byzantines present).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle, Patch  # noqa: E402
+
+from .results import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
+from .stats import (SettingSummary, format_summary_markdown, setting_key,  # noqa: E402
+                    summarize)
+from .sweep_config import APPROACHES, RULES  # noqa: E402
+from .thesis_format import THESIS_COLUMNS, import_thesis_csv  # noqa: E402
+
+__all__ = ["ReportError", "ReportOutput", "generate_report", "load_results_dir",
+           "load_compare"]
+
+_COLOURS = {"classical": "tab:blue", "pow": "tab:orange", "poi": "tab:green",
+            "poa": "tab:red"}
+
+
+class ReportError(Exception):
+    """The report cannot be made (message names the path)."""
+
+
+@dataclass
+class ReportOutput:
+    out_dir: str
+    markdown: str
+    figures: List[str] = field(default_factory=list)
+    notes: List[str] = field(default_factory=list)
+    summaries: List[SettingSummary] = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------------------------
+# Loading
+# --------------------------------------------------------------------------------------------
+def load_results_dir(results_dir: "os.PathLike[str] | str") -> Tuple[List[Dict[str, Any]], str]:
+    """Rows of a results directory and the file they came from; ReportError if unusable."""
+    path = os.fspath(results_dir)
+    if not os.path.exists(path):
+        raise ReportError(f"results directory not found: {path}")
+    if not os.path.isdir(path):
+        raise ReportError(f"not a results directory: {path}")
+    source = os.path.join(path, SQLITE_NAME)
+    if not os.path.exists(source):
+        source = os.path.join(path, CSV_NAME)
+    try:
+        rows = read_results(path)
+    except FileNotFoundError:
+        raise ReportError(f"no results in {path}: expected {SQLITE_NAME} or {CSV_NAME}") from None
+    except Exception as exc:  # corrupt database or CSV
+        raise ReportError(f"cannot read results in {path}: {exc}") from None
+    rows = [r for r in rows if r.get("approach") and r.get("rule")
+            and r.get("difficulty") not in (None, "")]
+    if not rows:
+        raise ReportError(f"results in {path} are empty (0 runs)")
+    return rows, source
+
+
+def load_compare(path: "os.PathLike[str] | str") -> Tuple[List[Dict[str, Any]], str]:
+    """Rows of a comparison CSV: thesis format, or one of our results CSVs / directories."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise ReportError(f"comparison file not found: {path}")
+    if os.path.isdir(path):
+        rows, _ = load_results_dir(path)
+        return rows, os.path.basename(os.path.normpath(path))
+    with open(path, "r", encoding="utf-8-sig", newline="") as fh:
+        header = next(csv.reader(fh), [])
+    label = os.path.splitext(os.path.basename(path))[0]
+    if all(c in header for c in THESIS_COLUMNS):
+        imported = import_thesis_csv(path, warn=False)
+        return imported.rows, label
+    if "run_id" in header and "approach" in header:
+        return read_results_csv(path, complete_only=True), label
+    raise ReportError(f"{path}: neither a thesis-format CSV nor a results CSV")
+
+
+# --------------------------------------------------------------------------------------------
+# Helpers
+# --------------------------------------------------------------------------------------------
+def _ordered(values: Iterable[str], canonical: Sequence[str]) -> List[str]:
+    vals = set(values)
+    return [v for v in canonical if v in vals] + sorted(vals - set(canonical))
+
+
+def _base_summaries(summaries: Sequence[SettingSummary], robots: int) -> List[SettingSummary]:
+    """Settings for Figures 15/16: this swarm size, fewest Byzantines per (approach, rule)."""
+    mine = [s for s in summaries if s.robots == robots]
+    fewest: Dict[Tuple[str, str], int] = {}
+    for s in mine:
+        k = (s.approach, s.rule)
+        fewest[k] = min(fewest.get(k, s.byzantine), s.byzantine)
+    return [s for s in mine if s.byzantine == fewest[(s.approach, s.rule)]
+            and (s.byzantine == 0 or s.byzantine_style == min(
+                t.byzantine_style for t in mine if t.approach == s.approach
+                and t.rule == s.rule and t.byzantine == s.byzantine))]
+
+
+def _panels(n: int, width: float = 4.6, height: float = 3.8):
+    fig, axes = plt.subplots(1, n, figsize=(width * n, height), squeeze=False, sharey=True)
+    return fig, list(axes[0])
+
+
+def _save(fig: Any, path: str) -> str:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _suffix(robots: int, many: bool) -> str:
+    return f"_n{robots}" if many else ""
+
+
+def _offsets(n: int, spread: float) -> List[float]:
+    if n <= 1:
+        return [0.0]
+    return [spread * (i - (n - 1) / 2.0) for i in range(n)]
+
+
+# --------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------
+def plot_exit_probability(summaries: Sequence[SettingSummary], path: str,
+                          compare: Optional[Sequence[SettingSummary]] = None,
+                          compare_label: str = "thesis", title: str = "") -> str:
+    rules = _ordered((s.rule for s in summaries), RULES)
+    approaches = _ordered((s.approach for s in summaries), APPROACHES)
+    diffs = sorted({s.difficulty for s in summaries})
+    step = min((b - a for a, b in zip(diffs, diffs[1:])), default=0.1)
+    offs = dict(zip(approaches, _offsets(len(approaches), step * 0.12)))
+    fig, axes = _panels(len(rules))
+    for ax, rule in zip(axes, rules):
+        for approach in approaches:
+            pts = sorted((s for s in summaries if s.rule == rule and s.approach == approach),
+                         key=lambda s: s.difficulty)
+            if not pts:
+                continue
+            x = np.array([s.difficulty for s in pts]) + offs[approach]
+            y = np.array([s.exit_probability for s in pts])
+            yerr = np.array([[s.exit_probability - s.ci_low for s in pts],
+                             [s.ci_high - s.exit_probability for s in pts]])
+            ax.errorbar(x, y, yerr=yerr, marker="o", ms=4, capsize=3, lw=1.5,
+                        color=_COLOURS.get(approach), label=approach)
+            if compare:
+                other = sorted((c for c in compare if c.rule == rule and c.approach == approach),
+                               key=lambda c: c.difficulty)
+                if other:
+                    ax.plot([c.difficulty for c in other], [c.exit_probability for c in other],
+                            ls="--", marker="s", mfc="none", ms=4, lw=1.2,
+                            color=_COLOURS.get(approach), label=f"{approach} ({compare_label})")
+        if compare:  # approaches only the comparison has
+            for approach in _ordered({c.approach for c in compare} - set(approaches), APPROACHES):
+                other = sorted((c for c in compare if c.rule == rule and c.approach == approach),
+                               key=lambda c: c.difficulty)
+                if other:
+                    ax.plot([c.difficulty for c in other], [c.exit_probability for c in other],
+                            ls="--", marker="s", mfc="none", ms=4, lw=1.2,
+                            color=_COLOURS.get(approach), label=f"{approach} ({compare_label})")
+        ax.set_title(rule.upper())
+        ax.set_xlabel("difficulty (black / white tiles)")
+        ax.set_ylim(-0.03, 1.05)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("exit probability (95 % Wilson CI)")
+    axes[-1].legend(fontsize=8, loc="lower left")
+    fig.suptitle(title or "Exit probability")
+    return _save(fig, path)
+
+
+def plot_consensus_time(summaries: Sequence[SettingSummary], path: str, title: str = "") -> str:
+    rules = _ordered((s.rule for s in summaries), RULES)
+    approaches = _ordered((s.approach for s in summaries), APPROACHES)
+    diffs = sorted({s.difficulty for s in summaries})
+    width = 0.8 / max(1, len(approaches))
+    fig, axes = _panels(len(rules), width=max(4.6, 0.55 * len(diffs) * len(approaches)))
+    for ax, rule in zip(axes, rules):
+        for j, approach in enumerate(approaches):
+            data, pos = [], []
+            for i, d in enumerate(diffs):
+                for s in summaries:
+                    if (s.rule == rule and s.approach == approach and s.difficulty == d
+                            and s.times_s):
+                        data.append(list(s.times_s))
+                        pos.append(i + (j - (len(approaches) - 1) / 2.0) * width)
+            if data:
+                bp = ax.boxplot(data, positions=pos, widths=width * 0.85, patch_artist=True,
+                                manage_ticks=False, flierprops={"ms": 3})
+                for box in bp["boxes"]:
+                    box.set_facecolor(_COLOURS.get(approach, "grey"))
+                    box.set_alpha(0.6)
+                for med in bp["medians"]:
+                    med.set_color("black")
+        ax.set_xticks(range(len(diffs)))
+        ax.set_xticklabels([f"{d:g}" for d in diffs], rotation=45 if len(diffs) > 6 else 0)
+        ax.set_xlim(-0.6, len(diffs) - 0.4)
+        ax.set_title(rule.upper())
+        ax.set_xlabel("difficulty (black / white tiles)")
+        ax.grid(alpha=0.3, axis="y")
+    axes[0].set_ylabel("consensus time of correct runs (s)")
+    axes[-1].legend(handles=[Patch(facecolor=_COLOURS.get(a, "grey"), alpha=0.6, label=a)
+                             for a in approaches], fontsize=8)
+    fig.suptitle(title or "Consensus time")
+    return _save(fig, path)
+
+
+def plot_byzantine(summaries: Sequence[SettingSummary], path: str) -> str:
+    rules = _ordered((s.rule for s in summaries), RULES)
+    approaches = _ordered((s.approach for s in summaries), APPROACHES)
+    styles = sorted({s.byzantine_style for s in summaries if s.byzantine})
+    fig, axes = _panels(len(rules))
+    markers = "osD^v<>p*"
+    for ax, rule in zip(axes, rules):
+        curves = sorted({(s.approach, s.difficulty, s.robots) for s in summaries
+                         if s.rule == rule},
+                        key=lambda k: (APPROACHES.index(k[0]) if k[0] in APPROACHES else 9,
+                                       k[1], k[2]))
+        diffs = sorted({c[1] for c in curves})
+        for approach, d, robots in curves:
+            for style in styles:
+                pts = sorted((s for s in summaries if s.rule == rule and s.approach == approach
+                              and s.difficulty == d and s.robots == robots
+                              and (s.byzantine == 0 or s.byzantine_style == style)),
+                             key=lambda s: s.byzantine)
+                if len(pts) < 1 or not any(p.byzantine for p in pts):
+                    continue
+                x = [s.byzantine for s in pts]
+                y = [s.exit_probability for s in pts]
+                yerr = [[s.exit_probability - s.ci_low for s in pts],
+                        [s.ci_high - s.exit_probability for s in pts]]
+                ax.errorbar(x, y, yerr=yerr, capsize=3, color=_COLOURS.get(approach),
+                            marker=markers[diffs.index(d) % len(markers)], ms=4,
+                            label=f"{approach} d={d:g} s{style}" + (
+                                f" n={robots}" if len({c[2] for c in curves}) > 1 else ""))
+        ax.set_title(rule.upper())
+        ax.set_xlabel("Byzantine robots")
+        ax.set_ylim(-0.03, 1.05)
+        ax.grid(alpha=0.3)
+        ax.xaxis.get_major_locator().set_params(integer=True)
+    axes[0].set_ylabel("exit probability (95 % Wilson CI)")
+    axes[-1].legend(fontsize=7)
+    fig.suptitle("Exit probability vs Byzantine robots")
+    return _save(fig, path)
+
+
+def _opinion_value(v: Any) -> float:
+    if v is None:
+        return math.nan
+    text = str(v).strip().lower()
+    if text in ("0", "white", "w", "0.0"):
+        return 0.0
+    if text in ("1", "black", "b", "1.0"):
+        return 1.0
+    return math.nan
+
+
+def read_trajectory(path: str) -> Dict[int, List[Tuple[float, float]]]:
+    """Per robot: sorted (time_s, opinion) events, opinion 0 = white, 1 = black."""
+    per: Dict[int, List[Tuple[float, float]]] = {}
+    with open(path, "r", encoding="utf-8", newline="") as fh:
+        reader = csv.DictReader(fh)
+        need = {"time_s", "robot_id", "opinion"}
+        if not need <= set(reader.fieldnames or []):
+            raise ValueError(f"expected columns tick,time_s,robot_id,opinion, got "
+                             f"{reader.fieldnames}")
+        for rec in reader:
+            try:
+                t = float(rec["time_s"])
+                rid = int(float(rec["robot_id"]))
+            except (TypeError, ValueError):
+                continue
+            per.setdefault(rid, []).append((t, _opinion_value(rec["opinion"])))
+    for events in per.values():
+        events.sort(key=lambda e: e[0])
+    if not per:
+        raise ValueError("no trajectory rows")
+    return per
+
+
+def plot_trajectory(path_csv: str, path_png: str, run_id: str) -> str:
+    per = read_trajectory(path_csv)
+    robots = sorted(per)
+    t_end = max(e[-1][0] for e in per.values())
+    t_end = t_end if t_end > 0 else 1.0
+    grid = np.linspace(0.0, t_end, 800)
+    raster = np.full((len(robots), grid.size), np.nan)
+    for i, rid in enumerate(robots):
+        times = np.array([e[0] for e in per[rid]])
+        vals = np.array([e[1] for e in per[rid]])
+        idx = np.searchsorted(times, grid, side="right") - 1
+        ok = idx >= 0
+        raster[i, ok] = vals[idx[ok]]
+    white = np.sum(raster == 0.0, axis=0)
+    black = np.sum(raster == 1.0, axis=0)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True,
+                                   gridspec_kw={"height_ratios": [1, 1.3]})
+    ax1.step(grid, white, where="post", color="tab:gray", label="white")
+    ax1.step(grid, black, where="post", color="black", label="black")
+    ax1.set_ylabel("robots")
+    ax1.set_ylim(-0.5, len(robots) + 0.5)
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3)
+    cmap = matplotlib.colormaps["Greys"].copy() if hasattr(matplotlib, "colormaps") \
+        else plt.get_cmap("Greys")
+    cmap.set_bad("#f4c7c3")
+    ax2.imshow(np.ma.masked_invalid(raster), aspect="auto", cmap=cmap, vmin=-0.25, vmax=1.0,
+               interpolation="nearest", extent=[0.0, t_end, len(robots) - 0.5, -0.5])
+    ax2.set_yticks(range(len(robots)))
+    ax2.set_yticklabels([str(r) for r in robots], fontsize=6 if len(robots) > 12 else 8)
+    ax2.set_ylabel("robot (dark = black)")
+    ax2.set_xlabel("simulated time (s)")
+    fig.suptitle(f"Opinions over time: {run_id}")
+    return _save(fig, path_png)
+
+
+def _tile_value(v: Any) -> float:
+    if isinstance(v, bool):
+        return 1.0 if v else 0.0
+    if isinstance(v, (int, float)):
+        return float(v)
+    return _opinion_value(v)
+
+
+def plot_snapshot(path_json: str, path_png: str, run_id: str) -> str:
+    with open(path_json, "r", encoding="utf-8") as fh:
+        snap = json.load(fh)
+    if not isinstance(snap, dict):
+        raise ValueError("snapshot must be a JSON object")
+    tiles = snap.get("tiles", snap.get("grid"))
+    if not isinstance(tiles, list) or not tiles or not isinstance(tiles[0], list):
+        raise ValueError("snapshot has no 'tiles' grid (a list of rows)")
+    arr = np.array([[_tile_value(v) for v in row] for row in tiles], dtype=float)
+    size = float(snap.get("size_m", snap.get("arena_size_m", snap.get("size", 2.0))))
+    poses = snap.get("poses", snap.get("robots", [])) or []
+    parsed = []
+    for i, p in enumerate(poses):
+        if isinstance(p, dict):
+            x, y = float(p["x"]), float(p["y"])
+            th = float(p.get("theta", p.get("yaw", 0.0)) or 0.0)
+            parsed.append((int(p.get("id", i)), x, y, th, _opinion_value(p.get("opinion")),
+                           bool(p.get("byzantine", False))))
+        else:
+            x, y = float(p[0]), float(p[1])
+            th = float(p[2]) if len(p) > 2 else 0.0
+            parsed.append((i, x, y, th, math.nan, False))
+    origin = snap.get("origin")
+    if origin is None:
+        origin = "center" if any(x < 0 or y < 0 for _, x, y, *_ in parsed) else "corner"
+    lo = -size / 2.0 if origin == "center" else 0.0
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ax.imshow(arr, cmap="Greys", vmin=0.0, vmax=1.6, origin="lower", interpolation="nearest",
+              extent=[lo, lo + size, lo, lo + size])
+    radius = 0.035
+    for rid, x, y, th, op, byz in parsed:
+        face = {0.0: "white", 1.0: "black"}.get(op, "tab:orange")
+        ax.add_patch(Circle((x, y), radius, facecolor=face,
+                            edgecolor="tab:red" if byz else "tab:blue", lw=1.5, zorder=3))
+        ax.plot([x, x + radius * 1.4 * math.cos(th)], [y, y + radius * 1.4 * math.sin(th)],
+                color="tab:blue", lw=1.0, zorder=4)
+    ax.set_xlim(lo, lo + size)
+    ax.set_ylim(lo, lo + size)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    when = snap.get("time_s")
+    ax.set_title(f"Arena {run_id}" + (f" at t={float(when):.1f}s" if when is not None else "")
+                 + "\n(robot fill = opinion, red rim = Byzantine)", fontsize=9)
+    return _save(fig, path_png)
+
+
+# --------------------------------------------------------------------------------------------
+# Markdown sections
+# --------------------------------------------------------------------------------------------
+def _fmt(v: Optional[float], digits: int = 1) -> str:
+    return "-" if v is None else f"{v:.{digits}f}"
+
+
+def _compare_table(ours: Sequence[SettingSummary], theirs: Sequence[SettingSummary],
+                   label: str) -> Tuple[str, int]:
+    index = {s.key: s for s in theirs}
+    lines = [f"| approach | rule | difficulty | byz | ours exit_p (95% CI) | {label} exit_p "
+             f"(95% CI) | ours median_t_s | {label} median_t_s |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    matched = 0
+    for s in ours:
+        o = index.get(s.key)
+        if o is None:
+            continue
+        matched += 1
+        lines.append(
+            f"| {s.approach} | {s.rule} | {s.difficulty:g} | {s.byzantine} | "
+            f"{s.exit_probability:.2f} ({s.ci_low:.2f}-{s.ci_high:.2f}) | "
+            f"{o.exit_probability:.2f} ({o.ci_low:.2f}-{o.ci_high:.2f}) | "
+            f"{_fmt(s.median_time_s)} | {_fmt(o.median_time_s)} |")
+    return "\n".join(lines) + "\n", matched
+
+
+def _mean(values: Iterable[Any]) -> Optional[float]:
+    vals = [float(v) for v in values if v not in (None, "")]
+    vals = [v for v in vals if not math.isnan(v)]
+    return sum(vals) / len(vals) if vals else None
+
+
+def _chain_table(rows: Sequence[Mapping[str, Any]]) -> Optional[str]:
+    approaches = _ordered({str(r["approach"]) for r in rows if r["approach"] != "classical"},
+                          APPROACHES)
+    if not approaches:
+        return None
+    lines = ["| approach | runs | " + " | ".join(f"mean {c}" for c in CHAIN_COLUMNS) + " |",
+             "|---|---:|" + "---:|" * len(CHAIN_COLUMNS)]
+    any_value = False
+    for a in approaches:
+        mine = [r for r in rows if r["approach"] == a]
+        cells = []
+        for c in CHAIN_COLUMNS:
+            m = _mean(r.get(c) for r in mine)
+            any_value = any_value or m is not None
+            cells.append(_fmt(m, 3 if c.endswith("_s") else 1))
+        lines.append(f"| {a} | {len(mine)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n" if any_value else None
+
+
+def _performance_table(rows: Sequence[Mapping[str, Any]]) -> Optional[str]:
+    keyed: Dict[Tuple[str, str], List[Mapping[str, Any]]] = {}
+    for r in rows:
+        keyed.setdefault((str(r["approach"]), str(r.get("isolation") or "-")), []).append(r)
+    lines = ["| approach | isolation | runs | total wall_s | median realtime factor |",
+             "|---|---|---:|---:|---:|"]
+    any_value = False
+    for (a, iso) in sorted(keyed, key=lambda k: (APPROACHES.index(k[0])
+                                                 if k[0] in APPROACHES else 9, k[1])):
+        mine = keyed[(a, iso)]
+        walls = [float(r["wall_s"]) for r in mine if r.get("wall_s") not in (None, "")]
+        rtf = [float(r["realtime_factor"]) for r in mine
+               if r.get("realtime_factor") not in (None, "")]
+        any_value = any_value or bool(walls or rtf)
+        lines.append(f"| {a} | {iso} | {len(mine)} | {_fmt(sum(walls) if walls else None)} | "
+                     f"{_fmt(float(np.median(rtf)) if rtf else None)} |")
+    return "\n".join(lines) + "\n" if any_value else None
+
+
+def _pick_artifact(folder: str, ext: str, run_ids: Sequence[str],
+                   preferred: Optional[str]) -> Optional[Tuple[str, str]]:
+    if not os.path.isdir(folder):
+        return None
+    available = {f[: -len(ext)]: os.path.join(folder, f) for f in sorted(os.listdir(folder))
+                 if f.endswith(ext)}
+    if not available:
+        return None
+    if preferred and preferred in available:
+        return preferred, available[preferred]
+    for rid in run_ids:
+        if rid in available:
+            return rid, available[rid]
+    rid = sorted(available)[0]
+    return rid, available[rid]
+
+
+# --------------------------------------------------------------------------------------------
+# Entry point
+# --------------------------------------------------------------------------------------------
+def generate_report(results_dir: "os.PathLike[str] | str",
+                    out_dir: "os.PathLike[str] | str | None" = None,
+                    compare: "os.PathLike[str] | str | None" = None,
+                    trajectory_run: Optional[str] = None) -> ReportOutput:
+    """Write the PNG figures and ``report.md`` for ``results_dir`` into ``out_dir``
+    (default: ``results_dir/report``). Raises :class:`ReportError` for a missing or empty
+    results directory or comparison file."""
+    results_dir = os.fspath(results_dir)
+    rows, source = load_results_dir(results_dir)
+    out = os.fspath(out_dir) if out_dir is not None else os.path.join(results_dir, "report")
+    os.makedirs(out, exist_ok=True)
+
+    summaries = summarize(rows)
+    result = ReportOutput(out_dir=out, markdown=os.path.join(out, "report.md"),
+                          summaries=summaries)
+    compare_summaries: Optional[List[SettingSummary]] = None
+    compare_label = ""
+    if compare is not None:
+        crows, compare_label = load_compare(compare)
+        if not crows:
+            raise ReportError(f"comparison file {os.fspath(compare)} holds no runs")
+        compare_summaries = summarize(crows)
+
+    md: List[str] = []
+    md.append(f"# Sweep report: {os.path.basename(os.path.normpath(results_dir))}\n")
+    approaches = _ordered({s.approach for s in summaries}, APPROACHES)
+    rules = _ordered({s.rule for s in summaries}, RULES)
+    md.append(f"- Results: `{source}`\n"
+              f"- Runs: {len(rows)} in {len(summaries)} settings\n"
+              f"- Approaches: {', '.join(approaches)}; rules: {', '.join(rules)}\n"
+              f"- Difficulties: {', '.join(f'{d:g}' for d in sorted({s.difficulty for s in summaries}))}\n"
+              f"- Robots: {', '.join(str(n) for n in sorted({s.robots for s in summaries}))}; "
+              f"Byzantine robots: {', '.join(str(b) for b in sorted({s.byzantine for s in summaries}))}\n")
+    md.append("Exit probability = runs that reached the correct consensus / runs, with a 95 % "
+              "Wilson score interval. Consensus time = median (and inter-quartile range) of the "
+              "correct runs' simulated seconds to consensus.\n")
+    md.append("## Summary per setting\n")
+    md.append(format_summary_markdown(summaries))
+
+    robots_values = sorted({s.robots for s in summaries})
+    many = len(robots_values) > 1
+    md.append("## Exit probability (thesis Figure 15)\n")
+    for n in robots_values:
+        base = _base_summaries(summaries, n)
+        cmp_base = None
+        if compare_summaries is not None:
+            cmp_base = [c for c in compare_summaries if c.robots == n and c.byzantine == 0] or \
+                [c for c in compare_summaries if c.byzantine == 0]
+        name = f"exit_probability{_suffix(n, many)}.png"
+        plot_exit_probability(base, os.path.join(out, name), cmp_base, compare_label or "other",
+                              title=f"Exit probability, {n} robots")
+        result.figures.append(os.path.join(out, name))
+        md.append(f"![exit probability, {n} robots]({name})\n")
+    if compare_summaries is not None:
+        md.append(f"Dashed lines: `{os.fspath(compare)}` ({compare_label}).\n")
+
+    md.append("## Consensus time (thesis Figure 16)\n")
+    for n in robots_values:
+        base = _base_summaries(summaries, n)
+        if not any(s.times_s for s in base):
+            note = f"No correct runs with {n} robots: no consensus-time box plot."
+            result.notes.append(note)
+            md.append(note + "\n")
+            continue
+        name = f"consensus_time{_suffix(n, many)}.png"
+        plot_consensus_time(base, os.path.join(out, name), title=f"Consensus time, {n} robots")
+        result.figures.append(os.path.join(out, name))
+        md.append(f"![consensus time, {n} robots]({name})\n")
+
+    md.append("## Byzantine robots\n")
+    if any(s.byzantine for s in summaries):
+        name = "byzantine.png"
+        plot_byzantine(summaries, os.path.join(out, name))
+        result.figures.append(os.path.join(out, name))
+        md.append(f"![exit probability vs Byzantine robots]({name})\n")
+    else:
+        md.append("No runs with Byzantine robots in these results.\n")
+
+    if compare_summaries is not None:
+        md.append(f"## Comparison with {compare_label}\n")
+        table, matched = _compare_table(summaries, compare_summaries, compare_label)
+        if matched:
+            md.append(table)
+        md.append(f"{matched} of {len(summaries)} settings also appear in `{os.fspath(compare)}` "
+                  f"({len(compare_summaries)} settings there).\n")
+
+    chain = _chain_table(rows)
+    if chain:
+        md.append("## Chain metrics (blockchain approaches)\n")
+        md.append(chain)
+    perf = _performance_table(rows)
+    if perf:
+        md.append("## Performance\n")
+        md.append(perf)
+
+    run_ids = [str(r["run_id"]) for r in rows]
+    md.append("## Opinion trajectory\n")
+    picked = _pick_artifact(os.path.join(results_dir, "trajectories"), ".csv", run_ids,
+                            trajectory_run)
+    if picked is None:
+        note = (f"No trajectories recorded (no `trajectories/<run_id>.csv` in {results_dir}); "
+                "skipped.")
+        result.notes.append(note)
+        md.append(note + "\n")
+    else:
+        rid, path = picked
+        try:
+            plot_trajectory(path, os.path.join(out, "trajectory.png"), rid)
+            result.figures.append(os.path.join(out, "trajectory.png"))
+            md.append(f"Run `{rid}`.\n\n![opinion trajectory](trajectory.png)\n")
+        except (OSError, ValueError, KeyError) as exc:
+            plt.close("all")
+            note = f"Trajectory `{path}` could not be read ({exc}); skipped."
+            result.notes.append(note)
+            md.append(note + "\n")
+
+    md.append("## Arena snapshot\n")
+    preferred = picked[0] if picked else trajectory_run
+    snap = _pick_artifact(os.path.join(results_dir, "snapshots"), ".json", run_ids, preferred)
+    if snap is None:
+        note = f"No arena snapshots (no `snapshots/<run_id>.json` in {results_dir}); skipped."
+        result.notes.append(note)
+        md.append(note + "\n")
+    else:
+        rid, path = snap
+        try:
+            plot_snapshot(path, os.path.join(out, "arena.png"), rid)
+            result.figures.append(os.path.join(out, "arena.png"))
+            md.append(f"Run `{rid}`.\n\n![arena snapshot](arena.png)\n")
+        except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
+            plt.close("all")
+            note = f"Snapshot `{path}` could not be read ({exc}); skipped."
+            result.notes.append(note)
+            md.append(note + "\n")
+
+    with open(result.markdown, "w", encoding="utf-8") as fh:
+        fh.write("\n".join(md))
+    return result

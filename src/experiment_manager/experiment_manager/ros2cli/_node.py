@@ -1,0 +1,71 @@
+"""The shared node/executor helper: one short-lived node per command, always shut down."""
+import contextlib
+import os
+import time
+
+NODE_NAME_PREFIX = '_ros2cli'
+DEFAULT_SPIN_TIME = 0.5  # ros2cli's DirectNode default: time to let discovery settle
+
+
+def add_common_arguments(parser):
+    """Options every graph command of ros2cli accepts (daemon ones are accepted and ignored)."""
+    parser.add_argument(
+        '--spin-time', type=float, default=DEFAULT_SPIN_TIME,
+        help='Spin time in seconds to wait for discovery (default: %(default)s)')
+    parser.add_argument('--no-daemon', action='store_true', help='Accepted for compatibility '
+                        '(this adapter never uses a daemon)')
+    parser.add_argument('--use-sim-time', action='store_true',
+                        help='Enable ROS simulation time')
+
+
+@contextlib.contextmanager
+def cli_node(name=None, *, spin_time=0.0, use_sim_time=False):
+    """Yield ``(node, executor)``; the executor and rclpy are shut down on every exit path.
+
+    Uses a SingleThreadedExecutor driven by ``spin_once`` only: ``spin_until_future_complete``
+    leaks tasks in rclpy 7.1.5 (see the project notes).
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    rclpy.init(args=[])
+    node = executor = None
+    try:
+        overrides = [Parameter('use_sim_time', Parameter.Type.BOOL, True)] if use_sim_time else []
+        node = rclpy.create_node(name or f'{NODE_NAME_PREFIX}_{os.getpid()}',
+                                 start_parameter_services=False,
+                                 parameter_overrides=overrides)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        if spin_time:
+            spin_for(executor, spin_time)
+        yield node, executor
+    finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def spin_for(executor, seconds):
+    """Spin the executor for ``seconds`` (discovery, callbacks)."""
+    deadline = time.monotonic() + seconds
+    while (left := deadline - time.monotonic()) > 0:
+        executor.spin_once(timeout_sec=min(left, 0.1))
+
+
+def spin_until(executor, predicate, timeout=None, step=0.1):
+    """Spin until ``predicate()`` is true; return False if ``timeout`` seconds passed first."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while not predicate():
+        if deadline is not None and time.monotonic() >= deadline:
+            return False
+        executor.spin_once(timeout_sec=step)
+    return True
+
+
+def is_hidden_name(name):
+    """ros2cli's topic_or_service_is_hidden: any name token starting with '_'."""
+    return any(token.startswith('_') for token in name.split('/'))

@@ -1,0 +1,79 @@
+"""From one RunSpec to the parameters of every node of that run (pure, no ROS).
+
+Both isolation modes start nodes from the same plan, so a composed run and a
+one-process-per-node run follow the same protocol and give the same result rows.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+from epuck_agent.byzantine import assign_byzantine
+
+WHITE, BLACK = 0, 1
+BLOCKCHAIN_APPROACHES = ("pow", "poi", "poa")
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    run_id: str
+    arena: Dict[str, Any]
+    robots: List[Dict[str, Any]]  # one dict per robot, robot_id included
+    controller: Optional[Dict[str, Any]] = None
+    majority: int = WHITE
+    byzantine_ids: tuple = field(default_factory=tuple)
+
+    def node_parameters(self) -> Dict[str, Dict[str, Any]]:
+        """Parameters per node name, as a --params-file would hold them."""
+        nodes = {"arena": dict(self.arena)}
+        for robot in self.robots:
+            nodes[f"epuck_{robot['robot_id']}"] = dict(robot)
+        if self.controller is not None:
+            nodes["swarm_controller"] = dict(self.controller)
+        return nodes
+
+
+def initial_opinions(robots: int) -> Dict[int, int]:
+    """Half white, half black (Valentini / Strobel), alternating by id so any prefix is balanced."""
+    return {i: (WHITE if i % 2 == 0 else BLACK) for i in range(robots)}
+
+
+def plan_run(spec, state_dir: Optional[str] = None) -> RunPlan:
+    opinions = initial_opinions(spec.robots)
+    byz = set()
+    if spec.byzantine:
+        byz = set(assign_byzantine(opinions, spec.byzantine, spec.byzantine_style, spec.seed))
+    arena = {
+        "robots": spec.robots,
+        "black_share": float(spec.black_share),
+        "seed": int(spec.seed),
+        "comm_range": float(spec.comm_range),
+        "radio_loss": float(spec.radio_loss),
+        "max_speed": float(spec.max_speed),
+        "max_time": float(spec.max_time),
+        "stop_on_consensus": True,
+    }
+    arena.update(spec.arena)
+    robots = []
+    for rid in range(spec.robots):
+        robot = {
+            "robot_id": rid,
+            "rule": spec.rule,
+            "seed": int(spec.seed),
+            "initial_opinion": opinions[rid],
+            "byzantine": rid in byz,
+            "byzantine_style": int(spec.byzantine_style) if rid in byz else 0,
+            "max_speed_m_s": float(spec.max_speed),
+            "approach": spec.approach,
+        }
+        robot.update(spec.agent)
+        if spec.approach in BLOCKCHAIN_APPROACHES:
+            robot["contract"] = spec.contract
+            robot["robots"] = spec.robots
+            robot.update({f"chain_{k}": v for k, v in spec.chain.items()})
+        robots.append(robot)
+    controller = None
+    if spec.approach == "poi":
+        controller = {"open_enrollment": True, "state_dir": state_dir or "", "key_file": ""}
+    majority = BLACK if spec.black_share > 0.5 else WHITE
+    return RunPlan(spec.run_id, arena, robots, controller, majority, tuple(sorted(byz)))

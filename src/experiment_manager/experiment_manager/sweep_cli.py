@@ -1,0 +1,163 @@
+"""``ros2 run experiment_manager sweep``: one run or a grid of runs, resumable.
+
+Every run executes in a worker process of its own ROS domain, so parallel runs (``--jobs``)
+cannot hear each other and a crashed run cannot take the sweep down. Rows are appended and
+flushed to DIR/results.csv and DIR/results.sqlite as each run ends; re-running the same
+command skips the runs already in DIR.
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import shutil
+import sys
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Optional
+
+from experiment_manager.sweep_config import (
+    SweepConfigError,
+    add_sweep_arguments,
+    expand_grid,
+    load_sweep,
+    overrides_from_args,
+)
+
+DOMAIN_SPAN = 100  # worker domain ids: base+1 .. base+jobs, wrapped inside 1..DOMAIN_SPAN
+_worker_domain: Optional[int] = None
+
+
+def _init_worker(domains) -> None:
+    global _worker_domain
+    _worker_domain = domains.get()
+
+
+def execute_run(run, out_dir: str, domain_id: Optional[int] = None) -> dict:
+    """Run one RunSpec and return its result row (runs in a worker process)."""
+    from experiment_manager.outcome import outcome_columns
+    from experiment_manager.results import row_from_run
+    from experiment_manager.run_plan import plan_run
+    from experiment_manager.runner import run_composed, run_isolated
+
+    domain = _worker_domain if domain_id is None else domain_id
+    run_dir = Path(out_dir) / "runs" / run.run_id
+    if run_dir.exists():
+        shutil.rmtree(run_dir)  # a half-finished earlier attempt: start clean, deterministically
+    run_dir.mkdir(parents=True)
+    plan = plan_run(run, state_dir=str(run_dir))
+    recorder = None
+    extra = None
+    if run.record:
+        from experiment_manager.recorder import make_recorder_factory
+
+        recorder, extra = make_recorder_factory(run, plan, Path(out_dir) / "bags" / run.run_id)
+    if run.isolation == "process":
+        outcome = run_isolated(plan, domain, run_dir, log_dir=run_dir / "log")
+    else:
+        outcome = run_composed(plan, domain, run_dir, extra_nodes=extra)
+    if recorder is not None:
+        recorder.close(outcome)
+    _write_trajectory(Path(out_dir) / "trajectories" / f"{run.run_id}.csv", outcome)
+    return row_from_run(run, **outcome_columns(outcome))
+
+
+def _write_trajectory(path: Path, outcome) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lines = ["tick,time_s,robot_id,opinion"]
+    lines += [f"{tick},{tick / 10:.1f},{rid},{op}" for tick, rid, op in outcome.trajectory]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ros2 run experiment_manager sweep",
+        description="Run one collective-perception experiment or a grid of them over ROS 2.")
+    parser.add_argument("--config", metavar="FILE.yaml", help="sweep file (flags override its keys)")
+    add_sweep_arguments(parser)
+    return parser
+
+
+def main(argv=None) -> int:
+    from rclpy.utilities import remove_ros_args
+
+    argv = remove_ros_args(sys.argv if argv is None else argv)[1:]
+    args = build_parser().parse_args(argv)
+    try:
+        spec = load_sweep(args.config, overrides_from_args(args))
+        runs = expand_grid(spec)
+    except (SweepConfigError, FileNotFoundError) as exc:
+        print(f"sweep: {exc}", file=sys.stderr)
+        return 2
+    single = len(runs) == 1
+    runs = [r if r.record is not None else _with_record(r, single) for r in runs]
+    return _run_all(spec, runs)
+
+
+def _with_record(run, single: bool):
+    import dataclasses
+
+    return dataclasses.replace(run, record=single)
+
+
+def _run_all(spec, runs) -> int:
+    from experiment_manager.progress import Progress
+    from experiment_manager.results import ResultStore
+    from experiment_manager.stats import format_summary_table, summarize
+
+    out_dir = Path(spec.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    failures = 0
+    with ResultStore(out_dir) as store:
+        done = store.completed_run_ids()
+        todo = [r for r in runs if r.run_id not in done]
+        if len(todo) < len(runs):
+            print(f"sweep: resuming in {out_dir}: {len(runs) - len(todo)} of {len(runs)} runs already done")
+        jobs = max(1, min(spec.jobs, len(todo) or 1))
+        base = int(os.environ.get("ROS_DOMAIN_ID", "0"))
+        ctx = multiprocessing.get_context("spawn")
+        domains = ctx.Queue()
+        for j in range(jobs):
+            domains.put((base + 1 + j - 1) % DOMAIN_SPAN + 1)
+        with Progress(total=len(runs), done_already=len(runs) - len(todo)) as progress, \
+                ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                                    initargs=(domains,)) as pool:
+            pending = {}
+            queue = list(todo)
+            while queue or pending:
+                while queue and len(pending) < jobs:
+                    run = queue.pop(0)
+                    pending[pool.submit(execute_run, run, str(out_dir))] = run
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    run = pending.pop(fut)
+                    try:
+                        row = fut.result()
+                    except Exception as exc:  # one broken run must not lose the others
+                        failures += 1
+                        progress.write(f"sweep: run {run.run_id} failed: {exc}")
+                        _log_failure(out_dir, run, exc)
+                        continue
+                    store.append(row)
+                    progress.advance(row)
+        rows = [r for r in store.rows() if r["run_id"] in {x.run_id for x in runs}]
+    print()
+    print(format_summary_table(summarize(rows)))
+    print(f"\nresults: {out_dir / 'results.csv'} ({len(rows)} runs)")
+    if failures:
+        print(f"sweep: {failures} run(s) failed; see {out_dir / 'failures.log'}; re-run the same command to retry them",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _log_failure(out_dir: Path, run, exc: BaseException) -> None:
+    with open(out_dir / "failures.log", "a") as fh:
+        fh.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {run.run_id}: {exc!r}\n")
+        fh.write("".join(traceback.format_exception(exc)))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,645 @@
+"""Sweep specification: load, validate and expand an experiment grid (no ROS here).
+
+A sweep is described by one flat set of keys shared by the YAML file and the command line
+(``--byzantine-style`` on the command line is the key ``byzantine_style``). Values given on
+the command line override the file, the file overrides the built-in defaults
+(:data:`DEFAULTS`, documented in ``config/defaults.yaml``). Three nested sections, ``agent``,
+``arena`` and ``chain``, carry extra parameters for the components; their known keys are
+validated too (:data:`SECTION_SCHEMA`).
+
+Any unknown key or bad value raises :class:`SweepConfigError`, whose message names the key and
+the offending value and, for a typo, suggests the closest valid key.
+
+``expand_grid(spec)`` turns a spec into the ordered list of :class:`RunSpec` a runner executes;
+every run has a stable ``run_id`` (used for resuming) and a per-run seed derived with hashlib
+from the sweep seed and the run's identity.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import difflib
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+
+__all__ = [
+    "SweepConfigError",
+    "SweepSpec",
+    "RunSpec",
+    "DEFAULTS",
+    "SECTION_SCHEMA",
+    "RULES",
+    "APPROACHES",
+    "BYZANTINE_STYLES",
+    "ISOLATION_MODES",
+    "CONTRACTS",
+    "load_sweep",
+    "validate",
+    "expand_grid",
+    "black_share",
+    "derive_seed",
+    "add_sweep_arguments",
+    "overrides_from_args",
+]
+
+RULES: Tuple[str, ...] = ("dmvd", "dc", "dmmd")
+APPROACHES: Tuple[str, ...] = ("classical", "pow", "poi", "poa")
+BYZANTINE_STYLES: Tuple[int, ...] = (1, 2, 3, 5)
+ISOLATION_MODES: Tuple[str, ...] = ("composed", "process")
+CONTRACTS: Tuple[str, ...] = ("strobel", "native")
+
+#: Built-in defaults of every top-level key (``config/defaults.yaml`` documents them; a test
+#: keeps the two in sync).
+DEFAULTS: Dict[str, Any] = {
+    "robots": 10,
+    "difficulty": [0.52],
+    "rule": ["dmvd"],
+    "approach": ["classical"],
+    "byzantine": [0],
+    "byzantine_style": 5,
+    "repetitions": 10,
+    "seed": 0,
+    "max_time": 5000.0,
+    "jobs": 1,
+    "out": "results/sweep",
+    "isolation": "composed",
+    "contract": "strobel",
+    "record": None,
+    "comm_range": 0.5,
+    "max_speed": 0.1,
+    "radio_loss": 0.0,
+    "agent": {},
+    "arena": {},
+    "chain": {},
+}
+
+_LIST_KEYS = ("difficulty", "rule", "approach", "byzantine")
+_SECTIONS = ("agent", "arena", "chain")
+
+# --------------------------------------------------------------------------------------------
+# Nested sections: key -> (kind, default, description). kind is one of
+# "int>=0", "int>=1", "float>0", "float>=0", "prob", "prob_open", "bool", "str:<a|b>".
+# A default of None means "the component's own default".
+# --------------------------------------------------------------------------------------------
+SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
+    "agent": {
+        "exploration_mean_s": ("float>0", 10.0, "mean of the exponential exploration time (s)"),
+        "dissemination_mean_s": ("float>0", 10.0,
+                                 "dissemination time mean, scaled by opinion quality (s)"),
+        "dissemination_extra_s": ("float>=0", 3.0, "constant added to the dissemination time (s)"),
+        "listen_s": ("float>=0", 3.0, "listening window at the end of dissemination (s)"),
+        "vote_interval_ticks": ("int>=1", 5, "DMVD/DMMD vote every N ticks while disseminating"),
+        "classical_window": ("int>=1", 2, "classical rules use the last N opinions received"),
+        "initial_white_fraction": ("prob", 0.5, "share of robots starting with opinion white"),
+    },
+    "arena": {
+        "size_m": ("float>0", 2.0, "side of the square arena (m)"),
+        "tiles_per_side": ("int>=1", 20, "tiles per side (20 x 20 = 400 tiles of 10 cm)"),
+        "tick_hz": ("int>=1", 10, "simulation ticks per simulated second"),
+        "layout": ("str:random|stripes|blocks", "random", "how black tiles are placed"),
+    },
+    "chain": {
+        "pow_difficulty": ("int>=1", 1000000, "constant PoW difficulty (Strobel's patched geth)"),
+        "block_period_s": ("float>=0", None, "minimum block interval for PoI/PoA (s)"),
+        "stable_depth": ("int>=0", 6, "votes are read from block.number - stable_depth"),
+        "outdated_blocks": ("int>=1", 25, "a vote whose reference block is this old is outdated"),
+        "contingent": ("int>=1", 50, "max votes per robot per stable block"),
+        "signer_limit": ("bool", True, "PoA/PoI: a signer seals at most 1 of floor(N/2)+1 blocks"),
+        "wiggle_ms": ("float>=0", 500.0, "out-of-turn sealing delay unit (ms)"),
+        "verify_cache": ("bool", True, "share executed-block results between robots in-process"),
+    },
+}
+
+
+class SweepConfigError(ValueError):
+    """A sweep key or value is invalid; the message names the key and the value."""
+
+
+def black_share(difficulty: float) -> float:
+    """Share of black tiles for a difficulty ratio black/white: d / (1 + d)."""
+    return difficulty / (1.0 + difficulty)
+
+
+def derive_seed(*parts: Any) -> int:
+    """A deterministic 63-bit seed from arbitrary parts (sha256 of their repr joined by '|')."""
+    text = "|".join(_canonical(p) for p in parts)
+    digest = hashlib.sha256(text.encode("utf-8")).digest()
+    return int.from_bytes(digest[:8], "big") >> 1
+
+
+def _canonical(value: Any) -> str:
+    if isinstance(value, float):
+        return repr(float(value))
+    if isinstance(value, (dict, list, tuple)):
+        return json.dumps(value, sort_keys=True, default=str)
+    return str(value)
+
+
+# --------------------------------------------------------------------------------------------
+# Spec objects
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep. List keys are tuples; sections are plain dicts (defaults filled)."""
+
+    robots: int
+    difficulty: Tuple[float, ...]
+    rule: Tuple[str, ...]
+    approach: Tuple[str, ...]
+    byzantine: Tuple[int, ...]
+    byzantine_style: int
+    repetitions: int
+    seed: int
+    max_time: float
+    jobs: int
+    out: str
+    isolation: str
+    contract: str
+    record: Optional[bool]
+    comm_range: float
+    max_speed: float
+    radio_loss: float
+    agent: Dict[str, Any] = field(default_factory=dict)
+    arena: Dict[str, Any] = field(default_factory=dict)
+    chain: Dict[str, Any] = field(default_factory=dict)
+    source: Optional[str] = field(default=None, compare=False)
+
+    @property
+    def n_runs(self) -> int:
+        return (len(self.approach) * len(self.rule) * len(self.difficulty)
+                * len(self.byzantine) * self.repetitions)
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Plain dict of every key (lists as lists), loadable again with ``load_sweep``."""
+        out = {}
+        for name in DEFAULTS:
+            value = getattr(self, name)
+            out[name] = list(value) if isinstance(value, tuple) else copy.deepcopy(value)
+        return out
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything a runner needs for one run."""
+
+    run_id: str
+    index: int
+    approach: str
+    rule: str
+    difficulty: float
+    black_share: float
+    robots: int
+    byzantine: int
+    byzantine_style: int
+    repetition: int
+    seed: int
+    max_time: float
+    contract: str
+    isolation: str
+    record: Optional[bool]
+    comm_range: float
+    max_speed: float
+    radio_loss: float
+    config_hash: str
+    agent: Dict[str, Any] = field(default_factory=dict)
+    arena: Dict[str, Any] = field(default_factory=dict)
+    chain: Dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def classical(self) -> bool:
+        return self.approach == "classical"
+
+    @property
+    def majority_opinion(self) -> str:
+        """The correct consensus colour ('white' whenever difficulty < 1)."""
+        return "white" if self.difficulty < 1.0 else "black"
+
+    def black_tiles(self, total_tiles: Optional[int] = None) -> int:
+        """Number of black tiles in an arena of ``total_tiles`` (default from ``arena``)."""
+        if total_tiles is None:
+            total_tiles = int(self.arena.get("tiles_per_side", 20)) ** 2
+        return int(round(total_tiles * self.black_share))
+
+    def to_dict(self) -> Dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "RunSpec":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise SweepConfigError(f"unknown RunSpec field(s): {', '.join(unknown)}")
+        return cls(**dict(data))
+
+
+# --------------------------------------------------------------------------------------------
+# Loading and validation
+# --------------------------------------------------------------------------------------------
+def _suggest(key: str, valid: Iterable[str]) -> str:
+    close = difflib.get_close_matches(str(key), list(valid), n=1, cutoff=0.5)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def _fail(key: str, value: Any, why: str) -> SweepConfigError:
+    return SweepConfigError(f"{key}: invalid value {value!r}: {why}")
+
+
+def _split_list(key: str, value: Any) -> List[Any]:
+    """A list value from YAML (list or scalar) or a flag ('a,b' or 'a b')."""
+    if value is None:
+        raise _fail(key, value, "must not be empty")
+    if isinstance(value, str):
+        parts = [p for p in value.replace(",", " ").split() if p]
+        if not parts:
+            raise _fail(key, value, "must not be empty")
+        return parts
+    if isinstance(value, (list, tuple)):
+        out: List[Any] = []
+        for item in value:
+            if isinstance(item, str) and ("," in item or " " in item.strip()):
+                out.extend(_split_list(key, item))
+            else:
+                out.append(item)
+        if not out:
+            raise _fail(key, value, "must not be empty")
+        return out
+    return [value]
+
+
+def _as_int(key: str, value: Any, minimum: Optional[int] = None) -> int:
+    if isinstance(value, bool):
+        raise _fail(key, value, "expected an integer")
+    if isinstance(value, int):
+        result = value
+    elif isinstance(value, float) and value.is_integer():
+        result = int(value)
+    elif isinstance(value, str):
+        try:
+            result = int(value.strip())
+        except ValueError:
+            raise _fail(key, value, "expected an integer") from None
+    else:
+        raise _fail(key, value, "expected an integer")
+    if minimum is not None and result < minimum:
+        raise _fail(key, value, f"must be >= {minimum}")
+    return result
+
+
+def _as_float(key: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise _fail(key, value, "expected a number")
+    try:
+        result = float(value.strip() if isinstance(value, str) else value)
+    except (TypeError, ValueError):
+        raise _fail(key, value, "expected a number") from None
+    if not math.isfinite(result):
+        raise _fail(key, value, "must be finite")
+    return result
+
+
+def _as_bool_or_none(key: str, value: Any) -> Optional[bool]:
+    if value is None or isinstance(value, bool):
+        return value
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str):
+        low = value.strip().lower()
+        if low in ("1", "true", "yes", "on"):
+            return True
+        if low in ("0", "false", "no", "off"):
+            return False
+        if low in ("", "null", "none", "default"):
+            return None
+    raise _fail(key, value, "expected true, false or null")
+
+
+def _as_choice(key: str, value: Any, choices: Sequence[str]) -> str:
+    text = str(value).strip().lower() if value is not None else ""
+    if text not in choices:
+        raise SweepConfigError(
+            f"{key}: invalid value {value!r}: expected one of {', '.join(choices)}"
+            + _suggest(text, choices))
+    return text
+
+
+def _no_duplicates(key: str, values: Sequence[Any]) -> None:
+    seen = set()
+    for v in values:
+        if v in seen:
+            raise _fail(key, v, "listed twice")
+        seen.add(v)
+
+
+def _validate_section_value(section: str, key: str, kind: str, value: Any) -> Any:
+    full = f"{section}.{key}"
+    if value is None:
+        return None
+    if kind.startswith("int>="):
+        return _as_int(full, value, int(kind[5:]))
+    if kind == "float>0":
+        v = _as_float(full, value)
+        if v <= 0:
+            raise _fail(full, value, "must be > 0")
+        return v
+    if kind == "float>=0":
+        v = _as_float(full, value)
+        if v < 0:
+            raise _fail(full, value, "must be >= 0")
+        return v
+    if kind == "prob":
+        v = _as_float(full, value)
+        if not 0.0 <= v <= 1.0:
+            raise _fail(full, value, "must be within [0, 1]")
+        return v
+    if kind == "bool":
+        v = _as_bool_or_none(full, value)
+        return v
+    if kind.startswith("str:"):
+        return _as_choice(full, value, kind[4:].split("|"))
+    raise AssertionError(f"unknown schema kind {kind}")  # pragma: no cover
+
+
+def _validate_section(section: str, value: Any) -> Dict[str, Any]:
+    if value is None:
+        value = {}
+    if not isinstance(value, Mapping):
+        raise _fail(section, value, "expected a mapping of parameters")
+    schema = SECTION_SCHEMA[section]
+    out = {k: spec[1] for k, spec in schema.items()}
+    for key, item in value.items():
+        if key not in schema:
+            raise SweepConfigError(
+                f"{section}.{key}: unknown key (value {item!r}); valid keys: "
+                f"{', '.join(sorted(schema))}" + _suggest(str(key), schema))
+        out[key] = _validate_section_value(section, key, schema[key][0], item)
+    return out
+
+
+def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
+    """Validate a merged mapping (defaults already applied) into a :class:`SweepSpec`."""
+    for key in raw:
+        if key not in DEFAULTS:
+            raise SweepConfigError(
+                f"{key}: unknown key (value {raw[key]!r})" + _suggest(str(key), DEFAULTS)
+                + f" (valid keys: {', '.join(DEFAULTS)})")
+    r = {**DEFAULTS, **raw}
+
+    robots = _as_int("robots", r["robots"], 1)
+
+    difficulty: List[float] = []
+    for item in _split_list("difficulty", r["difficulty"]):
+        d = _as_float("difficulty", item)
+        if not 0.0 < d < 1.0:
+            raise _fail("difficulty", item,
+                        "the black/white ratio must be > 0 and < 1 (white is the majority)")
+        difficulty.append(d)
+    _no_duplicates("difficulty", difficulty)
+
+    rule = [_as_choice("rule", x, RULES) for x in _split_list("rule", r["rule"])]
+    _no_duplicates("rule", rule)
+    approach = [_as_choice("approach", x, APPROACHES)
+                for x in _split_list("approach", r["approach"])]
+    _no_duplicates("approach", approach)
+
+    byzantine = [_as_int("byzantine", x, 0) for x in _split_list("byzantine", r["byzantine"])]
+    _no_duplicates("byzantine", byzantine)
+    for b in byzantine:
+        if b >= robots:
+            raise _fail("byzantine", b, f"must be fewer than robots ({robots})")
+
+    style = _as_int("byzantine_style", r["byzantine_style"])
+    if style not in BYZANTINE_STYLES:
+        raise _fail("byzantine_style", r["byzantine_style"],
+                    "expected 1 (always white), 2 (always black), 3 (half/half) or "
+                    "5 (always black with quality 1.0)")
+
+    repetitions = _as_int("repetitions", r["repetitions"], 1)
+    seed = _as_int("seed", r["seed"], 0)
+    max_time = _as_float("max_time", r["max_time"])
+    if max_time <= 0:
+        raise _fail("max_time", r["max_time"], "must be > 0 simulated seconds")
+    jobs = _as_int("jobs", r["jobs"], 1)
+    out = r["out"]
+    if out is None or not str(out).strip():
+        raise _fail("out", out, "expected a directory path")
+    out = os.fspath(out) if not isinstance(out, str) else out
+    isolation = _as_choice("isolation", r["isolation"], ISOLATION_MODES)
+    contract = _as_choice("contract", r["contract"], CONTRACTS)
+    record = _as_bool_or_none("record", r["record"])
+    comm_range = _as_float("comm_range", r["comm_range"])
+    if comm_range <= 0:
+        raise _fail("comm_range", r["comm_range"], "must be > 0 metres")
+    max_speed = _as_float("max_speed", r["max_speed"])
+    if max_speed <= 0:
+        raise _fail("max_speed", r["max_speed"], "must be > 0 m/s")
+    radio_loss = _as_float("radio_loss", r["radio_loss"])
+    if not 0.0 <= radio_loss < 1.0:
+        raise _fail("radio_loss", r["radio_loss"], "a loss probability must be in [0, 1)")
+
+    sections = {s: _validate_section(s, r[s]) for s in _SECTIONS}
+
+    return SweepSpec(
+        robots=robots, difficulty=tuple(difficulty), rule=tuple(rule),
+        approach=tuple(approach), byzantine=tuple(byzantine), byzantine_style=style,
+        repetitions=repetitions, seed=seed, max_time=max_time, jobs=jobs, out=str(out),
+        isolation=isolation, contract=contract, record=record, comm_range=comm_range,
+        max_speed=max_speed, radio_loss=radio_loss, source=source, **sections)
+
+
+def _normalise_key(key: str) -> str:
+    return str(key).strip().lstrip("-").replace("-", "_")
+
+
+def _merge_overrides(base: Dict[str, Any], overrides: Mapping[str, Any]) -> None:
+    for key, value in overrides.items():
+        if value is None:
+            continue  # an argparse flag that was not given (use "null" to reset record)
+        name = _normalise_key(key)
+        if "." in name:  # "agent.exploration_mean_s" style
+            section, sub = name.split(".", 1)
+            if section not in _SECTIONS:
+                raise SweepConfigError(
+                    f"{name}: unknown section '{section}' (value {value!r})"
+                    + _suggest(section, _SECTIONS))
+            current = base.get(section)
+            current = dict(current) if isinstance(current, Mapping) else {}
+            current[sub] = value
+            base[section] = current
+        elif name in _SECTIONS and isinstance(value, Mapping):
+            current = base.get(name)
+            current = dict(current) if isinstance(current, Mapping) else {}
+            current.update({_normalise_key(k): v for k, v in value.items()})
+            base[name] = current
+        else:
+            base[name] = value
+
+
+def load_sweep(yaml_path: Optional[str] = None,
+               overrides: Optional[Mapping[str, Any]] = None) -> SweepSpec:
+    """Defaults <- YAML file (if any) <- overrides (flags; ``None`` values mean "not given").
+
+    Override keys may be spelled as flags (``--byzantine-style``) or keys
+    (``byzantine_style``); list values may be comma-separated strings; section values may be
+    dicts (``{"agent": {...}}``) or dotted keys (``"agent.listen_s"``).
+    """
+    merged: Dict[str, Any] = {}
+    source = None
+    if yaml_path is not None:
+        import yaml  # local import keeps the module importable without PyYAML for RunSpec use
+
+        source = os.fspath(yaml_path)
+        if not os.path.isfile(source):
+            raise SweepConfigError(f"sweep file not found: {source}")
+        with open(source, "r", encoding="utf-8") as fh:
+            try:
+                data = yaml.safe_load(fh)
+            except yaml.YAMLError as exc:
+                raise SweepConfigError(f"{source}: not valid YAML: {exc}") from None
+        if data is None:
+            data = {}
+        if not isinstance(data, Mapping):
+            raise SweepConfigError(f"{source}: expected a mapping of sweep keys at the top level")
+        for key, value in data.items():
+            merged[str(key)] = value
+        for key in list(merged):
+            if key not in DEFAULTS:
+                raise SweepConfigError(
+                    f"{key}: unknown key in {source} (value {merged[key]!r})"
+                    + _suggest(key, DEFAULTS) + f" (valid keys: {', '.join(DEFAULTS)})")
+    if overrides:
+        # Unknown flag names are reported before merging so the message names the flag.
+        for key, value in overrides.items():
+            name = _normalise_key(key)
+            if "." not in name and name not in DEFAULTS:
+                raise SweepConfigError(
+                    f"{name}: unknown key (value {value!r})" + _suggest(name, DEFAULTS)
+                    + f" (valid keys: {', '.join(DEFAULTS)})")
+        _merge_overrides(merged, overrides)
+    return validate(merged, source=source)
+
+
+# --------------------------------------------------------------------------------------------
+# Grid expansion
+# --------------------------------------------------------------------------------------------
+_HASHED_KEYS = ("robots", "seed", "max_time", "contract", "comm_range", "max_speed",
+                "radio_loss", "agent", "arena", "chain")
+
+
+def config_hash(spec: SweepSpec) -> str:
+    """Short hash of the configuration that is not spelled out in the run id.
+
+    Execution-only keys (jobs, out, isolation, record, repetitions) are excluded: they do not
+    change a run's outcome, so changing them keeps run ids (and resume) intact.
+    """
+    payload = {k: getattr(spec, k) for k in _HASHED_KEYS}
+    text = json.dumps(payload, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:6]
+
+
+def _fmt_difficulty(d: float) -> str:
+    return f"{d:g}"
+
+
+def expand_grid(spec: SweepSpec) -> List[RunSpec]:
+    """All runs of a sweep in a deterministic order.
+
+    Order: approach, rule, difficulty, byzantine (each in the order listed), then repetition.
+    ``run_id`` = ``{approach}-{rule}-d{difficulty}-b{byzantine}s{style}-r{rep:02d}-{hash}``.
+    The seed depends on the sweep seed and the run identity (robots included), not on the
+    other config, so changing e.g. ``max_time`` keeps arena layouts and draws comparable.
+    """
+    chash = config_hash(spec)
+    runs: List[RunSpec] = []
+    index = 0
+    for approach in spec.approach:
+        for rule in spec.rule:
+            for difficulty in spec.difficulty:
+                for byz in spec.byzantine:
+                    for rep in range(spec.repetitions):
+                        ident = (f"{approach}-{rule}-d{_fmt_difficulty(difficulty)}"
+                                 f"-b{byz}s{spec.byzantine_style}-r{rep:02d}")
+                        seed = derive_seed("run", spec.seed, spec.robots, ident)
+                        runs.append(RunSpec(
+                            run_id=f"{ident}-{chash}", index=index, approach=approach,
+                            rule=rule, difficulty=difficulty,
+                            black_share=black_share(difficulty), robots=spec.robots,
+                            byzantine=byz, byzantine_style=spec.byzantine_style,
+                            repetition=rep, seed=seed, max_time=spec.max_time,
+                            contract=spec.contract, isolation=spec.isolation,
+                            record=spec.record, comm_range=spec.comm_range,
+                            max_speed=spec.max_speed, radio_loss=spec.radio_loss,
+                            config_hash=chash, agent=copy.deepcopy(spec.agent),
+                            arena=copy.deepcopy(spec.arena), chain=copy.deepcopy(spec.chain)))
+                        index += 1
+    ids = [r.run_id for r in runs]
+    assert len(ids) == len(set(ids)), "run ids must be unique"
+    return runs
+
+
+# --------------------------------------------------------------------------------------------
+# argparse helpers for the sweep CLI (the CLI itself lives in sweep_cli.py)
+# --------------------------------------------------------------------------------------------
+_FLAG_HELP = {
+    "robots": "number of robots",
+    "difficulty": "black/white tile ratio(s), comma-separated, each in (0, 1)",
+    "rule": "decision rule(s): dmvd, dc, dmmd (comma-separated)",
+    "approach": "approach(es): classical, pow, poi, poa (comma-separated)",
+    "byzantine": "number(s) of Byzantine robots (comma-separated)",
+    "byzantine_style": "Byzantine style: 1 white, 2 black, 3 half/half, 5 black with quality 1",
+    "repetitions": "repetitions per setting",
+    "seed": "sweep seed (per-run seeds derive from it)",
+    "max_time": "simulated seconds before a run stops without consensus",
+    "jobs": "runs in parallel",
+    "out": "results directory",
+    "isolation": "composed (one process) or process (one process per node)",
+    "contract": "strobel (EVM contract) or native (Python rules)",
+    "record": "record bags: true/false (default: the runner's choice)",
+    "comm_range": "radio range (m)",
+    "max_speed": "maximum wheel speed (m/s)",
+    "radio_loss": "probability that a radio packet is lost",
+}
+
+
+def add_sweep_arguments(parser: Any) -> None:
+    """Add one ``--flag`` per top-level key (default None = not given) plus ``--set``.
+
+    ``--set agent.listen_s=2.5`` (repeatable) sets a nested section parameter.
+    """
+    for key in DEFAULTS:
+        if key in _SECTIONS:
+            continue
+        parser.add_argument("--" + key.replace("_", "-"), dest=key, default=None,
+                            help=_FLAG_HELP.get(key, key))
+    parser.add_argument("--set", dest="set_params", action="append", default=None,
+                        metavar="SECTION.KEY=VALUE",
+                        help="nested parameter, e.g. agent.exploration_mean_s=12 (repeatable)")
+
+
+def _parse_scalar(text: str) -> Any:
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def overrides_from_args(args: Any) -> Dict[str, Any]:
+    """The override dict for :func:`load_sweep` from an argparse namespace."""
+    ns = vars(args)
+    out: Dict[str, Any] = {k: ns[k] for k in DEFAULTS if k in ns and ns[k] is not None}
+    for item in ns.get("set_params") or []:
+        if "=" not in item:
+            raise SweepConfigError(f"--set: invalid value {item!r}: expected SECTION.KEY=VALUE")
+        key, value = item.split("=", 1)
+        key = key.strip()
+        if "." not in key:
+            raise SweepConfigError(
+                f"--set: invalid value {item!r}: the key must be SECTION.KEY with SECTION one "
+                f"of {', '.join(_SECTIONS)}")
+        out[key] = _parse_scalar(value)
+    return out

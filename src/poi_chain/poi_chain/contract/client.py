@@ -1,0 +1,355 @@
+"""Python side of the decision contract, with no RPC.
+
+* call data for every function, built from the artifact's ABI with eth-abi;
+* signed raw transactions (eth-account) for register / apply_rule / vote / publish;
+* decoders for view outputs and event logs, so ``RobotChain.view_call(to, data) -> bytes``
+  (or py-evm's ``get_transaction_result``) is all a robot needs;
+* genesis placement of the runtime code at ``DECISION_CONTRACT_ADDRESS``;
+* pure-Python mirrors of the contracts' pseudo-random draws and rules (for tests and for
+  simulating without a chain).
+"""
+from __future__ import annotations
+
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
+
+import eth_abi
+from eth_account import Account
+from eth_utils import keccak, to_canonical_address, to_checksum_address
+
+from . import constants as C
+from .build import Artifact, load_artifact
+
+AddressLike = Union[str, bytes]
+HashLike = Union[str, bytes]
+
+
+class Assignment(NamedTuple):
+    opinion: int
+    stable_block: int
+    stable_hash: bytes
+
+
+class RobotInfo(NamedTuple):
+    opinion: int
+    quality: int           # fixed point (x 10**4)
+    is_byzantine: bool
+    vote_count: int        # accepted votes (strobel) / publishes (native)
+    last_code: int
+
+
+class DecodedEvent(NamedTuple):
+    name: str
+    args: Dict[str, Any]
+
+
+def _addr(a: AddressLike) -> str:
+    return to_checksum_address(a)
+
+
+def _b32(h: HashLike) -> bytes:
+    if isinstance(h, str):
+        h = bytes.fromhex(h[2:] if h.startswith("0x") else h)
+    h = bytes(h)
+    if len(h) != 32:
+        raise ValueError("expected a 32-byte hash")
+    return h
+
+
+def _norm_arg(typ: str, value: Any) -> Any:
+    if typ == "address":
+        return _addr(value)
+    if typ == "bytes32":
+        return _b32(value)
+    return value
+
+
+def _post(typ: str, value: Any) -> Any:
+    return to_checksum_address(value) if typ == "address" else value
+
+
+class _Fn(NamedTuple):
+    name: str
+    selector: bytes
+    inputs: Tuple[str, ...]
+    outputs: Tuple[str, ...]
+
+
+class _Ev(NamedTuple):
+    name: str
+    topic: bytes
+    fields: Tuple[Tuple[str, str, bool], ...]     # (name, type, indexed)
+
+
+class DecisionContract:
+    """ABI encoding/decoding and transaction signing for one decision contract."""
+
+    def __init__(self, artifact: Union[Artifact, str], address: AddressLike = C.DECISION_CONTRACT_ADDRESS):
+        if isinstance(artifact, str):
+            artifact = load_artifact(artifact)
+        self.artifact = artifact
+        self.mode = artifact.mode
+        self.address = _addr(address)
+        self.address_bytes = to_canonical_address(address)
+        self._fns: Dict[str, _Fn] = {}
+        self._events: Dict[bytes, _Ev] = {}
+        for item in artifact.abi:
+            if item["type"] == "function":
+                ins = tuple(i["type"] for i in item["inputs"])
+                sig = f"{item['name']}({','.join(ins)})"
+                self._fns[item["name"]] = _Fn(item["name"], keccak(text=sig)[:4], ins,
+                                             tuple(o["type"] for o in item["outputs"]))
+            elif item["type"] == "event":
+                fields = tuple((i["name"], i["type"], bool(i["indexed"])) for i in item["inputs"])
+                sig = f"{item['name']}({','.join(t for _, t, _ in fields)})"
+                topic = keccak(text=sig)
+                self._events[topic] = _Ev(item["name"], topic, fields)
+
+    # ------------------------------------------------------------------ generic
+    @property
+    def functions(self) -> List[str]:
+        return sorted(self._fns)
+
+    def _fn(self, name: str) -> _Fn:
+        try:
+            return self._fns[name]
+        except KeyError:
+            raise AttributeError(f"mode {self.mode!r} contract has no function {name!r}") from None
+
+    def calldata(self, name: str, *args: Any) -> bytes:
+        fn = self._fn(name)
+        if len(args) != len(fn.inputs):
+            raise TypeError(f"{name} takes {len(fn.inputs)} arguments, got {len(args)}")
+        return fn.selector + eth_abi.encode(list(fn.inputs), [_norm_arg(t, a) for t, a in zip(fn.inputs, args)])
+
+    def decode(self, name: str, data: bytes) -> Tuple[Any, ...]:
+        """Decode the return data of function ``name`` (always a tuple; addresses checksummed)."""
+        outs = self._fn(name).outputs
+        return tuple(_post(t, v) for t, v in zip(outs, eth_abi.decode(list(outs), bytes(data))))
+
+    def decode_one(self, name: str, data: bytes) -> Any:
+        return self.decode(name, data)[0]
+
+    # ------------------------------------------------------------------ call data: views
+    def ask_calldata(self, rule: int) -> bytes:
+        return self.calldata("ask", rule)
+
+    def decode_ask(self, data: bytes) -> int:
+        return self.decode_one("ask", data)
+
+    def ask_for_calldata(self, robot: AddressLike, rule: int) -> bytes:
+        return self.calldata("ask_for", robot, rule)
+
+    def decode_ask_for(self, data: bytes) -> int:
+        return self.decode_one("ask_for", data)
+
+    def robot_info_calldata(self, robot: AddressLike) -> bytes:
+        return self.calldata("robot_info", robot)
+
+    def decode_robot_info(self, data: bytes) -> RobotInfo:
+        return RobotInfo(*self.decode("robot_info", data))
+
+    def opinion_of_calldata(self, robot: AddressLike) -> bytes:
+        return self.calldata("opinion_of", robot)
+
+    def decode_opinion_of(self, data: bytes) -> int:
+        return self.decode_one("opinion_of", data)
+
+    def is_byzantine_calldata(self, robot: AddressLike) -> bytes:
+        return self.calldata("is_byzantine", robot)
+
+    def decode_is_byzantine(self, data: bytes) -> bool:
+        return self.decode_one("is_byzantine", data)
+
+    def vote_count_calldata(self, robot: AddressLike) -> bytes:
+        return self.calldata("vote_count", robot)
+
+    def decode_vote_count(self, data: bytes) -> int:
+        return self.decode_one("vote_count", data)
+
+    def counts_calldata(self) -> bytes:
+        return self.calldata("counts")
+
+    def decode_counts(self, data: bytes) -> Tuple[int, int]:
+        """(white, black): accepted votes (strobel) / robots currently of that colour (native)."""
+        return self.decode("counts", data)
+
+    # strobel only
+    def assignment_calldata(self, robot: AddressLike) -> bytes:
+        return self.calldata("assignment", robot)
+
+    def decode_assignment(self, data: bytes) -> Assignment:
+        return Assignment(*self.decode("assignment", data))
+
+    def stable_block_calldata(self) -> bytes:
+        return self.calldata("stable_block")
+
+    def decode_stable_block(self, data: bytes) -> Tuple[int, bytes]:
+        return self.decode("stable_block", data)
+
+    # ------------------------------------------------------------------ call data: transactions
+    def register_calldata(self, opinion: int) -> bytes:
+        return self.calldata("register", opinion)
+
+    def apply_rule_calldata(self, rule: int) -> bytes:
+        return self.calldata("apply_rule", rule)
+
+    def vote_calldata(self, opinion: int, quality: int, stable_block_number: int, stable_block_hash: HashLike) -> bytes:
+        return self.calldata("vote", opinion, quality, stable_block_number, stable_block_hash)
+
+    def publish_calldata(self, opinion: int, quality: int) -> bytes:
+        return self.calldata("publish", opinion, quality)
+
+    def decode_code(self, data: bytes) -> int:
+        """Return value of a mined vote / publish / register (a result code) or apply_rule (a colour)."""
+        return eth_abi.decode(["uint8"], bytes(data))[0]
+
+    # ------------------------------------------------------------------ signed transactions
+    def signed_tx(self, data: bytes, *, nonce: int, chain_id: int, private_key: Union[bytes, str], gas: int,
+                  gas_price: Optional[int] = None, max_fee_per_gas: Optional[int] = None,
+                  max_priority_fee_per_gas: Optional[int] = None, to: Optional[AddressLike] = "self",
+                  value: int = 0) -> bytes:
+        """Signed raw transaction bytes. Legacy (EIP-155) with ``gas_price``; EIP-1559 (type 2)
+        with ``max_fee_per_gas`` (priority fee defaults to 0). ``to=None`` makes a contract creation."""
+        tx: Dict[str, Any] = {"nonce": nonce, "gas": gas, "value": value, "data": bytes(data), "chainId": chain_id}
+        if to == "self":
+            tx["to"] = self.address
+        elif to is not None:
+            tx["to"] = _addr(to)
+        if max_fee_per_gas is not None:
+            tx["type"] = 2
+            tx["maxFeePerGas"] = max_fee_per_gas
+            tx["maxPriorityFeePerGas"] = max_priority_fee_per_gas or 0
+        elif gas_price is not None:
+            tx["gasPrice"] = gas_price
+        else:
+            raise ValueError("give gas_price (legacy) or max_fee_per_gas (EIP-1559)")
+        return bytes(Account.sign_transaction(tx, private_key).raw_transaction)
+
+    def register_tx(self, opinion: int, *, gas: int = 150_000, **tx: Any) -> bytes:
+        return self.signed_tx(self.register_calldata(opinion), gas=gas, **tx)
+
+    def apply_rule_tx(self, rule: int, *, gas: int = 150_000, **tx: Any) -> bytes:
+        return self.signed_tx(self.apply_rule_calldata(rule), gas=gas, **tx)
+
+    def vote_tx(self, opinion: int, quality: int, stable_block_number: int, stable_block_hash: HashLike, *,
+                nonce: int, chain_id: int, private_key: Union[bytes, str], gas: int = 200_000, **fees: Any) -> bytes:
+        return self.signed_tx(self.vote_calldata(opinion, quality, stable_block_number, stable_block_hash),
+                              nonce=nonce, chain_id=chain_id, private_key=private_key, gas=gas, **fees)
+
+    def publish_tx(self, opinion: int, quality: int, *, nonce: int, chain_id: int,
+                   private_key: Union[bytes, str], gas: int = 200_000, **fees: Any) -> bytes:
+        return self.signed_tx(self.publish_calldata(opinion, quality),
+                              nonce=nonce, chain_id=chain_id, private_key=private_key, gas=gas, **fees)
+
+    def deploy_tx(self, *, gas: int = 1_500_000, **tx: Any) -> bytes:
+        """Contract-creation transaction (alternative to genesis placement)."""
+        return self.signed_tx(self.artifact.bytecode, to=None, gas=gas, **tx)
+
+    # ------------------------------------------------------------------ events
+    def decode_log(self, topics: Sequence[Union[int, bytes]], data: bytes) -> Optional[DecodedEvent]:
+        """Decode one log of this contract (py-evm ``Log.topics`` are ints). None if unknown."""
+        tops = [t.to_bytes(32, "big") if isinstance(t, int) else bytes(t) for t in topics]
+        if not tops or tops[0] not in self._events:
+            return None
+        ev = self._events[tops[0]]
+        plain = [(n, t) for n, t, ix in ev.fields if not ix]
+        values = {n: _post(t, v) for (n, t), v in zip(plain, eth_abi.decode([t for _, t in plain], bytes(data)))}
+        for (n, t, ix), topic in zip([f for f in ev.fields if f[2]], tops[1:]):
+            values[n] = _post(t, eth_abi.decode([t], topic)[0])
+        return DecodedEvent(ev.name, {n: values[n] for n, _, _ in ev.fields})
+
+    def decode_logs(self, logs: Sequence[Any]) -> List[DecodedEvent]:
+        """Decode the logs of a py-evm receipt (objects with .address, .topics, .data) emitted by this contract."""
+        out = []
+        for log in logs:
+            if bytes(log.address) != self.address_bytes:
+                continue
+            ev = self.decode_log(log.topics, log.data)
+            if ev is not None:
+                out.append(ev)
+        return out
+
+
+# ---------------------------------------------------------------------- genesis placement
+def genesis_account(artifact: Union[Artifact, str],
+                    address: AddressLike = C.DECISION_CONTRACT_ADDRESS) -> Tuple[bytes, bytes, Dict[int, int]]:
+    """(20-byte address, runtime code, storage) for placing the contract in genesis state.
+
+    Neither contract has a constructor: all storage starts at zero, so the storage is empty.
+    """
+    if isinstance(artifact, str):
+        artifact = load_artifact(artifact)
+    return to_canonical_address(address), artifact.runtime_bytecode, {}
+
+
+def genesis_state(artifact: Union[Artifact, str], address: AddressLike = C.DECISION_CONTRACT_ADDRESS) -> Dict[bytes, Dict[str, Any]]:
+    """py-evm ``genesis_state`` entry: ``{address: {balance, nonce, code, storage}}``.
+
+    nonce 1 as for an account created by CREATE (EIP-161)."""
+    addr, code, storage = genesis_account(artifact, address)
+    return {addr: {"balance": 0, "nonce": 1, "code": code, "storage": storage}}
+
+
+# ---------------------------------------------------------------------- pure-Python mirrors
+def _rand(seed: bytes, i: int) -> int:
+    return int.from_bytes(keccak(seed + i.to_bytes(32, "big")), "big")
+
+
+def strobel_draw(stable_hash: HashLike, robot: AddressLike, n_votes: int) -> Tuple[int, int, int]:
+    """(i1, i2, pick) as drawn by strobel.vy for ``robot`` from the ``n_votes`` votes mined in
+    the stable block whose hash is ``stable_hash``; DMVD/DC use vote i1 if pick == 0 else i2."""
+    seed = keccak(_b32(stable_hash) + to_canonical_address(robot))
+    return _rand(seed, 0) % n_votes, _rand(seed, 1) % n_votes, _rand(seed, 2) % 2
+
+
+def strobel_rule(rule: int, own: int, own_quality: int, votes: Sequence[Tuple[int, int]],
+                 stable_hash: HashLike, robot: AddressLike) -> int:
+    """Mirror of strobel.vy ``_outcome`` for a registered robot. ``votes``: (colour, quality)
+    of the votes mined in the stable block, in mining order."""
+    if rule not in (C.RULE_DMVD, C.RULE_DC, C.RULE_DMMD):
+        return C.NO_COLOUR
+    if not votes:
+        return own
+    i1, i2, pick = strobel_draw(stable_hash, robot, len(votes))
+    v1, v2 = votes[i1], votes[i2]
+    if rule == C.RULE_DMMD:
+        cols = [v1[0], v2[0], own]
+        w, b = cols.count(C.WHITE), cols.count(C.BLACK)
+        return C.WHITE if w > b else C.BLACK if b > w else own
+    s = v1 if pick == 0 else v2
+    if rule == C.RULE_DMVD:
+        return s[0]
+    return s[0] if s[1] > own_quality else own
+
+
+def native_pick(prev_hash: HashLike, robot: AddressLike, n_robots: int, own_position: Optional[int]) -> Optional[int]:
+    """Index (publication order) of the other robot native.vy samples for ``robot``;
+    ``prev_hash`` = hash of the block before the executing one (the head in a view call);
+    ``own_position`` = the robot's 0-based index, None if it never published."""
+    m = n_robots - (1 if own_position is not None else 0)
+    if m <= 0:
+        return None
+    r = int.from_bytes(keccak(_b32(prev_hash) + to_canonical_address(robot)), "big") % m
+    if own_position is not None and r >= own_position:
+        r += 1
+    return r
+
+
+def native_rule(rule: int, robot_index: Optional[int], opinions: Sequence[Tuple[int, int]],
+                prev_hash: HashLike, robot: AddressLike) -> int:
+    """Mirror of native.vy ``_outcome``. ``opinions``: (colour, quality) of every robot that
+    published, in publication order; ``robot_index`` the caller's index in it (or None)."""
+    own, own_q = opinions[robot_index] if robot_index is not None else (C.NO_COLOUR, 0)
+    if rule == C.RULE_DMMD:
+        w = sum(1 for c, _ in opinions if c == C.WHITE)
+        b = sum(1 for c, _ in opinions if c == C.BLACK)
+        return C.WHITE if w > b else C.BLACK if b > w else own
+    if rule not in (C.RULE_DMVD, C.RULE_DC):
+        return C.NO_COLOUR
+    j = native_pick(prev_hash, robot, len(opinions), robot_index)
+    if j is None:
+        return own
+    c, q = opinions[j]
+    if rule == C.RULE_DMVD:
+        return c
+    return c if q > own_q else own
