@@ -33,6 +33,8 @@ from poi_interfaces.msg import (
 
 from arena_sim.config import ArenaConfig
 from arena_sim.stop import StopCondition, StopVerdict
+from arena_sim.errors import CommandError
+from arena_sim.radio import RadioStats
 from arena_sim.world import Command, World
 
 # Lockstep traffic must never be dropped, and a tick sent before the robot's reader matched
@@ -105,7 +107,8 @@ class ArenaNode(Node):
         self.final_pending: Optional[set] = None
         self.verdict: Optional[StopVerdict] = None
         self._last_progress = time.monotonic()
-        self._sent_since_summary = 0
+        self._last_radio_stats = RadioStats()
+        self._sent_by_kind: Dict[int, int] = {}
 
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
         self.poses_pub = self.create_publisher(Poses, "/arena/poses", 10)
@@ -214,8 +217,14 @@ class ArenaNode(Node):
             msg = replies[rid]
             self.opinions[rid] = int(msg.opinion)
             self.byzantine[rid] = bool(msg.byzantine)
-            self.world.apply(rid, _command_from_msg(msg))
-            self._sent_since_summary += len(msg.outbox)
+            try:
+                self.world.apply(rid, _command_from_msg(msg))
+            except CommandError as exc:
+                # A malformed answer loses nothing else: the robot keeps its previous wheels.
+                self.get_logger().error(f"rejected command of robot {rid} at tick {msg.tick}: {exc}")
+                continue
+            for packet in msg.outbox:
+                self._sent_by_kind[packet.kind] = self._sent_by_kind.get(packet.kind, 0) + 1
         self.world.step_tick()
         self._publish_clock()
         if self.world.tick % self.observer_period == 0:
@@ -288,33 +297,35 @@ class ArenaNode(Node):
     def _publish_observers(self) -> None:
         tick = self.world.tick
         ids, xs, ys, ths = [], [], [], []
-        for rid in self.robot_ids:
-            x, y, th = self.world.pose(rid)
+        for rid, (x, y, th) in sorted(self.world.arena.poses().items()):
             ids.append(rid)
             xs.append(float(x))
             ys.append(float(y))
             ths.append(float(th))
         self.poses_pub.publish(Poses(tick=tick, ids=ids, x=xs, y=ys, theta=ths))
-        stats = self.world.radio_stats_since_last()
+        stats, last = self.world.radio_stats(), self._last_radio_stats
+        self._last_radio_stats = stats
+        kinds = sorted(self._sent_by_kind)
         self.radio_pub.publish(
             RadioSummary(
                 tick=tick,
-                packets_sent=stats.sent,
-                packets_delivered=stats.delivered,
-                packets_dropped=stats.dropped,
-                bytes_sent=stats.bytes_sent,
-                kinds=sorted(stats.by_kind),
-                kind_counts=[stats.by_kind[k] for k in sorted(stats.by_kind)],
+                packets_sent=stats.sent - last.sent,
+                packets_delivered=stats.delivered - last.delivered,
+                packets_dropped=stats.dropped - last.dropped + stats.inbox_dropped - last.inbox_dropped,
+                bytes_sent=stats.bytes_sent - last.bytes_sent,
+                kinds=kinds,
+                kind_counts=[self._sent_by_kind[k] for k in kinds],
             )
         )
+        self._sent_by_kind = {}
 
 
 def _command_from_msg(msg: RobotCommand) -> Command:
     return Command(
         left=float(msg.left),
         right=float(msg.right),
-        outbox=[_stamped(p, msg) for p in msg.outbox],
-        sleep_until_tick=int(msg.sleep_until_tick),
+        outbox=tuple(_stamped(p, msg) for p in msg.outbox),
+        sleep_until_tick=int(msg.sleep_until_tick) or None,
         wake_on_radio=bool(msg.wake_on_radio),
         wake_on_proximity=float(msg.wake_on_proximity),
     )

@@ -27,6 +27,11 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+try:  # the C step without Space.step's Python bookkeeping (~7 us per call), see _step_fn
+    from pymunk._chipmunk_cffi import lib as _cp_lib
+except ImportError:  # pragma: no cover - other pymunk layouts fall back to Space.step
+    _cp_lib = None
+
 from .config import ArenaConfig
 from .errors import CommandError, PlacementError, UnknownRobotError
 from .rng import stream_rng
@@ -148,6 +153,7 @@ class Arena:
         row_of = {int(bid): row for row, bid in enumerate(native)}
         rows = np.array([row_of[b.id] for b in self._bodies], dtype=np.intp)
         self._native_ids = native
+        self._native_id_bytes = bytes(ids_buf.int_buf())
         # Robots normally come first in native order; a slice then avoids fancy indexing.
         self._rows = slice(0, len(rows)) if np.array_equal(rows, np.arange(len(rows))) \
             else rows
@@ -168,6 +174,19 @@ class Arena:
         self._p_angle = pose[_F.ANGLE][0]
         self._p_pos = pose[_F.POSITION][0]
         self._get_buf = pb.Buffer()
+        self._step_fn = self._make_step_fn()
+
+    def _make_step_fn(self):
+        """Space.step only adds Python bookkeeping for add/remove/post-step callbacks,
+        none of which this private space ever uses after construction; calling the C
+        step directly is the same computation."""
+        space = self._space
+        raw = getattr(_cp_lib, "cpSpaceStep", None)
+        if raw is None or getattr(space, "threaded", False):
+            return space.step
+        space.step(0.0)   # runs the one-off mass checks; a zero step moves nothing
+        handle = space._space
+        return lambda dt: raw(handle, dt)
 
     # -- public API ---------------------------------------------------------------------
     @property
@@ -219,21 +238,24 @@ class Arena:
     def step(self) -> None:
         """Advance one tick (``physics_substeps`` fixed solver steps)."""
         space, rows, dt = self._space, self._rows, self._dt
+        step_fn, get, put = self._step_fn, pb.get_space_bodies, pb.set_space_bodies
         gain = ROBOT_MASS_KG / dt
-        drive, buf = self._drive, self._get_buf
-        v, w = self._v, self._w
-        drive[rows, self._d_w] = w          # frictionless contacts never change omega
-        ia, iv = self._m_angle, self._m_vel
-        fx_col, fy_col = self._d_f, self._d_f + 1
+        drive, buf, drive_buf = self._drive, self._get_buf, self._drive_buf
+        v = self._v
+        drive[rows, self._d_w] = self._w    # frictionless contacts never change omega
+        ia, ivx, ivy = self._m_angle, self._m_vel, self._m_vel + 1
+        ifx, ify = self._d_f, self._d_f + 1
+        stride = self._m_stride
         for _ in range(self._substeps):
             buf.clear()
-            pb.get_space_bodies(space, _GET_MOTION, buf)
-            motion = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, self._m_stride)
+            get(space, _GET_MOTION, buf)
+            motion = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, stride)
             angle = motion[rows, ia]
-            drive[rows, fx_col] = gain * (v * np.cos(angle) - motion[rows, iv])
-            drive[rows, fy_col] = gain * (v * np.sin(angle) - motion[rows, iv + 1])
-            pb.set_space_bodies(space, _SET_DRIVE, self._drive_buf)
-            space.step(dt)
+            # force that makes the pre-solve velocity exactly the commanded one
+            drive[rows, ifx] = gain * (v * np.cos(angle) - motion[rows, ivx])
+            drive[rows, ify] = gain * (v * np.sin(angle) - motion[rows, ivy])
+            put(space, _SET_DRIVE, drive_buf)
+            step_fn(dt)
         self._steps += 1
         self._read_poses()
 
@@ -241,8 +263,7 @@ class Arena:
         buf = self._get_buf
         buf.clear()
         pb.get_space_bodies(self._space, _GET_POSE, buf)
-        native = np.frombuffer(buf.int_buf(), dtype=np.uintp)
-        if not np.array_equal(native, self._native_ids):
+        if buf.int_buf()[:] != self._native_id_bytes:
             raise RuntimeError("pymunk body iteration order changed; determinism is lost")
         rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, self._p_stride)
         rows = self._rows
@@ -253,6 +274,8 @@ class Arena:
         self._near: Optional[list[list[int]]] = None
         self._nearest: Optional[list[float]] = None
         self._prox: dict[int, tuple[float, ...]] = {}
+        self._grounds: Optional[np.ndarray] = None
+        self._ground_list: Optional[list[int]] = None
 
     def _poses_as_lists(self) -> list[list[float]]:
         if self._pose_list is None:
@@ -275,11 +298,15 @@ class Arena:
     def ground(self, robot_id: int) -> int:
         """Colour of the tile under the robot centre."""
         i = self._idx(robot_id)
-        return int(self._tiles.colours_at_clamped(self._xy[i:i + 1, 0], self._xy[i:i + 1, 1])[0])
+        if self._ground_list is None:
+            self._ground_list = self.grounds().tolist()
+        return self._ground_list[i]
 
     def grounds(self) -> np.ndarray:
-        """Colour under every robot, in robot-id order."""
-        return self._tiles.colours_at_clamped(self._xy[:, 0], self._xy[:, 1])
+        """Colour under every robot, in robot-id order (cached per tick; do not mutate)."""
+        if self._grounds is None:
+            self._grounds = self._tiles.colours_at_clamped(self._xy[:, 0], self._xy[:, 1])
+        return self._grounds
 
     # -- proximity ----------------------------------------------------------------------
     def _neighbourhood(self) -> tuple[list[list[int]], list[float]]:

@@ -113,6 +113,10 @@ class TileMap:
         """Vectorised lookup; points are clamped onto the floor (a robot centre pushed a
         hair into a wall by the solver still stands on the border tile)."""
         last = self._n - 1
-        ix = np.clip((np.asarray(xs) / self._tile).astype(np.int64), 0, last)
-        iy = np.clip((np.asarray(ys) / self._tile).astype(np.int64), 0, last)
+        # floor() before the int cast so that tiny negatives map to -1, then clamp to 0;
+        # np.minimum/np.maximum instead of np.clip, which costs ~10 us per call.
+        ix = np.floor(np.asarray(xs, dtype=np.float64) / self._tile).astype(np.int64)
+        iy = np.floor(np.asarray(ys, dtype=np.float64) / self._tile).astype(np.int64)
+        np.minimum(np.maximum(ix, 0, out=ix), last, out=ix)
+        np.minimum(np.maximum(iy, 0, out=iy), last, out=iy)
         return self._grid[iy, ix]

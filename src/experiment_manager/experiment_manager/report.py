@@ -337,9 +337,7 @@ def plot_trajectory(path_csv: str, path_png: str, run_id: str) -> str:
     ax1.set_ylim(-0.5, len(robots) + 0.5)
     ax1.legend(fontsize=8)
     ax1.grid(alpha=0.3)
-    cmap = matplotlib.colormaps["Greys"].copy() if hasattr(matplotlib, "colormaps") \
-        else plt.get_cmap("Greys")
-    cmap.set_bad("#f4c7c3")
+    cmap = plt.get_cmap("Greys").with_extremes(bad="#f4c7c3")  # pink = opinion not known yet
     ax2.imshow(np.ma.masked_invalid(raster), aspect="auto", cmap=cmap, vmin=-0.25, vmax=1.0,
                interpolation="nearest", extent=[0.0, t_end, len(robots) - 0.5, -0.5])
     ax2.set_yticks(range(len(robots)))

@@ -129,8 +129,8 @@ def _normalise_value(name: str, value: Any) -> Any:
     if name in _BOOL_COLUMNS:
         return _to_bool_int(name, value)
     kind = COLUMN_TYPES.get(name, "TEXT")
-    if isinstance(value, str) and value.strip() == "" and kind != "TEXT":
-        return None
+    if isinstance(value, str) and value.strip() == "":
+        return None  # empty = missing, for every type (the CSV cannot tell them apart)
     try:
         if kind == "INTEGER":
             if isinstance(value, bool):

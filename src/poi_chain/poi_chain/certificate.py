@@ -65,6 +65,7 @@ __all__ = [
     "verify_certificate",
     "decode_certificate",
     "certificate_signing_digest",
+    "recover_signer",
 ]
 
 CERTIFICATE_DOMAIN = b"POI-SWARM/certificate/v1"

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
-from eth_keys import keys
 from poi_chain.certificate import UINT64_LIMIT, Certificate, issue_certificate, verify_certificate
 from poi_chain.revocation import ALL_SERIALS, RevocationList
 

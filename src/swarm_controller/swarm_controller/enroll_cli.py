@@ -89,7 +89,9 @@ def cmd_request(args) -> int:
         raise CliError(str(exc)) from None
     body = req.to_yaml()
     if args.command:
-        print(f"ros2 service call {SERVICE} {SERVICE_TYPE} {shlex.quote(body)}")
+        # double quotes, as in the docs, unless the body holds a character special inside them
+        quoted = f'"{body}"' if not set(body) & set('"$`\\!') else shlex.quote(body)
+        print(f"ros2 service call {SERVICE} {SERVICE_TYPE} {quoted}")
     else:
         print(body)
     return 0

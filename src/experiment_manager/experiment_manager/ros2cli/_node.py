@@ -4,14 +4,19 @@ import os
 import time
 
 NODE_NAME_PREFIX = '_ros2cli'
-DEFAULT_SPIN_TIME = 0.5  # ros2cli's DirectNode default: time to let discovery settle
+# ros2cli spins 0.5 s when it has no daemon.  Measured here (Fast DDS 2.14, localhost
+# discovery), a new participant finds an existing one either within ~0.1 s or only at its
+# next periodic announcement, 2-3 s later (about one start in four).  So the list commands
+# spin 3 s by default; commands that wait for a specific endpoint (echo, call) need no spin.
+DEFAULT_SPIN_TIME = 3.0
 
 
-def add_common_arguments(parser):
+def add_common_arguments(parser, spin_time=DEFAULT_SPIN_TIME):
     """Options every graph command of ros2cli accepts (daemon ones are accepted and ignored)."""
     parser.add_argument(
-        '--spin-time', type=float, default=DEFAULT_SPIN_TIME,
-        help='Spin time in seconds to wait for discovery (default: %(default)s)')
+        '--spin-time', type=float, default=spin_time,
+        help='Spin time in seconds to wait for discovery (default: %(default)s; discovery of '
+             'an existing node can take up to ~3 s here)')
     parser.add_argument('--no-daemon', action='store_true', help='Accepted for compatibility '
                         '(this adapter never uses a daemon)')
     parser.add_argument('--use-sim-time', action='store_true',

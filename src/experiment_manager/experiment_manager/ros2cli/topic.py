@@ -74,7 +74,7 @@ def echo_main(argv):
     from ._message import get_interface, message_to_yaml
 
     parser = argparse.ArgumentParser(prog='ros2 topic echo', description=SUBCOMMANDS['echo'])
-    _node.add_common_arguments(parser)
+    _node.add_common_arguments(parser, spin_time=0.0)
     parser.add_argument('topic_name', help="Name of the ROS topic to listen to (e.g. '/chatter')")
     parser.add_argument('message_type', nargs='?',
                         help="Type of the ROS message (e.g. 'std_msgs/msg/String')")

@@ -225,10 +225,10 @@ class DecisionContract:
             raise ValueError("give gas_price (legacy) or max_fee_per_gas (EIP-1559)")
         return bytes(Account.sign_transaction(tx, private_key).raw_transaction)
 
-    def register_tx(self, opinion: int, *, gas: int = 150_000, **tx: Any) -> bytes:
+    def register_tx(self, opinion: int, *, gas: int = 250_000, **tx: Any) -> bytes:
         return self.signed_tx(self.register_calldata(opinion), gas=gas, **tx)
 
-    def apply_rule_tx(self, rule: int, *, gas: int = 150_000, **tx: Any) -> bytes:
+    def apply_rule_tx(self, rule: int, *, gas: int = 250_000, **tx: Any) -> bytes:
         return self.signed_tx(self.apply_rule_calldata(rule), gas=gas, **tx)
 
     def vote_tx(self, opinion: int, quality: int, stable_block_number: int, stable_block_hash: HashLike, *,

@@ -74,15 +74,11 @@ event OpinionAssigned:
     stable_hash: bytes32
 
 # ---------------------------------------------------------------- storage
-struct Assignment:
-    opinion: uint8
-    stable_block: uint256
-    stable_hash: bytes32
-
 # robot -> stable block -> colour assigned by the contract (robotsOpinionPerBlock)
 assigned: public(HashMap[address, HashMap[uint256, uint8]])
-# last assignment of a robot (askForOpinion)
-last_assignment: HashMap[address, Assignment]
+# last assignment of a robot (askForOpinion): colour | stable block << 8, and its hash
+last_assignment: HashMap[address, uint256]
+last_assignment_hash: HashMap[address, bytes32]
 # robot -> stable block -> accepted votes referencing it
 contingent_used: public(HashMap[address, HashMap[uint256, uint256]])
 # per-robot statistics packed in one slot (one SSTORE per vote):
@@ -119,6 +115,12 @@ def _quality(robot: address) -> uint256:
 
 @internal
 @view
+def _own(robot: address) -> uint8:
+    return convert(self.last_assignment[robot] & 255, uint8)
+
+
+@internal
+@view
 def _stable_block() -> uint256:
     if block.number >= BLOCK_DELAY:
         return block.number - BLOCK_DELAY
@@ -147,7 +149,8 @@ def _assign(robot: address, opinion: uint8) -> (uint256, bytes32):
     s: uint256 = self._stable_block()
     h: bytes32 = self._hash_of(s)
     self.assigned[robot][s] = opinion
-    self.last_assignment[robot] = Assignment(opinion=opinion, stable_block=s, stable_hash=h)
+    self.last_assignment[robot] = convert(opinion, uint256) | (s << 8)
+    self.last_assignment_hash[robot] = h
     return s, h
 
 
@@ -158,7 +161,7 @@ def _outcome(robot: address, rule: uint8) -> uint8:
         return NO_COLOUR
     if rule != RULE_DMVD and rule != RULE_DC and rule != RULE_DMMD:
         return NO_COLOUR
-    own: uint8 = self.last_assignment[robot].opinion
+    own: uint8 = self._own(robot)
     s: uint256 = self._stable_block()
     n: uint256 = self.votes_in_block[s]
     if n == 0:
@@ -324,14 +327,14 @@ def assignment(robot: address) -> (uint8, uint256, bytes32):
     @notice (colour, stable block number, stable block hash) of the robot's last
             assignment: the three values its votes must carry (Strobel's askForOpinion).
     """
-    a: Assignment = self.last_assignment[robot]
-    return a.opinion, a.stable_block, a.stable_hash
+    a: uint256 = self.last_assignment[robot]
+    return convert(a & 255, uint8), a >> 8, self.last_assignment_hash[robot]
 
 
 @external
 @view
 def opinion_of(robot: address) -> uint8:
-    return self.last_assignment[robot].opinion
+    return self._own(robot)
 
 
 @external
@@ -342,7 +345,7 @@ def robot_info(robot: address) -> (uint8, uint256, bool, uint256, uint8):
             accepted votes, code of last vote)
     """
     st: uint256 = self.stats[robot]
-    return (self.last_assignment[robot].opinion, (st >> 16) & MASK32,
+    return (self._own(robot), (st >> 16) & MASK32,
             st & FLAG_BYZANTINE != 0, (st >> 48) & MASK64, convert(st & 255, uint8))
 
 

@@ -1,0 +1,49 @@
+# Defaults of every sweep key (experiment_manager.sweep_config.DEFAULTS / SECTION_SCHEMA;
+# test_experiment_config.py checks this file against the code). A sweep file or a flag
+# overrides any of them; flags win over the file. On the command line a key is a flag with
+# dashes (byzantine_style -> --byzantine-style), list values are comma-separated
+# (--rule dmmd,dc --difficulty 0.52,0.92), and a section parameter is --set agent.listen_s=2.
+
+robots: 10                 # swarm size, Byzantine robots included (>= 1)
+difficulty: [0.52]         # black/white tile ratio(s), each > 0 and < 1 (white is the majority);
+                           # black share = difficulty / (1 + difficulty)
+rule: [dmvd]               # decision rule(s): dmvd | dc | dmmd
+approach: [classical]      # approach(es): classical | pow | poi | poa
+byzantine: [0]             # number(s) of Byzantine robots (>= 0, fewer than robots)
+byzantine_style: 5         # 1 always white, 2 always black, 3 half/half, 5 always black with quality 1.0
+repetitions: 10            # runs per setting (>= 1)
+seed: 0                    # sweep seed; each run's seed = sha256(seed, robots, run identity)
+max_time: 5000.0           # simulated seconds before a run stops without consensus (> 0)
+jobs: 1                    # runs executed in parallel (>= 1)
+out: results/sweep         # results directory (results.csv, results.sqlite, bags, report/)
+isolation: composed        # composed: all nodes in one process | process: one process per node
+contract: strobel          # strobel: Byzantine.sol semantics on the EVM | native: Python rules
+record: null               # record bags: true | false | null (the runner's default)
+comm_range: 0.5            # radio range (m); the thesis states 50 cm, Strobel's configs 0.22 m
+max_speed: 0.1             # maximum wheel speed (m/s)
+radio_loss: 0.0            # probability that a radio packet is lost, in [0, 1)
+
+agent:
+  exploration_mean_s: 10.0       # mean of the exponential exploration time (s)
+  dissemination_mean_s: 10.0     # dissemination time mean, scaled by opinion quality (s)
+  dissemination_extra_s: 3.0     # constant added to the dissemination time (s)
+  listen_s: 3.0                  # listening window at the end of dissemination (s)
+  vote_interval_ticks: 5         # DMVD/DMMD vote every N ticks while disseminating
+  classical_window: 2            # classical rules use the last N opinions received
+  initial_white_fraction: 0.5    # share of robots starting with opinion white
+
+arena:
+  size_m: 2.0                    # side of the square arena (m)
+  tiles_per_side: 20             # tiles per side (20 x 20 = 400 tiles of 10 cm)
+  tick_hz: 10                    # simulation ticks per simulated second
+  layout: random                 # how black tiles are placed: random | stripes | blocks
+
+chain:
+  pow_difficulty: 1000000        # constant PoW difficulty (Strobel's patched geth)
+  block_period_s: null           # minimum block interval for PoI/PoA (s); null = engine default
+  stable_depth: 6                # votes are read from block.number - stable_depth
+  outdated_blocks: 25            # a vote whose reference block is this old is outdated
+  contingent: 50                 # max votes per robot per stable block
+  signer_limit: true             # PoA/PoI: a signer seals at most 1 of floor(N/2)+1 blocks
+  wiggle_ms: 500.0               # out-of-turn sealing delay unit (ms)
+  verify_cache: true             # share executed-block results between robots in one process

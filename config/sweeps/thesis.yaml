@@ -1,0 +1,19 @@
+# The thesis's benchmark (section 8.4, Table 29; Figures 15 and 16):
+# 10 robots, 8 difficulties x 3 decision rules x 3 approaches x 10 repetitions = 720 runs.
+# Compare with: report results/thesis --compare /work/shared/data/thesis-experiment-data.csv
+robots: 10
+difficulty: [0.52, 0.56, 0.61, 0.67, 0.72, 0.79, 0.85, 0.92]
+rule: [dmvd, dc, dmmd]
+approach: [classical, pow, poi]
+byzantine: [0]
+byzantine_style: 5          # irrelevant without Byzantine robots
+repetitions: 10
+seed: 2023
+# The thesis tool had no time cap; its slowest run took 9440 s. Runs still undecided at
+# max_time count as failures (no correct consensus).
+max_time: 10000
+comm_range: 0.5             # the thesis's 50 cm (Strobel's configs used 0.22 m)
+contract: strobel
+isolation: composed
+jobs: 2
+out: results/thesis

@@ -1,0 +1,181 @@
+"""The facade the arena node drives: one call sequence per tick, deterministic by design.
+
+Per tick k the node does::
+
+    due = world.due_robots()                 # sorted ids
+    for rid in due: publish(world.observation(rid))
+    ... wait for one Command per due robot ...
+    for rid in sorted(answers): world.apply(rid, answers[rid])
+    world.step_tick()                        # k -> k + 1
+
+Nothing here depends on the order of ``apply`` calls: wheel commands and leases are per
+robot, and the radio orders deliveries by sender id and send order, not by call order.
+All randomness comes from named streams of ``config.seed``; nothing reads the wall clock.
+
+Ground samples: one per robot per tick, taken at the end of every physics step (and once
+at tick 0). An observation returns the samples since the robot's previous observation, so
+a robot stepped every tick always gets exactly one sample (equal to ``ground``) and a robot
+that slept from tick a to tick b gets ``b - a`` samples, each tick counted exactly once.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from .config import ArenaConfig
+from .errors import CommandError, UnknownRobotError
+from .physics import Arena, Pose
+from .radio import RadioMedium, RadioStats
+from .scheduler import WakeScheduler
+from .tiles import TileMap
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Everything a robot senses at ``tick``."""
+    tick: int
+    robot_id: int
+    ground: int                       # WHITE / BLACK under the centre now
+    ground_white_ticks: int           # samples since the previous observation
+    ground_black_ticks: int
+    proximity: tuple[float, ...]      # ps0..ps7 in [0, 1]
+    radio: tuple[Any, ...]            # packets received since the previous observation
+
+
+@dataclass(frozen=True)
+class Command:
+    """A robot's answer to its observation."""
+    left: float = 0.0                 # wheel speeds, m/s (clamped to max_speed_m_s)
+    right: float = 0.0
+    outbox: tuple[Any, ...] = field(default=())   # packets to broadcast this tick
+    sleep_until_tick: Optional[int] = None        # None: step me next tick
+    wake_on_radio: bool = False
+    wake_on_proximity: float = 0.0                # (0, 1]; 0 disables
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "outbox", tuple(self.outbox))  # lists are accepted
+
+
+@dataclass(frozen=True)
+class WorldSnapshot:
+    """Plotting / logging view of the world."""
+    tick: int
+    time_s: float
+    poses: dict[int, Pose]
+    tiles: np.ndarray                 # grid[iy, ix], read-only
+    arena_size_m: float
+    tile_size_m: float
+    robot_radius_m: float
+
+
+class World:
+    def __init__(self, config: ArenaConfig,
+                 initial_poses: Optional[Mapping[int, Pose]] = None) -> None:
+        self.config = config
+        self.tiles = TileMap.from_config(config)
+        self.arena = Arena(config, self.tiles, initial_poses)
+        self.radio = RadioMedium.from_config(config, buffered=True)
+        self.scheduler = WakeScheduler(self.arena.robot_ids)
+        self._tick = 0
+        self._observed: dict[int, Observation] = {}
+        self._answered: set[int] = set()
+        self._due: Optional[list[int]] = None
+        self.radio.set_positions_array(0, self.arena.positions())
+        self.scheduler.record_grounds(self.arena.grounds())   # the tick-0 sample
+
+    @property
+    def robot_ids(self) -> tuple[int, ...]:
+        return self.arena.robot_ids
+
+    @property
+    def tick(self) -> int:
+        return self._tick
+
+    @property
+    def time_s(self) -> float:
+        return self._tick / self.config.ticks_per_second
+
+    def due_robots(self) -> list[int]:
+        """Sorted ids to step at the current tick (stable within a tick)."""
+        if self._due is None:
+            mail = dict.fromkeys(self.radio.robots_with_mail(), True)
+            self._due = self.scheduler.due(self._tick, mail, self.arena.any_proximity_at_least)
+        return list(self._due)
+
+    def observation(self, robot_id: int) -> Observation:
+        """What the robot senses now. Consumes its ground counts and inbox, so a second
+        call in the same tick returns the same object rather than an empty one."""
+        obs = self._observed.get(robot_id)
+        if obs is not None:
+            return obs
+        if robot_id not in self.scheduler.robot_ids:
+            raise UnknownRobotError(robot_id)
+        white, black = self.scheduler.take_ground_counts(robot_id)
+        obs = Observation(
+            tick=self._tick, robot_id=robot_id, ground=self.arena.ground(robot_id),
+            ground_white_ticks=white, ground_black_ticks=black,
+            proximity=self.arena.proximity(robot_id),
+            radio=tuple(self.radio.take_inbox(robot_id)))
+        self._observed[robot_id] = obs
+        return obs
+
+    def apply(self, robot_id: int, command: Command) -> None:
+        """Apply a robot's answer to this tick's observation (at most once per tick)."""
+        if robot_id not in self._observed:
+            raise CommandError(f"robot {robot_id!r}: command at tick {self._tick} without "
+                               f"an observation at this tick")
+        if robot_id in self._answered:
+            raise CommandError(f"robot {robot_id!r}: second command at tick {self._tick}")
+        if not isinstance(command, Command):
+            raise CommandError(f"robot {robot_id!r}: expected Command, got "
+                               f"{type(command).__name__}")
+        # Validate everything before changing anything, so a bad answer has no effect.
+        for name in ("left", "right"):
+            value = getattr(command, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise CommandError(f"robot {robot_id!r}: {name}={value!r} is not finite")
+        for packet in command.outbox:
+            if getattr(packet, "sender", None) != robot_id:
+                raise CommandError(f"robot {robot_id!r}: outbox packet with sender "
+                                   f"{getattr(packet, 'sender', None)!r}")
+        try:
+            lease_args = (command.sleep_until_tick, command.wake_on_radio,
+                          command.wake_on_proximity)
+            self.scheduler.set_lease(robot_id, self._tick, *lease_args)
+        except ValueError as exc:
+            raise CommandError(f"robot {robot_id!r}: {exc}") from exc
+        self.arena.set_wheels(robot_id, command.left, command.right)
+        for packet in command.outbox:
+            self.radio.send(self._tick, robot_id, packet)
+        self._answered.add(robot_id)
+
+    def pending_answers(self) -> list[int]:
+        """Due robots that have not answered this tick yet (what the node waits for)."""
+        return [rid for rid in self.due_robots() if rid not in self._answered]
+
+    def step_tick(self) -> None:
+        """Advance physics by one tick, sample the ground, deliver last tick's radio.
+
+        Unanswered due robots keep their previous wheels and (their lease having been
+        consumed) are due again next tick."""
+        self.arena.step()
+        self._tick += 1
+        self.scheduler.record_grounds(self.arena.grounds())
+        self.radio.set_positions_array(self._tick, self.arena.positions())
+        self.radio.deliver(self._tick)
+        self._observed.clear()
+        self._answered.clear()
+        self._due = None
+
+    def radio_stats(self) -> RadioStats:
+        return self.radio.stats
+
+    def snapshot(self) -> WorldSnapshot:
+        return WorldSnapshot(tick=self._tick, time_s=self.time_s, poses=self.arena.poses(),
+                             tiles=self.tiles.grid, arena_size_m=self.tiles.arena_size_m,
+                             tile_size_m=self.tiles.tile_size_m,
+                             robot_radius_m=self.config.robot_radius_m)

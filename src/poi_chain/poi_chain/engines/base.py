@@ -1,0 +1,130 @@
+"""The consensus-engine interface shared by PoI, PoW and Clique-style PoA.
+
+A :class:`ConsensusEngine` is owned by one robot's :class:`~poi_chain.chain.RobotChain`.  It
+never touches the database: the chain hands it the parent header, the simulated time and a
+:class:`ChainView` (genesis facts, the revocation list and a window of recent headers).
+
+Life of a block::
+
+    tpl = engine.prepare(parent, now_s, view)    # None: not allowed / not my turn yet
+    ... chain executes transactions under a header made from tpl ...
+    sealed = engine.seal(header, budget)          # None: keep going next tick (PoW)
+    author = engine.verify(header, parent, view, now_s)   # receiver; raises BlockRejected
+
+Fork choice is the same for every engine: the chain with the highest total difficulty
+(py-evm's score) wins; equal scores are broken by the *lower block hash*, so that every robot
+ends on the same head whatever order blocks arrived in.  Each engine encodes its preference
+in the header ``difficulty`` (PoI: ``2**20 - (ts - parent.ts)``; PoA: in-turn 2 /
+out-of-turn 1; PoW: the constant target difficulty) and :meth:`verify` checks that value.
+"""
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Optional, Protocol, Sequence, Tuple
+
+from eth.constants import ZERO_HASH32
+
+from ..errors import FutureTimestamp
+
+__all__ = ["HeaderTemplate", "ChainView", "ConsensusEngine", "floor_s", "fork_choice_key"]
+
+
+def floor_s(now_s) -> int:
+    """Simulated seconds as the integer used in block timestamps."""
+    return int(math.floor(now_s))
+
+
+def fork_choice_key(score: int, block_hash: bytes) -> Tuple[int, int]:
+    """Bigger is better: total difficulty, then the lower hash."""
+    return (score, -int.from_bytes(block_hash, "big"))
+
+
+@dataclass(frozen=True)
+class HeaderTemplate:
+    """Consensus fields of a block about to be built (extra_data already has its final size,
+    with the seal bytes zeroed)."""
+
+    timestamp: int
+    difficulty: int
+    coinbase: bytes
+    extra_data: bytes
+    mix_hash: bytes = ZERO_HASH32
+    nonce: bytes = b"\x00" * 8
+
+
+class ChainView(Protocol):
+    """What an engine may read from the chain it validates for."""
+
+    chain_id: int
+    #: PoI controller address from the genesis extra data (None if absent)
+    controller: Optional[bytes]
+    #: PoA signer set from the genesis extra data (ascending)
+    signers: Tuple[bytes, ...]
+    #: current :class:`poi_chain.revocation.RevocationList` or None
+    revocations: object
+
+    def recent_headers(self, header, count: int) -> Sequence:
+        """``header`` and its ancestors, newest first, at most ``count``, genesis excluded.
+
+        Every header returned was validated by the engine when imported, so its
+        ``coinbase`` is its (seal-recovered) author.
+        """
+
+
+class ConsensusEngine(ABC):
+    name: str = "base"
+
+    def __init__(self, *, allowed_drift_s: int = 1) -> None:
+        if allowed_drift_s < 0:
+            raise ValueError("allowed_drift_s must be >= 0")
+        self.allowed_drift_s = int(allowed_drift_s)
+
+    # -- identity ------------------------------------------------------------------------
+    @property
+    @abstractmethod
+    def miner(self) -> Optional[bytes]:
+        """Address this engine seals as (None: validate-only)."""
+
+    # -- producing -----------------------------------------------------------------------
+    @abstractmethod
+    def prepare(self, parent, now_s, view: ChainView) -> Optional[HeaderTemplate]:
+        """Consensus fields for a child of ``parent`` sealed at ``now_s``; None when this
+        miner may not (yet) seal on ``parent``."""
+
+    @abstractmethod
+    def seal(self, header, budget: Optional[int] = None):
+        """Return the sealed header, or None if more work is needed (call again)."""
+
+    def earliest_time(self, parent, view: ChainView) -> Optional[int]:
+        """Earliest simulated second at which :meth:`prepare` could succeed (None: never/unknown)."""
+        return None
+
+    def reset(self) -> None:
+        """Forget resumable sealing state."""
+
+    # -- validating ----------------------------------------------------------------------
+    @abstractmethod
+    def verify_seal(self, header) -> bytes:
+        """Parent-free seal check; returns the author.  Raises :class:`BlockRejected`."""
+
+    @abstractmethod
+    def verify(self, header, parent, view: ChainView, now_s) -> bytes:
+        """Every consensus rule of ``header`` as a child of ``parent``; returns the author.
+        Called before any transaction is executed.  Raises :class:`BlockRejected`."""
+
+    def author(self, header) -> bytes:
+        return self.verify_seal(header)
+
+    # -- shared rules --------------------------------------------------------------------
+    def check_not_future(self, header, now_s) -> None:
+        limit = floor_s(now_s) + self.allowed_drift_s
+        if header.timestamp > limit:
+            raise FutureTimestamp(
+                f"timestamp {header.timestamp} > now {floor_s(now_s)} + drift {self.allowed_drift_s}",
+                block_hash=header.hash,
+            )
+
+    def describe(self) -> dict:
+        return {"engine": self.name, "allowed_drift_s": self.allowed_drift_s}

@@ -1,0 +1,290 @@
+"""Proof of Identity (PoI): controller-certified miners, seal-bound identity, timestamp priority.
+
+Header layout (details and rationale in ``src/poi_chain/HEADER_LAYOUT.md``)::
+
+    extra_data = vanity (32 B) | certificate (poi_chain.certificate, <= 160 B) | seal (65 B)
+    seal       = secp256k1 r|s|v (v in {0,1}, low s) over
+                 keccak(RLP(header with the last 65 bytes of extra_data cut off))
+    coinbase   = the sealing robot's address (must equal the recovered seal address)
+    difficulty = max(1, 2**20 - (timestamp - parent.timestamp))
+
+A block is valid only if the address *recovered* from the seal equals the address in the
+certificate (and the coinbase), the certificate verifies under the genesis controller
+address for this chain id, is unexpired at the block timestamp and is not revoked.  The
+certificate alone is therefore worthless without the robot's private key; copying it (or the
+whole extra data) into another header gives a seal that recovers to somebody else.
+
+Timestamp priority (thesis Eq. 6.1 / 6.2, integer-division bug fixed)::
+
+    o   = sum_{i=1..n} (n / i) * [author(block_{-i}) == miner]     # exact Fraction; i=1: parent
+    o_f = alpha * o + (1 - alpha) * r,  r = 1 + H(seed, miner, parent) mod n   (r in [1, n])
+
+The thesis code computes ``(1 / i) * n`` in Go *integer* arithmetic, so ``1/i`` is 0 for
+every i > 1 and only the parent block counts; here the sum is exact.  A miner may seal on
+``parent`` once ``now >= parent.ts + max(min_gap_s, ceil(o_f))`` and stamps the block with
+``floor(now)``.  The noise ``r`` cannot be verified by others (it is the miner's private
+choice, as in the thesis), so validators enforce the deterministic lower bound
+``timestamp >= parent.ts + max(min_gap_s, ceil(alpha * o))`` (rule ``timestamp_too_early``)
+and reject blocks from the future (``timestamp > now + allowed_drift_s``).
+
+Signer limit (Clique-style, adapted to a dynamically permissioned swarm): let ``N`` be the
+number of distinct authors among the last ``n`` blocks whose timestamp is within
+``active_window_s`` of the new block, plus the miner itself.  The miner must not have sealed
+any of the last ``floor(N / 2)`` blocks, i.e. it seals at most one of every
+``floor(N/2) + 1`` consecutive blocks.  Counting only *recently active* certified signers (not
+a configured swarm size) keeps a radio partition live: a group of k robots is limited by
+its own k, and robots that went silent drop out of ``N`` after ``active_window_s``.
+"""
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from fractions import Fraction
+from typing import Callable, Optional, Sequence
+
+from eth_keys import keys
+
+from ..crypto import SEAL_BYTES, VANITY_BYTES, address_of, det_int, recover_address, seal_hash, sign_hash
+from ..errors import (
+    BadCertificate,
+    BadExtraData,
+    BadSeal,
+    ExpiredCertificate,
+    NoCertificate,
+    RevokedCertificate,
+    SignerLimit,
+    TimestampTooEarly,
+    WrongAuthor,
+    WrongDifficulty,
+)
+from .base import ChainView, ConsensusEngine, HeaderTemplate, floor_s
+
+__all__ = ["PoIEngine", "priority_offset", "PRIORITY_BASE", "POI_VANITY"]
+
+PRIORITY_BASE = 2**20
+POI_VANITY = b"POI-SWARM/poi/v1".ljust(VANITY_BYTES, b"\x00")
+MIN_EXTRA = VANITY_BYTES + 1 + SEAL_BYTES
+
+
+def priority_offset(miner: bytes, recent_authors: Sequence[bytes], n: int) -> Fraction:
+    """Thesis Eq. 6.1 with exact arithmetic: ``sum_{i=1..n} n/i [c_i == miner]``.
+
+    ``recent_authors[0]`` is the parent's author (i = 1), ``recent_authors[1]`` the
+    grandparent's (i = 2), ...
+    """
+    total = Fraction(0)
+    for i, author in enumerate(recent_authors[:n], start=1):
+        if author == miner:
+            total += Fraction(n, i)
+    return total
+
+
+def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:
+    return max(1, PRIORITY_BASE - (timestamp - parent_timestamp))
+
+
+class PoIEngine(ConsensusEngine):
+    name = "poi"
+
+    def __init__(
+        self,
+        key: Optional[keys.PrivateKey] = None,
+        certificate: Optional[bytes] = None,
+        *,
+        n: int = 10,
+        alpha: Fraction = Fraction(4, 5),
+        min_gap_s: int = 1,
+        active_window_s: int = 60,
+        allowed_drift_s: int = 1,
+        noise_seed: bytes = b"",
+        cert_verifier: Optional[Callable] = None,
+    ) -> None:
+        super().__init__(allowed_drift_s=allowed_drift_s)
+        if n < 1:
+            raise ValueError("n must be >= 1")
+        alpha = Fraction(alpha)
+        if not 0 <= alpha <= 1:
+            raise ValueError("alpha must be in [0, 1]")
+        if min_gap_s < 1:
+            raise ValueError("min_gap_s must be >= 1 (py-evm needs strictly increasing timestamps)")
+        self.key = key
+        self._miner = address_of(key) if key is not None else None
+        self.certificate = bytes(certificate) if certificate is not None else None
+        self.n = int(n)
+        self.alpha = alpha
+        self.min_gap_s = int(min_gap_s)
+        self.active_window_s = int(active_window_s)
+        self.noise_seed = bytes(noise_seed)
+        if cert_verifier is None:
+            from ..certificate import verify_certificate as cert_verifier  # noqa: N813
+        self._verify_cert = cert_verifier
+        self._authors: "OrderedDict[bytes, bytes]" = OrderedDict()
+
+    # -- identity ------------------------------------------------------------------------
+    @property
+    def miner(self) -> Optional[bytes]:
+        return self._miner
+
+    def set_certificate(self, certificate: Optional[bytes]) -> None:
+        self.certificate = bytes(certificate) if certificate is not None else None
+
+    # -- rules shared by miner and validator ---------------------------------------------
+    def _authors_of(self, parent, view: ChainView) -> list:
+        return [h.coinbase for h in view.recent_headers(parent, self.n)]
+
+    def offset(self, miner: bytes, parent, view: ChainView) -> Fraction:
+        return priority_offset(miner, self._authors_of(parent, view), self.n)
+
+    def min_gap(self, offset: Fraction) -> int:
+        """Deterministic part of the offset validators enforce."""
+        return max(self.min_gap_s, math.ceil(self.alpha * offset))
+
+    def noise(self, miner: bytes, parent_hash: bytes) -> int:
+        """r in [1, n], deterministic in (seed, miner, parent)."""
+        return 1 + det_int(b"poi-noise", self.noise_seed, miner, parent_hash) % self.n
+
+    def target_gap(self, miner: bytes, offset: Fraction, parent_hash: bytes) -> int:
+        o_f = self.alpha * offset + (1 - self.alpha) * self.noise(miner, parent_hash)
+        return max(self.min_gap_s, math.ceil(o_f))
+
+    def signer_limit_violation(self, miner: bytes, timestamp: int, recent) -> Optional[str]:
+        active = {h.coinbase for h in recent if h.timestamp > timestamp - self.active_window_s}
+        active.add(miner)
+        k = len(active) // 2
+        last_k = [h.coinbase for h in recent[:k]]
+        if miner in last_k:
+            pos = last_k.index(miner) + 1
+            return (
+                f"0x{miner.hex()} sealed block -{pos}; with {len(active)} active signers it may "
+                f"seal one of every {k + 1} consecutive blocks"
+            )
+        return None
+
+    # -- producing -----------------------------------------------------------------------
+    def _own_cert_ok(self, view: ChainView, timestamp: int) -> bool:
+        if self.certificate is None or self.key is None or view.controller is None:
+            return False
+        try:
+            c = self._verify_cert(self.certificate, view.controller, view.chain_id, timestamp)
+        except Exception:
+            return False
+        if c.robot_address != self._miner:
+            return False
+        rl = view.revocations
+        return not (rl is not None and rl.is_revoked(c.robot_address, c.serial))
+
+    def earliest_time(self, parent, view: ChainView) -> Optional[int]:
+        if self._miner is None:
+            return None
+        o = self.offset(self._miner, parent, view)
+        return parent.timestamp + self.target_gap(self._miner, o, parent.hash)
+
+    def prepare(self, parent, now_s, view: ChainView) -> Optional[HeaderTemplate]:
+        if self._miner is None or self.certificate is None:
+            return None
+        ts = floor_s(now_s)
+        recent = view.recent_headers(parent, self.n)
+        o = priority_offset(self._miner, [h.coinbase for h in recent], self.n)
+        if ts < parent.timestamp + self.target_gap(self._miner, o, parent.hash):
+            return None
+        if self.signer_limit_violation(self._miner, ts, recent) is not None:
+            return None
+        if not self._own_cert_ok(view, ts):
+            return None
+        return HeaderTemplate(
+            timestamp=ts,
+            difficulty=poi_difficulty(ts, parent.timestamp),
+            coinbase=self._miner,
+            extra_data=POI_VANITY + self.certificate + b"\x00" * SEAL_BYTES,
+        )
+
+    def seal(self, header, budget: Optional[int] = None):
+        if self.key is None:
+            raise RuntimeError("validate-only engine cannot seal")
+        extra = header.extra_data
+        if len(extra) < MIN_EXTRA:
+            raise ValueError("header was not prepared by this engine")
+        signature = sign_hash(self.key, seal_hash(header))
+        return header.copy(extra_data=extra[:-SEAL_BYTES] + signature)
+
+    # -- validating ----------------------------------------------------------------------
+    def verify_seal(self, header) -> bytes:
+        h = header.hash
+        cached = self._authors.get(h)
+        if cached is not None:
+            return cached
+        extra = header.extra_data
+        if len(extra) < MIN_EXTRA:
+            if len(extra) == MIN_EXTRA - 1:
+                raise NoCertificate("extra_data holds vanity and seal but no certificate", block_hash=h)
+            raise BadExtraData(
+                f"extra_data is {len(extra)} bytes; PoI needs vanity(32)+certificate+seal(65)",
+                block_hash=h,
+            )
+        author = recover_address(seal_hash(header), extra[-SEAL_BYTES:])
+        if author is None:
+            raise BadSeal("seal does not recover to a public key (or has high s / bad v)", block_hash=h)
+        self._authors[h] = author
+        if len(self._authors) > 4096:
+            self._authors.popitem(last=False)
+        return author
+
+    def verify(self, header, parent, view: ChainView, now_s) -> bytes:
+        h = header.hash
+        self.check_not_future(header, now_s)
+        expected = poi_difficulty(header.timestamp, parent.timestamp)
+        if header.difficulty != expected:
+            raise WrongDifficulty(
+                f"difficulty {header.difficulty}, PoI priority encoding needs {expected}", block_hash=h
+            )
+        author = self.verify_seal(header)
+        if view.controller is None:
+            raise BadCertificate("genesis names no PoI controller", block_hash=h)
+        cert_bytes = header.extra_data[VANITY_BYTES:-SEAL_BYTES]
+        try:
+            cert = self._verify_cert(cert_bytes, view.controller, view.chain_id, header.timestamp)
+        except Exception as exc:  # CertificateError and subclasses
+            reason = type(exc).__name__
+            if "Expired" in reason:
+                raise ExpiredCertificate(f"{reason}: {exc}", block_hash=h) from None
+            raise BadCertificate(f"{reason}: {exc}", block_hash=h) from None
+        if cert.robot_address != author:
+            raise WrongAuthor(
+                f"block sealed by 0x{author.hex()} but certificate is for 0x{cert.robot_address.hex()}",
+                field="extra_data",
+                block_hash=h,
+            )
+        if header.coinbase != author:
+            raise WrongAuthor(
+                f"coinbase 0x{header.coinbase.hex()} is not the sealer 0x{author.hex()}", block_hash=h
+            )
+        rl = view.revocations
+        if rl is not None and rl.is_revoked(cert.robot_address, cert.serial):
+            raise RevokedCertificate(
+                f"certificate serial {cert.serial} of 0x{author.hex()} is revoked (list v{rl.version})",
+                block_hash=h,
+            )
+        recent = view.recent_headers(parent, self.n)
+        o = priority_offset(author, [x.coinbase for x in recent], self.n)
+        lower = parent.timestamp + self.min_gap(o)
+        if header.timestamp < lower:
+            raise TimestampTooEarly(
+                f"timestamp {header.timestamp} < parent {parent.timestamp} + ceil(alpha*o) "
+                f"(o={o}) = {lower}",
+                block_hash=h,
+            )
+        why = self.signer_limit_violation(author, header.timestamp, recent)
+        if why is not None:
+            raise SignerLimit(why, block_hash=h)
+        return author
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d.update(
+            n=self.n,
+            alpha=str(self.alpha),
+            min_gap_s=self.min_gap_s,
+            active_window_s=self.active_window_s,
+            priority_base=PRIORITY_BASE,
+        )
+        return d

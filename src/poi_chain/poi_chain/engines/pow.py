@@ -1,0 +1,137 @@
+"""Keccak-target proof of work (the Strobel et al. baseline, without ethash's DAG).
+
+    digest = keccak256(mining_hash || nonce)         # mining_hash: py-evm London header
+                                                     #   hash without mix_hash and nonce
+    valid  iff digest == mix_hash  and  int(digest) <= 2**256 // difficulty
+
+``difficulty`` is a chain-wide constant (py-evm total difficulty then means "longest chain";
+equal lengths break on the lower hash).  The author is ``coinbase``.  Sealing searches nonces
+for real, at most ``budget`` hashes per :meth:`PoWEngine.seal` call, and resumes where it left
+off on the next call for the same work; the first nonce is a deterministic function of
+(miner, parent hash), so runs are reproducible and miners do not search the same range.
+"""
+from __future__ import annotations
+
+from typing import Dict, Optional
+
+import sha3  # safe-pysha3: ~10x faster than eth_utils.keccak for the search loop
+
+from ..crypto import VANITY_BYTES, det_int
+from ..errors import BadExtraData, PowTargetNotMet, WrongDifficulty
+from .base import ChainView, ConsensusEngine, HeaderTemplate, floor_s
+
+__all__ = ["PoWEngine", "pow_digest", "POW_VANITY"]
+
+POW_VANITY = b"POI-SWARM/pow/v1".ljust(VANITY_BYTES, b"\x00")
+_MASK64 = 2**64 - 1
+
+
+def pow_digest(mining_hash: bytes, nonce: bytes) -> bytes:
+    return sha3.keccak_256(mining_hash + nonce).digest()
+
+
+class PoWEngine(ConsensusEngine):
+    name = "pow"
+
+    def __init__(
+        self,
+        coinbase: Optional[bytes] = None,
+        *,
+        difficulty: int = 2**14,
+        hash_budget: int = 20_000,
+        allowed_drift_s: int = 1,
+        max_extra_bytes: int = 32,
+    ) -> None:
+        super().__init__(allowed_drift_s=allowed_drift_s)
+        if difficulty < 1:
+            raise ValueError("difficulty must be >= 1")
+        self._miner = bytes(coinbase) if coinbase is not None else None
+        self.difficulty = int(difficulty)
+        self.target = 2**256 // self.difficulty
+        self.hash_budget = int(hash_budget)
+        self.max_extra_bytes = int(max_extra_bytes)
+        #: mining_hash -> next nonce to try (resumable search)
+        self._search: Dict[bytes, int] = {}
+        self.hashes_tried = 0
+
+    @property
+    def miner(self) -> Optional[bytes]:
+        return self._miner
+
+    def reset(self) -> None:
+        self._search.clear()
+
+    def prepare(self, parent, now_s, view: ChainView) -> Optional[HeaderTemplate]:
+        if self._miner is None:
+            return None
+        now = floor_s(now_s)
+        ts = max(parent.timestamp + 1, now)
+        if ts > now + self.allowed_drift_s:
+            return None  # would be a future block for everybody else
+        return HeaderTemplate(
+            timestamp=ts, difficulty=self.difficulty, coinbase=self._miner, extra_data=POW_VANITY
+        )
+
+    def earliest_time(self, parent, view: ChainView) -> Optional[int]:
+        return None if self._miner is None else parent.timestamp + 1 - self.allowed_drift_s
+
+    def start_nonce(self, header) -> int:
+        return det_int(b"pow-nonce", header.coinbase, header.parent_hash) & _MASK64
+
+    def seal(self, header, budget: Optional[int] = None):
+        budget = self.hash_budget if budget is None else int(budget)
+        mining_hash = header.mining_hash
+        start = self._search.get(mining_hash)
+        if start is None:
+            start = self.start_nonce(header)
+            if len(self._search) > 64:
+                self._search.clear()
+        target = self.target
+        base = sha3.keccak_256(mining_hash)
+        nonce = start
+        for _ in range(budget):
+            nb = (nonce & _MASK64).to_bytes(8, "big")
+            k = base.copy()
+            k.update(nb)
+            d = k.digest()
+            if int.from_bytes(d, "big") <= target:
+                self.hashes_tried += (nonce - start) + 1
+                self._search.pop(mining_hash, None)
+                return header.copy(nonce=nb, mix_hash=d)
+            nonce += 1
+        self.hashes_tried += budget
+        self._search[mining_hash] = nonce
+        return None
+
+    def verify_seal(self, header) -> bytes:
+        h = header.hash
+        if header.difficulty < 1:
+            raise WrongDifficulty("difficulty must be >= 1", block_hash=h)
+        d = pow_digest(header.mining_hash, header.nonce)
+        if d != header.mix_hash:
+            raise PowTargetNotMet("mix_hash is not keccak(mining_hash || nonce)", field="mix_hash", block_hash=h)
+        if int.from_bytes(d, "big") > 2**256 // header.difficulty:
+            raise PowTargetNotMet(
+                f"keccak(mining_hash || nonce) above target for difficulty {header.difficulty}",
+                block_hash=h,
+            )
+        return header.coinbase
+
+    def verify(self, header, parent, view: ChainView, now_s) -> bytes:
+        h = header.hash
+        if len(header.extra_data) > self.max_extra_bytes:
+            raise BadExtraData(f"PoW extra_data is limited to {self.max_extra_bytes} bytes", block_hash=h)
+        self.check_not_future(header, now_s)
+        if header.difficulty != self.difficulty:
+            raise WrongDifficulty(
+                f"difficulty {header.difficulty}, chain uses constant {self.difficulty}", block_hash=h
+            )
+        return self.verify_seal(header)
+
+    def author(self, header) -> bytes:
+        return header.coinbase
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d.update(difficulty=self.difficulty, hash_budget=self.hash_budget)
+        return d

@@ -1,0 +1,116 @@
+"""Proximity sensors: walls and robots, geometry, and the cheap threshold path."""
+import math
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from arena_sim import (SENSOR_ANGLES_DEG, Arena, ArenaConfig, CommandError, TileMap)
+from arena_sim.sensors import proximity_readings
+
+R, RANGE, L = 0.035, 0.07, 2.0
+PS0, PS1, PS2, PS3, PS4, PS5, PS6, PS7 = range(8)
+
+
+def arena_with(poses):
+    cfg = ArenaConfig(robot_count=len(poses))
+    return Arena(cfg, TileMap.from_config(cfg), dict(enumerate(poses)))
+
+
+def test_sensor_layout_is_the_e_puck_ring():
+    assert SENSOR_ANGLES_DEG == (-17.0, -49.0, -90.0, -150.0, 150.0, 90.0, 49.0, 17.0)
+
+
+def test_nothing_in_range_reads_zero():
+    a = arena_with([(1.0, 1.0, 0.3), (1.5, 1.5, 0.0)])
+    assert a.proximity(0) == (0.0,) * 8
+    assert not a.any_proximity_at_least(0, 0.01)
+
+
+@pytest.mark.parametrize("gap", [0.005, 0.02, 0.05])
+def test_wall_in_front(gap):
+    x = L - R - gap
+    p = arena_with([(x, 1.0, 0.0)]).proximity(0)
+    c17 = math.cos(math.radians(17))
+    expected = 1 - ((L - x - R * c17) / c17) / RANGE
+    assert p[PS0] == pytest.approx(expected) and p[PS7] == pytest.approx(expected)
+    assert p[PS1] == p[PS6] and p[PS1] < p[PS0]
+    assert p[PS2] == p[PS3] == p[PS4] == p[PS5] == 0.0   # sides and rear see nothing
+
+
+def test_reading_grows_as_wall_gets_closer():
+    readings = [arena_with([(L - R - g, 1.0, 0.0)]).proximity(0)[PS0]
+                for g in (0.06, 0.04, 0.02, 0.0)]
+    assert readings == sorted(readings) and readings[0] > 0
+    assert readings[-1] == pytest.approx(1 - (R / math.cos(math.radians(17)) - R) / RANGE)
+
+
+def test_wall_behind_and_beside():
+    p = arena_with([(L - R - 0.01, 1.0, math.pi)]).proximity(0)   # facing away from wall
+    assert p[PS3] > 0 and p[PS4] > 0 and p[PS0] == p[PS7] == 0.0
+    p = arena_with([(1.0, R + 0.01, 0.0)]).proximity(0)            # wall on the right
+    assert p[PS2] == pytest.approx(1 - 0.01 / RANGE) and p[PS5] == 0.0
+
+
+def test_corner_sees_both_walls():
+    p = arena_with([(R + 0.01, R + 0.01, math.radians(-135))]).proximity(0)
+    assert p[PS0] > 0 and p[PS7] > 0 and p[PS2] > 0 and p[PS5] > 0
+
+
+def test_robot_in_front_and_behind():
+    a = arena_with([(1.0, 1.0, 0.0), (1.0 + 2 * R + 0.02, 1.0, 0.0)])
+    front = a.proximity(0)
+    assert front[PS0] > 0.4 and front[PS0] == pytest.approx(front[PS7])
+    assert front[PS3] == front[PS4] == 0.0
+    # Rays, as in ARGoS: a robot dead astern sits in the gap between ps3 and ps4 ...
+    assert a.proximity(1) == (0.0,) * 8
+    # ... one behind-left, on the ps4 axis, is seen by ps4 only.
+    d, b = 2 * R + 0.02, math.radians(150)
+    a = arena_with([(1.0, 1.0, 0.0), (1.0 + d * math.cos(b), 1.0 + d * math.sin(b), 0.0)])
+    rear = a.proximity(0)
+    assert rear[PS4] == pytest.approx(1 - 0.02 / RANGE)
+    assert rear[PS3] == rear[PS0] == rear[PS7] == 0.0
+
+
+def test_touching_robot_reads_about_one():
+    a = arena_with([(1.0, 1.0, math.pi / 2), (1.0, 1.0 + 2 * R, 0.0)])
+    p = a.proximity(0)
+    assert max(p) > 0.9
+    assert a.any_proximity_at_least(0, 0.9)
+
+
+def test_readings_are_cached_per_tick_and_refreshed_after_step():
+    a = arena_with([(L - R - 0.06, 1.0, 0.0)])
+    a.set_wheels(0, 0.16, 0.16)
+    before = a.proximity(0)
+    assert a.proximity(0) is before
+    a.step()
+    assert a.proximity(0)[PS0] > before[PS0]
+
+
+def test_threshold_validation():
+    a = arena_with([(1.0, 1.0, 0.0)])
+    for bad in (0.0, -0.1, 1.5):
+        with pytest.raises(CommandError):
+            a.any_proximity_at_least(0, bad)
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=st.floats(R, L - R), y=st.floats(R, L - R), th=st.floats(-math.pi, math.pi),
+       dist=st.floats(2 * R, 2 * R + 0.12), bearing=st.floats(-math.pi, math.pi),
+       threshold=st.floats(0.01, 1.0))
+def test_cheap_threshold_path_agrees_with_full_readings(x, y, th, dist, bearing, threshold):
+    ox, oy = x + dist * math.cos(bearing), y + dist * math.sin(bearing)
+    poses = [(x, y, th)]
+    if R <= ox <= L - R and R <= oy <= L - R:
+        poses.append((ox, oy, 0.0))
+    a = arena_with(poses)
+    fresh = arena_with(poses)
+    assert fresh.any_proximity_at_least(0, threshold) == (max(a.proximity(0)) >= threshold)
+    assert all(0.0 <= v <= 1.0 for v in a.proximity(0))
+
+
+def test_pure_function_matches_arena():
+    poses = [(0.1, 0.1, 2.0), (0.1 + 2 * R + 0.01, 0.12, 1.0)]
+    a = arena_with(poses)
+    direct = proximity_readings(*poses[0], R, RANGE, L, True, [poses[1][:2]], R)
+    assert a.proximity(0) == pytest.approx(direct)

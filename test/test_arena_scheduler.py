@@ -1,0 +1,109 @@
+"""Wake scheduler: lease rules, consumption, ground accumulation."""
+import numpy as np
+import pytest
+
+from arena_sim import BLACK, WHITE, SchedulerError, UnknownRobotError, WakeScheduler
+
+NO_RADIO: dict = {}
+
+
+def never(rid, thr):
+    return False
+
+
+def test_robots_without_lease_are_due_every_tick():
+    s = WakeScheduler([0, 1, 2])
+    for t in range(5):
+        assert s.due(t, NO_RADIO, never) == [0, 1, 2]
+
+
+def test_sleep_until_tick():
+    s = WakeScheduler([0, 1])
+    s.due(3, NO_RADIO, never)
+    s.set_lease(0, 3, sleep_until=10)
+    s.set_lease(1, 3)                        # default: next tick
+    assert s.due(4, NO_RADIO, never) == [1]
+    for t in range(5, 10):
+        assert 0 not in s.due(t, NO_RADIO, never)
+    assert s.due(10, NO_RADIO, never) == [0, 1]
+
+
+def test_lease_is_consumed_when_due():
+    s = WakeScheduler([0])
+    s.set_lease(0, 0, sleep_until=2)
+    assert s.due(1, NO_RADIO, never) == []
+    assert s.due(2, NO_RADIO, never) == [0]
+    assert s.lease(0) is None
+    assert s.due(3, NO_RADIO, never) == [0]   # did not answer with a new lease
+
+
+def test_wake_on_radio():
+    s = WakeScheduler([0, 1])
+    s.set_lease(0, 0, sleep_until=100, wake_on_radio=True)
+    s.set_lease(1, 0, sleep_until=100, wake_on_radio=False)
+    assert s.due(1, NO_RADIO, never) == []
+    assert s.due(2, {0: True, 1: True}, never) == [0]
+    assert s.due(3, {0: False}, never) == [0]   # consumed at tick 2
+
+
+def test_wake_on_proximity_passes_threshold_and_skips_disabled():
+    calls = []
+
+    def check(rid, thr):
+        calls.append((rid, thr))
+        return rid == 1
+
+    s = WakeScheduler([0, 1, 2])
+    s.set_lease(0, 0, sleep_until=50, wake_on_proximity=0.0)
+    s.set_lease(1, 0, sleep_until=50, wake_on_proximity=0.4)
+    s.set_lease(2, 0, sleep_until=50, wake_on_proximity=0.7)
+    assert s.due(1, NO_RADIO, check) == [1]
+    assert calls == [(1, 0.4), (2, 0.7)]       # robot 0 never checked
+
+
+def test_cheaper_rules_short_circuit_the_proximity_check():
+    def boom(rid, thr):
+        raise AssertionError("must not be called")
+
+    s = WakeScheduler([0])
+    s.set_lease(0, 0, sleep_until=1, wake_on_proximity=0.5)
+    assert s.due(1, NO_RADIO, boom) == [0]
+
+
+def test_same_tick_is_idempotent_and_past_ticks_rejected():
+    s = WakeScheduler([0, 1])
+    assert s.due(4, NO_RADIO, never) == [0, 1]
+    s.set_lease(0, 4, sleep_until=9)
+    assert s.due(4, NO_RADIO, never) == [0, 1]
+    with pytest.raises(SchedulerError):
+        s.due(3, NO_RADIO, never)
+    with pytest.raises(SchedulerError):
+        s.set_lease(1, 2)
+
+
+@pytest.mark.parametrize("kw", [{"wake_on_proximity": 1.5}, {"wake_on_proximity": -0.1},
+                                {"wake_on_proximity": float("nan")},
+                                {"sleep_until": 2.5}, {"sleep_until": True}])
+def test_invalid_leases(kw):
+    with pytest.raises(SchedulerError):
+        WakeScheduler([0]).set_lease(0, 0, **kw)
+
+
+def test_unknown_robot():
+    with pytest.raises(UnknownRobotError):
+        WakeScheduler([0]).set_lease(3, 0)
+
+
+def test_ground_counts_accumulate_and_reset():
+    s = WakeScheduler([0, 1])
+    for c in (WHITE, BLACK, BLACK, WHITE, BLACK):
+        s.record_ground(0, c)
+    s.record_grounds(np.array([BLACK, WHITE]))
+    assert s.peek_ground_counts(0) == (2, 4)
+    assert s.take_ground_counts(0) == (2, 4)
+    assert s.take_ground_counts(0) == (0, 0)
+    assert s.take_ground_counts(1) == (1, 0)
+    with pytest.raises(SchedulerError):
+        s.record_ground(0, 2)
+    with pytest.raises(SchedulerError):
+        s.record_grounds(np.array([0]))

@@ -1,0 +1,212 @@
+"""World facade: the node's tick protocol, determinism, sleeping robots."""
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from arena_sim import ArenaConfig, Command, CommandError, Observation, World
+
+R = 0.035
+
+
+@dataclass(frozen=True)
+class Pkt:
+    sender: int
+    tick: int
+    payload: bytes = b"vote"
+
+
+def policy(obs: Observation, rng_value: float) -> Command:
+    """A toy controller: turn away from obstacles, chat now and then, sometimes sleep."""
+    if max(obs.proximity) > 0.2:
+        left, right = -0.1, 0.1
+    else:
+        left, right = 0.16, 0.16 - 0.05 * rng_value
+    outbox = [Pkt(obs.robot_id, obs.tick)] if (obs.tick + obs.robot_id) % 7 == 0 else []
+    sleep = obs.tick + 1 + int(rng_value * 4)
+    return Command(left, right, outbox, sleep_until_tick=sleep, wake_on_radio=True,
+                   wake_on_proximity=0.3)
+
+
+def run(world, ticks, order=1):
+    trace = []
+    for _ in range(ticks):
+        due = world.due_robots()
+        answers = {}
+        for rid in due:
+            obs = world.observation(rid)
+            trace.append(obs)
+            answers[rid] = policy(obs, ((obs.tick * 31 + rid * 17) % 100) / 100)
+        for rid in sorted(answers)[::order]:
+            world.apply(rid, answers[rid])
+        assert world.pending_answers() == []
+        world.step_tick()
+    return trace
+
+
+def test_world_is_deterministic_for_a_seed():
+    a, b = World(ArenaConfig(seed=21)), World(ArenaConfig(seed=21))
+    ta, tb = run(a, 500), run(b, 500)
+    assert ta == tb
+    assert a.snapshot().poses == b.snapshot().poses
+    assert a.radio_stats() == b.radio_stats() and a.radio_stats().delivered > 0
+    c = World(ArenaConfig(seed=22))
+    assert run(c, 500) != ta
+
+
+def test_apply_order_does_not_matter():
+    a, b = World(ArenaConfig(seed=5)), World(ArenaConfig(seed=5))
+    assert run(a, 200, order=1) == run(b, 200, order=-1)
+    assert a.snapshot().poses == b.snapshot().poses
+
+
+def test_each_tick_sample_is_counted_exactly_once():
+    world = World(ArenaConfig(seed=8))
+    trace = run(world, 300)
+    for rid in world.robot_ids:
+        mine = [o for o in trace if o.robot_id == rid]
+        assert mine[0].tick == 0 and mine[0].ground_white_ticks + mine[0].ground_black_ticks == 1
+        for prev, cur in zip(mine, mine[1:]):
+            assert cur.ground_white_ticks + cur.ground_black_ticks == cur.tick - prev.tick
+    assert any(o.ground_white_ticks + o.ground_black_ticks > 1 for o in trace)  # sleepers
+
+
+def test_robot_stepped_every_tick_gets_its_current_ground():
+    world = World(ArenaConfig(seed=3, robot_count=4))
+    for _ in range(100):
+        for rid in world.due_robots():
+            obs = world.observation(rid)
+            assert (obs.ground_white_ticks, obs.ground_black_ticks) == \
+                ((1, 0) if obs.ground == 0 else (0, 1))
+            world.apply(rid, Command(0.16, 0.1))
+        assert world.due_robots() == list(world.robot_ids)
+        world.step_tick()
+
+
+def test_ground_counts_of_a_sleeper_match_the_tiles_it_crossed():
+    world = World(ArenaConfig(seed=4, robot_count=1), {0: (0.2, 1.0, 0.0)})
+    world.observation(0)
+    world.apply(0, Command(0.1, 0.1, sleep_until_tick=100))
+    colours = []
+    for _ in range(100):
+        world.step_tick()
+        colours.append(world.arena.ground(0))
+        assert world.due_robots() == ([0] if world.tick == 100 else [])
+    obs = world.observation(0)
+    assert obs.tick == 100
+    assert (obs.ground_white_ticks, obs.ground_black_ticks) == \
+        (colours.count(0), colours.count(1))
+
+
+def two_robots(gap=0.3, **kw):
+    return World(ArenaConfig(seed=1, robot_count=2, **kw),
+                 {0: (1.0, 1.0, 0.0), 1: (1.0 + gap, 1.0, 0.0)})
+
+
+def test_radio_arrives_in_the_next_observation():
+    world = two_robots()
+    world.observation(0), world.observation(1)
+    world.apply(0, Command(outbox=[Pkt(0, 0)]))
+    world.apply(1, Command())
+    world.step_tick()
+    assert world.observation(1).radio == (Pkt(0, 0),)
+    assert world.observation(0).radio == ()
+
+
+def test_out_of_range_robot_hears_nothing():
+    world = two_robots(gap=0.51)
+    world.observation(0)
+    world.apply(0, Command(outbox=[Pkt(0, 0)]))
+    world.step_tick()
+    assert world.observation(1).radio == ()
+    assert world.radio_stats().unheard == 1
+
+
+def test_sleeper_keeps_packets_and_wakes_on_radio():
+    world = two_robots()
+    for rid in (0, 1):
+        world.observation(rid)
+    world.apply(0, Command(sleep_until_tick=3))
+    world.apply(1, Command(sleep_until_tick=1000, wake_on_radio=True))
+    for _ in range(3):
+        world.step_tick()
+    assert world.due_robots() == [0]
+    world.observation(0)
+    world.apply(0, Command(outbox=[Pkt(0, 3), Pkt(0, 3, b"second")], sleep_until_tick=1000))
+    world.step_tick()
+    assert world.due_robots() == [1]
+    assert world.observation(1).radio == (Pkt(0, 3), Pkt(0, 3, b"second"))
+    assert world.observation(1).ground_white_ticks + world.observation(1).ground_black_ticks == 4
+
+
+def test_sleeping_robot_keeps_driving_and_wakes_before_the_wall():
+    world = World(ArenaConfig(seed=1, robot_count=1), {0: (1.5, 1.0, 0.0)})
+    world.observation(0)
+    world.apply(0, Command(0.16, 0.16, sleep_until_tick=10_000, wake_on_proximity=0.5))
+    ticks = 0
+    while not world.due_robots():
+        world.step_tick()
+        ticks += 1
+        assert ticks < 100
+    obs = world.observation(0)
+    assert max(obs.proximity) >= 0.5
+    x = world.arena.pose(0)[0]
+    assert x > 1.8 and 2.0 - R - x > 0.005     # woken near, but before touching, the wall
+
+
+def test_protocol_errors_leave_no_side_effects():
+    world = two_robots()
+    with pytest.raises(CommandError, match="without an observation"):
+        world.apply(0, Command())
+    world.observation(0)
+    with pytest.raises(CommandError, match="sender"):
+        world.apply(0, Command(0.1, 0.1, outbox=[Pkt(1, 0)]))
+    with pytest.raises(CommandError, match="wake_on_proximity"):
+        world.apply(0, Command(0.1, 0.1, wake_on_proximity=3.0))
+    with pytest.raises(CommandError, match="left"):
+        world.apply(0, Command(float("inf"), 0.1))
+    assert world.arena.wheels(0) == (0.0, 0.0) and world.radio_stats().sent == 0
+    world.apply(0, Command(0.1, 0.1))
+    with pytest.raises(CommandError, match="second"):
+        world.apply(0, Command())
+    with pytest.raises(CommandError):
+        world.observation(1)
+        world.apply(1, "go")
+
+
+def test_observation_is_stable_within_a_tick_and_frozen():
+    world = two_robots()
+    obs = world.observation(0)
+    assert world.observation(0) is obs
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        obs.ground = 1
+    assert len(obs.proximity) == 8 and obs.tick == 0 and obs.robot_id == 0
+
+
+def test_unanswered_robot_holds_wheels_and_is_due_again():
+    world = two_robots()
+    world.observation(0)
+    world.apply(0, Command(0.1, 0.1, sleep_until_tick=50))
+    world.observation(1)
+    world.apply(1, Command(0.05, 0.05))
+    world.step_tick()
+    assert world.due_robots() == [1]
+    world.observation(1)
+    assert world.pending_answers() == [1]
+    x = world.arena.pose(1)[0]
+    world.step_tick()                          # robot 1 never answered tick 1
+    assert world.arena.pose(1)[0] - x == pytest.approx(0.005, abs=1e-4)
+    assert world.due_robots() == [1]
+
+
+def test_snapshot():
+    world = World(ArenaConfig(seed=2))
+    run(world, 10)
+    snap = world.snapshot()
+    assert snap.tick == 10 and snap.time_s == pytest.approx(1.0)
+    assert sorted(snap.poses) == list(range(20))
+    assert snap.tiles.shape == (20, 20) and int(snap.tiles.sum()) == 136
+    assert (snap.arena_size_m, snap.tile_size_m, snap.robot_radius_m) == \
+        (2.0, pytest.approx(0.1), 0.035)

@@ -1,0 +1,207 @@
+"""Sweep specification: validation, overrides, grid expansion, stable ids and seeds."""
+import argparse
+import pathlib
+
+import pytest
+import yaml
+
+from experiment_manager import sweep_config as sc
+from experiment_manager.sweep_config import (SweepConfigError, black_share, expand_grid,
+                                             load_sweep)
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SWEEPS = ROOT / "config" / "sweeps"
+
+
+def write(tmp_path, text, name="s.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+def test_defaults_only():
+    spec = load_sweep()
+    assert spec.robots == 10 and spec.rule == ("dmvd",) and spec.repetitions == 10
+    assert spec.agent["exploration_mean_s"] == 10.0
+    assert spec.n_runs == len(expand_grid(spec)) == 10
+
+
+def test_defaults_yaml_documents_every_default():
+    data = yaml.safe_load((ROOT / "config" / "defaults.yaml").read_text())
+    top = {k: v for k, v in data.items() if k not in ("agent", "arena", "chain")}
+    assert top == {k: v for k, v in sc.DEFAULTS.items() if k not in ("agent", "arena", "chain")}
+    for section, schema in sc.SECTION_SCHEMA.items():
+        assert data[section] == {k: spec[1] for k, spec in schema.items()}, section
+    # and the file itself is a loadable sweep
+    assert load_sweep(str(ROOT / "config" / "defaults.yaml")) == load_sweep()
+
+
+def test_typo_key_names_key_and_suggests(tmp_path):
+    path = write(tmp_path, "robots: 10\nrepetitons: 3\n")
+    with pytest.raises(SweepConfigError) as e:
+        load_sweep(path)
+    msg = str(e.value)
+    assert "repetitons" in msg and "3" in msg and "did you mean 'repetitions'" in msg
+
+
+def test_typo_flag_names_key_and_suggests():
+    with pytest.raises(SweepConfigError) as e:
+        load_sweep(None, {"--byzantin-style": "2"})
+    assert "byzantin_style" in str(e.value) and "'byzantine_style'" in str(e.value)
+
+
+def test_typo_in_section_key(tmp_path):
+    path = write(tmp_path, "agent:\n  exploraton_mean_s: 12\n")
+    with pytest.raises(SweepConfigError) as e:
+        load_sweep(path)
+    msg = str(e.value)
+    assert "agent.exploraton_mean_s" in msg and "12" in msg and "exploration_mean_s" in msg
+
+
+def test_bad_section_value():
+    with pytest.raises(SweepConfigError, match=r"arena\.tiles_per_side.*-3"):
+        load_sweep(None, {"arena.tiles_per_side": -3})
+    with pytest.raises(SweepConfigError, match=r"arena\.layout.*'spiral'"):
+        load_sweep(None, {"arena": {"layout": "spiral"}})
+
+
+def test_unknown_rule_names_value_and_suggests():
+    with pytest.raises(SweepConfigError) as e:
+        load_sweep(None, {"rule": "dmmd,dcc"})
+    msg = str(e.value)
+    assert msg.startswith("rule:") and "'dcc'" in msg and "did you mean 'dc'" in msg
+
+
+def test_unknown_approach():
+    with pytest.raises(SweepConfigError, match=r"approach.*'pos'"):
+        load_sweep(None, {"approach": ["classical", "pos"]})
+
+
+@pytest.mark.parametrize("bad", ["0", "1", "1.3", "-0.2", "abc", "nan"])
+def test_difficulty_out_of_range(bad):
+    with pytest.raises(SweepConfigError) as e:
+        load_sweep(None, {"difficulty": f"0.52,{bad}"})
+    assert str(e.value).startswith("difficulty:") and bad in str(e.value)
+
+
+@pytest.mark.parametrize("key,value", [("robots", "-1"), ("robots", "0"), ("byzantine", "-2"),
+                                        ("repetitions", "0"), ("jobs", "0"), ("seed", "-5"),
+                                        ("max_time", "0"), ("max_time", "-10"),
+                                        ("comm_range", "-0.5"), ("radio_loss", "1.0"),
+                                        ("robots", "ten"), ("byzantine_style", "4"),
+                                        ("isolation", "thread"), ("contract", "solidity"),
+                                        ("record", "maybe")])
+def test_bad_scalar_values_name_key_and_value(key, value):
+    with pytest.raises(SweepConfigError) as e:
+        load_sweep(None, {key: value})
+    assert str(e.value).startswith(key) and repr(value) in str(e.value)
+
+
+def test_byzantine_must_leave_honest_robots():
+    with pytest.raises(SweepConfigError, match="byzantine.*fewer than robots"):
+        load_sweep(None, {"robots": 5, "byzantine": "0,5"})
+
+
+def test_duplicates_rejected():
+    with pytest.raises(SweepConfigError, match="listed twice"):
+        load_sweep(None, {"rule": "dc,dc"})
+
+
+def test_flags_override_yaml(tmp_path):
+    path = write(tmp_path, "robots: 20\nrule: [dmvd]\ndifficulty: [0.52]\nmax_time: 100\n"
+                           "agent:\n  listen_s: 2\n")
+    spec = load_sweep(path, {"--rule": "dmmd,dc", "--difficulty": "0.52,0.92", "robots": None,
+                             "--byzantine-style": "2", "max-time": "50",
+                             "agent.exploration_mean_s": 12})
+    assert spec.robots == 20  # None = flag not given
+    assert spec.rule == ("dmmd", "dc")
+    assert spec.difficulty == (0.52, 0.92)
+    assert spec.byzantine_style == 2
+    assert spec.max_time == 50.0
+    assert spec.agent["listen_s"] == 2.0 and spec.agent["exploration_mean_s"] == 12.0
+    assert spec.source == path
+
+
+def test_argparse_helpers(tmp_path):
+    parser = argparse.ArgumentParser()
+    sc.add_sweep_arguments(parser)
+    args = parser.parse_args(["--rule", "dc", "--byzantine-style", "3", "--byzantine", "0,2",
+                              "--set", "chain.stable_depth=4", "--record", "true"])
+    spec = load_sweep(None, sc.overrides_from_args(args))
+    assert spec.rule == ("dc",) and spec.byzantine_style == 3 and spec.byzantine == (0, 2)
+    assert spec.chain["stable_depth"] == 4 and spec.record is True
+
+
+def test_missing_and_invalid_file(tmp_path):
+    with pytest.raises(SweepConfigError, match="not found"):
+        load_sweep(str(tmp_path / "nope.yaml"))
+    with pytest.raises(SweepConfigError, match="mapping"):
+        load_sweep(write(tmp_path, "- 1\n- 2\n"))
+
+
+def test_black_share():
+    assert black_share(0.52) == pytest.approx(0.52 / 1.52)
+    assert black_share(1.0) == 0.5
+
+
+def test_thesis_yaml_expands_to_720():
+    spec = load_sweep(str(SWEEPS / "thesis.yaml"))
+    runs = expand_grid(spec)
+    assert len(runs) == spec.n_runs == 720
+    assert len({r.run_id for r in runs}) == 720
+    assert len({r.seed for r in runs}) == 720
+    assert spec.difficulty == (0.52, 0.56, 0.61, 0.67, 0.72, 0.79, 0.85, 0.92)
+    assert set(spec.rule) == {"dmvd", "dc", "dmmd"}
+    assert spec.approach == ("classical", "pow", "poi") and spec.robots == 10
+    assert [r.index for r in runs] == list(range(720))
+
+
+def test_all_shipped_sweeps_load():
+    for path in sorted(SWEEPS.glob("*.yaml")):
+        spec = load_sweep(str(path))
+        assert expand_grid(spec), path
+    quick = expand_grid(load_sweep(str(SWEEPS / "quick.yaml")))
+    quick_poi = expand_grid(load_sweep(str(SWEEPS / "quick-poi.yaml")))
+    assert len(quick) + len(quick_poi) <= 20
+    assert {r.approach for r in quick + quick_poi} == {"classical", "poi"}
+
+
+def test_run_ids_and_seeds_stable_and_deterministic():
+    over = {"rule": "dmmd,dc", "difficulty": "0.52,0.92", "approach": "classical,poi",
+            "repetitions": 2, "byzantine": "0,1", "seed": 7}
+    a = expand_grid(load_sweep(None, over))
+    b = expand_grid(load_sweep(None, dict(over)))
+    assert [(r.run_id, r.seed) for r in a] == [(r.run_id, r.seed) for r in b]
+    first = a[0]
+    assert first.run_id.startswith("classical-dmmd-d0.52-b0s5-r00-")
+    assert first.black_share == pytest.approx(0.52 / 1.52)
+    assert first.approach == "classical" and first.repetition == 0
+    # the order is approach, rule, difficulty, byzantine, repetition
+    assert [r.run_id.rsplit("-", 1)[0] for r in a[:4]] == [
+        "classical-dmmd-d0.52-b0s5-r00", "classical-dmmd-d0.52-b0s5-r01",
+        "classical-dmmd-d0.52-b1s5-r00", "classical-dmmd-d0.52-b1s5-r01"]
+    # a pinned value guards against accidental changes to the id / seed scheme
+    assert sc.derive_seed("run", 7, 10, "classical-dmmd-d0.52-b0s5-r00") == first.seed
+    # execution-only keys do not change ids or seeds
+    c = expand_grid(load_sweep(None, {**over, "jobs": 4, "out": "elsewhere",
+                                      "isolation": "process", "record": True}))
+    assert [(r.run_id, r.seed) for r in a] == [(r.run_id, r.seed) for r in c]
+    # outcome-relevant config changes the id hash but not the seed
+    d = expand_grid(load_sweep(None, {**over, "max_time": 123}))
+    assert all(x.run_id != y.run_id and x.seed == y.seed for x, y in zip(a, d))
+    assert all(x.run_id.rsplit("-", 1)[0] == y.run_id.rsplit("-", 1)[0] for x, y in zip(a, d))
+    # a different sweep seed changes every run seed
+    e = expand_grid(load_sweep(None, {**over, "seed": 8}))
+    assert all(x.seed != y.seed for x, y in zip(a, e))
+    # a subset grid keeps the ids of the runs it shares (resume across grid edits)
+    f = expand_grid(load_sweep(None, {**over, "rule": "dc"}))
+    assert {r.run_id for r in f} <= {r.run_id for r in a}
+
+
+def test_runspec_round_trip():
+    run = expand_grid(load_sweep(None, {"approach": "poi", "repetitions": 1}))[0]
+    again = sc.RunSpec.from_dict(run.to_dict())
+    assert again == run
+    assert run.black_tiles() == round(400 * 0.52 / 1.52)
+    assert run.majority_opinion == "white" and not run.classical
+    assert 0 <= run.seed < 2 ** 63

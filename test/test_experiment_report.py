@@ -1,0 +1,158 @@
+"""Report: PNG figures and report.md from a results directory; CLI errors."""
+import json
+import os
+import random
+
+import pytest
+
+from experiment_manager import report_cli
+from experiment_manager.report import ReportError, generate_report
+from experiment_manager.results import ResultStore, row_from_run
+from experiment_manager.stats import summarize
+from experiment_manager.sweep_config import expand_grid, load_sweep
+
+THESIS_CSV = "/work/shared/data/thesis-experiment-data.csv"
+
+
+def fill(out_dir, byzantine="0", approach="classical,poi", difficulty="0.52,0.92",
+         rule="dmmd,dc", robots=10, reps=4):
+    spec = load_sweep(None, {"approach": approach, "rule": rule, "difficulty": difficulty,
+                             "byzantine": byzantine, "repetitions": reps, "robots": robots,
+                             "out": str(out_dir)})
+    runs = expand_grid(spec)
+    with ResultStore(out_dir) as store:
+        for run in runs:
+            rnd = random.Random(run.seed)
+            ok = rnd.random() < 0.9 - 0.4 * run.difficulty - 0.05 * run.byzantine
+            t = rnd.uniform(200, 900)
+            extra = {}
+            if run.approach != "classical":
+                extra = dict(blocks=rnd.randint(50, 90), reorgs=rnd.randint(0, 3), forks=1,
+                             orphaned_blocks=1, rejected_blocks=0, txs=400,
+                             mean_block_interval_s=4.2, seal_cpu_s=0.5, verify_cpu_s=0.7)
+            store.append(row_from_run(run, consensus=True,
+                                      consensus_opinion="white" if ok else "black",
+                                      consensus_time_s=t, sim_time_s=t, wall_s=t / 50,
+                                      end_reason="consensus",
+                                      final_white=(run.robots - run.byzantine) if ok else 0,
+                                      final_black=0 if ok else (run.robots - run.byzantine),
+                                      **extra))
+    return runs
+
+
+def write_artifacts(out_dir, run_id):
+    os.makedirs(out_dir / "trajectories")
+    with open(out_dir / "trajectories" / f"{run_id}.csv", "w") as fh:
+        fh.write("tick,time_s,robot_id,opinion\n")
+        for rid in range(10):
+            fh.write(f"0,0.0,{rid},{rid % 2}\n")
+        for k, rid in enumerate(range(1, 10, 2)):
+            fh.write(f"{(k + 1) * 100},{(k + 1) * 10.0},{rid},0\n")
+    os.makedirs(out_dir / "snapshots")
+    tiles = [[1 if (x * 7 + y * 3) % 5 < 2 else 0 for x in range(20)] for y in range(20)]
+    poses = [{"id": i, "x": 0.1 + 0.18 * i, "y": 1.0, "theta": 0.3 * i, "opinion": i % 2,
+              "byzantine": i == 3} for i in range(10)]
+    (out_dir / "snapshots" / f"{run_id}.json").write_text(
+        json.dumps({"run_id": run_id, "time_s": 12.5, "size_m": 2.0, "tiles": tiles,
+                    "poses": poses}))
+
+
+def assert_png(path, min_bytes=8000):
+    assert os.path.exists(path), path
+    with open(path, "rb") as fh:
+        assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+    assert os.path.getsize(path) > min_bytes, path
+
+
+def test_report_full(tmp_path):
+    res = tmp_path / "res"
+    runs = fill(res)
+    write_artifacts(res, runs[3].run_id)
+    out = tmp_path / "rep"
+    result = generate_report(res, out_dir=out, compare=THESIS_CSV)
+    names = sorted(os.path.basename(p) for p in result.figures)
+    assert names == ["arena.png", "consensus_time.png", "exit_probability.png", "trajectory.png"]
+    for p in result.figures:
+        assert_png(p)
+    md = (out / "report.md").read_text()
+    assert len(md) > 1500
+    for s in summarize(ResultStore(res).rows()):
+        line = f"| {s.approach} | {s.rule} | {s.robots} | {s.difficulty:g} |"
+        assert line in md, line
+    for img in names:
+        assert f"]({img})" in md
+    assert "Comparison with thesis-experiment-data" in md
+    assert "| classical | dc | 0.52 | 0 |" in md  # a matched comparison row
+    assert runs[3].run_id in md
+    assert "No runs with Byzantine robots" in md
+    assert "Chain metrics" in md and "Performance" in md
+    assert not result.notes
+
+
+def test_report_byzantine_and_missing_artifacts(tmp_path):
+    res = tmp_path / "res"
+    fill(res, byzantine="0,1,2,3", approach="pow,poi", difficulty="0.52", rule="dc", robots=20,
+         reps=3)
+    result = generate_report(res)  # default out dir: res/report
+    out = res / "report"
+    names = sorted(os.path.basename(p) for p in result.figures)
+    assert names == ["byzantine.png", "consensus_time.png", "exit_probability.png"]
+    for p in result.figures:
+        assert_png(p)
+    md = (out / "report.md").read_text()
+    assert "No trajectories recorded" in md and "No arena snapshots" in md
+    assert len(result.notes) == 2
+    for byz in (1, 2, 3):
+        assert f"| pow | dc | 20 | 0.52 | {byz} | 5 |" in md
+
+
+def test_report_unreadable_artifacts_are_skipped(tmp_path):
+    res = tmp_path / "res"
+    runs = fill(res, approach="classical", rule="dc", difficulty="0.52", reps=2)
+    os.makedirs(res / "trajectories")
+    (res / "trajectories" / f"{runs[0].run_id}.csv").write_text("a,b\n1,2\n")
+    os.makedirs(res / "snapshots")
+    (res / "snapshots" / f"{runs[0].run_id}.json").write_text("{not json")
+    result = generate_report(res, out_dir=tmp_path / "o")
+    assert len(result.notes) == 2 and all("skipped" in n for n in result.notes)
+    assert_png(tmp_path / "o" / "exit_probability.png")
+
+
+def test_report_several_swarm_sizes(tmp_path):
+    res = tmp_path / "res"
+    fill(res, approach="classical", rule="dc", robots=10, reps=2)
+    fill(res, approach="classical", rule="dc", robots=20, reps=2)
+    result = generate_report(res)
+    names = sorted(os.path.basename(p) for p in result.figures)
+    assert names == ["consensus_time_n10.png", "consensus_time_n20.png",
+                     "exit_probability_n10.png", "exit_probability_n20.png"]
+
+
+def test_report_errors_name_the_path(tmp_path):
+    missing = tmp_path / "nowhere"
+    with pytest.raises(ReportError, match=str(missing)):
+        generate_report(missing)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(ReportError, match=f"no results in {empty}"):
+        generate_report(empty)
+    ResultStore(empty).close()  # a store with zero rows
+    with pytest.raises(ReportError, match=f"{empty}.*empty"):
+        generate_report(empty)
+    res = tmp_path / "res"
+    fill(res, approach="classical", rule="dc", difficulty="0.52", reps=1)
+    with pytest.raises(ReportError, match="nope.csv"):
+        generate_report(res, compare=tmp_path / "nope.csv")
+
+
+def test_report_cli(tmp_path, capsys):
+    res = tmp_path / "res"
+    fill(res, approach="classical,poi", rule="dc", difficulty="0.52,0.92", reps=2)
+    out = tmp_path / "cli"
+    assert report_cli.main([str(res), "--compare", THESIS_CSV, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "exit_p" in printed and str(out / "report.md") in printed
+    assert (out / "report.md").exists() and (out / "exit_probability.png").exists()
+    assert report_cli.main([str(tmp_path / "missing")]) == 2
+    err = capsys.readouterr().err
+    assert "report: error:" in err and str(tmp_path / "missing") in err
