@@ -20,23 +20,31 @@ isolation: composed        # composed: all nodes in one process | process: one p
 contract: strobel          # strobel: Byzantine.sol semantics on the EVM | native: Python rules
 record: null               # record bags: true | false | null (the runner's default)
 comm_range: 0.5            # radio range (m); the thesis states 50 cm, Strobel's configs 0.22 m
-max_speed: 0.1             # maximum wheel speed (m/s)
+max_speed: 0.16            # maximum wheel speed (m/s)
 radio_loss: 0.0            # probability that a radio packet is lost, in [0, 1)
 
-agent:
-  exploration_mean_s: 10.0       # mean of the exponential exploration time (s)
-  dissemination_mean_s: 10.0     # dissemination time mean, scaled by opinion quality (s)
-  dissemination_extra_s: 3.0     # constant added to the dissemination time (s)
-  listen_s: 3.0                  # listening window at the end of dissemination (s)
-  vote_interval_ticks: 5         # DMVD/DMMD vote every N ticks while disseminating
-  classical_window: 2            # classical rules use the last N opinions received
-  initial_white_fraction: 0.5    # share of robots starting with opinion white
+agent:                          # epuck_agent.config.AgentConfig (see its docstrings)
+  exploration_mean_s: 10.0
+  dissemination_g_s: 10.0
+  dissemination_extra_s: 0.0
+  listen_last_s: 0.0
+  straight_mean_s: 40.0
+  turn_max_s: 4.5
+  avoid_threshold: 0.1
+  front_sensors: [0, 1, 6, 7]
+  ticks_per_second: 10
+  heard_window: 2
+  broadcast_period_ticks: 10
 
-arena:
-  size_m: 2.0                    # side of the square arena (m)
-  tiles_per_side: 20             # tiles per side (20 x 20 = 400 tiles of 10 cm)
-  tick_hz: 10                    # simulation ticks per simulated second
-  layout: random                 # how black tiles are placed: random | stripes | blocks
+arena:                          # arena_sim.config.ArenaConfig
+  arena_size_m: 2.0
+  tiles_per_side: 20
+  robot_radius_m: 0.035
+  axle_length_m: 0.053
+  proximity_range_m: 0.07
+  max_inbox: 256
+  ticks_per_second: 10
+  physics_substeps: 5
 
 chain:
   pow_difficulty: 1000000        # constant PoW difficulty (Strobel's patched geth)

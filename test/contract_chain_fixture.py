@@ -122,11 +122,12 @@ class ContractChain:
         return self.chain.get_transaction_result(SpoofTransaction(unsigned, from_=sender), head)
 
     def timed_view(self, data: bytes, sender: Optional[bytes] = None, repeat: int = 20) -> Tuple[bytes, float]:
+        """(output, mean CPU seconds per view call)."""
         out = self.view(data, sender)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(repeat):
             self.view(data, sender)
-        return out, (time.perf_counter() - t0) / repeat
+        return out, (time.process_time() - t0) / repeat
 
     def ask(self, i: int, rule: int) -> int:
         return self.contract.decode_ask(self.view(self.contract.ask_calldata(rule), self.addresses[i]))

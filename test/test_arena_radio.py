@@ -153,3 +153,21 @@ def test_protocol_errors():
         RadioMedium([0, 1], 0.5, loss_prob=2.0)
     with pytest.raises(RadioError):
         RadioMedium([1, 0], 0.5)
+
+
+@pytest.mark.parametrize("n_senders", [1, 2, 5, 6, 12, 20])
+def test_delivery_matches_within_range_for_any_number_of_senders(n_senders):
+    rng = np.random.default_rng(n_senders)
+    pos = {i: tuple(rng.uniform(0, 2, 2)) for i in range(20)}
+    pos[19] = (pos[0][0] + 0.5, pos[0][1])           # on the range boundary (rounding)
+    senders = sorted(rng.choice(20, n_senders, replace=False).tolist())
+    m = medium(pos)
+    for s in senders:
+        m.send(0, s, Pkt(s, 0))
+        m.send(0, s, Pkt(s, 1))
+    got = m.deliver(1)
+    reach = within_range(pos, 0.5)
+    expected = {r: [Pkt(s, q) for s in senders if s in reach[r] for q in (0, 1)]
+                for r in sorted(pos)}
+    assert got == {r: v for r, v in expected.items() if v}
+    assert m.stats.unheard == 2 * sum(1 for s in senders if not reach[s])

@@ -210,3 +210,49 @@ def test_snapshot():
     assert snap.tiles.shape == (20, 20) and int(snap.tiles.sum()) == 136
     assert (snap.arena_size_m, snap.tile_size_m, snap.robot_radius_m) == \
         (2.0, pytest.approx(0.1), 0.035)
+
+
+def trace_digest():
+    import hashlib
+    w = World(ArenaConfig(seed=13, radio_loss_prob=0.2))
+    trace = run(w, 150)
+    blob = repr((w.snapshot().poses, [(o.tick, o.robot_id, o.ground, o.proximity, o.radio)
+                                      for o in trace], w.radio_stats()))
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+_CHILD = """
+import sys
+sys.path[:0] = {paths!r}
+from test_arena_world import trace_digest
+print(trace_digest())
+"""
+
+
+def test_separate_processes_agree_bit_for_bit():
+    # Guards against anything keyed on hash(), set order or object addresses.
+    import os
+    import pathlib
+    import subprocess
+    import sys
+    here = pathlib.Path(__file__).resolve().parent
+    paths = [str(here), str(here.parent / "src" / "arena_sim")]
+    digests = {trace_digest()}
+    for hash_seed in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=hash_seed)
+        out = subprocess.run([sys.executable, "-c", _CHILD.format(paths=paths)], env=env,
+                             capture_output=True, text=True, check=True, timeout=300)
+        digests.add(out.stdout.strip())
+    assert len(digests) == 1
+
+
+def test_tiny_swarms_work():
+    empty = World(ArenaConfig(robot_count=0))
+    assert empty.due_robots() == [] and empty.robot_ids == ()
+    empty.step_tick()
+    assert empty.tick == 1 and empty.snapshot().poses == {}
+    solo = World(ArenaConfig(robot_count=1, seed=3))
+    solo.observation(0)
+    solo.apply(0, Command(0.1, 0.1, outbox=[Pkt(0, 0)]))
+    solo.step_tick()
+    assert solo.observation(0).radio == () and solo.radio_stats().unheard == 1

@@ -23,9 +23,13 @@ def compiled(mode):
 
 @pytest.fixture
 def fresh_cache(monkeypatch, tmp_path):
+    """Empty shipped-artifact dir (returned) and an empty on-disk compile cache (tmp/cache)."""
     build.load_artifact.cache_clear()
-    monkeypatch.setattr(build, "ARTIFACT_DIR", tmp_path)
-    yield tmp_path
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    monkeypatch.setattr(build, "ARTIFACT_DIR", shipped)
+    monkeypatch.setenv(build.CACHE_ENV, str(tmp_path / "cache"))
+    yield shipped
     build.load_artifact.cache_clear()
 
 
@@ -75,6 +79,22 @@ def test_load_artifact_recompiles_stale_json(fresh_cache):
     assert got.runtime_bytecode == art.runtime_bytecode and got.compiler_version == vyper.__version__
     (fresh_cache / "native.json").write_text("{not json")
     assert build.load_artifact("native") == compiled("native")
+
+
+def test_disk_cache_avoids_recompiling(fresh_cache, monkeypatch):
+    first = build.load_artifact("native")                            # compiles, writes the cache
+    cached = list((fresh_cache.parent / "cache").iterdir())
+    assert len(cached) == 1 and cached[0].name.startswith("native-")
+    build.load_artifact.cache_clear()
+
+    def no_compile(mode):
+        raise AssertionError("should have come from the disk cache")
+    monkeypatch.setattr(build, "compile_contract", no_compile)
+    assert build.load_artifact("native") == first
+    monkeypatch.setenv(build.CACHE_ENV, "")                          # disabled -> must compile
+    build.load_artifact.cache_clear()
+    with pytest.raises(AssertionError):
+        build.load_artifact("native")
 
 
 def test_constants_agree_with_vyper_source():

@@ -23,8 +23,8 @@ def native():
 
 
 def test_fixed_address():
-    assert DECISION_CONTRACT_ADDRESS == to_checksum_address("0x" + "00" * 16 + "d3c1510e")
-    assert C.DECISION_CONTRACT_ADDRESS_BYTES == bytes.fromhex("00" * 16 + "d3c1510e")
+    assert DECISION_CONTRACT_ADDRESS == to_checksum_address("0x" + "00" * 17 + "0d3c15")
+    assert C.DECISION_CONTRACT_ADDRESS_BYTES == bytes.fromhex("00" * 17 + "0d3c15")
 
 
 def test_calldata_matches_web3(strobel, native):

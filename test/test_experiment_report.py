@@ -149,9 +149,15 @@ def test_report_cli(tmp_path, capsys):
     res = tmp_path / "res"
     fill(res, approach="classical,poi", rule="dc", difficulty="0.52,0.92", reps=2)
     out = tmp_path / "cli"
-    assert report_cli.main([str(res), "--compare", THESIS_CSV, "--out", str(out)]) == 0
+    exported = tmp_path / "ours-thesis-format.csv"
+    assert report_cli.main([str(res), "--compare", THESIS_CSV, "--out", str(out),
+                            "--export-thesis", str(exported)]) == 0
     printed = capsys.readouterr().out
     assert "exit_p" in printed and str(out / "report.md") in printed
+    assert exported.read_text().startswith("secondsTaken,numberOfWhites")
+    # our own export can be the comparison too
+    assert report_cli.main([str(res), "--compare", str(exported), "--out", str(out), "-q"]) == 0
+    assert "Comparison with ours-thesis-format" in (out / "report.md").read_text()
     assert (out / "report.md").exists() and (out / "exit_probability.png").exists()
     assert report_cli.main([str(tmp_path / "missing")]) == 2
     err = capsys.readouterr().err

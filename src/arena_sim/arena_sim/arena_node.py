@@ -57,7 +57,16 @@ LATCHED_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-HELLO_TICK = 2**64 - 1  # RobotCommand.tick of a robot's "I am up" message
+HELLO_TICK = 2**64 - 1
+# The arena's parameters that are ArenaConfig fields under a shorter, sweep-style name.
+_SHORT_NAMES = {
+    "robots": "robot_count",
+    "black_share": "black_share",
+    "seed": "seed",
+    "comm_range": "comm_range_m",
+    "radio_loss": "radio_loss_prob",
+    "max_speed": "max_speed_m_s",
+}  # RobotCommand.tick of a robot's "I am up" message
 
 
 def sense_topic(robot_id: int) -> str:
@@ -80,14 +89,9 @@ class ArenaNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("arena", **kwargs)
         p = self._declare_parameters()
-        self.config = ArenaConfig(
-            robot_count=p["robots"],
-            black_share=p["black_share"],
-            seed=p["seed"],
-            comm_range_m=p["comm_range"],
-            radio_loss_prob=p["radio_loss"],
-            max_speed_m_s=p["max_speed"],
-        )
+        extra = {f.name: self.declare_parameter(f.name, f.default).value
+                 for f in dataclasses.fields(ArenaConfig) if f.name not in _SHORT_NAMES.values()}
+        self.config = ArenaConfig(**{long: p[short] for short, long in _SHORT_NAMES.items()}, **extra)
         self.world = World(self.config)
         self.robot_ids: List[int] = list(self.world.robot_ids)
         self.max_ticks = int(round(p["max_time"] * self.config.ticks_per_second))

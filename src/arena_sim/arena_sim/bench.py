@@ -2,7 +2,7 @@
 
 Drives every robot with a crude random walk with obstacle avoidance (so, as in the
 benchmark, only a few robots are near a wall or a neighbour at any time) and reports the
-median cost of ``World.step_tick``, of ``observation``/``apply`` and of proximity.
+median CPU cost of ``World.step_tick``, of ``observation``/``apply`` and of proximity.
 """
 from __future__ import annotations
 
@@ -21,14 +21,24 @@ class _Packet:
     payload: bytes
 
 
-def _command(obs, k: int) -> Command:
-    p = obs.proximity
-    if max(p) > 0.1:  # turn away from the side that sees more
-        left = 0.16 if sum(p[4:]) > sum(p[:4]) else -0.16
-        return Command(left, -left)
-    turn = 0.06 if (k // 40 + obs.robot_id) % 3 == 0 else 0.0
-    outbox = [_Packet(obs.robot_id, b"x" * 64)] if (k + obs.robot_id) % 10 == 0 else []
-    return Command(0.16, 0.16 - turn, outbox)
+class _Walker:
+    """Straight runs with occasional arcs; on a front obstacle, spin ~150 deg away."""
+
+    def __init__(self) -> None:
+        self._spin_until: dict[int, tuple[int, float]] = {}
+
+    def command(self, obs, k: int) -> Command:
+        rid, p = obs.robot_id, obs.proximity
+        until, left = self._spin_until.get(rid, (-1, 0.0))
+        if k < until:
+            return Command(left, -left)
+        if max(p[0], p[1], p[6], p[7]) > 0.05:
+            left = 0.16 if p[6] + p[7] > p[0] + p[1] else -0.16
+            self._spin_until[rid] = (k + 4, left)
+            return Command(left, -left)
+        turn = 0.06 if (k // 40 + rid) % 3 == 0 else 0.0
+        outbox = [_Packet(rid, b"x" * 64)] if (k + rid) % 10 == 0 else []
+        return Command(0.16, 0.16 - turn, outbox)
 
 
 def main(argv=None) -> None:
@@ -39,11 +49,14 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     world = World(ArenaConfig(robot_count=args.robots, physics_substeps=args.substeps, seed=1))
     step_ns, io_ns, near = [], [], []
-    clock = time.perf_counter_ns
+    # CPU time of this thread: wall-clock samples are inflated whenever other processes
+    # share the cores, CPU time is what the arena actually costs.
+    clock = time.thread_time_ns
+    walker = _Walker()
     for k in range(args.ticks):
         t0 = clock()
         for rid in world.due_robots():
-            world.apply(rid, _command(world.observation(rid), k))
+            world.apply(rid, walker.command(world.observation(rid), k))
         t1 = clock()
         world.step_tick()
         t2 = clock()

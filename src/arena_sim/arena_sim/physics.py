@@ -10,9 +10,14 @@ body's velocity exactly to the wheel-commanded one during the velocity integrati
 robots forbid. Contacts are frictionless and all shapes are circles or straight walls, so
 contact normals pass through the centre and the heading is driven only by the wheels.
 
+The commanded velocity takes effect from the next substep (Chipmunk integrates positions
+with the velocity left by the previous solve): a 1/(ticks * substeps) s actuation lag,
+20 ms by default, identical in every run.
+
 Speed: all per-robot reads and writes go through ``pymunk.batch`` (one C call each for the
-whole swarm) and the arithmetic is vectorised with numpy, so a tick costs a few
-microseconds of Python per substep instead of a few per robot per substep.
+whole swarm), the headings of all substeps of a tick come from one vectorised cos/sin,
+and proximity is closed-form geometry (``sensors``) on cached poses, so a tick costs ~10
+microseconds of Python per substep rather than a few per robot per substep.
 
 Determinism: bodies are added in sorted id order, never removed, and never sleep, so the
 native iteration order (checked every tick) and every call sequence are identical between
@@ -48,7 +53,7 @@ PLACEMENT_GAP_M = 0.01       # free space between initial robots and to the wall
 PLACEMENT_ATTEMPTS = 10_000  # per robot, before giving up
 
 _F = pb.BodyFields
-_GET_MOTION = _F.ANGLE | _F.VELOCITY
+_GET_MOTION = _F.VELOCITY
 _SET_DRIVE = _F.ANGULAR_VELOCITY | _F.FORCE
 _GET_POSE = _F.BODY_ID | _F.ANGLE | _F.POSITION
 
@@ -89,9 +94,10 @@ class Arena:
             self._bodies.append(body)
 
         # Wheel commands as differential-drive (v, omega), vectorised for the substep loop.
+        # Python lists: a numpy scalar write costs more than the one conversion per tick.
         self._wheels: list[tuple[float, float]] = [(0.0, 0.0)] * n
-        self._v = np.zeros(n)
-        self._w = np.zeros(n)
+        self._v = [0.0] * n
+        self._w = [0.0] * n
         self._axle = config.axle_length_m
 
         self._init_batch()
@@ -161,8 +167,8 @@ class Arena:
 
         motion = pb.get_body_layout(_GET_MOTION)
         self._m_stride = motion.float_stride
-        self._m_angle = motion[_F.ANGLE][0]
         self._m_vel = motion[_F.VELOCITY][0]
+        self._sub_index = np.arange(self._substeps, dtype=np.float64)[:, None]
         drive = pb.get_body_layout(_SET_DRIVE)
         self._drive = np.zeros((self._n_records, drive.float_stride))
         self._d_w = drive[_F.ANGULAR_VELOCITY][0]
@@ -237,23 +243,31 @@ class Arena:
 
     def step(self) -> None:
         """Advance one tick (``physics_substeps`` fixed solver steps)."""
-        space, rows, dt = self._space, self._rows, self._dt
+        space, rows, dt, n_sub = self._space, self._rows, self._dt, self._substeps
         step_fn, get, put = self._step_fn, pb.get_space_bodies, pb.set_space_bodies
-        gain = ROBOT_MASS_KG / dt
         drive, buf, drive_buf = self._drive, self._get_buf, self._drive_buf
-        v = self._v
-        drive[rows, self._d_w] = self._w    # frictionless contacts never change omega
-        ia, ivx, ivy = self._m_angle, self._m_vel, self._m_vel + 1
-        ifx, ify = self._d_f, self._d_f + 1
+        v, w = np.array(self._v), np.array(self._w)
+        drive[rows, self._d_w] = w
+        # Frictionless contacts through the centre never change omega, so the heading at
+        # the start of substep s is theta0 + s * omega * dt: all commanded velocities of
+        # the tick come from one vectorised cos/sin.
+        heading = self._theta[None, :] + self._sub_index * (w * dt)[None, :]
+        v_cmd = np.empty((n_sub, len(self._ids), 2))
+        np.multiply(np.cos(heading), v, out=v_cmd[:, :, 0])
+        np.multiply(np.sin(heading), v, out=v_cmd[:, :, 1])
+        force = drive[rows, self._d_f:self._d_f + 2]   # a view when rows is a slice
+        gain = ROBOT_MASS_KG / dt
+        vel_cols = slice(self._m_vel, self._m_vel + 2)
         stride = self._m_stride
-        for _ in range(self._substeps):
+        for s in range(n_sub):
             buf.clear()
             get(space, _GET_MOTION, buf)
-            motion = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, stride)
-            angle = motion[rows, ia]
-            # force that makes the pre-solve velocity exactly the commanded one
-            drive[rows, ifx] = gain * (v * np.cos(angle) - motion[rows, ivx])
-            drive[rows, ify] = gain * (v * np.sin(angle) - motion[rows, ivy])
+            vel = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, stride)[rows, vel_cols]
+            # the force that makes the pre-solve velocity exactly the commanded one
+            np.subtract(v_cmd[s], vel, out=force)
+            force *= gain
+            if not isinstance(rows, slice):
+                drive[rows, self._d_f:self._d_f + 2] = force
             put(space, _SET_DRIVE, drive_buf)
             step_fn(dt)
         self._steps += 1

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Hashable, Mapping, Optional, Sequence
 
 import numpy as np
@@ -37,8 +37,11 @@ def _pairs_within(ids: Sequence[int], xy: np.ndarray, comm_range: float) -> list
     out: list[list[int]] = [[] for _ in range(n)]
     if n < 2:
         return out
-    d = xy[:, None, :] - xy[None, :, :]
-    d2 = np.einsum("ijk,ijk->ij", d, d)
+    # dx*dx + dy*dy, the same expression (and so the same rounding) as the per-sender
+    # Python loop in deliver(): neighbours() and actual delivery never disagree.
+    dx = xy[:, 0][:, None] - xy[:, 0][None, :]
+    dy = xy[:, 1][:, None] - xy[:, 1][None, :]
+    d2 = dx * dx + dy * dy
     np.fill_diagonal(d2, np.inf)
     for a, b in zip(*np.nonzero(d2 <= comm_range * comm_range)):  # row-major: sorted
         out[a].append(int(b))
@@ -81,7 +84,8 @@ class RadioStats:
 class _Batch:
     """Everything sent during one tick, with the positions of that tick."""
     xy: np.ndarray
-    packets: dict[int, list[Any]]   # sender index -> packets in send order
+    packets: dict[int, list[Any]] = field(default_factory=dict)  # sender -> send order
+    sizes: dict[int, list[int]] = field(default_factory=dict)    # bytes, same order
 
 
 class RadioMedium:
@@ -172,10 +176,43 @@ class RadioMedium:
                              f"{self._delivered_through}")
         batch = self._pending.get(tick)
         if batch is None:
-            batch = self._pending[tick] = _Batch(self._xy, {})  # type: ignore[arg-type]
-        batch.packets.setdefault(i, []).append(packet)
+            batch = self._pending[tick] = _Batch(self._xy)  # type: ignore[arg-type]
+        size = packet_size(packet)
+        if i in batch.packets:
+            batch.packets[i].append(packet)
+            batch.sizes[i].append(size)
+        else:
+            batch.packets[i] = [packet]
+            batch.sizes[i] = [size]
         self._stats["sent"] += 1
-        self._stats["bytes_sent"] += packet_size(packet)
+        self._stats["bytes_sent"] += size
+
+    def _receivers(self, xy: np.ndarray, senders: list[int]) -> list[list[int]]:
+        """For each sender index, the ascending indices of the other robots in range."""
+        r2 = self._range * self._range
+        if len(senders) <= 5:
+            # Few senders: a plain loop beats numpy's per-call overhead.
+            pts = xy.tolist()
+            out = []
+            for s in senders:
+                sx, sy = pts[s]
+                row = []
+                for r, (x, y) in enumerate(pts):
+                    dx, dy = x - sx, y - sy
+                    if dx * dx + dy * dy <= r2 and r != s:
+                        row.append(r)
+                out.append(row)
+            return out
+        # Same expression as above (and as _pairs_within), hence the same rounding.
+        dx = xy[:, 0][None, :] - xy[senders, 0][:, None]
+        dy = xy[:, 1][None, :] - xy[senders, 1][:, None]
+        mask = dx * dx + dy * dy <= r2
+        mask[np.arange(len(senders)), senders] = False
+        out: list[list[int]] = [[] for _ in senders]
+        rows, cols = np.nonzero(mask)          # row-major: ascending receivers per row
+        for a, b in zip(rows.tolist(), cols.tolist()):
+            out[a].append(b)
+        return out
 
     def deliver(self, tick: int) -> dict[int, list[Any]]:
         """Deliver everything sent before ``tick``; returns receiver id -> new packets in
@@ -189,32 +226,54 @@ class RadioMedium:
             return {}
         out: dict[int, list[Any]] = {}
         stats = self._stats
+        ids, loss = self._ids, self._loss
         for send_tick in due:
             batch = self._pending.pop(send_tick)
-            neigh = _pairs_within(self._ids, batch.xy, self._range)
-            heard = set()
-            # Candidate deliveries in the documented draw order.
-            cand: list[tuple[int, int, Any]] = []
-            for r in range(len(self._ids)):
-                for s in neigh[r]:       # symmetric range: r hears s iff s in neigh[r]
-                    pkts = batch.packets.get(s)
-                    if pkts:
-                        heard.add(s)
-                        cand.extend((r, s, p) for p in pkts)
-            stats["unheard"] += sum(len(p) for s, p in batch.packets.items() if s not in heard)
-            if not cand:
+            senders = sorted(batch.packets)
+            # receiver index -> the senders it hears, ascending (senders visited in order)
+            heard_by: dict[int, list[int]] = {}
+            for s, receivers in zip(senders, self._receivers(batch.xy, senders)):
+                if not receivers:
+                    stats["unheard"] += len(batch.packets[s])
+                for r in receivers:
+                    if r in heard_by:
+                        heard_by[r].append(s)
+                    else:
+                        heard_by[r] = [s]
+            if not heard_by:
                 continue
-            if self._loss > 0.0:
-                keep = self._rng.random(len(cand)) >= self._loss
-            else:
-                keep = None
-            for k, (r, _s, p) in enumerate(cand):
-                if keep is not None and not keep[k]:
-                    stats["dropped"] += 1
-                    continue
-                out.setdefault(self._ids[r], []).append(p)
-                stats["delivered"] += 1
-                stats["bytes_delivered"] += packet_size(p)
+            packets, sizes = batch.packets, batch.sizes
+            order = sorted(heard_by)
+            if loss > 0.0:
+                # One draw per (receiver, packet) by receiver id, sender id, send order.
+                n_draws = sum(len(packets[s]) for r in order for s in heard_by[r])
+                keep = (self._rng.random(n_draws) >= loss).tolist()
+            at = 0
+            for r in order:
+                rid = ids[r]
+                box = out.get(rid)
+                if box is None:
+                    box = out[rid] = []
+                for s in heard_by[r]:
+                    if loss > 0.0:
+                        n = len(packets[s])
+                        flags = keep[at:at + n]
+                        at += n
+                        for p, size, k in zip(packets[s], sizes[s], flags):
+                            if k:
+                                box.append(p)
+                                stats["delivered"] += 1
+                                stats["bytes_delivered"] += size
+                            else:
+                                stats["dropped"] += 1
+                    else:
+                        box.extend(packets[s])
+                        stats["delivered"] += len(packets[s])
+                        stats["bytes_delivered"] += sum(sizes[s])
+                if not box:
+                    del out[rid]
+        if len(due) > 1:
+            out = dict(sorted(out.items()))
         if self._buffered:
             for rid, pkts in out.items():
                 box = self._inbox[self._index[rid]]

@@ -42,8 +42,7 @@ class WakeScheduler:
         self._last_tick: Optional[int] = None
         self._last_due: list[int] = []
         # ground[i] = [white ticks, black ticks] since the robot was last observed
-        self._ground = np.zeros((len(ids), 2), dtype=np.int64)
-        self._rows = np.arange(len(ids))
+        self._ground = [[0, 0] for _ in ids]
 
     def _idx(self, robot_id: int) -> int:
         try:
@@ -110,24 +109,25 @@ class WakeScheduler:
     def record_ground(self, robot_id: int, colour: int) -> None:
         if colour not in (WHITE, BLACK):
             raise SchedulerError(f"colour={colour!r}: must be WHITE (0) or BLACK (1)")
-        self._ground[self._idx(robot_id), int(colour)] += 1
+        self._ground[self._idx(robot_id)][int(colour)] += 1
 
     def record_grounds(self, colours: np.ndarray) -> None:
         """One sample for every robot, ``colours`` aligned with ``robot_ids``."""
-        colours = np.asarray(colours)
-        if colours.shape != (len(self._ids),):
-            raise SchedulerError(f"colours shape {colours.shape} != ({len(self._ids)},)")
-        self._ground[self._rows, colours] += 1
+        values = np.asarray(colours).tolist()
+        if len(values) != len(self._ids) or not all(c in (WHITE, BLACK) for c in values):
+            raise SchedulerError(f"colours {values!r}: need one WHITE/BLACK per robot")
+        for counts, c in zip(self._ground, values):
+            counts[c] += 1
 
     def peek_ground_counts(self, robot_id: int) -> tuple[int, int]:
-        white, black = self._ground[self._idx(robot_id)].tolist()
+        white, black = self._ground[self._idx(robot_id)]
         return white, black
 
     def take_ground_counts(self, robot_id: int) -> tuple[int, int]:
         """(white_ticks, black_ticks) since the last take, then reset to zero."""
-        i = self._idx(robot_id)
-        white, black = self._ground[i].tolist()
-        self._ground[i] = 0
+        counts = self._ground[self._idx(robot_id)]
+        white, black = counts
+        counts[0] = counts[1] = 0
         return white, black
 
     @property

@@ -6,6 +6,9 @@ sees up to ``sensor_range`` metres. The reading is linear in the free distance:
 Real IR response is non-linear, but the avoidance routine only needs "near" vs "far" and a
 bearing, and a linear model keeps the threshold of a proximity wake easy to reason about.
 
+One ray per sensor, as in ARGoS's e-puck model: an obstacle between two rays (e.g. a robot
+dead astern, between ps3 and ps4 at +-150 deg) is not seen until it moves onto a ray.
+
 Obstacles are the four axis-aligned walls (inner faces at 0 and ``arena_size``) and other
 robots (circles). Everything is closed-form: cheaper and exact compared with pymunk
 segment queries, and it does not touch the physics space.

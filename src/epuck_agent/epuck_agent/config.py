@@ -97,7 +97,7 @@ class AgentConfig:
     front_sensors: Tuple[int, ...] = (0, 1, 6, 7)  # +17, +49, -49, -17 degrees
     # --- timing / radio ---
     ticks_per_second: int = 10
-    heard_window: int = 2  # 0 = every sender heard this period; N = the N most recent senders
+    heard_window: int = 2  # 0 = every sender heard this period; N = the N most recent senders (see decision.py)
     broadcast_period_ticks: int = 10  # one opinion broadcast every N ticks while disseminating
 
     def __post_init__(self) -> None:

@@ -16,9 +16,11 @@ Using the send stamp makes the result independent of when the arena hands buffer
 packets over, i.e. of how often the agent is stepped.
 
 Packets are de-duplicated per sender, keeping the sender's latest (highest stamp) one,
-so one chatty neighbour counts once -- this is what Valentini's and Strobel's
-controllers do (``receivedOpinions`` skips a sender already saved) and what the thesis
-(8.4.3.1) credits for the classical approach's better exit probability.
+so one chatty neighbour counts once.  Strobel's controller (from Valentini's code) also
+de-duplicates per sender -- ``receivedOpinions`` skips a sender already saved, i.e. it
+keeps the *first* packet; keeping the latest is more up to date and only changes the
+recency order used by ``heard_window`` -- and the thesis (8.4.3.1) credits this
+de-duplication for the classical approach's better exit probability.
 
 ``heard_window`` then limits how many senders count:
 
@@ -27,9 +29,11 @@ controllers do (``receivedOpinions`` skips a sender already saved) and what the 
 - ``N > 0`` (default ``2``): only the ``N`` senders heard most recently (latest stamp
   first; senders tied on the stamp are ordered by a shuffle of the ``rule`` stream, not
   by id, so low or high ids are not favoured).  Strobel's classical controller uses the
-  last ``num_pack_saved = 2`` opinions received, and the thesis' classical runs reuse
-  that controller (prior-art notes), so ``2`` is the default that reproduces the results
-  this project compares against.  (Strobel's ``MajorityRule`` silently does nothing when
+  last ``num_pack_saved = 2`` opinions received (prior-art notes), and the thesis'
+  benchmark runs that controller with ``useClassicalApproach`` for its "Classical"
+  approach (thesis appendix, backend of the benchmarking tool; 8.4.1), so ``2`` is the
+  default that reproduces the results this project compares against.  Note that with
+  ``N = 1`` DMMD can never change an opinion (own + one heard: agree or tie).  (Strobel's ``MajorityRule`` silently does nothing when
   more than ``num_pack_saved`` opinions were received -- a bug not reproduced here.)
 
 If nothing counts, :meth:`ClassicalBackend.decide` returns ``None`` and the robot keeps

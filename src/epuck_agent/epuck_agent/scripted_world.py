@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Tuple
 
 from .messages import KIND_BLOCK, KIND_OPINION, KIND_TX, encode_opinion
 from .observation import Observation, RadioPacket

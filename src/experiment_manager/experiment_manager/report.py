@@ -43,8 +43,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Patch  # noqa: E402
 
 from .results import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
-from .stats import (SettingSummary, format_summary_markdown, setting_key,  # noqa: E402
-                    summarize)
+from .stats import SettingSummary, format_summary_markdown, summarize  # noqa: E402
 from .sweep_config import APPROACHES, RULES  # noqa: E402
 from .thesis_format import THESIS_COLUMNS, import_thesis_csv  # noqa: E402
 
@@ -139,7 +138,27 @@ def _panels(n: int, width: float = 4.6, height: float = 3.8):
     return fig, list(axes[0])
 
 
+def _shared_legend(fig: Any, axes: Sequence[Any]) -> None:
+    """One legend under the panels with every label of every panel (first occurrence)."""
+    seen: Dict[str, Any] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(label, handle)
+    if seen:
+        fig.legend(list(seen.values()), list(seen), loc="lower center", fontsize=8,
+                   ncol=min(len(seen), 4), frameon=False)
+        rows = (len(seen) + 3) // 4
+        fig._legend_rows = rows  # read by _save to keep room below the panels
+
+
 def _save(fig: Any, path: str) -> str:
+    rows = getattr(fig, "_legend_rows", 0)
+    if rows:
+        height = fig.get_size_inches()[1]
+        fig.tight_layout(rect=(0, min(0.45, (0.28 * rows + 0.1) / height), 1, 1))
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return path
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -200,7 +219,7 @@ def plot_exit_probability(summaries: Sequence[SettingSummary], path: str,
         ax.set_ylim(-0.03, 1.05)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("exit probability (95 % Wilson CI)")
-    axes[-1].legend(fontsize=8, loc="lower left")
+    _shared_legend(fig, axes)
     fig.suptitle(title or "Exit probability")
     return _save(fig, path)
 
@@ -210,7 +229,10 @@ def plot_consensus_time(summaries: Sequence[SettingSummary], path: str, title: s
     approaches = _ordered((s.approach for s in summaries), APPROACHES)
     diffs = sorted({s.difficulty for s in summaries})
     width = 0.8 / max(1, len(approaches))
-    fig, axes = _panels(len(rules), width=max(4.6, 0.55 * len(diffs) * len(approaches)))
+    fig, grid = plt.subplots(len(rules), 1, squeeze=False, sharex=True,
+                             figsize=(max(6.5, 0.42 * len(diffs) * len(approaches) + 1.5),
+                                      2.9 * len(rules) + 0.6))
+    axes = list(grid[:, 0])
     for ax, rule in zip(axes, rules):
         for j, approach in enumerate(approaches):
             data, pos = [], []
@@ -231,12 +253,13 @@ def plot_consensus_time(summaries: Sequence[SettingSummary], path: str, title: s
         ax.set_xticks(range(len(diffs)))
         ax.set_xticklabels([f"{d:g}" for d in diffs], rotation=45 if len(diffs) > 6 else 0)
         ax.set_xlim(-0.6, len(diffs) - 0.4)
-        ax.set_title(rule.upper())
-        ax.set_xlabel("difficulty (black / white tiles)")
+        ax.set_title(rule.upper(), fontsize=10)
+        ax.set_ylabel("time to correct\nconsensus (s)")
         ax.grid(alpha=0.3, axis="y")
-    axes[0].set_ylabel("consensus time of correct runs (s)")
-    axes[-1].legend(handles=[Patch(facecolor=_COLOURS.get(a, "grey"), alpha=0.6, label=a)
-                             for a in approaches], fontsize=8)
+    axes[-1].set_xlabel("difficulty (black / white tiles)")
+    axes[0].legend(handles=[Patch(facecolor=_COLOURS.get(a, "grey"), alpha=0.6, label=a)
+                            for a in approaches], fontsize=8, ncol=len(approaches),
+                   loc="upper left")
     fig.suptitle(title or "Consensus time")
     return _save(fig, path)
 
@@ -275,7 +298,7 @@ def plot_byzantine(summaries: Sequence[SettingSummary], path: str) -> str:
         ax.grid(alpha=0.3)
         ax.xaxis.get_major_locator().set_params(integer=True)
     axes[0].set_ylabel("exit probability (95 % Wilson CI)")
-    axes[-1].legend(fontsize=7)
+    _shared_legend(fig, axes)
     fig.suptitle("Exit probability vs Byzantine robots")
     return _save(fig, path)
 
@@ -441,7 +464,7 @@ def _chain_table(rows: Sequence[Mapping[str, Any]]) -> Optional[str]:
                           APPROACHES)
     if not approaches:
         return None
-    lines = ["| approach | runs | " + " | ".join(f"mean {c}" for c in CHAIN_COLUMNS) + " |",
+    lines = ["| approach | runs | " + " | ".join(CHAIN_COLUMNS) + " |",
              "|---|---:|" + "---:|" * len(CHAIN_COLUMNS)]
     any_value = False
     for a in approaches:
@@ -582,7 +605,7 @@ def generate_report(results_dir: "os.PathLike[str] | str",
 
     chain = _chain_table(rows)
     if chain:
-        md.append("## Chain metrics (blockchain approaches)\n")
+        md.append("## Chain metrics (blockchain approaches, mean per run)\n")
         md.append(chain)
     perf = _performance_table(rows)
     if perf:

@@ -26,6 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="output directory (default: <results_dir>/report)")
     parser.add_argument("--trajectory-run", metavar="RUN_ID", default=None,
                         help="which run's trajectory/snapshot to plot (default: the first)")
+    parser.add_argument("--export-thesis", metavar="FILE.csv", default=None,
+                        help="also write the results in the thesis tool's CSV format")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="do not print the summary table")
     return parser
@@ -44,6 +46,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 2
     if not args.quiet:
         sys.stdout.write(format_summary_table(result.summaries))
+    if args.export_thesis:
+        from .report import load_results_dir
+        from .thesis_format import export_thesis_csv
+
+        rows, _ = load_results_dir(args.results_dir)
+        n = export_thesis_csv(rows, args.export_thesis)
+        print(f"wrote {args.export_thesis} ({n} runs, thesis format)")
     for note in result.notes:
         print(f"note: {note}", file=sys.stderr)
     for path in result.figures:

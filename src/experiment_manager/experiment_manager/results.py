@@ -25,7 +25,7 @@ import os
 import sqlite3
 import tempfile
 from contextlib import contextmanager
-from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Set
+from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Set
 
 try:  # POSIX only; on other systems writers from several processes are not serialised.
     import fcntl

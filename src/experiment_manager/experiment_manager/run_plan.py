@@ -77,3 +77,23 @@ def plan_run(spec, state_dir: Optional[str] = None) -> RunPlan:
         controller = {"open_enrollment": True, "state_dir": state_dir or "", "key_file": ""}
     majority = BLACK if spec.black_share > 0.5 else WHITE
     return RunPlan(spec.run_id, arena, robots, controller, majority, tuple(sorted(byz)))
+
+
+# Robot parameters that are the node's own, not AgentConfig fields.
+ROBOT_NODE_KEYS = ("approach", "contract", "robots")
+ARENA_NODE_KEYS = ("max_time", "stop_on_consensus", "pace", "observer_period_ticks", "robot_timeout_s")
+_ARENA_SHORT = {"robots": "robot_count", "comm_range": "comm_range_m", "radio_loss": "radio_loss_prob",
+                "max_speed": "max_speed_m_s"}
+
+
+def check_plan(plan: RunPlan) -> None:
+    """Build every component's config from the plan, so a bad value stops the sweep before
+    any run starts, with the component's own error naming the key and value."""
+    from arena_sim.config import ArenaConfig
+    from epuck_agent.config import AgentConfig
+
+    arena = {_ARENA_SHORT.get(k, k): v for k, v in plan.arena.items() if k not in ARENA_NODE_KEYS}
+    ArenaConfig(**arena)
+    for robot in plan.robots:
+        AgentConfig.from_mapping({k: v for k, v in robot.items()
+                                  if k not in ROBOT_NODE_KEYS and not k.startswith("chain_")})

@@ -26,6 +26,9 @@ __all__ = [
     "summarize",
     "format_summary_table",
     "SETTING_FIELDS",
+    "SUMMARY_HEADERS",
+    "summary_cells",
+    "format_summary_markdown",
 ]
 
 #: Fields that identify a setting; a summary groups rows by these.

@@ -93,7 +93,22 @@ def main(argv=None) -> int:
         return 2
     single = len(runs) == 1
     runs = [r if r.record is not None else _with_record(r, single) for r in runs]
+    try:
+        _preflight(runs)
+    except ValueError as exc:  # every component's config error is a ValueError naming key and value
+        print(f"sweep: {exc}", file=sys.stderr)
+        return 2
     return _run_all(spec, runs)
+
+
+def _preflight(runs) -> None:
+    from experiment_manager.run_plan import check_plan, plan_run
+
+    for run in runs:
+        try:
+            check_plan(plan_run(run))
+        except ValueError as exc:
+            raise ValueError(f"run {run.run_id}: {exc}") from exc
 
 
 def _with_record(run, single: bool):

@@ -70,7 +70,7 @@ DEFAULTS: Dict[str, Any] = {
     "contract": "strobel",
     "record": None,
     "comm_range": 0.5,
-    "max_speed": 0.1,
+    "max_speed": 0.16,
     "radio_loss": 0.0,
     "agent": {},
     "arena": {},
@@ -86,22 +86,8 @@ _SECTIONS = ("agent", "arena", "chain")
 # A default of None means "the component's own default".
 # --------------------------------------------------------------------------------------------
 SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
-    "agent": {
-        "exploration_mean_s": ("float>0", 10.0, "mean of the exponential exploration time (s)"),
-        "dissemination_mean_s": ("float>0", 10.0,
-                                 "dissemination time mean, scaled by opinion quality (s)"),
-        "dissemination_extra_s": ("float>=0", 3.0, "constant added to the dissemination time (s)"),
-        "listen_s": ("float>=0", 3.0, "listening window at the end of dissemination (s)"),
-        "vote_interval_ticks": ("int>=1", 5, "DMVD/DMMD vote every N ticks while disseminating"),
-        "classical_window": ("int>=1", 2, "classical rules use the last N opinions received"),
-        "initial_white_fraction": ("prob", 0.5, "share of robots starting with opinion white"),
-    },
-    "arena": {
-        "size_m": ("float>0", 2.0, "side of the square arena (m)"),
-        "tiles_per_side": ("int>=1", 20, "tiles per side (20 x 20 = 400 tiles of 10 cm)"),
-        "tick_hz": ("int>=1", 10, "simulation ticks per simulated second"),
-        "layout": ("str:random|stripes|blocks", "random", "how black tiles are placed"),
-    },
+    # agent and arena are derived from the components' own config classes below, so a key
+    # is valid here exactly when the robot or arena node understands it.
     "chain": {
         "pow_difficulty": ("int>=1", 1000000, "constant PoW difficulty (Strobel's patched geth)"),
         "block_period_s": ("float>=0", None, "minimum block interval for PoI/PoA (s)"),
@@ -113,6 +99,42 @@ SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
         "verify_cache": ("bool", True, "share executed-block results between robots in-process"),
     },
 }
+
+# Keys the sweep sets itself (top-level flags or per-robot plan), not allowed in the sections.
+_AGENT_OWNED = {"robot_id", "rule", "seed", "initial_opinion", "byzantine", "byzantine_style", "max_speed_m_s"}
+_ARENA_OWNED = {"robot_count", "black_share", "seed", "comm_range_m", "radio_loss_prob", "max_speed_m_s"}
+
+
+def _kind_of(value: Any) -> str:
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, int):
+        return "int>=0"
+    if isinstance(value, float):
+        return "float>=0"
+    return "any"
+
+
+def _schema_from_dataclass(cls: Any, owned: set) -> Dict[str, Tuple[str, Any, str]]:
+    import dataclasses
+
+    schema = {}
+    for f in dataclasses.fields(cls):
+        if f.name in owned or f.default is dataclasses.MISSING:
+            continue
+        schema[f.name] = (_kind_of(f.default), f.default, f"{cls.__name__}.{f.name}")
+    return schema
+
+
+def _component_schemas() -> None:
+    from arena_sim.config import ArenaConfig
+    from epuck_agent.config import AgentConfig
+
+    SECTION_SCHEMA["agent"] = _schema_from_dataclass(AgentConfig, _AGENT_OWNED)
+    SECTION_SCHEMA["arena"] = _schema_from_dataclass(ArenaConfig, _ARENA_OWNED)
+
+
+_component_schemas()
 
 
 class SweepConfigError(ValueError):
@@ -360,6 +382,8 @@ def _validate_section_value(section: str, key: str, kind: str, value: Any) -> An
         return v
     if kind.startswith("str:"):
         return _as_choice(full, value, kind[4:].split("|"))
+    if kind == "any":
+        return value  # checked by the component's own config class before any run starts
     raise AssertionError(f"unknown schema kind {kind}")  # pragma: no cover
 
 

@@ -3,7 +3,7 @@
 Every robot builds its own database from the same config and so arrives at the same genesis
 hash.  The genesis carries, in its ``extra_data`` (see ``HEADER_LAYOUT.md``)::
 
-    vanity (32 bytes, b"POI-SWARM/genesis/v1" zero-padded)
+    vanity (32 bytes: b"POI-SWARM/genesis/v1" zero-padded to 24 | chain_id uint64 big-endian)
     | controller address (20 bytes; zero address when there is no controller)
     | PoA signer addresses (20 bytes each, ascending, unique)
 
@@ -35,6 +35,7 @@ __all__ = [
     "build_genesis",
     "encode_genesis_extra",
     "decode_genesis_extra",
+    "genesis_chain_id",
     "run_constructor",
 ]
 
@@ -45,7 +46,9 @@ DEFAULT_GAS_LIMIT = 16_000_000
 DEFAULT_BALANCE = 10**24  # 1 M ether per robot: gas is never the bottleneck
 #: Fixed address of the decision contract injected in genesis.
 DECISION_CONTRACT_ADDRESS = bytes.fromhex("00000000000000000000000000000000000d3c15")
-GENESIS_VANITY = b"POI-SWARM/genesis/v1".ljust(32, b"\x00")
+GENESIS_TAG = b"POI-SWARM/genesis/v1".ljust(24, b"\x00")
+#: vanity without a chain id (kept for reference; the real vanity ends in the chain id)
+GENESIS_VANITY = GENESIS_TAG + b"\x00" * 8
 GENESIS_DIFFICULTY = 1
 
 
@@ -100,14 +103,28 @@ class GenesisConfig:
         )
 
 
-def encode_genesis_extra(controller: Optional[bytes], signers: Sequence[bytes]) -> bytes:
-    return GENESIS_VANITY + (controller or ZERO_ADDRESS) + b"".join(sorted(set(signers)))
+def encode_genesis_extra(
+    controller: Optional[bytes], signers: Sequence[bytes], chain_id: int = DEFAULT_CHAIN_ID
+) -> bytes:
+    """The chain id is in the vanity so that the genesis hash differs between chains."""
+    return (
+        GENESIS_TAG
+        + int(chain_id).to_bytes(8, "big")
+        + (controller or ZERO_ADDRESS)
+        + b"".join(sorted(set(signers)))
+    )
+
+
+def genesis_chain_id(extra: bytes) -> int:
+    if len(extra) < 32 or extra[:24] != GENESIS_TAG:
+        raise ValueError("not a POI-SWARM genesis extra_data")
+    return int.from_bytes(extra[24:32], "big")
 
 
 def decode_genesis_extra(extra: bytes) -> Tuple[Optional[bytes], Tuple[bytes, ...]]:
     """(controller or None, signers) from a genesis extra_data."""
-    if len(extra) < 52 or (len(extra) - 52) % 20 != 0:
-        raise ValueError(f"genesis extra_data has bad length {len(extra)}")
+    if len(extra) < 52 or (len(extra) - 52) % 20 != 0 or extra[:24] != GENESIS_TAG:
+        raise ValueError(f"genesis extra_data has bad length {len(extra)} or tag")
     controller = extra[32:52]
     signers = tuple(extra[52 + 20 * i : 72 + 20 * i] for i in range((len(extra) - 52) // 20))
     return (None if controller == ZERO_ADDRESS else controller), signers
@@ -145,7 +162,7 @@ def build_genesis(config: Optional[GenesisConfig] = None, **kw) -> Genesis:
     elif kw:
         raise TypeError("give either a config or keyword fields, not both")
     cfg = config.normalised()
-    extra = encode_genesis_extra(cfg.controller, cfg.signers)
+    extra = encode_genesis_extra(cfg.controller, cfg.signers, cfg.chain_id)
     params = {
         "coinbase": ZERO_ADDRESS,
         "difficulty": GENESIS_DIFFICULTY,
@@ -195,9 +212,9 @@ def run_constructor(
     written: Dict[Tuple[bytes, int], None] = {}
     orig_set = state.set_storage
 
-    def recording_set(addr: bytes, slot: int, value: int) -> None:
-        written[(bytes(addr), int(slot))] = None
-        orig_set(addr, slot, value)
+    def recording_set(address: bytes, slot: int, value: int) -> None:
+        written[(bytes(address), int(slot))] = None
+        orig_set(address, slot, value)
 
     state.set_storage = recording_set  # type: ignore[method-assign]
     state.set_nonce(address, 1)

@@ -14,6 +14,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import os
 import pathlib
 import sys
 from typing import Any, Dict, List, Sequence
@@ -24,6 +25,9 @@ OPTIMIZE = "gas"
 HERE = pathlib.Path(__file__).resolve().parent
 ARTIFACT_DIR = HERE / "artifacts"
 ARTIFACT_FORMAT = 1
+#: environment variable: directory of the on-disk compile cache ("" disables it);
+#: default ``$XDG_CACHE_HOME/poi_chain/contracts`` (``~/.cache/...``)
+CACHE_ENV = "POI_CONTRACT_CACHE"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,15 +139,70 @@ def _read_shipped(mode: str, directory: pathlib.Path) -> "Artifact | None":
     return art
 
 
+def _vyper_version() -> "str | None":
+    try:
+        from importlib.metadata import version
+        return version("vyper")
+    except Exception:
+        return None
+
+
+def cache_dir() -> "pathlib.Path | None":
+    env = os.environ.get(CACHE_ENV)
+    if env is not None:
+        return pathlib.Path(env) if env else None
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return pathlib.Path(base) / "poi_chain" / "contracts"
+
+
+def _cache_file(mode: str, directory: pathlib.Path, compiler_version: str) -> pathlib.Path:
+    return directory / f"{mode}-{source_sha256(mode)[:16]}-vyper{compiler_version}-{EVM_VERSION}.json"
+
+
+def _read_cache(mode: str) -> "Artifact | None":
+    d, ver = cache_dir(), _vyper_version()
+    if d is None or ver is None:
+        return None
+    path = _cache_file(mode, d, ver)
+    try:
+        art = Artifact.from_json(path.read_text())
+    except (OSError, ValueError, KeyError):
+        return None
+    ok = (art.mode == mode and art.evm_version == EVM_VERSION and art.compiler_version == ver
+          and art.source_sha256 == source_sha256(mode))
+    return art if ok else None
+
+
+def _write_cache(art: Artifact) -> None:
+    d = cache_dir()
+    if d is None:
+        return
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        path = _cache_file(art.mode, d, art.compiler_version)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(art.to_json())
+        tmp.replace(path)                  # atomic: concurrent robot processes may race here
+    except OSError:
+        pass                               # a read-only home only costs a recompile
+
+
 @functools.lru_cache(maxsize=None)
 def load_artifact(mode: str) -> Artifact:
-    """The artifact of ``mode`` ('strobel' | 'native').
+    """The artifact of ``mode`` ('strobel' | 'native'), cached per process.
 
-    Uses ``artifacts/<mode>.json`` next to this module when its ``source_sha256`` matches
-    the ``.vy`` source shipped with it, else compiles in-process; cached per process.
+    1. ``artifacts/<mode>.json`` next to this module (written by the package build) if its
+       ``source_sha256`` matches the ``.vy`` source shipped with it;
+    2. else the on-disk compile cache (see :func:`cache_dir`), if it holds this source
+       compiled by the installed vyper;
+    3. else compile in-process (~1 s CPU) and store it in the on-disk cache.
     """
     _check_mode(mode)
-    return _read_shipped(mode, ARTIFACT_DIR) or compile_contract(mode)
+    art = _read_shipped(mode, ARTIFACT_DIR) or _read_cache(mode)
+    if art is None:
+        art = compile_contract(mode)
+        _write_cache(art)
+    return art
 
 
 def main(argv: "Sequence[str] | None" = None) -> int:

@@ -4,8 +4,9 @@ Must agree with the constants at the top of ``strobel.vy`` / ``native.vy``.
 """
 
 #: The decision contract lives in genesis state at this fixed address (both modes; one
-#: chain runs one mode). 0x…D3C1510E ~ "DECISION".
-DECISION_CONTRACT_ADDRESS = "0x00000000000000000000000000000000D3C1510E"
+#: chain runs one mode). Same value as ``poi_chain.genesis.DECISION_CONTRACT_ADDRESS``
+#: (the GenesisConfig default), checked by test_contract_integration.py.
+DECISION_CONTRACT_ADDRESS = "0x00000000000000000000000000000000000D3c15"
 DECISION_CONTRACT_ADDRESS_BYTES = bytes.fromhex(DECISION_CONTRACT_ADDRESS[2:])
 
 # colours (Strobel's enum Color {NONE, WHITE, BLACK})

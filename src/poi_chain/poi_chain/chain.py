@@ -1,0 +1,955 @@
+"""One robot's chain: its own py-evm database, a consensus engine, a mempool.
+
+Blocks and transactions travel as standard Ethereum RLP: a block from any robot decodes with
+plain ``rlp.decode(raw, sedes=LondonBlock)``.  Timestamps are simulated seconds handed in as
+``now_s``; nothing here reads the wall clock (CPU-time counters in :class:`ChainStatus` are
+statistics only and never feed back into the protocol).
+
+Receiving a block (:meth:`RobotChain.import_block`), in order, stopping at the first failure
+with a typed :class:`~poi_chain.errors.BlockRejected`:
+
+1. size bound, strict/canonical RLP decode with py-evm's ``LondonBlock`` sedes;
+2. already known?  parent known (else ``unknown_parent``: gossip keeps it as an orphan);
+3. py-evm header rules (number, gas limit, base fee, timestamp > parent, extra-data size),
+   no uncles, transaction root matches the body, every transaction signed for this chain id
+   with a valid signature;
+4. the engine's rules (seal, author, certificate, revocation, timestamps, difficulty,
+   signer limit) -- all before any EVM execution;
+5. execution (or a hit in the shared :class:`~poi_chain.execcache.ExecutionCache`) and the
+   comparison of state root, receipt root, gas used and bloom with the header;
+6. persist; fork choice = py-evm total difficulty, ties broken by the lower block hash;
+   on a re-org, transactions of orphaned blocks go back to the mempool and included ones
+   leave it.
+
+Building a block follows the py-evm notes: ``create_header_from_parent`` ->
+``apply_transaction`` per candidate -> ``set_block_transactions_and_withdrawals`` ->
+``vm.mine_block`` (state root) -> engine seal -> ``persist_block``.
+"""
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence, Tuple, Union
+
+import rlp
+import sha3
+from eth.abc import ConsensusAPI
+from eth.chains.base import Chain
+from eth.constants import BLANK_ROOT_HASH, EMPTY_UNCLE_HASH, GENESIS_PARENT_HASH, ZERO_ADDRESS
+from eth.db.atomic import AtomicDB
+from eth.db.chain import ChainDB
+from eth.db.trie import make_trie_root_and_nodes
+from eth.exceptions import HeaderNotFound
+from eth.validation import validate_header_params_for_configuration
+from eth.vm.chain_context import ChainContext
+from eth.vm.forks.frontier.validation import validate_frontier_transaction_against_header
+from eth.vm.forks.london import LondonVM
+from eth.vm.forks.london.blocks import LondonBlock, LondonBlockHeader
+from eth.vm.forks.london.headers import create_london_header_from_parent
+from eth.vm.spoof import SpoofTransaction
+from eth_utils import ValidationError, keccak
+
+from .engines.base import ConsensusEngine, floor_s
+from .errors import (
+    BadBlockTransaction,
+    BadChainIdInBlock,
+    BadChainIdTx,
+    BadTransactionRoot,
+    BadTransactionSignature,
+    BlockRejected,
+    BlockTooLarge,
+    ChainError,
+    InvalidExecution,
+    InvalidHeader,
+    InvalidReceipts,
+    InvalidStateRoot,
+    MalformedRLP,
+    MalformedTransaction,
+    MempoolFull,
+    NonceGap,
+    StaleNonce,
+    TransactionRejected,
+    TransactionTooLarge,
+    TxGasTooHigh,
+    UnclesNotAllowed,
+    UnknownParent,
+)
+from .execcache import ExecOutcome, ExecutionCache, RecordingMemoryDB
+from .genesis import Genesis, GenesisConfig, build_genesis, decode_genesis_extra, genesis_chain_id
+from .mempool import Mempool, PooledTx
+
+__all__ = [
+    "RobotChain",
+    "ImportResult",
+    "ChainStatus",
+    "PendingBlock",
+    "ViewCallFailed",
+    "EXTRA_DATA_MAX_BYTES",
+    "DEFAULT_MAX_BLOCK_BYTES",
+    "decode_block",
+    "block_hash_of",
+]
+
+#: Raised from py-evm's 32: vanity 32 + certificate <= 160 + seal 65 = 257 for PoI blocks;
+#: the genesis holds 52 + 20 per PoA signer (100 signers fit).
+EXTRA_DATA_MAX_BYTES = 2100
+DEFAULT_MAX_BLOCK_BYTES = 128 * 1024
+DEFAULT_MAX_TX_BYTES = 16 * 1024
+
+_TX_BUILDER = LondonBlock.get_transaction_builder()
+_keccak = sha3.keccak_256
+
+
+class ViewCallFailed(ChainError):
+    """A read-only contract call reverted or ran out of gas."""
+
+
+# ---------------------------------------------------------------------------------------
+# py-evm plumbing: consensus hook and a LondonVM subclass
+# ---------------------------------------------------------------------------------------
+class EngineConsensus(ConsensusAPI):
+    """py-evm ``ConsensusAPI`` adapter; ``engine`` is bound per chain by ``make_vm_class``.
+
+    py-evm only calls this from its own ``validate_block`` path; :class:`RobotChain` runs the
+    full engine rules itself before execution (``validate_seal_extension`` would need the
+    ancestry view, so it is a no-op here).
+    """
+
+    engine: ConsensusEngine = None  # type: ignore[assignment]
+
+    def __init__(self, context) -> None:
+        self.context = context
+
+    def validate_seal(self, header) -> None:
+        try:
+            self.engine.verify_seal(header)
+        except BlockRejected as exc:
+            raise ValidationError(str(exc)) from exc
+
+    def validate_seal_extension(self, header, parents) -> None:
+        return None
+
+    @classmethod
+    def get_fee_recipient(cls, header):
+        # Every engine requires coinbase == the (recovered) author.
+        return header.coinbase
+
+
+def _unit_difficulty(parent, timestamp) -> int:
+    return 1
+
+
+def _create_header_from_parent(parent_header, **header_params):
+    """London header, but never from the wall clock: callers pass timestamp/difficulty; the
+    defaults (used by py-evm's view-call helpers) are parent + 1 s and difficulty 1."""
+    if parent_header is not None:
+        header_params.setdefault("timestamp", parent_header.timestamp + 1)
+        header_params.setdefault("gas_limit", parent_header.gas_limit)
+        header_params.setdefault("difficulty", 1)
+    return create_london_header_from_parent(_unit_difficulty, parent_header, **header_params)
+
+
+def _configure_header(vm, **header_params):
+    """Keep the block's difficulty (engines check it; py-evm must not recompute it)."""
+    validate_header_params_for_configuration(header_params)
+    with vm.get_header().build_changeset(**header_params) as changeset:
+        header = changeset.commit()
+    return header
+
+
+def tx_chain_id(tx) -> Optional[int]:
+    return getattr(tx, "chain_id", None)
+
+
+_SECP256K1_N = 0xFFFFFFFFFFFFFFFFFFFFFFFFFFFFFFFEBAAEDCE6AF48A03BBFD25E8CD0364141
+
+
+def tx_sender(tx) -> bytes:
+    """Recover (once; py-evm caches ``tx.sender``) after EIP-2 range checks on the signature.
+
+    One public-key recovery instead of py-evm's ``check_signature_validity`` (recover +
+    verify); a signature that recovers is valid for the recovered key by construction.
+    """
+    y, r, s = tx.y_parity, tx.r, tx.s
+    if y not in (0, 1) or not 0 < r < _SECP256K1_N or not 0 < s <= _SECP256K1_N // 2:
+        raise ValueError("signature values out of range (EIP-2)")
+    return tx.sender
+
+
+def _validate_tx_against_header(vm, base_header, transaction) -> None:
+    cid = tx_chain_id(transaction)
+    if cid != vm.chain_context.chain_id:
+        # py-evm 0.12.1b1 does not check this itself.
+        raise ValidationError(
+            f"transaction chain id {cid} does not match chain {vm.chain_context.chain_id}"
+        )
+    validate_frontier_transaction_against_header(vm, base_header, transaction)
+
+
+def make_vm_class(engine: ConsensusEngine, extra_data_max_bytes: int = EXTRA_DATA_MAX_BYTES):
+    consensus = type(f"EngineConsensus_{engine.name}", (EngineConsensus,), {"engine": engine})
+    return LondonVM.configure(
+        __name__=f"RobotLondonVM_{engine.name}",
+        consensus_class=consensus,
+        extra_data_max_bytes=extra_data_max_bytes,
+        create_header_from_parent=staticmethod(_create_header_from_parent),
+        configure_header=_configure_header,
+        validate_transaction_against_header=_validate_tx_against_header,
+        # no block rewards: identity / authority chains; PoW keeps it simple too
+        get_block_reward=staticmethod(lambda: 0),
+        get_uncle_reward=staticmethod(lambda block_number, uncle: 0),
+        get_nephew_reward=classmethod(lambda cls: 0),
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# results / status
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ImportResult:
+    block_hash: bytes
+    number: int
+    new_canonical: Tuple[bytes, ...] = ()
+    old_canonical: Tuple[bytes, ...] = ()
+    reorg: bool = False
+    known: bool = False
+    exec_cached: bool = False
+
+    @property
+    def head_changed(self) -> bool:
+        return bool(self.new_canonical)
+
+
+@dataclass
+class ChainStatus:
+    height: int
+    head_hash: str
+    forks_seen: int
+    reorgs: int
+    orphaned_blocks: int
+    rejected_by_rule: Dict[str, int]
+    mempool_size: int
+    blocks_sealed_by_me: int
+    seal_cpu_s: float
+    verify_cpu_s: float
+    exec_cpu_s: float = 0.0
+    blocks_imported: int = 0
+    exec_cache_hits: int = 0
+    txs_accepted: int = 0
+    tx_rejected_by_rule: Dict[str, int] = field(default_factory=dict)
+    head_timestamp: int = 0
+    engine: str = ""
+
+
+@dataclass
+class PendingBlock:
+    """A built (executed) but unsealed block."""
+
+    block: object
+    parent_hash: bytes
+    parent_state_root: bytes
+    outcome: ExecOutcome
+    built_at_s: int
+    tx_hashes: Tuple[bytes, ...]
+
+
+def decode_block(raw: bytes, max_bytes: int = DEFAULT_MAX_BLOCK_BYTES):
+    """Strict decode with plain py-evm LondonBlock sedes (typed errors)."""
+    if not isinstance(raw, (bytes, bytearray, memoryview)):
+        raise MalformedRLP("block payload must be bytes")
+    raw = bytes(raw)
+    if len(raw) > max_bytes:
+        raise BlockTooLarge(f"{len(raw)} bytes > limit {max_bytes}")
+    try:
+        block = rlp.decode(raw, sedes=LondonBlock)
+    except Exception as exc:
+        raise MalformedRLP(f"not a London block: {type(exc).__name__}: {exc}") from None
+    if not isinstance(block.header, LondonBlockHeader):
+        raise MalformedRLP("pre-London header (15 fields)", block_hash=block.header.hash)
+    # pyrlp's strict decoder already refuses trailing bytes, long-form prefixes for short
+    # items and integers with leading zeros, so one block has one accepted encoding.
+    return block
+
+
+def block_hash_of(raw: bytes) -> bytes:
+    """Block hash from raw block RLP without building py-evm objects (keccak of header RLP)."""
+    items = rlp.decode(bytes(raw), strict=True)
+    if not isinstance(items, list) or not items or not isinstance(items[0], list):
+        raise MalformedRLP("block RLP is not [header, ...]")
+    return keccak(rlp.encode(items[0]))
+
+
+# ---------------------------------------------------------------------------------------
+# the chain
+# ---------------------------------------------------------------------------------------
+class _View:
+    """ChainView handed to the engine."""
+
+    def __init__(self, chain: "RobotChain") -> None:
+        self._c = chain
+        self.chain_id = chain.chain_id
+        self.controller = chain.controller
+        self.signers = chain.signers
+
+    @property
+    def revocations(self):
+        return self._c.revocations
+
+    def recent_headers(self, header, count: int) -> list:
+        out = []
+        h = header
+        get = self._c.get_header
+        while h is not None and len(out) < count and h.block_number > 0:
+            out.append(h)
+            h = get(h.parent_hash)
+        return out
+
+
+class RobotChain:
+    def __init__(
+        self,
+        genesis: Union[Genesis, GenesisConfig],
+        engine: ConsensusEngine,
+        *,
+        name: str = "",
+        max_block_bytes: int = DEFAULT_MAX_BLOCK_BYTES,
+        max_tx_bytes: int = DEFAULT_MAX_TX_BYTES,
+        mempool_max: int = 1024,
+        max_txs_per_block: int = 128,
+        nonce_window: int = 64,
+        exec_cache: Optional[ExecutionCache] = None,
+        seal_empty: bool = True,
+        check_cached_nodes: bool = True,
+    ) -> None:
+        if isinstance(genesis, GenesisConfig):
+            genesis = build_genesis(genesis)
+        self.genesis = genesis
+        self.engine = engine
+        self.name = name
+        self.chain_id = genesis.chain_id
+        self.controller, self.signers = decode_genesis_extra(genesis.extra_data)
+        if genesis_chain_id(genesis.extra_data) != self.chain_id:
+            raise ValueError("genesis extra_data names another chain id")
+        self.revocations = None
+        self.max_block_bytes = int(max_block_bytes)
+        self.max_tx_bytes = int(max_tx_bytes)
+        self.max_txs_per_block = int(max_txs_per_block)
+        self.nonce_window = int(nonce_window)
+        self.exec_cache = exec_cache
+        self.seal_empty = bool(seal_empty)
+        self.check_cached_nodes = bool(check_cached_nodes)
+
+        self._vm_class = make_vm_class(engine)
+        chain_class = Chain.configure(
+            __name__="RobotPyEvmChain",
+            vm_configuration=((0, self._vm_class),),
+            chain_id=self.chain_id,
+        )
+        self._kv = RecordingMemoryDB()
+        self._db = AtomicDB(self._kv)
+        self._chain = chain_class.from_genesis(self._db, dict(genesis.params), genesis.state)
+        self._chaindb: ChainDB = self._chain.chaindb
+        self.genesis_hash: bytes = self._chaindb.get_canonical_head().hash
+        self._chain_context = ChainContext(self.chain_id)
+        self._view = _View(self)
+
+        self.mempool = Mempool(mempool_max)
+        self._headers: "OrderedDict[bytes, object]" = OrderedDict()
+        self._raw: "OrderedDict[bytes, bytes]" = OrderedDict()
+        self._head_state = None  # (head hash, state)
+        self._children: Dict[bytes, int] = {}
+        self._pending: Optional[PendingBlock] = None
+
+        # statistics
+        self.forks_seen = 0
+        self.reorgs = 0
+        self.orphaned_blocks = 0
+        self.rejected_by_rule: Dict[str, int] = {}
+        self.tx_rejected_by_rule: Dict[str, int] = {}
+        self.blocks_sealed_by_me = 0
+        self.blocks_imported = 0
+        self.exec_cache_hits = 0
+        self.txs_accepted = 0
+        self.seal_cpu_s = 0.0
+        self.verify_cpu_s = 0.0
+        self.exec_cpu_s = 0.0
+
+    # -- basic queries -------------------------------------------------------------------
+    @property
+    def view(self) -> _View:
+        return self._view
+
+    @property
+    def vm_class(self):
+        return self._vm_class
+
+    @property
+    def head(self):
+        return self._chaindb.get_canonical_head()
+
+    @property
+    def head_hash(self) -> bytes:
+        return self.head.hash
+
+    @property
+    def height(self) -> int:
+        return self.head.block_number
+
+    def get_header(self, block_hash: bytes):
+        h = self._headers.get(block_hash)
+        if h is not None:
+            self._headers.move_to_end(block_hash)
+            return h
+        try:
+            h = self._chaindb.get_block_header_by_hash(block_hash)
+        except (HeaderNotFound, KeyError, ValidationError):
+            return None
+        self._headers[block_hash] = h
+        if len(self._headers) > 2048:
+            self._headers.popitem(last=False)
+        return h
+
+    def has_block(self, block_hash: bytes) -> bool:
+        return self.get_header(bytes(block_hash)) is not None
+
+    def get_block(self, block_hash: bytes):
+        return self._chain.get_block_by_hash(block_hash)
+
+    def get_block_rlp(self, block_hash: bytes) -> Optional[bytes]:
+        block_hash = bytes(block_hash)
+        raw = self._raw.get(block_hash)
+        if raw is not None:
+            return raw
+        if not self.has_block(block_hash):
+            return None
+        raw = rlp.encode(self._chain.get_block_by_hash(block_hash))
+        self._remember_raw(block_hash, raw)
+        return raw
+
+    def _remember_raw(self, block_hash: bytes, raw: bytes) -> None:
+        self._raw[block_hash] = raw
+        if len(self._raw) > 256:
+            self._raw.popitem(last=False)
+
+    def canonical_hash(self, number: int) -> Optional[bytes]:
+        try:
+            return self._chaindb.get_canonical_block_hash(number)
+        except HeaderNotFound:
+            return None
+
+    def ancestor_hashes(self, block_hash: bytes, count: int) -> List[bytes]:
+        """``block_hash`` and up to ``count - 1`` ancestors (newest first, genesis excluded)."""
+        h = self.get_header(bytes(block_hash))
+        return [x.hash for x in self._view.recent_headers(h, count)] if h is not None else []
+
+    def score(self, block_hash: bytes) -> int:
+        return self._chaindb.get_score(block_hash)
+
+    def _state(self):
+        head = self.head
+        cached = self._head_state
+        if cached is None or cached[0] != head.hash:
+            state = self._vm_class.build_state(self._db, head, self._chain_context, ())
+            self._head_state = cached = (head.hash, state)
+        return cached[1]
+
+    def nonce_of(self, address: bytes) -> int:
+        return self._state().get_nonce(bytes(address))
+
+    def balance_of(self, address: bytes) -> int:
+        return self._state().get_balance(bytes(address))
+
+    def code_of(self, address: bytes) -> bytes:
+        return self._state().get_code(bytes(address))
+
+    def storage_of(self, address: bytes, slot: int) -> int:
+        return self._state().get_storage(bytes(address), slot)
+
+    def view_call(self, to: bytes, data: bytes, *, sender: bytes = ZERO_ADDRESS, gas: int = 10_000_000, at_hash: Optional[bytes] = None) -> bytes:
+        """Read-only call against the head (or ``at_hash``) state; returns the output bytes.
+
+        The call runs in a block context of timestamp ``head.timestamp + 1`` (never the wall
+        clock), so results are deterministic.
+        """
+        header = self.head if at_hash is None else self.get_header(at_hash)
+        if header is None:
+            raise ChainError("unknown block for view call")
+        state = self._vm_class.build_state(self._db, header, self._chain_context, ())
+        nonce = state.get_nonce(bytes(sender))
+        unsigned = self._vm_class.create_unsigned_transaction(
+            nonce=nonce, gas_price=0, gas=gas, to=bytes(to), value=0, data=bytes(data)
+        )
+        tx = SpoofTransaction(unsigned, from_=bytes(sender))
+        try:
+            return self._chain.get_transaction_result(tx, header)
+        except Exception as exc:
+            raise ViewCallFailed(f"{type(exc).__name__}: {exc}") from exc
+
+    def tx_location(self, tx_hash: bytes) -> Optional[Tuple[int, int]]:
+        """(block number, index) of a transaction on the canonical chain, or None."""
+        try:
+            return self._chaindb.get_transaction_index(bytes(tx_hash))
+        except Exception:
+            return None
+
+    def receipt_of(self, tx_hash: bytes):
+        """py-evm receipt of a canonical transaction (``.state_root`` holds the status), or None."""
+        loc = self.tx_location(tx_hash)
+        if loc is None:
+            return None
+        number, index = loc
+        header = self._chaindb.get_canonical_block_header_by_number(number)
+        return self._chaindb.get_receipt_by_index(
+            number, index, self._vm_class.get_receipt_builder()
+        ) if header is not None else None
+
+    # -- revocation ----------------------------------------------------------------------
+    def apply_revocation_list(self, data: bytes) -> bool:
+        """Install a controller-signed revocation list if it verifies and is newer.
+
+        Raises ``poi_chain.revocation.RevocationError`` for a bad list; returns whether it was
+        installed.  Affects blocks validated (and sealed) from now on.
+        """
+        from .revocation import RevocationList
+
+        if self.controller is None:
+            raise ChainError("genesis has no controller: cannot verify revocation lists")
+        rl = RevocationList.from_bytes(data, self.controller, self.chain_id)
+        if rl.newer_than(self.revocations):
+            self.revocations = rl
+            return True
+        return False
+
+    # -- transactions --------------------------------------------------------------------
+    def _count_tx(self, exc: TransactionRejected) -> None:
+        self.tx_rejected_by_rule[exc.rule] = self.tx_rejected_by_rule.get(exc.rule, 0) + 1
+
+    def decode_transaction(self, raw: bytes):
+        raw = bytes(raw)
+        if len(raw) > self.max_tx_bytes:
+            raise TransactionTooLarge(f"{len(raw)} bytes > limit {self.max_tx_bytes}")
+        try:
+            tx = _TX_BUILDER.decode(raw)
+        except Exception as exc:
+            raise MalformedTransaction(f"{type(exc).__name__}: {exc}") from None
+        try:
+            if tx.encode() != raw:
+                raise MalformedTransaction("non-canonical transaction encoding", tx_hash=tx.hash)
+        except TransactionRejected:
+            raise
+        except Exception as exc:
+            raise MalformedTransaction(f"{type(exc).__name__}: {exc}") from None
+        return tx
+
+    def _check_tx(self, tx) -> bytes:
+        """Chain id, signature, intrinsic validity; returns the sender."""
+        h = tx.hash
+        cid = tx_chain_id(tx)
+        if cid != self.chain_id:
+            raise BadChainIdTx(f"signed for chain id {cid}, this chain is {self.chain_id}", tx_hash=h)
+        try:
+            sender = tx_sender(tx)
+        except Exception as exc:
+            raise BadTransactionSignature(f"{type(exc).__name__}: {exc}", tx_hash=h) from None
+        try:
+            tx.validate()
+        except Exception as exc:
+            raise MalformedTransaction(f"{type(exc).__name__}: {exc}", tx_hash=h) from None
+        return sender
+
+    def add_transaction(self, raw: bytes) -> bytes:
+        """Validate and pool a raw (EIP-2718 / legacy EIP-155) transaction; returns its hash.
+
+        A transaction already pooled returns its hash again without error.
+        """
+        try:
+            tx = self.decode_transaction(raw)
+            h = tx.hash
+            if h in self.mempool:
+                return h
+            sender = self._check_tx(tx)
+            if tx.gas > self.head.gas_limit:
+                raise TxGasTooHigh(f"gas {tx.gas} > block gas limit {self.head.gas_limit}", tx_hash=h)
+            n = self.nonce_of(sender)
+            if tx.nonce < n:
+                raise StaleNonce(f"nonce {tx.nonce} < account nonce {n}", tx_hash=h)
+            if tx.nonce >= n + self.nonce_window:
+                raise NonceGap(f"nonce {tx.nonce} >= account nonce {n} + window {self.nonce_window}", tx_hash=h)
+            ptx = PooledTx(tx_hash=h, sender=sender, nonce=tx.nonce, gas=tx.gas, raw=bytes(raw), tx=tx)
+            inserted, _evicted = self.mempool.add(ptx)
+            if not inserted:
+                raise MempoolFull(f"pool holds {len(self.mempool)} transactions", tx_hash=h)
+        except TransactionRejected as exc:
+            self._count_tx(exc)
+            raise
+        self.txs_accepted += 1
+        return h
+
+    def has_transaction(self, tx_hash: bytes) -> bool:
+        return bytes(tx_hash) in self.mempool
+
+    def _readd_tx(self, tx) -> None:
+        try:
+            sender = tx.sender
+            if tx.nonce < self.nonce_of(sender):
+                return
+            raw = tx.encode()
+            self.mempool.add(PooledTx(tx.hash, sender, tx.nonce, tx.gas, raw, tx))
+        except Exception:
+            pass
+
+    # -- building / sealing --------------------------------------------------------------
+    def build_block(self, now_s, *, allow_empty: Optional[bool] = None) -> Optional[PendingBlock]:
+        """Execute a new block on the head if the engine allows it now; unsealed result."""
+        allow_empty = self.seal_empty if allow_empty is None else allow_empty
+        parent = self.head
+        tpl = self.engine.prepare(parent, now_s, self._view)
+        if tpl is None:
+            return None
+        candidates = list(self.mempool.candidates(self.nonce_of))
+        if not candidates and not allow_empty:
+            return None
+        t0 = time.thread_time()
+        header = self._vm_class.create_header_from_parent(
+            parent,
+            timestamp=tpl.timestamp,
+            difficulty=tpl.difficulty,
+            coinbase=tpl.coinbase,
+            gas_limit=parent.gas_limit,
+            extra_data=tpl.extra_data,
+            mix_hash=tpl.mix_hash,
+            nonce=tpl.nonce,
+        )
+        vm = self._chain.get_vm(header)
+        applied, receipts, drop = [], [], []
+        blocked = set()
+        self._kv.start()
+        try:
+            cur = header
+            for ptx in candidates:
+                if len(applied) >= self.max_txs_per_block:
+                    break
+                if ptx.sender in blocked:
+                    continue
+                if cur.gas_used + ptx.gas > cur.gas_limit:
+                    blocked.add(ptx.sender)
+                    continue
+                try:
+                    receipt, _computation = vm.apply_transaction(cur, ptx.tx)
+                except ValidationError:
+                    # fails *validation* (fee, balance, nonce): no state was touched
+                    drop.append(ptx.tx_hash)
+                    blocked.add(ptx.sender)
+                    continue
+                cur = vm.add_receipt_to_header(cur, receipt)
+                applied.append(ptx.tx)
+                receipts.append(receipt)
+            if not applied and not allow_empty:
+                block = None
+            else:
+                block = vm.set_block_transactions_and_withdrawals(vm.get_block(), cur, applied, receipts)
+                block = vm.mine_block(block).block
+        finally:
+            writes = self._kv.stop()
+            self.seal_cpu_s += time.thread_time() - t0
+        for h in drop:
+            self.mempool.remove(h)
+        if block is None:
+            return None
+        hdr = block.header
+        outcome = ExecOutcome(
+            state_root=hdr.state_root,
+            receipt_root=hdr.receipt_root,
+            gas_used=hdr.gas_used,
+            bloom=hdr.bloom,
+            transaction_root=hdr.transaction_root,
+            writes=tuple(sorted(writes.items())),
+        )
+        return PendingBlock(
+            block=block,
+            parent_hash=parent.hash,
+            parent_state_root=parent.state_root,
+            outcome=outcome,
+            built_at_s=floor_s(now_s),
+            tx_hashes=tuple(tx.hash for tx in applied),
+        )
+
+    def seal(self, pending: PendingBlock, budget: Optional[int] = None) -> Optional[bytes]:
+        """Seal ``pending`` with the engine; on success persist it and return its raw RLP."""
+        t0 = time.thread_time()
+        try:
+            sealed = self.engine.seal(pending.block.header, budget)
+        finally:
+            self.seal_cpu_s += time.thread_time() - t0
+        if sealed is None:
+            return None
+        block = pending.block.copy(header=sealed)
+        raw = rlp.encode(block)
+        if self.exec_cache is not None:
+            self.exec_cache.put(pending.parent_state_root, block.hash, pending.outcome)
+        self._persist(block, raw)
+        self.blocks_sealed_by_me += 1
+        return raw
+
+    def mine(self, now_s, budget: Optional[int] = None) -> Optional[bytes]:
+        """One mining tick: (re)build on the current head when needed, then seal.
+
+        Keeps a PoW block across ticks (the nonce search resumes) until the head moves or
+        transactions arrive for an empty pending block.  Returns the raw sealed block or None.
+        """
+        p = self._pending
+        if p is not None and (
+            p.parent_hash != self.head_hash or (not p.tx_hashes and len(self.mempool) > 0)
+        ):
+            p = self._pending = None
+        if p is None:
+            p = self._pending = self.build_block(now_s)
+            if p is None:
+                return None
+        raw = self.seal(p, budget)
+        if raw is not None:
+            self._pending = None
+        return raw
+
+    # -- importing -----------------------------------------------------------------------
+    def _reject(self, exc: BlockRejected) -> None:
+        self.rejected_by_rule[exc.rule] = self.rejected_by_rule.get(exc.rule, 0) + 1
+
+    def _check_body(self, block, parent) -> None:
+        """Header rules and body binding: cheap, no public-key recovery."""
+        header = block.header
+        bh = header.hash
+        try:
+            self._vm_class.validate_header(header, parent)
+        except ValidationError as exc:
+            raise InvalidHeader(str(exc).splitlines()[0], block_hash=bh) from None
+        if block.uncles or header.uncles_hash != EMPTY_UNCLE_HASH:
+            raise UnclesNotAllowed("uncles are not used on this chain", block_hash=bh)
+        tx_root, _ = make_trie_root_and_nodes(block.transactions)
+        if tx_root != header.transaction_root:
+            raise BadTransactionRoot("transaction_root does not match the block body", block_hash=bh)
+        for i, tx in enumerate(block.transactions):
+            cid = tx_chain_id(tx)
+            if cid != self.chain_id:
+                raise BadChainIdInBlock(
+                    f"transaction {i} (0x{tx.hash.hex()}) signed for chain id {cid}, not {self.chain_id}",
+                    field=f"transactions[{i}].chain_id",
+                    block_hash=bh,
+                )
+
+    @staticmethod
+    def _check_tx_signatures(block) -> None:
+        bh = block.header.hash
+        for i, tx in enumerate(block.transactions):
+            try:
+                tx_sender(tx)
+            except Exception as exc:
+                raise BadBlockTransaction(
+                    f"transaction {i}: bad signature ({type(exc).__name__})",
+                    field=f"transactions[{i}].signature",
+                    block_hash=bh,
+                ) from None
+
+    def _run_vm(self, block, parent) -> ExecOutcome:
+        h = block.header
+        base = self._vm_class.create_header_from_parent(
+            parent,
+            timestamp=h.timestamp,
+            difficulty=h.difficulty,
+            coinbase=h.coinbase,
+            gas_limit=h.gas_limit,
+            extra_data=h.extra_data,
+            mix_hash=h.mix_hash,
+            nonce=h.nonce,
+        )
+        vm = self._chain.get_vm(base)
+        self._kv.start()
+        error = None
+        try:
+            res = vm.import_block(block).block.header
+        except ValidationError as exc:
+            error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        except Exception as exc:  # an EVM/py-evm failure must not take the robot down
+            error = f"{type(exc).__name__}: {exc}"
+        finally:
+            writes = self._kv.stop()
+        if error is not None:
+            return ExecOutcome(error=error)
+        return ExecOutcome(
+            state_root=res.state_root,
+            receipt_root=res.receipt_root,
+            gas_used=res.gas_used,
+            bloom=res.bloom,
+            transaction_root=res.transaction_root,
+            writes=tuple(sorted(writes.items())),
+        )
+
+    def _apply_cached(self, outcome: ExecOutcome, bh: bytes) -> None:
+        if self.check_cached_nodes:
+            for k, v in outcome.writes:
+                if len(k) != 32 or _keccak(v).digest() != k:
+                    raise InvalidExecution("cached execution write is not content-addressed", block_hash=bh)
+        self._kv.kv_store.update(outcome.writes)
+
+    def _execute(self, block, parent, outcome: Optional[ExecOutcome] = None) -> bool:
+        """Execute (or use the cached ``outcome``) and compare with the header; returns hit."""
+        h = block.header
+        bh = h.hash
+        cache = self.exec_cache
+        hit = outcome is not None
+        t0 = time.thread_time()
+        try:
+            if hit:
+                if outcome.error is None:
+                    self._apply_cached(outcome, bh)
+            else:
+                outcome = self._run_vm(block, parent)
+                if cache is not None:
+                    cache.put(parent.state_root, bh, outcome)
+        finally:
+            self.exec_cpu_s += time.thread_time() - t0
+        if outcome.error is not None:
+            raise InvalidExecution(outcome.error, block_hash=bh)
+        if outcome.state_root != h.state_root:
+            raise InvalidStateRoot(
+                f"header claims 0x{h.state_root.hex()}, execution gives 0x{outcome.state_root.hex()}",
+                block_hash=bh,
+            )
+        for name in ("receipt_root", "gas_used", "bloom"):
+            if getattr(outcome, name) != getattr(h, name):
+                raise InvalidReceipts(
+                    f"{name}: header {getattr(h, name)!r} != execution {getattr(outcome, name)!r}",
+                    field=name,
+                    block_hash=bh,
+                )
+        if h.state_root != BLANK_ROOT_HASH and not self._db.exists(h.state_root):
+            raise InvalidStateRoot("state root node missing after execution", block_hash=bh)
+        return hit
+
+    def import_block(self, raw: bytes, now_s) -> ImportResult:
+        """Validate, execute and persist a block received as raw RLP (see module doc)."""
+        t0 = time.thread_time()
+        try:
+            block = decode_block(raw, self.max_block_bytes)
+            header = block.header
+            bh = header.hash
+            if self.has_block(bh):
+                return ImportResult(block_hash=bh, number=header.block_number, known=True)
+            parent = self.get_header(header.parent_hash)
+            if parent is None:
+                raise UnknownParent(
+                    f"parent 0x{header.parent_hash.hex()} of #{header.block_number} not known",
+                    parent_hash=header.parent_hash,
+                    number=header.block_number,
+                    block_hash=bh,
+                )
+            cached = None
+            if self.exec_cache is not None:
+                cached = self.exec_cache.get(parent.state_root, bh)
+            self._check_body(block, parent)
+            self.engine.verify(header, parent, self._view, now_s)
+            # With a successful cached execution of exactly this body (the transaction root
+            # was just checked, and the block hash commits to it) the senders were already
+            # recovered by that execution; chain ids were still checked by this robot.
+            if cached is None or cached.error is not None:
+                self._check_tx_signatures(block)
+        except BlockRejected as exc:
+            self._reject(exc)
+            raise
+        finally:
+            self.verify_cpu_s += time.thread_time() - t0
+        try:
+            hit = self._execute(block, parent, cached)
+        except BlockRejected as exc:
+            self._reject(exc)
+            raise
+        if hit:
+            self.exec_cache_hits += 1
+        result = self._persist(block, bytes(raw), exec_cached=hit)
+        self.blocks_imported += 1
+        return result
+
+    # -- persisting / fork choice --------------------------------------------------------
+    def _force_head(self, header) -> Tuple[Tuple[bytes, ...], Tuple[bytes, ...]]:
+        with self._db.atomic_batch() as db:
+            new_h, old_h = ChainDB._set_as_canonical_chain_head(db, header, GENESIS_PARENT_HASH)
+            for hh in new_h:
+                for idx, txh in enumerate(ChainDB._get_block_transaction_hashes(db, hh)):
+                    ChainDB._add_transaction_to_canonical_chain(db, txh, hh, idx)
+        return tuple(x.hash for x in new_h), tuple(x.hash for x in old_h)
+
+    def _persist(self, block, raw: bytes, exec_cached: bool = False) -> ImportResult:
+        header = block.header
+        bh = header.hash
+        parent_hash = header.parent_hash
+        siblings = self._children.get(parent_hash, 0)
+        if siblings:
+            self.forks_seen += 1
+        self._children[parent_hash] = siblings + 1
+
+        new_hashes, old_hashes = self._chaindb.persist_block(block)
+        new_hashes, old_hashes = tuple(new_hashes), tuple(old_hashes)
+        if not new_hashes:
+            head = self._chaindb.get_canonical_head()
+            if head.hash != bh and self.score(bh) == self.score(head.hash) and bh < head.hash:
+                new_hashes, old_hashes = self._force_head(header)
+        self._headers[bh] = header
+        self._remember_raw(bh, raw)
+
+        if new_hashes:
+            self._on_head_change(block, new_hashes, old_hashes)
+        return ImportResult(
+            block_hash=bh,
+            number=header.block_number,
+            new_canonical=new_hashes,
+            old_canonical=old_hashes,
+            reorg=bool(old_hashes),
+            exec_cached=exec_cached,
+        )
+
+    def _block_txs(self, block_hash: bytes, known_block=None):
+        if known_block is not None and known_block.hash == block_hash:
+            return known_block.transactions
+        return self._chain.get_block_by_hash(block_hash).transactions
+
+    def _on_head_change(self, block, new_hashes, old_hashes) -> None:
+        included = set()
+        for nh in new_hashes:
+            for tx in self._block_txs(nh, block):
+                included.add(tx.hash)
+                self.mempool.remove(tx.hash)
+        if old_hashes:
+            self.reorgs += 1
+            self.orphaned_blocks += len(old_hashes)
+            for oh in old_hashes:
+                for tx in self._block_txs(oh):
+                    if tx.hash not in included:
+                        self._readd_tx(tx)
+        self.mempool.prune(self.nonce_of)
+
+    # -- status --------------------------------------------------------------------------
+    def status(self) -> ChainStatus:
+        head = self.head
+        return ChainStatus(
+            height=head.block_number,
+            head_hash="0x" + head.hash.hex(),
+            forks_seen=self.forks_seen,
+            reorgs=self.reorgs,
+            orphaned_blocks=self.orphaned_blocks,
+            rejected_by_rule=dict(sorted(self.rejected_by_rule.items())),
+            mempool_size=len(self.mempool),
+            blocks_sealed_by_me=self.blocks_sealed_by_me,
+            seal_cpu_s=self.seal_cpu_s,
+            verify_cpu_s=self.verify_cpu_s,
+            exec_cpu_s=self.exec_cpu_s,
+            blocks_imported=self.blocks_imported,
+            exec_cache_hits=self.exec_cache_hits,
+            txs_accepted=self.txs_accepted,
+            tx_rejected_by_rule=dict(sorted(self.tx_rejected_by_rule.items())),
+            head_timestamp=head.timestamp,
+            engine=self.engine.name,
+        )
+
+    def __repr__(self) -> str:
+        return f"RobotChain({self.name or '?'}, {self.engine.name}, height={self.height})"

@@ -1,0 +1,445 @@
+"""Pure gossip logic for transactions and blocks over a lossy, range-limited broadcast radio.
+
+No ROS, no sockets, no clock: the node feeds received packets to :meth:`Gossip.on_packet`
+and, once per step, sends what :meth:`Gossip.outgoing` returns.  Payloads:
+
+=================  ====  ===========================================================
+kind               id    payload
+=================  ====  ===========================================================
+``KIND_TX``        2     raw signed transaction (EIP-2718 typed or EIP-155 legacy)
+``KIND_BLOCK``     3     raw block RLP (py-evm ``LondonBlock`` sedes)
+``KIND_GET_BLOCKS``4     ``RLP([block_hash (32 B), count])``: that block and up to
+                         ``count - 1`` of its ancestors, please
+``KIND_BLOCKS``    5     ``RLP([raw_block, ...])`` newest first (reply to GET_BLOCKS)
+=================  ====  ===========================================================
+
+(``KIND_OPINION = 1`` belongs to the agent layer and is not handled here.)
+
+* Dedup by hash (bounded FIFO "seen" sets); a valid new transaction or block is relayed
+  once.  After a sync (BLOCKS reply, or orphans connecting) the new head is relayed once.
+* A block whose parent is unknown goes to a bounded orphan pool and the first missing
+  ancestor is requested by hash (re-requested every ``request_retry_s`` while missing,
+  because the radio loses packets).
+* Everything iterates in insertion or sorted order, so the same packets in the same order
+  give the same output.  Malformed input is counted by typed rule, never raised.
+"""
+from __future__ import annotations
+
+from collections import OrderedDict, deque
+from dataclasses import dataclass
+from typing import Deque, Dict, List, Optional, Tuple
+
+import rlp
+from eth_utils import keccak
+
+from .chain import RobotChain, block_hash_of
+from .errors import BlockRejected, ChainError, TransactionRejected
+
+__all__ = [
+    "KIND_TX",
+    "KIND_BLOCK",
+    "KIND_GET_BLOCKS",
+    "KIND_BLOCKS",
+    "GOSSIP_KINDS",
+    "Gossip",
+    "GossipError",
+    "encode_get_blocks",
+    "decode_get_blocks",
+    "encode_blocks",
+    "decode_blocks",
+]
+
+KIND_TX = 2
+KIND_BLOCK = 3
+KIND_GET_BLOCKS = 4
+KIND_BLOCKS = 5
+GOSSIP_KINDS = (KIND_TX, KIND_BLOCK, KIND_GET_BLOCKS, KIND_BLOCKS)
+
+#: rejections that may succeed later: the block is not remembered as bad
+TRANSIENT_RULES = frozenset({"future_timestamp", "unknown_parent"})
+
+
+class GossipError(ChainError):
+    """A gossip packet that is not a valid message (counted under ``rule``)."""
+
+    def __init__(self, rule: str, detail: str = "") -> None:
+        self.rule = rule
+        self.field = None
+        self.block_hash = None
+        super().__init__(f"gossip packet rejected [rule={rule}]: {detail}")
+
+
+def encode_get_blocks(block_hash: bytes, count: int) -> bytes:
+    return rlp.encode([bytes(block_hash), int(count)])
+
+
+def decode_get_blocks(payload: bytes) -> Tuple[bytes, int]:
+    try:
+        item = rlp.decode(bytes(payload), strict=True)
+    except Exception as exc:
+        raise GossipError("malformed_get_blocks", str(exc)) from None
+    if not (isinstance(item, list) and len(item) == 2 and isinstance(item[0], bytes)
+            and isinstance(item[1], bytes) and len(item[0]) == 32):
+        raise GossipError("malformed_get_blocks", "expected [hash32, count]")
+    if item[1][:1] == b"\x00":
+        raise GossipError("malformed_get_blocks", "non-canonical count")
+    count = int.from_bytes(item[1], "big")
+    if count < 1:
+        raise GossipError("malformed_get_blocks", "count must be >= 1")
+    return item[0], count
+
+
+def encode_blocks(raw_blocks) -> bytes:
+    return rlp.encode([bytes(b) for b in raw_blocks])
+
+
+def decode_blocks(payload: bytes) -> List[bytes]:
+    try:
+        items = rlp.decode(bytes(payload), strict=True)
+    except Exception as exc:
+        raise GossipError("malformed_blocks", str(exc)) from None
+    if not isinstance(items, list) or not all(isinstance(x, bytes) for x in items):
+        raise GossipError("malformed_blocks", "expected a list of raw blocks")
+    return items
+
+
+class _Seen:
+    """Bounded FIFO set."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = capacity
+        self._d: "OrderedDict[bytes, None]" = OrderedDict()
+
+    def __contains__(self, key: bytes) -> bool:
+        return key in self._d
+
+    def add(self, key: bytes) -> None:
+        if key in self._d:
+            return
+        self._d[key] = None
+        if len(self._d) > self.capacity:
+            self._d.popitem(last=False)
+
+    def discard(self, key: bytes) -> None:
+        self._d.pop(key, None)
+
+    def __len__(self) -> int:
+        return len(self._d)
+
+
+@dataclass
+class _Orphan:
+    raw: bytes
+    parent_hash: bytes
+    number: int
+
+
+class Gossip:
+    def __init__(
+        self,
+        chain: RobotChain,
+        *,
+        max_payload_bytes: int = 32 * 1024,
+        max_msgs_per_step: int = 4,
+        max_bytes_per_step: Optional[int] = None,
+        max_orphans: int = 64,
+        seen_capacity: int = 4096,
+        request_batch: int = 16,
+        request_retry_s: float = 2.0,
+        head_announce_s: Optional[float] = None,
+        max_queue: int = 256,
+    ) -> None:
+        self.chain = chain
+        self.max_payload_bytes = int(max_payload_bytes)
+        self.max_msgs_per_step = int(max_msgs_per_step)
+        self.max_bytes_per_step = max_bytes_per_step
+        self.max_orphans = int(max_orphans)
+        self.request_batch = int(request_batch)
+        self.request_retry_s = float(request_retry_s)
+        self.head_announce_s = head_announce_s
+        self.max_queue = int(max_queue)
+
+        self._seen_tx = _Seen(seen_capacity)
+        self._seen_block = _Seen(seen_capacity)
+        self._orphans: "OrderedDict[bytes, _Orphan]" = OrderedDict()
+        self._orphan_children: Dict[bytes, set] = {}
+        self._requested: Dict[bytes, float] = {}
+        # outgoing queues, by priority
+        self._q_blocks: Deque[Tuple[int, bytes]] = deque()
+        self._q_requests: Deque[Tuple[int, bytes]] = deque()
+        self._q_replies: Deque[Tuple[int, bytes]] = deque()
+        self._q_txs: Deque[Tuple[int, bytes]] = deque()
+        self._queued_keys: set = set()
+        self._last_relayed_head: bytes = chain.head_hash
+        self._last_announce: Optional[float] = None
+
+        self.counters: Dict[str, int] = {}
+        self.rejected_by_rule: Dict[str, int] = {}
+
+    # -- bookkeeping ---------------------------------------------------------------------
+    def _inc(self, name: str, by: int = 1) -> None:
+        self.counters[name] = self.counters.get(name, 0) + by
+
+    def _rejected(self, rule: str) -> str:
+        self.rejected_by_rule[rule] = self.rejected_by_rule.get(rule, 0) + 1
+        return "rejected:" + rule
+
+    def _enqueue(self, queue: Deque, kind: int, payload: bytes) -> None:
+        if len(payload) > self.max_payload_bytes:
+            self._inc("dropped_oversize_out")
+            return
+        key = (kind, keccak(payload))
+        if key in self._queued_keys:
+            return
+        queue.append((kind, payload))
+        self._queued_keys.add(key)
+        while len(queue) > self.max_queue:
+            k, p = queue.popleft()
+            self._queued_keys.discard((k, keccak(p)))
+            self._inc("dropped_queue_full")
+
+    @property
+    def orphan_count(self) -> int:
+        return len(self._orphans)
+
+    def stats(self) -> Dict[str, object]:
+        return {
+            "counters": dict(sorted(self.counters.items())),
+            "rejected_by_rule": dict(sorted(self.rejected_by_rule.items())),
+            "orphans": len(self._orphans),
+            "pending_requests": len(self._requested),
+            "queued": len(self._q_blocks) + len(self._q_requests) + len(self._q_replies) + len(self._q_txs),
+        }
+
+    # -- local publishing ----------------------------------------------------------------
+    def publish_tx(self, raw: bytes, now_s=None) -> bytes:
+        """Add a locally created transaction to the chain and queue it (raises on rejection)."""
+        h = self.chain.add_transaction(raw)
+        if h not in self._seen_tx:
+            self._seen_tx.add(h)
+            self._enqueue(self._q_txs, KIND_TX, bytes(raw))
+        return h
+
+    def publish_block(self, raw: bytes) -> None:
+        """Queue a block this robot sealed (already in its chain)."""
+        try:
+            h = block_hash_of(raw)
+        except Exception:
+            return
+        self._seen_block.add(h)
+        self._enqueue(self._q_blocks, KIND_BLOCK, bytes(raw))
+        if self.chain.head_hash == h:
+            self._last_relayed_head = h
+
+    # -- receiving -----------------------------------------------------------------------
+    def on_packet(self, kind: int, payload: bytes, now_s) -> str:
+        """Handle one received packet; returns a short outcome tag (never raises)."""
+        try:
+            payload = bytes(payload)
+        except Exception:
+            return self._rejected("malformed_packet")
+        if len(payload) > self.max_payload_bytes:
+            return self._rejected("oversized_packet")
+        try:
+            if kind == KIND_TX:
+                return self._on_tx(payload)
+            if kind == KIND_BLOCK:
+                out = self._on_block(payload, now_s, relay=True)
+                self._relay_head_if_changed()
+                return out
+            if kind == KIND_GET_BLOCKS:
+                return self._on_get_blocks(payload)
+            if kind == KIND_BLOCKS:
+                return self._on_blocks(payload, now_s)
+            return self._rejected("unknown_kind")
+        except GossipError as exc:
+            return self._rejected(exc.rule)
+        except Exception as exc:  # defensive: a packet must never take the robot down
+            self._inc("internal_error")
+            return self._rejected("internal_error:" + type(exc).__name__)
+
+    def _on_tx(self, payload: bytes) -> str:
+        try:
+            h = keccak(payload)  # == tx hash for typed and legacy encodings
+        except Exception:
+            return self._rejected("malformed_tx")
+        if h in self._seen_tx:
+            self._inc("tx_dup")
+            return "known"
+        self._seen_tx.add(h)
+        try:
+            self.chain.add_transaction(payload)
+        except TransactionRejected as exc:
+            self._inc("tx_rejected")
+            return self._rejected(exc.rule)
+        self._inc("tx_new")
+        self._enqueue(self._q_txs, KIND_TX, payload)
+        return "new"
+
+    def _on_block(self, raw: bytes, now_s, relay: bool) -> str:
+        try:
+            h = block_hash_of(raw)
+        except Exception:
+            self.chain._reject(_malformed())
+            return self._rejected("malformed_rlp")
+        if h in self._seen_block or h in self._orphans:
+            self._inc("block_dup")
+            return "known"
+        if self.chain.has_block(h):
+            self._seen_block.add(h)
+            self._inc("block_dup")
+            return "known"
+        try:
+            self.chain.import_block(raw, now_s)
+        except BlockRejected as exc:
+            if exc.rule == "unknown_parent":
+                self._add_orphan(h, raw, exc.parent_hash, exc.number, now_s)
+                return "orphan"
+            if exc.rule not in TRANSIENT_RULES:
+                self._seen_block.add(h)
+            self._inc("block_rejected")
+            return self._rejected(exc.rule)
+        self._seen_block.add(h)
+        self._requested.pop(h, None)
+        self._inc("block_new")
+        if relay:
+            self._enqueue(self._q_blocks, KIND_BLOCK, raw)
+        self._connect_orphans(h, now_s)
+        return "new"
+
+    def _on_get_blocks(self, payload: bytes) -> str:
+        want, count = decode_get_blocks(payload)
+        count = min(count, self.request_batch)
+        hashes = self.chain.ancestor_hashes(want, count)
+        if not hashes:
+            self._inc("get_blocks_unknown")
+            return "unknown"
+        raws: List[bytes] = []
+        size = 8
+        for bh in hashes:
+            raw = self.chain.get_block_rlp(bh)
+            if raw is None:
+                break
+            if size + len(raw) + 8 > self.max_payload_bytes:
+                break
+            raws.append(raw)
+            size += len(raw) + 8
+        if not raws:
+            self._inc("get_blocks_too_big")
+            return "too_big"
+        self._enqueue(self._q_replies, KIND_BLOCKS, encode_blocks(raws))
+        self._inc("get_blocks_served")
+        return "served"
+
+    def _on_blocks(self, payload: bytes, now_s) -> str:
+        raws = decode_blocks(payload)
+        outcomes = []
+        for raw in reversed(raws):  # oldest first
+            outcomes.append(self._on_block(raw, now_s, relay=False))
+        self._relay_head_if_changed()
+        self._inc("blocks_replies")
+        new = sum(1 for o in outcomes if o == "new")
+        return f"blocks:{new}/{len(raws)}"
+
+    # -- orphans / sync ------------------------------------------------------------------
+    def _add_orphan(self, h: bytes, raw: bytes, parent_hash: bytes, number: int, now_s) -> None:
+        self._orphans[h] = _Orphan(raw, parent_hash, number)
+        self._orphan_children.setdefault(parent_hash, set()).add(h)
+        self._inc("orphans_added")
+        while len(self._orphans) > self.max_orphans:
+            old_h, old = self._orphans.popitem(last=False)
+            kids = self._orphan_children.get(old.parent_hash)
+            if kids is not None:
+                kids.discard(old_h)
+                if not kids:
+                    del self._orphan_children[old.parent_hash]
+            self._inc("orphans_evicted")
+        if h in self._orphans:
+            self._request_missing(h, now_s, force=False)
+
+    def _missing_root(self, h: bytes) -> Tuple[bytes, int]:
+        """(first missing ancestor hash, number of that ancestor) for orphan ``h``."""
+        o = self._orphans[h]
+        seen = set()
+        while o.parent_hash in self._orphans and o.parent_hash not in seen:
+            seen.add(o.parent_hash)
+            o = self._orphans[o.parent_hash]
+        return o.parent_hash, o.number - 1
+
+    def _request_missing(self, h: bytes, now_s, force: bool) -> None:
+        root, root_number = self._missing_root(h)
+        if self.chain.has_block(root):
+            return
+        last = self._requested.get(root)
+        if last is not None and not force and now_s - last < self.request_retry_s:
+            return
+        count = max(1, min(self.request_batch, root_number - self.chain.height + 1))
+        self._requested[root] = now_s
+        self._enqueue(self._q_requests, KIND_GET_BLOCKS, encode_get_blocks(root, count))
+        self._inc("requests_sent")
+
+    def _connect_orphans(self, parent_hash: bytes, now_s) -> None:
+        stack = [parent_hash]
+        while stack:
+            p = stack.pop()
+            kids = self._orphan_children.pop(p, None)
+            if not kids:
+                continue
+            for kh in sorted(kids, reverse=True):
+                o = self._orphans.pop(kh, None)
+                if o is None:
+                    continue
+                try:
+                    self.chain.import_block(o.raw, now_s)
+                except BlockRejected as exc:
+                    if exc.rule not in TRANSIENT_RULES:
+                        self._seen_block.add(kh)
+                    self._rejected(exc.rule)
+                    continue
+                self._seen_block.add(kh)
+                self._inc("orphans_connected")
+                stack.append(kh)
+
+    def _relay_head_if_changed(self) -> None:
+        head = self.chain.head_hash
+        if head != self._last_relayed_head:
+            self._last_relayed_head = head
+            raw = self.chain.get_block_rlp(head)
+            if raw is not None:
+                self._enqueue(self._q_blocks, KIND_BLOCK, raw)
+
+    # -- sending -------------------------------------------------------------------------
+    def outgoing(self, now_s) -> List[Tuple[int, bytes]]:
+        """At most ``max_msgs_per_step`` packets (and ``max_bytes_per_step`` bytes) to send now."""
+        # re-request missing ancestors of orphans (lossy radio); oldest orphans first
+        for h in list(self._orphans)[: self.max_msgs_per_step]:
+            if h in self._orphans:
+                self._request_missing(h, now_s, force=False)
+        for root in [r for r in self._requested if self.chain.has_block(r)]:
+            del self._requested[root]
+        if self.head_announce_s is not None and self.chain.height > 0:
+            if self._last_announce is None or now_s - self._last_announce >= self.head_announce_s:
+                self._last_announce = now_s
+                raw = self.chain.get_block_rlp(self.chain.head_hash)
+                if raw is not None:
+                    self._enqueue(self._q_blocks, KIND_BLOCK, raw)
+        out: List[Tuple[int, bytes]] = []
+        budget = self.max_bytes_per_step
+        for q in (self._q_blocks, self._q_requests, self._q_replies, self._q_txs):
+            while q and len(out) < self.max_msgs_per_step:
+                kind, payload = q[0]
+                if budget is not None and len(payload) > budget:
+                    break
+                q.popleft()
+                self._queued_keys.discard((kind, keccak(payload)))
+                out.append((kind, payload))
+                if budget is not None:
+                    budget -= len(payload)
+        self._inc("sent", len(out))
+        return out
+
+
+def _malformed():
+    from .errors import MalformedRLP
+
+    return MalformedRLP("gossip payload is not block RLP")

@@ -1,0 +1,175 @@
+"""Gossip over a simulated lossy, range-limited broadcast radio (no ROS)."""
+import random
+
+import rlp
+from eth.vm.forks.london.blocks import LondonBlock
+
+from poi_chain.gossip import (
+    KIND_BLOCK,
+    KIND_BLOCKS,
+    KIND_GET_BLOCKS,
+    KIND_TX,
+    Gossip,
+    decode_blocks,
+    encode_get_blocks,
+)
+from poi_chain.testkit import COUNTER_RUNTIME, make_swarm, sign_tx
+from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
+
+
+class Radio:
+    """Broadcast to neighbours given by ``links``; each delivery lost with prob ``loss``."""
+
+    def __init__(self, gossips, links, loss=0.0, seed=1):
+        self.g = gossips
+        self.links = links
+        self.loss = loss
+        self.rng = random.Random(seed)
+        self.sent = 0
+
+    def step(self, now_s):
+        inbox = {i: [] for i in range(len(self.g))}
+        for i in range(len(self.g)):
+            for kind, payload in self.g[i].outgoing(now_s):
+                assert len(payload) <= self.g[i].max_payload_bytes
+                self.sent += 1
+                for j in sorted(self.links[i]):
+                    if self.rng.random() >= self.loss:
+                        inbox[j].append((i, kind, payload))
+        for j in range(len(self.g)):
+            for _src, kind, payload in inbox[j]:
+                self.g[j].on_packet(kind, payload, now_s)
+
+
+def full(n):
+    return {i: {j for j in range(n) if j != i} for i in range(n)}
+
+
+def line(n):
+    return {i: {j for j in (i - 1, i + 1) if 0 <= j < n} for i in range(n)}
+
+
+def run(engine, n, links, loss, seconds, seed=1, tx_every=None, dt=0.5, **gossip_kw):
+    params = {"difficulty": 4096, "hash_budget": 200} if engine == "pow" else {}
+    s = make_swarm(engine, n, seed=f"gossip-{seed}", contract_code=COUNTER_RUNTIME, engine_params=params)
+    gossip_kw.setdefault("head_announce_s", 3.0)
+    gs = [Gossip(c, **gossip_kw) for c in s.chains]
+    radio = Radio(gs, links, loss, seed)
+    nonce = [0] * n
+    steps = int(seconds / dt)
+    for k in range(steps):
+        now = k * dt
+        if tx_every and k % tx_every == 0 and now < seconds - 20:
+            i = (k // tx_every) % n
+            raw = sign_tx(s.keys[i], nonce=nonce[i], to=DECISION_CONTRACT_ADDRESS,
+                          data=(k + 1).to_bytes(32, "big"), gas=100_000)
+            nonce[i] += 1
+            gs[i].publish_tx(raw, now)
+        if now < seconds - 20:  # stop mining for the last 20 s: let the network settle
+            for g in gs:
+                raw = g.chain.mine(now, budget=200)
+                if raw is not None:
+                    g.publish_block(raw)
+        radio.step(now)
+    return s, gs, radio
+
+
+def test_line_topology_converges_with_relay():
+    s, gs, radio = run("poi", 4, line(4), 0.0, 60)
+    heads = {g.chain.head_hash for g in gs}
+    assert len(heads) == 1 and gs[0].chain.height >= 5
+    # robot 3 only hears robot 2, yet has robot 0's blocks
+    c3 = gs[3].chain
+    authors = {c3.get_header(c3.canonical_hash(i)).coinbase for i in range(1, c3.height + 1)}
+    assert s.addresses[0] in authors
+
+
+def test_lossy_radio_all_engines_converge_and_include_txs():
+    for engine in ("poi", "poa", "pow"):
+        s, gs, radio = run(engine, 5, full(5), 0.3, 70, seed=7, tx_every=6)
+        heads = {g.chain.head_hash for g in gs}
+        assert len(heads) == 1, engine
+        c = gs[0].chain
+        votes = int.from_bytes(c.view_call(DECISION_CONTRACT_ADDRESS, b""), "big")
+        assert votes > 5, engine
+        assert all(g.chain.status().rejected_by_rule.get("future_timestamp", 0) == 0 for g in gs)
+
+
+def test_orphan_triggers_ancestor_fetch():
+    s = make_swarm("poi", 3, seed="orphan")
+    a, b, c = s.chains
+    ga, gc = Gossip(a), Gossip(c, request_batch=4)
+    raws = []
+    t = 0
+    while len(raws) < 6:
+        t += 1
+        for miner in (a, b):
+            raw = miner.mine(t)
+            if raw:
+                raws.append(raw)
+                other = b if miner is a else a
+                other.import_block(raw, t)
+    # c hears only the newest block: orphan -> GET_BLOCKS for its missing parent
+    assert gc.on_packet(KIND_BLOCK, raws[-1], t) == "orphan"
+    out = gc.outgoing(t)
+    assert [k for k, _ in out] == [KIND_GET_BLOCKS]
+    # a answers with up to 4 blocks (newest first), c imports them oldest first
+    assert ga.on_packet(KIND_GET_BLOCKS, out[0][1], t) == "served"
+    reply = ga.outgoing(t)
+    assert reply[0][0] == KIND_BLOCKS and len(decode_blocks(reply[0][1])) == 4
+    gc.on_packet(KIND_BLOCKS, reply[0][1], t)
+    assert c.height == 0  # still missing block 1: asks again for it
+    out = gc.outgoing(t + 5)
+    req = [p for k, p in out if k == KIND_GET_BLOCKS]
+    assert req
+    ga.on_packet(KIND_GET_BLOCKS, req[0], t + 5)
+    for k, p in ga.outgoing(t + 5):
+        gc.on_packet(k, p, t + 5)
+    assert c.head_hash == a.head_hash and gc.orphan_count == 0
+    assert gc.counters["orphans_connected"] >= 1
+    # the newly synced head is relayed once
+    relayed = [p for k, p in gc.outgoing(t + 5) if k == KIND_BLOCK]
+    assert relayed == [a.get_block_rlp(a.head_hash)]
+
+
+def test_dedup_relays_once_and_bounds_output():
+    s = make_swarm("poi", 2, seed="dedup")
+    a, b = s.chains
+    gb = Gossip(b, max_msgs_per_step=2)
+    raw_tx = sign_tx(s.keys[0], nonce=0, to=s.addresses[1], value=1)
+    assert gb.on_packet(KIND_TX, raw_tx, 0) == "new"
+    assert gb.on_packet(KIND_TX, raw_tx, 0) == "known"
+    raw = a.mine(10)
+    assert gb.on_packet(KIND_BLOCK, raw, 10) == "new"
+    assert gb.on_packet(KIND_BLOCK, raw, 10) == "known"
+    out = gb.outgoing(10)
+    assert out == [(KIND_BLOCK, raw), (KIND_TX, raw_tx)]
+    assert gb.outgoing(11) == []
+    for i in range(5):
+        gb.on_packet(KIND_TX, sign_tx(s.keys[1], nonce=i, to=s.addresses[0], value=1), 12)
+    assert len(gb.outgoing(12)) == 2 and len(gb.outgoing(12)) == 2 and len(gb.outgoing(12)) == 1
+
+
+def test_malformed_packets_are_counted_never_raised():
+    s = make_swarm("poi", 2, seed="junk")
+    g = Gossip(s.chains[0], max_payload_bytes=1000)
+    assert g.on_packet(KIND_BLOCK, b"\xff\x00junk", 0) == "rejected:malformed_rlp"
+    assert g.on_packet(KIND_BLOCK, rlp.encode([[b"x"], [], []]), 0) == "rejected:malformed_rlp"
+    assert g.on_packet(KIND_TX, b"\x02garbage", 0) == "rejected:malformed_tx"
+    assert g.on_packet(KIND_GET_BLOCKS, b"\x01", 0) == "rejected:malformed_get_blocks"
+    assert g.on_packet(KIND_GET_BLOCKS, rlp.encode([b"\x00" * 31, 1]), 0) == "rejected:malformed_get_blocks"
+    assert g.on_packet(KIND_BLOCKS, b"\x05", 0) == "rejected:malformed_blocks"
+    assert g.on_packet(KIND_BLOCKS, rlp.encode([b"junk"]), 0).startswith("blocks:0/1")
+    assert g.on_packet(99, b"", 0) == "rejected:unknown_kind"
+    assert g.on_packet(KIND_BLOCK, b"\x00" * 2000, 0) == "rejected:oversized_packet"
+    assert g.on_packet(KIND_GET_BLOCKS, encode_get_blocks(b"\x01" * 32, 3), 0) == "unknown"
+    st = g.stats()
+    assert st["rejected_by_rule"]["malformed_rlp"] == 3
+    assert s.chains[0].status().rejected_by_rule["malformed_rlp"] >= 2
+
+
+def test_gossip_is_deterministic():
+    r1 = run("poi", 4, full(4), 0.25, 40, seed=3, tx_every=5)
+    r2 = run("poi", 4, full(4), 0.25, 40, seed=3, tx_every=5)
+    assert [g.chain.head_hash for g in r1[1]] == [g.chain.head_hash for g in r2[1]]
+    assert [g.stats() for g in r1[1]] == [g.stats() for g in r2[1]]
