@@ -46,12 +46,9 @@ arena:                          # arena_sim.config.ArenaConfig
   ticks_per_second: 10
   physics_substeps: 5
 
-chain:
+chain:                          # epuck_agent.chain_adapter.CHAIN_PARAMETERS
   pow_difficulty: 1000000        # constant PoW difficulty (Strobel's patched geth)
-  block_period_s: null           # minimum block interval for PoI/PoA (s); null = engine default
-  stable_depth: 6                # votes are read from block.number - stable_depth
-  outdated_blocks: 25            # a vote whose reference block is this old is outdated
-  contingent: 50                 # max votes per robot per stable block
-  signer_limit: true             # PoA/PoI: a signer seals at most 1 of floor(N/2)+1 blocks
-  wiggle_ms: 500.0               # out-of-turn sealing delay unit (ms)
-  verify_cache: true             # share executed-block results between robots in one process
+  hash_budget: 1000              # PoW hashes each robot may try per tick (its mining power)
+  block_period_s: 1              # minimum block interval for PoI/PoA (s)
+  mine_always: false             # seal in every phase (default: only while disseminating, as Strobel)
+  vote_period_ticks: 5           # DMVD/DMMD vote every N ticks while disseminating

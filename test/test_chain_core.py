@@ -15,8 +15,6 @@ from poi_chain.testkit import (
     address,
     block_rlp,
     forge_header,
-    forge_poi_block,
-    forge_pow_block,
     import_all,
     key_from_seed,
     make_swarm,

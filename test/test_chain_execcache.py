@@ -7,8 +7,6 @@ from trie import HexaryTrie
 from trie.iter import NodeIterator
 
 from poi_chain import errors as E
-from poi_chain.chain import RobotChain
-from poi_chain.engines import make_engine
 from poi_chain.engines.poi import POI_VANITY, poi_difficulty
 from poi_chain.crypto import SEAL_BYTES
 from poi_chain.execcache import ExecOutcome, ExecutionCache

@@ -2,7 +2,6 @@
 import random
 
 import rlp
-from eth.vm.forks.london.blocks import LondonBlock
 
 from poi_chain.gossip import (
     KIND_BLOCK,
@@ -115,16 +114,17 @@ def test_orphan_triggers_ancestor_fetch():
     assert [k for k, _ in out] == [KIND_GET_BLOCKS]
     # a answers with up to 4 blocks (newest first), c imports them oldest first
     assert ga.on_packet(KIND_GET_BLOCKS, out[0][1], t) == "served"
-    reply = ga.outgoing(t)
-    assert reply[0][0] == KIND_BLOCKS and len(decode_blocks(reply[0][1])) == 4
-    gc.on_packet(KIND_BLOCKS, reply[0][1], t)
+    reply = [p for k, p in ga.outgoing(t) if k == KIND_BLOCKS]
+    assert len(reply) == 1 and len(decode_blocks(reply[0])) == 4
+    gc.on_packet(KIND_BLOCKS, reply[0], t)
     assert c.height == 0  # still missing block 1: asks again for it
     out = gc.outgoing(t + 5)
     req = [p for k, p in out if k == KIND_GET_BLOCKS]
     assert req
     ga.on_packet(KIND_GET_BLOCKS, req[0], t + 5)
     for k, p in ga.outgoing(t + 5):
-        gc.on_packet(k, p, t + 5)
+        if k == KIND_BLOCKS:
+            gc.on_packet(k, p, t + 5)
     assert c.head_hash == a.head_hash and gc.orphan_count == 0
     assert gc.counters["orphans_connected"] >= 1
     # the newly synced head is relayed once
@@ -173,3 +173,32 @@ def test_gossip_is_deterministic():
     r2 = run("poi", 4, full(4), 0.25, 40, seed=3, tx_every=5)
     assert [g.chain.head_hash for g in r1[1]] == [g.chain.head_hash for g in r2[1]]
     assert [g.stats() for g in r1[1]] == [g.stats() for g in r2[1]]
+
+
+def test_orphan_connects_when_parent_arrives_another_way():
+    s = make_swarm("poi", 3, seed="orphan2")
+    a, b, c = s.chains
+    raw1 = a.mine(10)
+    b.import_block(raw1, 10)
+    raw2 = None
+    t = 10
+    while raw2 is None:
+        t += 1
+        raw2 = b.mine(t)
+    gc = Gossip(c)
+    assert gc.on_packet(KIND_BLOCK, raw2, t) == "orphan"
+    c.import_block(raw1, t)            # e.g. delivered to the chain directly
+    out = gc.outgoing(t)
+    assert c.head_hash == b.head_hash and gc.orphan_count == 0
+    assert (KIND_BLOCK, raw2) in out
+
+
+def test_pow_pending_block_survives_unexecutable_mempool_entries():
+    s = make_swarm("pow", 2, seed="powpend", engine_params={"difficulty": 2**12, "hash_budget": 10})
+    a = s.chains[0]
+    # nonce 3 with nothing before it: pooled (within the nonce window) but not executable
+    a.add_transaction(sign_tx(s.keys[1], nonce=3, to=s.addresses[0], value=1))
+    assert a.mine(1) is None
+    mh = a._pending.block.header.mining_hash
+    assert a.mine(1) is None
+    assert a._pending.block.header.mining_hash == mh  # search resumed, not restarted

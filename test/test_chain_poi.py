@@ -11,7 +11,6 @@ from poi_chain.crypto import SEAL_BYTES, recover_address, seal_hash
 from poi_chain.engines.poi import PoIEngine, poi_difficulty, priority_offset
 from poi_chain.revocation import RevocationList
 from poi_chain.testkit import (
-    address,
     block_rlp,
     forge_header,
     forge_poi_block,

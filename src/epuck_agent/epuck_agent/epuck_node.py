@@ -12,6 +12,7 @@ import re
 import sys
 from typing import Optional
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
@@ -22,6 +23,9 @@ from epuck_agent.behaviour import Agent
 from epuck_agent.config import AgentConfig
 
 HELLO_TICK = 2**64 - 1
+# The node clock follows simulated time, which stands still before tick 0: start-up timers
+# run on the steady clock.
+WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 LOCKSTEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=8,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -32,6 +36,7 @@ STATE_QOS = QoSProfile(
 )
 # Parameters that are not AgentConfig fields.
 NODE_PARAMETERS = {"approach": "classical"}
+CHAIN_APPROACHES = ("pow", "poi", "poa")
 
 
 class EpuckNode(Node):
@@ -41,6 +46,10 @@ class EpuckNode(Node):
         self.declare_parameter("robot_id", robot_id)
         self.agent_config = self._agent_config_from_parameters(robot_id)
         self.approach = self.declare_parameter("approach", NODE_PARAMETERS["approach"]).value
+        if backend_factory is None and self.approach in CHAIN_APPROACHES:
+            from epuck_agent.chain_adapter import make_chain_backend
+
+            backend_factory = make_chain_backend
         backend = backend_factory(self, self.agent_config) if backend_factory is not None else None
         self.backend = backend
         self.agent = Agent(self.agent_config, decision_backend=backend)
@@ -54,7 +63,14 @@ class EpuckNode(Node):
         self.get_clock()._set_ros_time_is_active(True)  # simulated time, fed from the tick message
         self._set_clock(0)
         self._publish_state(tick=0, final=False)
-        # "I am up": the arena starts tick 0 once every robot has said it.
+        # "I am up": the arena starts tick 0 once every robot has said it (a chain robot
+        # only once its chain exists, e.g. after enrollment).
+        self._hello_timer = self.create_timer(0.02, self._say_hello, clock=WALL_CLOCK)
+
+    def _say_hello(self) -> None:
+        if self.backend is not None and not getattr(self.backend, "ready", True):
+            return
+        self._hello_timer.cancel()
         self.cmd_pub.publish(self._command_msg(HELLO_TICK, None))
 
     def _agent_config_from_parameters(self, robot_id: int) -> AgentConfig:

@@ -91,12 +91,12 @@ def _size(n: int) -> str:
 
 
 def _auto_results(path: Path) -> Optional[Path]:
-    """A sweep's results next to its bags: OUT/ (with bags/) or OUT/bags/ itself."""
-    for cand in (path, path.parent):
-        if (cand / "bags").is_dir() and ((cand / "results.sqlite").exists()
-                                         or (cand / "results.csv").exists()):
-            if cand == path or path.name == "bags":
-                return cand
+    """A sweep's results next to its bags: given OUT, OUT/bags or OUT/bags/<run_id>."""
+    path = path.resolve()
+    for cand, via in ((path, path / "bags"), (path.parent, path), (path.parent.parent, path.parent)):
+        if via.name == "bags" and via.is_dir() and (
+                (cand / "results.sqlite").exists() or (cand / "results.csv").exists()):
+            return cand
     return None
 
 

@@ -74,7 +74,13 @@ def plan_run(spec, state_dir: Optional[str] = None) -> RunPlan:
         robots.append(robot)
     controller = None
     if spec.approach == "poi":
-        controller = {"open_enrollment": True, "state_dir": state_dir or "", "key_file": ""}
+        from epuck_agent.chain_adapter import robot_key
+        from poi_chain.testkit import address
+
+        # The robots of this run are on the allow-list; enrollment stays authenticated.
+        allow = ["0x" + address(robot_key(int(spec.seed), i)).hex() for i in range(spec.robots)]
+        controller = {"allow_list": allow, "key_seed": f"controller/{spec.seed}", "use_sim_time": True,
+                      "validity_s": int(spec.max_time) + 3600, "state_dir": state_dir or "", "key_file": ""}
     majority = BLACK if spec.black_share > 0.5 else WHITE
     return RunPlan(spec.run_id, arena, robots, controller, majority, tuple(sorted(byz)))
 

@@ -88,9 +88,14 @@ def run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: Op
 def _backend_factory(plan: RunPlan):
     if plan.robots[0]["approach"] not in BLOCKCHAIN_APPROACHES:
         return None
-    from epuck_agent.chain_backend import make_chain_backend
+    import functools
 
-    return make_chain_backend
+    from epuck_agent.chain_adapter import make_chain_backend
+    from poi_chain.execcache import ExecutionCache
+
+    # One cache per run: robots skip re-executing a block a neighbour already executed on
+    # the same parent state, but still check its seal, header rules and state root.
+    return functools.partial(make_chain_backend, exec_cache=ExecutionCache())
 
 
 def _controller_params(plan: RunPlan, state_dir: Path) -> dict:

@@ -88,16 +88,14 @@ _SECTIONS = ("agent", "arena", "chain")
 SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
     # agent and arena are derived from the components' own config classes below, so a key
     # is valid here exactly when the robot or arena node understands it.
-    "chain": {
+    "chain": {  # epuck_agent.chain_adapter.CHAIN_PARAMETERS (without the chain_ prefix)
         "pow_difficulty": ("int>=1", 1000000, "constant PoW difficulty (Strobel's patched geth)"),
-        "block_period_s": ("float>=0", None, "minimum block interval for PoI/PoA (s)"),
-        "stable_depth": ("int>=0", 6, "votes are read from block.number - stable_depth"),
-        "outdated_blocks": ("int>=1", 25, "a vote whose reference block is this old is outdated"),
-        "contingent": ("int>=1", 50, "max votes per robot per stable block"),
-        "signer_limit": ("bool", True, "PoA/PoI: a signer seals at most 1 of floor(N/2)+1 blocks"),
-        "wiggle_ms": ("float>=0", 500.0, "out-of-turn sealing delay unit (ms)"),
-        "verify_cache": ("bool", True, "share executed-block results between robots in-process"),
+        "hash_budget": ("int>=1", 1000, "PoW hashes each robot may try per tick (its mining power)"),
+        "block_period_s": ("int>=0", 1, "minimum block interval for PoI/PoA (s)"),
+        "mine_always": ("bool", False, "seal blocks in every phase (default: only while disseminating)"),
+        "vote_period_ticks": ("int>=1", 5, "DMVD/DMMD vote every N ticks while disseminating"),
     },
+
 }
 
 # Keys the sweep sets itself (top-level flags or per-robot plan), not allowed in the sections.

@@ -11,10 +11,10 @@ with a typed :class:`~poi_chain.errors.BlockRejected`:
 1. size bound, strict/canonical RLP decode with py-evm's ``LondonBlock`` sedes;
 2. already known?  parent known (else ``unknown_parent``: gossip keeps it as an orphan);
 3. py-evm header rules (number, gas limit, base fee, timestamp > parent, extra-data size),
-   no uncles, transaction root matches the body, every transaction signed for this chain id
-   with a valid signature;
+   no uncles, transaction root matches the body, every transaction signed for this chain id;
 4. the engine's rules (seal, author, certificate, revocation, timestamps, difficulty,
-   signer limit) -- all before any EVM execution;
+   signer limit), then the transactions' signatures (EIP-2 low s, sender recovery) -- all
+   before any EVM execution;
 5. execution (or a hit in the shared :class:`~poi_chain.execcache.ExecutionCache`) and the
    comparison of state root, receipt root, gas used and bloom with the header;
 6. persist; fork choice = py-evm total difficulty, ties broken by the lower block hash;
@@ -30,7 +30,7 @@ from __future__ import annotations
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from typing import Dict, List, Optional, Tuple, Union
 
 import rlp
 import sha3
@@ -39,6 +39,7 @@ from eth.chains.base import Chain
 from eth.constants import BLANK_ROOT_HASH, EMPTY_UNCLE_HASH, GENESIS_PARENT_HASH, ZERO_ADDRESS
 from eth.db.atomic import AtomicDB
 from eth.db.chain import ChainDB
+from eth.db.schema import SchemaV1
 from eth.db.trie import make_trie_root_and_nodes
 from eth.exceptions import HeaderNotFound
 from eth.validation import validate_header_params_for_configuration
@@ -99,6 +100,7 @@ DEFAULT_MAX_TX_BYTES = 16 * 1024
 
 _TX_BUILDER = LondonBlock.get_transaction_builder()
 _keccak = sha3.keccak_256
+_HEAD_KEY = SchemaV1.make_canonical_head_hash_lookup_key()
 
 
 class ViewCallFailed(ChainError):
@@ -233,6 +235,9 @@ class ChainStatus:
     blocks_sealed_by_me: int
     seal_cpu_s: float
     verify_cpu_s: float
+    #: CPU s executing transactions of blocks this robot built (seal_cpu_s: engine seal only)
+    build_cpu_s: float = 0.0
+    #: CPU s executing received blocks (verify_cpu_s: every check before execution)
     exec_cpu_s: float = 0.0
     blocks_imported: int = 0
     exec_cache_hits: int = 0
@@ -372,6 +377,7 @@ class RobotChain:
         self.exec_cache_hits = 0
         self.txs_accepted = 0
         self.seal_cpu_s = 0.0
+        self.build_cpu_s = 0.0
         self.verify_cpu_s = 0.0
         self.exec_cpu_s = 0.0
 
@@ -386,7 +392,8 @@ class RobotChain:
 
     @property
     def head(self):
-        return self._chaindb.get_canonical_head()
+        h = self.get_header(self._db[_HEAD_KEY])
+        return h if h is not None else self._chaindb.get_canonical_head()
 
     @property
     def head_hash(self) -> bytes:
@@ -652,7 +659,7 @@ class RobotChain:
                 block = vm.mine_block(block).block
         finally:
             writes = self._kv.stop()
-            self.seal_cpu_s += time.thread_time() - t0
+            self.build_cpu_s += time.thread_time() - t0
         for h in drop:
             self.mempool.remove(h)
         if block is None:
@@ -696,11 +703,12 @@ class RobotChain:
         """One mining tick: (re)build on the current head when needed, then seal.
 
         Keeps a PoW block across ticks (the nonce search resumes) until the head moves or
-        transactions arrive for an empty pending block.  Returns the raw sealed block or None.
+        executable transactions arrive for an empty pending block.  Returns the raw sealed block or None.
         """
         p = self._pending
         if p is not None and (
-            p.parent_hash != self.head_hash or (not p.tx_hashes and len(self.mempool) > 0)
+            p.parent_hash != self.head_hash
+            or (not p.tx_hashes and next(self.mempool.candidates(self.nonce_of), None) is not None)
         ):
             p = self._pending = None
         if p is None:
@@ -942,6 +950,7 @@ class RobotChain:
             blocks_sealed_by_me=self.blocks_sealed_by_me,
             seal_cpu_s=self.seal_cpu_s,
             verify_cpu_s=self.verify_cpu_s,
+            build_cpu_s=self.build_cpu_s,
             exec_cpu_s=self.exec_cpu_s,
             blocks_imported=self.blocks_imported,
             exec_cache_hits=self.exec_cache_hits,

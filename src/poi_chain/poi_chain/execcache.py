@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Dict, Optional, Tuple
 
 from eth.db.backends.memory import MemoryDB
@@ -48,7 +48,7 @@ class ExecOutcome:
 
 
 class ExecutionCache:
-    def __init__(self, max_entries: int = 4096) -> None:
+    def __init__(self, max_entries: int = 1024) -> None:
         self.max_entries = int(max_entries)
         self._entries: "OrderedDict[Tuple[bytes, bytes], ExecOutcome]" = OrderedDict()
         self._lock = threading.Lock()

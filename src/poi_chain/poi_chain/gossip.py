@@ -20,6 +20,9 @@ kind               id    payload
 * A block whose parent is unknown goes to a bounded orphan pool and the first missing
   ancestor is requested by hash (re-requested every ``request_retry_s`` while missing,
   because the radio loses packets).
+* Every ``head_announce_s`` (default 10 s; None: never) the head block is re-broadcast, so
+  robots that come into range after a partition learn each other's heads even when no new
+  block is being sealed.
 * Everything iterates in insertion or sorted order, so the same packets in the same order
   give the same output.  Malformed input is counted by typed rule, never raised.
 """
@@ -146,7 +149,7 @@ class Gossip:
         seen_capacity: int = 4096,
         request_batch: int = 16,
         request_retry_s: float = 2.0,
-        head_announce_s: Optional[float] = None,
+        head_announce_s: Optional[float] = 10.0,
         max_queue: int = 256,
     ) -> None:
         self.chain = chain
@@ -411,6 +414,10 @@ class Gossip:
     # -- sending -------------------------------------------------------------------------
     def outgoing(self, now_s) -> List[Tuple[int, bytes]]:
         """At most ``max_msgs_per_step`` packets (and ``max_bytes_per_step`` bytes) to send now."""
+        # orphans whose parent arrived by another path (e.g. a block sealed here)
+        for parent in sorted(p for p in self._orphan_children if self.chain.has_block(p)):
+            self._connect_orphans(parent, now_s)
+        self._relay_head_if_changed()
         # re-request missing ancestors of orphans (lossy radio); oldest orphans first
         for h in list(self._orphans)[: self.max_msgs_per_step]:
             if h in self._orphans:

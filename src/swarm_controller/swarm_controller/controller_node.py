@@ -95,7 +95,7 @@ class SwarmControllerNode(Node):
         defaults = {
             "key_file": "",
             "state_dir": "",
-            "chain_id": 1,
+            "chain_id": 1337,  # poi_chain.genesis.DEFAULT_CHAIN_ID
             "validity_s": 3600,
             "open_enrollment": False,
             "max_clock_skew_s": 30,

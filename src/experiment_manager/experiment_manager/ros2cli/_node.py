@@ -31,11 +31,12 @@ def cli_node(name=None, *, spin_time=0.0, use_sim_time=False):
     leaks tasks in rclpy 7.1.5 (see the project notes).
     """
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     rclpy.init(args=[])
     node = executor = None
+    interrupted = False
     try:
         overrides = [Parameter('use_sim_time', Parameter.Type.BOOL, True)] if use_sim_time else []
         node = rclpy.create_node(name or f'{NODE_NAME_PREFIX}_{os.getpid()}',
@@ -46,12 +47,19 @@ def cli_node(name=None, *, spin_time=0.0, use_sim_time=False):
         if spin_time:
             spin_for(executor, spin_time)
         yield node, executor
+    except ExternalShutdownException:  # rclpy's SIGINT handler shut the context down first
+        interrupted = True
     finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        # Clean up even if the pending KeyboardInterrupt of a Ctrl-C lands in the middle.
+        for step in (lambda: executor is not None and executor.shutdown(timeout_sec=1.0),
+                     lambda: node is not None and node.destroy_node(),
+                     rclpy.try_shutdown):
+            try:
+                step()
+            except KeyboardInterrupt:
+                interrupted = True
+    if interrupted:
+        raise KeyboardInterrupt
 
 
 def spin_for(executor, seconds):

@@ -70,6 +70,8 @@ def call_main(argv):
         if not client.service_is_ready():
             print('waiting for service to become available...', flush=True)
             if not client.wait_for_service(timeout_sec=args.timeout):
+                if not node.context.ok():  # Ctrl-C while waiting
+                    raise KeyboardInterrupt
                 return (f"Timed out after {args.timeout:g} s waiting for service "
                         f"'{args.service_name}' [{args.service_type}] to become available")
         while True:

@@ -118,6 +118,11 @@ class PoIEngine(ConsensusEngine):
         if cert_verifier is None:
             from ..certificate import verify_certificate as cert_verifier  # noqa: N813
         self._verify_cert = cert_verifier
+        try:
+            from ..certificate import CertificateExpired as _expired
+        except ImportError:  # pragma: no cover - test doubles
+            _expired = ()
+        self._expired_cls = _expired
         self._authors: "OrderedDict[bytes, bytes]" = OrderedDict()
 
     # -- identity ------------------------------------------------------------------------
@@ -245,7 +250,7 @@ class PoIEngine(ConsensusEngine):
             cert = self._verify_cert(cert_bytes, view.controller, view.chain_id, header.timestamp)
         except Exception as exc:  # CertificateError and subclasses
             reason = type(exc).__name__
-            if "Expired" in reason:
+            if (self._expired_cls and isinstance(exc, self._expired_cls)) or "Expired" in reason:
                 raise ExpiredCertificate(f"{reason}: {exc}", block_hash=h) from None
             raise BadCertificate(f"{reason}: {exc}", block_hash=h) from None
         if cert.robot_address != author:
