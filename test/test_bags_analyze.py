@@ -2,9 +2,7 @@
 from __future__ import annotations
 
 import csv
-import dataclasses
 import random
-from pathlib import Path
 
 import pytest
 

@@ -7,10 +7,9 @@ from __future__ import annotations
 import dataclasses
 import os
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
-import pytest
 
 from experiment_manager import bagio
 from experiment_manager.recorder import BagWriter, run_config_dict
@@ -18,13 +17,6 @@ from experiment_manager.recorder import BagWriter, run_config_dict
 RS = bagio.msg_type("RobotState")
 CS = bagio.msg_type("ChainStatus")
 RE = bagio.msg_type("RunEnd")
-
-ROS_ENV = {
-    "AMENT_PREFIX_PATH": os.environ.get("VIRTUAL_ENV", ""),
-    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-    "ROS_LOG_DIR": "/tmp/roslog",
-}
-
 
 def ros_env(domain_id: int) -> None:
     """Environment for rclpy in this test process (call before rclpy.init)."""

@@ -5,7 +5,6 @@ import time
 
 import pytest
 
-from experiment_manager import bagio
 from experiment_manager.analyze import analyze_bag
 from experiment_manager.recorder import make_recorder_factory
 
@@ -126,6 +125,45 @@ def test_recorder_in_the_runs_executor_keeps_the_last_messages(tmp_path):
     assert recorder.stats["late_messages"] == 0
     a = _check_bag(bag)
     assert a.recorded_outcome["end_tick"] == 24
+
+
+def _composed_attempt(extra, domain, complete):
+    from rclpy.experimental import EventsExecutor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    executor = EventsExecutor(context=context)
+    nodes = []
+    try:
+        nodes.extend(extra(context))
+        fake = FakeRun(context)
+        nodes.append(fake.node)
+        for n in nodes:
+            executor.add_node(n)
+        fake.start()
+        for t in range(FakeRun.END if complete else 7):
+            fake.tick(t)
+            for _ in range(3):
+                executor.spin_once(timeout_sec=0.01)
+        if complete:
+            fake.finish()
+    finally:
+        executor.shutdown()
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_retried_run_records_only_the_last_attempt(tmp_path):
+    """sweep_cli retries a failed run once with the same extra_nodes callable."""
+    ros_env(168)
+    run, plan = make_run(robots=3, max_time=100.0)
+    recorder, extra = make_recorder_factory(run, plan, tmp_path / "retry")
+    _composed_attempt(extra, 168, complete=False)  # the first attempt dies after 7 ticks
+    _composed_attempt(extra, 168, complete=True)
+    bag = recorder.close(_outcome())
+    assert recorder.attempts == 1
+    _check_bag(bag)
 
 
 def test_recorder_in_its_own_participant(tmp_path):

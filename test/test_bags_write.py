@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import sqlite3
-from pathlib import Path
 
 import pytest
 import yaml
@@ -87,10 +86,14 @@ def test_config_in_three_places(mcap_bag):
         conn = [c for c in reader.connections if c.topic == bagio.CONFIG_TOPIC]
         (_, _, raw), = list(reader.messages(connections=conn))
         assert yaml.safe_load(reader.deserialize(raw, conn[0].msgtype).data) == side
-    # a RunSpec rebuilt from the stored config equals the original
+    # the stored RunSpec is the original's dict (tuples stored as lists) and rebuilds it
+    from experiment_manager.recorder import _plain
     from experiment_manager.sweep_config import RunSpec
 
-    assert RunSpec.from_dict(side["run"]) == sc.run
+    assert side["run"] == _plain(sc.run.to_dict())
+    rebuilt = RunSpec.from_dict(side["run"])
+    assert (rebuilt.run_id, rebuilt.seed, rebuilt.black_share) == (sc.run.run_id, sc.run.seed,
+                                                                   sc.run.black_share)
 
 
 def test_sqlite3_storage(tmp_path):

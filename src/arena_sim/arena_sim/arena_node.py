@@ -12,6 +12,7 @@ Observers get ``/clock`` (every tick), ``/arena/poses`` and ``/arena/radio`` (ev
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from typing import Dict, List, Optional
 
@@ -342,24 +343,35 @@ def _stamped(packet: RadioPacket, msg: RobotCommand) -> RadioPacket:
     return packet
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
-    rclpy.init(args=args)
-    executor = EventsExecutor()  # ~6x cheaper per message than SingleThreadedExecutor
-    node = ArenaNode()
-    executor.add_node(node)
+    argv = sys.argv if args is None else args
+    rclpy.init(args=argv)
+    node = executor = None
+    code = 0
     try:
-        executor.spin()
+        node = ArenaNode()
+        executor = EventsExecutor()  # ~6x cheaper per message than SingleThreadedExecutor
+        executor.add_node(node)
+        # spin_once in a loop rather than spin(): the experimental executor's spin() can
+        # miss a shutdown, and then the process ignores SIGINT/SIGTERM.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:  # a bad parameter or a failed start: say so and exit, never hang
+        print(f"arena: error: {exc}", file=sys.stderr)
+        code = 1
     finally:
-        executor.shutdown()  # the experimental executor can hang at exit without it
-        node.destroy_node()
+        if executor is not None:
+            executor.shutdown()  # the experimental executor can hang at exit without it
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
-
+    return code
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -167,25 +167,35 @@ def robot_id_from_args(argv) -> int:
     return 0
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
     argv = sys.argv if args is None else args
     rclpy.init(args=argv)
-    executor = EventsExecutor()
-    node = EpuckNode(robot_id=robot_id_from_args(argv))
-    executor.add_node(node)
+    node = executor = None
+    code = 0
     try:
-        executor.spin()
+        node = EpuckNode(robot_id=robot_id_from_args(argv))
+        executor = EventsExecutor()  # ~6x cheaper per message than SingleThreadedExecutor
+        executor.add_node(node)
+        # spin_once in a loop rather than spin(): the experimental executor's spin() can
+        # miss a shutdown, and then the process ignores SIGINT/SIGTERM.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:  # a bad parameter or a failed start: say so and exit, never hang
+        print(f"epuck: error: {exc}", file=sys.stderr)
+        code = 1
     finally:
-        executor.shutdown()
-        node.destroy_node()
+        if executor is not None:
+            executor.shutdown()  # the experimental executor can hang at exit without it
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
-
+    return code
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -16,7 +16,7 @@ import os
 import struct
 import sys
 from pathlib import Path
-from typing import Any, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, Iterator, List, Optional, Tuple
 
 __all__ = [
     "BagError",
@@ -378,8 +378,7 @@ def bag_size_per_sim_minute(bag_dir: "os.PathLike[str] | str") -> float:
         if not reader.message_count:
             raise BagError(bag_dir, "bag holds no messages")
         end_ns = reader.end_time - 1  # rosbags' end time is exclusive
-        start_ns = min(reader.start_time, 0)
-    minutes = (end_ns - start_ns) / 60e9
+    minutes = end_ns / 60e9  # a run's sim time starts at 0
     if minutes <= 0:
         raise BagError(bag_dir, "bag spans no simulated time")
     return size / minutes

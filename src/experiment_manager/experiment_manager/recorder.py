@@ -444,26 +444,44 @@ class RunRecorder:
         self.writer: Optional[BagWriter] = None
         self.node: Optional[RecorderNode] = None
         self._finalizer = None
+        self.attempts = 0  # recordings discarded because the run was retried
 
     def open(self) -> BagWriter:
         if self.writer is None:
             self.writer = BagWriter(self.bag_dir, config=self.config, storage=self.storage,
                                     ticks_per_second=int(self.config.get("ticks_per_second") or 10),
                                     reorder_window_s=self.reorder_window_s,
-                                    overwrite=self.overwrite)
+                                    overwrite=self.overwrite or self.attempts > 0)
             self._finalizer = weakref.finalize(self, BagWriter.abort, self.writer)
         return self.writer
 
     def create_node(self, context: Any = None, **kwargs: Any) -> RecorderNode:
-        """The recorder node in ``context`` (opens the bag). One node per recorder."""
-        if self.node is not None:
-            raise RuntimeError("this recorder already has a node")
+        """The recorder node in ``context`` (opens the bag).
+
+        Called again (the sweep retries a failed run from scratch), it discards the previous
+        attempt's recording and starts a fresh bag, so the bag holds exactly the run that
+        produced the outcome.
+        """
+        if self.writer is not None:
+            self._discard()
         writer = self.open()
         if context is not None:
             kwargs["context"] = context
         self.node = RecorderNode(writer, self.config["robot_ids"], bool(self.config["with_chain"]),
                                  record_clock=self.record_clock, **kwargs)
         return self.node
+
+    def _discard(self) -> None:
+        old, self.writer, self.node = self.writer, None, None
+        if self._finalizer is not None:
+            self._finalizer.detach()
+            self._finalizer = None
+        try:
+            old.close(None)
+        except Exception:  # noqa: BLE001 - it is thrown away anyway
+            log.exception("closing the abandoned bag %s failed", self.bag_dir)
+        self.attempts += 1
+        log.info("recorder: discarding the recording of a failed attempt in %s", self.bag_dir)
 
     def extra_nodes(self, context: Any = None) -> List[Any]:
         return [self.create_node(context)]

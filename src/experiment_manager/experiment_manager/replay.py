@@ -15,10 +15,10 @@ import importlib
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence
 
 from experiment_manager import bagio
-from experiment_manager.bagio import CLOCK_TYPE, BagError
+from experiment_manager.bagio import BagError
 
 __all__ = ["replay", "ReplayStats", "message_class"]
 

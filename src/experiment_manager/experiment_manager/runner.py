@@ -24,6 +24,13 @@ from experiment_manager.run_plan import BLOCKCHAIN_APPROACHES, RunPlan
 STARTUP_TIMEOUT_S = 120.0
 
 
+class _PlainDumper(yaml.SafeDumper):
+    """rcl's params-file parser refuses YAML aliases, which safe_dump emits for shared lists."""
+
+    def ignore_aliases(self, data) -> bool:
+        return True
+
+
 class RunFailed(RuntimeError):
     """A run could not complete (a node died, or the run exceeded its wall-clock limit)."""
 
@@ -117,7 +124,7 @@ def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Option
     if plan.controller is not None:
         params["swarm_controller"] = _controller_params(plan, state_dir)
     params_file = state_dir / "params.yaml"
-    params_file.write_text(yaml.safe_dump({name: {"ros__parameters": p} for name, p in params.items()}))
+    params_file.write_text(yaml.dump({name: {"ros__parameters": p} for name, p in params.items()}, Dumper=_PlainDumper))
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     if log_dir is not None:
         env["ROS_LOG_DIR"] = str(log_dir)
@@ -143,7 +150,7 @@ def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Option
             err = tempfile.TemporaryFile()
             stderr_files.append((name, err))
             procs.append(subprocess.Popen(cmd + ros_args, env=env, stdout=subprocess.DEVNULL, stderr=err,
-                                          start_new_session=True))
+                                          start_new_session=True, preexec_fn=_die_with_parent))
         deadline = time.monotonic() + _wall_limit(plan)
         while not supervisor.done:
             executor.spin_once(timeout_sec=0.05)
@@ -169,6 +176,14 @@ def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Option
         executor.shutdown()
         supervisor.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def _die_with_parent() -> None:
+    """In the child: be killed when the runner dies, so a killed sweep leaves no node behind."""
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 def _tail(stderr_files, name: str, lines: int = 15) -> str:

@@ -40,7 +40,7 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None) -> dict:
     from experiment_manager.outcome import outcome_columns
     from experiment_manager.results import row_from_run
     from experiment_manager.run_plan import plan_run
-    from experiment_manager.runner import run_composed, run_isolated
+    from experiment_manager.runner import RunFailed, run_composed, run_isolated
 
     domain = _worker_domain if domain_id is None else domain_id
     run_dir = Path(out_dir) / "runs" / run.run_id
@@ -54,10 +54,21 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None) -> dict:
         from experiment_manager.recorder import make_recorder_factory
 
         recorder, extra = make_recorder_factory(run, plan, Path(out_dir) / "bags" / run.run_id)
-    if run.isolation == "process":
-        outcome = run_isolated(plan, domain, run_dir, log_dir=run_dir / "log")
-    else:
-        outcome = run_composed(plan, domain, run_dir, extra_nodes=extra)
+    for attempt in (1, 2):
+        try:
+            if run.isolation == "process":
+                outcome = run_isolated(plan, domain, run_dir, log_dir=run_dir / "log")
+            else:
+                outcome = run_composed(plan, domain, run_dir, extra_nodes=extra)
+            break
+        except RunFailed as exc:
+            # A node that failed to start (DDS set-up under heavy load) is retried once from
+            # scratch; the run is deterministic, so a retry cannot change its result.
+            if attempt == 2:
+                raise
+            print(f"sweep: run {run.run_id}: {exc}; retrying once", file=sys.stderr)
+            shutil.rmtree(run_dir)
+            run_dir.mkdir(parents=True)
     if recorder is not None:
         recorder.close(outcome)
     _write_trajectory(Path(out_dir) / "trajectories" / f"{run.run_id}.csv", outcome)

@@ -95,6 +95,9 @@ def main(argv=None):
         rc = adapter_main(sys.argv[1:] if argv is None else list(argv))
     except KeyboardInterrupt:
         rc = signal.SIGINT
+    except BrokenPipeError:  # e.g. `ros2 topic echo /x | head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        rc = 0
     if isinstance(rc, str):
         print(rc, file=sys.stderr)
         rc = 1

@@ -85,7 +85,8 @@ def resolve(package_name, executable_name):
 
 
 def main(argv):
-    parser = argparse.ArgumentParser(prog='ros2 run', description='Run a package specific executable')
+    parser = argparse.ArgumentParser(prog='ros2 run',
+                                     description='Run a package specific executable')
     parser.add_argument('--prefix', metavar='PREFIX',
                         help='Prefix command, which should go before the executable. '
                              "Command must be wrapped in quotes if it contains spaces "

@@ -36,7 +36,8 @@ def call_main(argv):
     from ._message import get_interface, set_message_fields
 
     parser = argparse.ArgumentParser(prog='ros2 service call', description=SUBCOMMANDS['call'])
-    parser.add_argument('service_name', help="Name of the ROS service to call to (e.g. '/add_two_ints')")
+    parser.add_argument('service_name',
+                        help="Name of the ROS service to call to (e.g. '/add_two_ints')")
     parser.add_argument('service_type', help="Type of the ROS service (e.g. 'std_srvs/srv/Empty')")
     parser.add_argument('values', nargs='?', default='{}',
                         help='Values to fill the service request with in YAML format '
@@ -65,7 +66,8 @@ def call_main(argv):
         return f'Failed to populate field: {e}'
 
     package, name = args.service_type.split('/')[0], args.service_type.split('/')[-1]
-    with _node.cli_node(f'{_node.NODE_NAME_PREFIX}_requester_{package}_{name}') as (node, executor):
+    node_name = f'{_node.NODE_NAME_PREFIX}_requester_{package}_{name}'
+    with _node.cli_node(node_name) as (node, executor):
         client = node.create_client(srv_type, args.service_name)
         if not client.service_is_ready():
             print('waiting for service to become available...', flush=True)

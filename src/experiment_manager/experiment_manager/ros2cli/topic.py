@@ -101,11 +101,14 @@ def echo_main(argv):
     parser.add_argument('--truncate-length', '-l', type=int, default=DEFAULT_TRUNCATE_LENGTH,
                         help='The length to truncate arrays, bytes, and string to '
                              '(default: %(default)s)')
-    parser.add_argument('--no-arr', action='store_true', help="Don't print array fields of messages")
-    parser.add_argument('--no-str', action='store_true', help="Don't print string fields of messages")
+    parser.add_argument('--no-arr', action='store_true',
+                        help="Don't print array fields of messages")
+    parser.add_argument('--no-str', action='store_true',
+                        help="Don't print string fields of messages")
     parser.add_argument('--flow-style', action='store_true',
-                        help='Print collections in the block style (not available with csv format)')
-    parser.add_argument('--once', action='store_true', help='Print the first message received and then exit')
+                        help='Print collections in the flow style')
+    parser.add_argument('--once', action='store_true',
+                        help='Print the first message received and then exit')
     parser.add_argument('--timeout', type=float,
                         help='Give up if no message arrived within this many seconds '
                              '(adapter extension; default: wait forever)')
@@ -153,7 +156,7 @@ def echo_main(argv):
             # --once: stop at the first message; otherwise run until Ctrl-C (or --timeout)
             if deadline is not None and not received and time.monotonic() >= deadline:
                 return f"Timed out after {args.timeout:g} s waiting for a message on '{topic}'"
-            ex.spin_once(timeout_sec=0.1 if deadline is None else min(0.1, left() or 0.01))
+            ex.spin_once(timeout_sec=0.1)
     return 0
 
 
