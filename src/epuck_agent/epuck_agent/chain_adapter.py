@@ -23,7 +23,7 @@ from poi_interfaces.srv import GetPublicKey, Sign
 
 from .chain_backend import ChainBackend, ChainBackendConfig
 from .decision import AgentState
-from .epuck_node import WALL_CLOCK
+from .epuck_node import steady_clock
 
 STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -67,7 +67,7 @@ class ChainAdapter:
             node.create_subscription(RevocationList, "/swarm_controller/revocations", self._on_revocations, LATCHED_QOS)
             self._key_client = node.create_client(GetPublicKey, "/swarm_controller/get_public_key")
             self._sign_client = node.create_client(Sign, "/swarm_controller/sign")
-            self._timer = node.create_timer(0.05, self._enroll_step, clock=WALL_CLOCK)
+            self._timer = node.create_timer(0.05, self._enroll_step, clock=steady_clock())
             self._enroll_state = "want_key"
             self._future = None
             self._controller = None

@@ -23,9 +23,12 @@ from epuck_agent.behaviour import Agent
 from epuck_agent.config import AgentConfig
 
 HELLO_TICK = 2**64 - 1
-# The node clock follows simulated time, which stands still before tick 0: start-up timers
-# run on the steady clock.
-WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def steady_clock() -> Clock:
+    """The node clock follows simulated time, which stands still before tick 0: start-up
+    timers run on a steady clock (one per node: a clock shared by many timers is slow)."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
 LOCKSTEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=8,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -65,7 +68,7 @@ class EpuckNode(Node):
         self._publish_state(tick=0, final=False)
         # "I am up": the arena starts tick 0 once every robot has said it (a chain robot
         # only once its chain exists, e.g. after enrollment).
-        self._hello_timer = self.create_timer(0.02, self._say_hello, clock=WALL_CLOCK)
+        self._hello_timer = self.create_timer(0.02, self._say_hello, clock=steady_clock())
 
     def _say_hello(self) -> None:
         if self.backend is not None and not getattr(self.backend, "ready", True):
