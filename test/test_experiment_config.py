@@ -109,7 +109,7 @@ def test_duplicates_rejected():
 
 def test_flags_override_yaml(tmp_path):
     path = write(tmp_path, "robots: 20\nrule: [dmvd]\ndifficulty: [0.52]\nmax_time: 100\n"
-                           "agent:\n  listen_s: 2\n")
+                           "agent:\n  listen_last_s: 2\n")
     spec = load_sweep(path, {"--rule": "dmmd,dc", "--difficulty": "0.52,0.92", "robots": None,
                              "--byzantine-style": "2", "max-time": "50",
                              "agent.exploration_mean_s": 12})
@@ -118,7 +118,7 @@ def test_flags_override_yaml(tmp_path):
     assert spec.difficulty == (0.52, 0.92)
     assert spec.byzantine_style == 2
     assert spec.max_time == 50.0
-    assert spec.agent["listen_s"] == 2.0 and spec.agent["exploration_mean_s"] == 12.0
+    assert spec.agent["listen_last_s"] == 2.0 and spec.agent["exploration_mean_s"] == 12.0
     assert spec.source == path
 
 
@@ -126,10 +126,10 @@ def test_argparse_helpers(tmp_path):
     parser = argparse.ArgumentParser()
     sc.add_sweep_arguments(parser)
     args = parser.parse_args(["--rule", "dc", "--byzantine-style", "3", "--byzantine", "0,2",
-                              "--set", "chain.stable_depth=4", "--record", "true"])
+                              "--set", "chain.vote_period_ticks=4", "--record", "true"])
     spec = load_sweep(None, sc.overrides_from_args(args))
     assert spec.rule == ("dc",) and spec.byzantine_style == 3 and spec.byzantine == (0, 2)
-    assert spec.chain["stable_depth"] == 4 and spec.record is True
+    assert spec.chain["vote_period_ticks"] == 4 and spec.record is True
 
 
 def test_missing_and_invalid_file(tmp_path):

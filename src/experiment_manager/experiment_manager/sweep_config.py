@@ -120,7 +120,8 @@ def _schema_from_dataclass(cls: Any, owned: set) -> Dict[str, Tuple[str, Any, st
     for f in dataclasses.fields(cls):
         if f.name in owned or f.default is dataclasses.MISSING:
             continue
-        schema[f.name] = (_kind_of(f.default), f.default, f"{cls.__name__}.{f.name}")
+        default = list(f.default) if isinstance(f.default, tuple) else f.default  # as YAML holds it
+        schema[f.name] = (_kind_of(default), default, f"{cls.__name__}.{f.name}")
     return schema
 
 
