@@ -161,9 +161,8 @@ def test_all_shipped_sweeps_load():
         spec = load_sweep(str(path))
         assert expand_grid(spec), path
     quick = expand_grid(load_sweep(str(SWEEPS / "quick.yaml")))
-    quick_poi = expand_grid(load_sweep(str(SWEEPS / "quick-poi.yaml")))
-    assert len(quick) + len(quick_poi) <= 20
-    assert {r.approach for r in quick + quick_poi} == {"classical", "poi"}
+    assert len(quick) <= 24  # make demo: under 5 minutes on 2 cores
+    assert {r.approach for r in quick} == {"classical", "poi"}
 
 
 def test_run_ids_and_seeds_stable_and_deterministic():

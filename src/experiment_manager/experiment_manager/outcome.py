@@ -30,6 +30,7 @@ class RunOutcome:
     wall_s: float
     chains: Dict[int, ChainFigures] = field(default_factory=dict)
     trajectory: List[Tuple[int, int, int]] = field(default_factory=list)  # (tick, robot, opinion)
+    final_poses: List[dict] = field(default_factory=list)  # last /arena/poses with final opinions
 
 
 def outcome_columns(outcome: RunOutcome) -> Dict[str, object]:

@@ -92,14 +92,18 @@ _ARENA_SHORT = {"robots": "robot_count", "comm_range": "comm_range_m", "radio_lo
                 "max_speed": "max_speed_m_s"}
 
 
+def arena_config_kwargs(plan: RunPlan) -> Dict[str, Any]:
+    """The ArenaConfig the arena node builds from the plan's parameters."""
+    return {_ARENA_SHORT.get(k, k): v for k, v in plan.arena.items() if k not in ARENA_NODE_KEYS}
+
+
 def check_plan(plan: RunPlan) -> None:
     """Build every component's config from the plan, so a bad value stops the sweep before
     any run starts, with the component's own error naming the key and value."""
     from arena_sim.config import ArenaConfig
     from epuck_agent.config import AgentConfig
 
-    arena = {_ARENA_SHORT.get(k, k): v for k, v in plan.arena.items() if k not in ARENA_NODE_KEYS}
-    ArenaConfig(**arena)
+    ArenaConfig(**arena_config_kwargs(plan))
     for robot in plan.robots:
         AgentConfig.from_mapping({k: v for k, v in robot.items()
                                   if k not in ROBOT_NODE_KEYS and not k.startswith("chain_")})

@@ -112,7 +112,8 @@ def _controller_params(plan: RunPlan, state_dir: Path) -> dict:
     return params
 
 
-def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Optional[Path] = None) -> RunOutcome:
+def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Optional[Path] = None,
+                 extra_nodes: Optional[Callable] = None) -> RunOutcome:
     """One OS process per node; the supervisor runs here."""
     import rclpy
     from rclpy.experimental import EventsExecutor
@@ -141,6 +142,9 @@ def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Option
     robot_ids = [r["robot_id"] for r in plan.robots]
     supervisor = SupervisorNode(robot_ids, plan.robots[0]["approach"] in BLOCKCHAIN_APPROACHES, context=context)
     executor.add_node(supervisor)
+    extras = list(extra_nodes(context)) if extra_nodes is not None else []  # e.g. the bag recorder
+    for node in extras:
+        executor.add_node(node)
     stderr_files = []
     try:
         for name, cmd in commands:
@@ -174,6 +178,8 @@ def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Option
         for _, err in stderr_files:
             err.close()
         executor.shutdown()
+        for node in extras:
+            node.destroy_node()  # the recorder collects what is still queued here
         supervisor.destroy_node()
         rclpy.try_shutdown(context=context)
 

@@ -12,7 +12,7 @@ from typing import Dict, Optional
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from poi_interfaces.msg import ChainStatus, RobotState, RunEnd
+from poi_interfaces.msg import ChainStatus, Poses, RobotState, RunEnd
 
 from experiment_manager.outcome import ChainFigures, RunOutcome
 
@@ -34,7 +34,9 @@ class SupervisorNode(Node):
         self.final_chain: Dict[int, ChainStatus] = {}
         self.trajectory = []
         self._last_opinion: Dict[int, int] = {}
+        self.last_poses: Optional[Poses] = None
         self.create_subscription(RunEnd, "/arena/run_end", self._on_end, LATCHED)
+        self.create_subscription(Poses, "/arena/poses", self._on_poses, 10)
         for rid in self.robot_ids:
             self.create_subscription(RobotState, f"/epuck_{rid}/state", self._on_state, HISTORY)
             if with_chain:
@@ -43,6 +45,10 @@ class SupervisorNode(Node):
     def _on_end(self, msg: RunEnd) -> None:
         self.run_end = msg
         self._end_seen_at = time.monotonic()
+
+    def _on_poses(self, msg: Poses) -> None:
+        if self.last_poses is None or msg.tick >= self.last_poses.tick:
+            self.last_poses = msg
 
     def _on_state(self, msg: RobotState) -> None:
         rid = int(msg.id)
@@ -74,4 +80,15 @@ class SupervisorNode(Node):
         return RunOutcome(
             end_tick=int(end.tick), time_s=float(end.time_s), consensus=bool(end.consensus), opinion=int(end.opinion),
             reason=end.reason, final_white=int(end.final_white), final_black=int(end.final_black),
-            wall_s=float(end.wall_s), chains=chains, trajectory=sorted(self.trajectory))
+            wall_s=float(end.wall_s), chains=chains, trajectory=sorted(self.trajectory),
+            final_poses=self._final_poses())
+
+    def _final_poses(self):
+        p = self.last_poses
+        if p is None:
+            return []
+        states = self.final_states
+        return [{"id": int(i), "x": float(x), "y": float(y), "theta": float(th),
+                 "opinion": int(states[i].opinion) if i in states else None,
+                 "byzantine": bool(states[i].byzantine) if i in states else False}
+                for i, x, y, th in zip(p.ids, p.x, p.y, p.theta)]

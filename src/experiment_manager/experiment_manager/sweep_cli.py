@@ -57,7 +57,7 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None) -> dict:
     for attempt in (1, 2):
         try:
             if run.isolation == "process":
-                outcome = run_isolated(plan, domain, run_dir, log_dir=run_dir / "log")
+                outcome = run_isolated(plan, domain, run_dir, log_dir=run_dir / "log", extra_nodes=extra)
             else:
                 outcome = run_composed(plan, domain, run_dir, extra_nodes=extra)
             break
@@ -72,6 +72,7 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None) -> dict:
     if recorder is not None:
         recorder.close(outcome)
     _write_trajectory(Path(out_dir) / "trajectories" / f"{run.run_id}.csv", outcome)
+    _write_snapshot(Path(out_dir) / "snapshots" / f"{run.run_id}.json", run, plan, outcome)
     return row_from_run(run, **outcome_columns(outcome))
 
 
@@ -80,6 +81,22 @@ def _write_trajectory(path: Path, outcome) -> None:
     lines = ["tick,time_s,robot_id,opinion"]
     lines += [f"{tick},{tick / 10:.1f},{rid},{op}" for tick, rid, op in outcome.trajectory]
     path.write_text("\n".join(lines) + "\n")
+
+
+def _write_snapshot(path: Path, run, plan, outcome) -> None:
+    """The floor (regenerated from the run's seed, as the arena made it) and the final poses."""
+    import json
+
+    from arena_sim.config import ArenaConfig
+    from arena_sim.tiles import TileMap
+    from experiment_manager.run_plan import arena_config_kwargs
+
+    config = ArenaConfig(**arena_config_kwargs(plan))
+    tiles = TileMap.from_config(config)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({
+        "run_id": run.run_id, "time_s": outcome.time_s, "size_m": config.arena_size_m, "origin": "corner",
+        "tiles": [[int(v) for v in row] for row in tiles.grid], "poses": outcome.final_poses}))
 
 
 def build_parser() -> argparse.ArgumentParser:
