@@ -45,6 +45,9 @@ arena:                          # arena_sim.config.ArenaConfig
   max_inbox: 256
   ticks_per_second: 10
   physics_substeps: 5
+  pace: 0.0                      # 0 = lockstep as fast as possible; 1.0 = real time
+  observer_period_ticks: 10      # ticks between /arena/poses and /arena/radio
+  robot_timeout_s: 30.0          # wall seconds without an answer before a robot counts as dead
 
 chain:                          # epuck_agent.chain_adapter.CHAIN_PARAMETERS
   pow_difficulty: 1000000        # constant PoW difficulty (Strobel's patched geth)

@@ -131,6 +131,12 @@ def _component_schemas() -> None:
 
     SECTION_SCHEMA["agent"] = _schema_from_dataclass(AgentConfig, _AGENT_OWNED)
     SECTION_SCHEMA["arena"] = _schema_from_dataclass(ArenaConfig, _ARENA_OWNED)
+    # the arena node's own parameters (arena_sim.arena_node)
+    SECTION_SCHEMA["arena"].update({
+        "pace": ("float>=0", 0.0, "0 = lockstep as fast as possible; 1.0 = real time; 2.0 = twice"),
+        "observer_period_ticks": ("int>=1", 10, "ticks between /arena/poses and /arena/radio"),
+        "robot_timeout_s": ("float>0", 30.0, "wall seconds without an answer before a robot counts as dead"),
+    })
 
 
 _component_schemas()
