@@ -44,7 +44,7 @@ def test_allow_listed_robot_gets_valid_certificate(make):
     assert r.controller_address == c.address_hex
     cert = verify_certificate(r.certificate, c.address, CHAIN, now_s=699)
     assert cert.robot_address == ROBOT_ADDR and cert.issuer == c.address
-    assert c.ledger.issued[1].credential == "allow-list"
+    assert c.ledger.certificates_of(ROBOT.public_key.to_canonical_address())[0].credential == "allow-list"
 
 
 def test_closed_by_default(make):
@@ -136,7 +136,7 @@ def test_token_lifecycle(make, tmp_path):
     r1 = c.sign(_req(token=token, nonce="a"), 100)
     r2 = c.sign(_req(key=OTHER, token=token, nonce="b"), 100)
     assert r1.ok and r2.ok
-    assert c.ledger.issued[1].credential.startswith("token:")
+    assert c.ledger.certificates_of(ROBOT.public_key.to_canonical_address())[0].credential.startswith("token:")
     _refused(c.sign(_req(token=token, nonce="c"), 100), "token_used", "token used")
     _refused(c.sign(_req(token="poi-never-issued", nonce="d"), 100), "unknown_token", "unknown token")
     assert c.tokens.tokens()[hash_token(token)].uses_left == 0

@@ -130,6 +130,6 @@ def test_torn_ledger_tail_is_tolerated(tmp_path):
     with open(c.ledger.path, "ab") as fh:
         fh.write(b'{"type":"issue","ser')  # crash mid-append
     c2 = _controller(tmp_path)
-    assert c2.ledger.next_serial == 2
+    assert c2.ledger.next_serial_for(ROBOT.public_key.to_canonical_address()) == 2
     assert c2.sign(make_sign_request(ROBOT, CHAIN, 2, "n2"), now_s=2).serial == 2
-    assert _controller(tmp_path).ledger.next_serial == 3
+    assert _controller(tmp_path).ledger.next_serial_for(ROBOT.public_key.to_canonical_address()) == 3

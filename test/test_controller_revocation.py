@@ -46,7 +46,7 @@ def test_revocation_list_signed_and_verifiable(make):
         RevocationList.from_bytes(data2, ADDRS[2], CHAIN)
     with pytest.raises(CertificateError):
         c.verify(r1.certificate, 30)
-    assert c.verify(_enroll(c, 0, "b").certificate, 30).serial == 3
+    assert c.verify(_enroll(c, 0, "b").certificate, 30).serial == 2  # serials count per robot
 
 
 def test_revoke_is_idempotent(make):
@@ -89,7 +89,8 @@ def test_rebuilt_after_restart(make):
     # the ledger records reasons durably
     lines = [json.loads(x) for x in c2.ledger.path.read_text().splitlines()]
     assert [x["reason"] for x in lines if x["type"] == "revoke"] == ["lost", "byzantine", "later"]
-    assert [x["serial"] for x in lines if x["type"] == "issue"] == [1, 2]
+    issued = [(x["robot"], x["serial"]) for x in lines if x["type"] == "issue"]
+    assert [s for _, s in issued] == [1, 1] and len({r for r, _ in issued}) == 2  # per-robot serials
 
 
 def test_tampered_ledger_refused(make):

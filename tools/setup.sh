@@ -53,7 +53,7 @@ export VIRTUAL_ENV="$VENV" AMENT_PREFIX_PATH="$VENV" PATH="$VENV/bin:$PATH"
 msgd=$(digest msg)
 if ! stamp_ok msg "$msgd"; then
   say "building poi_interfaces (msg/)"
-  rm -rf "$ROOT/build/msg"
+  rm -rf "$ROOT/build/msg" && mkdir -p "$ROOT/build"
   cmake -S "$ROOT/msg" -B "$ROOT/build/msg" -DCMAKE_PREFIX_PATH="$VENV" \
     -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF >"$ROOT/build/msg-configure.log" 2>&1 \
     || die "configuring msg/ failed: see build/msg-configure.log"

@@ -129,7 +129,7 @@ class SwarmController:
                 raise EnrollmentError("expiry out of range")
             if approval.token:
                 self.tokens.consume(approval.token, approval.robot_address, at=now_s)
-            serial = self.ledger.next_serial
+            serial = self.ledger.next_serial_for(approval.robot_address)
             cert = issue_certificate(self._key, approval.robot_address, serial, expiry, self.chain_id)
             self.ledger.record_issue(
                 serial=serial, robot_address=approval.robot_address, issued_at=now_s,
@@ -162,7 +162,8 @@ class SwarmController:
         return cert
 
     @property
-    def issued(self) -> dict[int, IssuedCertificate]:
+    def issued(self) -> dict[tuple, IssuedCertificate]:
+        """Every certificate issued, keyed by (robot address, serial)."""
         return dict(self.ledger.issued)
 
     # -- revocation ------------------------------------------------------------------------
@@ -193,7 +194,7 @@ class SwarmController:
             raise ValueError("robot_address must be 20 bytes")
         serial = ALL_SERIALS if serial is None else int(serial)
         if serial != ALL_SERIALS:
-            issued = self.ledger.issued.get(serial)
+            issued = self.ledger.issued.get((robot_address, serial))
             if issued is None or issued.robot_address != robot_address:
                 raise ValueError(
                     f"certificate serial {serial} was not issued to {format_address(robot_address)}"

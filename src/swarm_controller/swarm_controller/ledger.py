@@ -11,8 +11,11 @@
   (``serial`` 0 = every certificate of the robot; ``version`` = the revocation list version
   that this entry produced).
 
-On start the ledger is replayed: the next serial is 1 + the highest serial issued (serials are
-monotonic across restarts) and the :class:`poi_chain.revocation.RevocationList` is rebuilt by
+Serials count per robot (a robot's first certificate is serial 1, its renewal 2, ...), so a
+certificate does not depend on the order in which robots happened to enroll: a simulated run
+stays a pure function of its seed, and ``(robot, serial)`` is what revocation lists name.
+On start the ledger is replayed: a robot's next serial is 1 + its highest serial issued
+(monotonic across restarts) and the :class:`poi_chain.revocation.RevocationList` is rebuilt by
 applying the revocations in order, so it comes back with the same version and entries — and,
 since signing is deterministic, the same signed bytes.
 """
@@ -111,9 +114,10 @@ class Ledger:
             self.chain_id, entry.robot_address, entry.serial, entry.expiry
         ):
             raise ValueError("certificate bytes do not match the record")
-        if entry.serial <= self.last_serial:
-            raise ValueError(f"serial {entry.serial} is not above {self.last_serial}")
-        self.issued[entry.serial] = entry
+        if entry.serial != self.next_serial_for(entry.robot_address):
+            raise ValueError(f"serial {entry.serial} is not the robot's next serial "
+                             f"{self.next_serial_for(entry.robot_address)}")
+        self.issued[(entry.robot_address, entry.serial)] = entry
         self.by_robot.setdefault(entry.robot_address, []).append(entry.serial)
         return entry
 
@@ -130,16 +134,12 @@ class Ledger:
         return new
 
     # -- queries ---------------------------------------------------------------------------
-    @property
-    def last_serial(self) -> int:
-        return max(self.issued) if self.issued else 0
-
-    @property
-    def next_serial(self) -> int:
-        return self.last_serial + 1
+    def next_serial_for(self, robot_address: bytes) -> int:
+        return 1 + max(self.by_robot.get(bytes(robot_address), [0]))
 
     def certificates_of(self, robot_address: bytes) -> list[IssuedCertificate]:
-        return [self.issued[s] for s in self.by_robot.get(bytes(robot_address), [])]
+        robot = bytes(robot_address)
+        return [self.issued[(robot, s)] for s in self.by_robot.get(robot, [])]
 
     # -- appends ---------------------------------------------------------------------------
     def record_issue(self, *, serial: int, robot_address: bytes, issued_at: int, expiry: int,
@@ -157,10 +157,11 @@ class Ledger:
         # validate against the in-memory state before it becomes durable
         entry = IssuedCertificate(int(serial), bytes(robot_address), int(issued_at), int(expiry),
                                   credential, bytes(certificate))
-        if entry.serial != self.next_serial:
-            raise ValueError(f"serial {serial} is not the next serial {self.next_serial}")
+        if entry.serial != self.next_serial_for(entry.robot_address):
+            raise ValueError(f"serial {serial} is not the robot's next serial "
+                             f"{self.next_serial_for(entry.robot_address)}")
         append_jsonl(self.path, record, fsync=self._fsync)
-        self.issued[entry.serial] = entry
+        self.issued[(entry.robot_address, entry.serial)] = entry
         self.by_robot.setdefault(entry.robot_address, []).append(entry.serial)
         return entry
 
@@ -171,7 +172,7 @@ class Ledger:
         Callers should skip revocations the current list already covers
         (:meth:`RevocationList.is_revoked`) so versions only move on real changes.
         """
-        if serial != ALL_SERIALS and serial not in self.issued:
+        if serial != ALL_SERIALS and (bytes(robot_address), serial) not in self.issued:
             raise ValueError(f"serial {serial} was never issued")
         new = self.revocations.revoke(robot_address, serial)
         record = {
