@@ -6,6 +6,7 @@ robots need neither. The robot says "I am up" to the arena only once its chain i
 """
 from __future__ import annotations
 
+import time
 from typing import Optional
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -41,6 +42,10 @@ CHAIN_PARAMETERS = {
 }
 
 
+ENROLL_RETRY_S = 3.0  # wall seconds before an unanswered enrollment request is sent again
+SIGN_GRACE_S = 0.5  # wall seconds between the sign service showing up and the first request
+
+
 def robot_key(seed: int, robot_id: int):
     """Every robot's key follows from the run seed, so all robots agree on the genesis."""
     return key_from_seed(seed, "robot", robot_id)
@@ -71,6 +76,8 @@ class ChainAdapter:
             self._enroll_state = "want_key"
             self._future = None
             self._controller = None
+            self._sent_at = 0.0
+            self._attempt = 0
         else:
             self._build(controller=None, certificate=None)
 
@@ -80,21 +87,43 @@ class ChainAdapter:
 
     # -- start-up ----------------------------------------------------------------------
     def _enroll_step(self) -> None:
-        """Poll-driven enrollment: never blocks the executor (call_async + done checks)."""
+        """Poll-driven enrollment: never blocks the executor (call_async + done checks).
+
+        A service response sent before the server has matched the client's reader is lost
+        (seen with 20 robots enrolling at once), so an unanswered request is sent again.
+        Sign is first sent a moment after the service shows up, which makes a lost answer,
+        and so a second certificate (serial 2 instead of 1), rare.
+        """
         from swarm_controller.request import make_sign_request
 
+        now = time.monotonic()
         if self._future is not None and not self._future.done():
-            return
+            if now - self._sent_at < ENROLL_RETRY_S:
+                return
+            self._future = None  # unanswered: ask again
+            self._enroll_state = {"key_requested": "want_key", "sign_requested": "want_sign"}[self._enroll_state]
         if self._enroll_state == "want_key":
             if self._key_client.service_is_ready():
                 self._future = self._key_client.call_async(GetPublicKey.Request())
+                self._sent_at = now
                 self._enroll_state = "key_requested"
         elif self._enroll_state == "key_requested":
             self._controller = bytes.fromhex(self._future.result().address[2:])
+            self._future = None
+            self._enroll_state = "want_sign"
+            self._sign_ready_at = None
+        elif self._enroll_state == "want_sign":
+            if not self._sign_client.service_is_ready():
+                return
+            if self._sign_ready_at is None:
+                self._sign_ready_at = now
+            if now - self._sign_ready_at < SIGN_GRACE_S:
+                return
+            self._attempt += 1
             req = make_sign_request(self.key, int(self.p["chain_id"]), timestamp=0,
-                                    nonce=f"robot-{self.agent_config.robot_id}", token="")
-            msg = Sign.Request(**req.to_dict())
-            self._future = self._sign_client.call_async(msg)
+                                    nonce=f"robot-{self.agent_config.robot_id}-{self._attempt}", token="")
+            self._future = self._sign_client.call_async(Sign.Request(**req.to_dict()))
+            self._sent_at = now
             self._enroll_state = "sign_requested"
         elif self._enroll_state == "sign_requested":
             res = self._future.result()
