@@ -50,8 +50,8 @@ arena:                          # arena_sim.config.ArenaConfig
   robot_timeout_s: 30.0          # wall seconds without an answer before a robot counts as dead
 
 chain:                          # epuck_agent.chain_adapter.CHAIN_PARAMETERS
-  pow_difficulty: 1000000        # constant PoW difficulty (Strobel's patched geth)
-  hash_budget: 1000              # PoW hashes each robot may try per tick (its mining power)
+  pow_difficulty: 400000         # constant PoW difficulty: ~10 s blocks with 10 miners at hash_budget 400
+  hash_budget: 400               # PoW hashes each robot may try per tick (its mining power)
   block_period_s: 1              # minimum block interval for PoI/PoA (s)
   mine_always: false             # seal in every phase (default: only while disseminating, as Strobel)
   vote_period_ticks: 5           # DMVD/DMMD vote every N ticks while disseminating

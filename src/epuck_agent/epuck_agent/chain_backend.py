@@ -46,7 +46,7 @@ class ChainBackendConfig:
     ticks_per_second: int = 10
     vote_period_ticks: int = 5  # Strobel: DMVD/DMMD vote every 5 ticks while disseminating
     mine_always: bool = False  # False: seal only while disseminating (Strobel)
-    hash_budget: int = 1000  # PoW hashes per tick (the robot's mining power)
+    hash_budget: int = 400  # PoW hashes per tick (the robot's mining power)
     max_fee_per_gas: int = 100 * 10**9
     max_priority_fee_per_gas: int = 10**9
 
@@ -69,7 +69,8 @@ class ChainBackend:
         self.sealed: List[bytes] = []  # raw blocks sealed since the adapter last looked
         self._registered = False
         self._next_vote_tick: Optional[int] = None
-        self._voted_this_phase = False
+        self._assignment = None
+        self._assignment_at: Optional[bytes] = None
 
     # -- helpers ---------------------------------------------------------------------
     def _now_s(self, tick: int) -> float:
@@ -94,9 +95,14 @@ class ChainBackend:
     def _view(self, data: bytes) -> bytes:
         return self.chain.view_call(self.contract.address_bytes, data, sender=self.address)
 
-    def _assigned_colour(self) -> Optional[int]:
-        a = self.contract.decode_assignment(self._view(self.contract.assignment_calldata(self.address)))
-        return a
+    def _assigned_colour(self):
+        """My assignment on my current head; a view call (~5 ms of EVM) only when the head moved."""
+        head = self.chain.head_hash
+        if self._assignment_at != head:
+            self._assignment = self.contract.decode_assignment(
+                self._view(self.contract.assignment_calldata(self.address)))
+            self._assignment_at = head
+        return self._assignment
 
     def _vote(self, state: AgentState, tick: int) -> None:
         assignment = self._assigned_colour()
