@@ -204,3 +204,13 @@ def test_runspec_round_trip():
     assert run.black_tiles() == round(400 * 0.52 / 1.52)
     assert run.majority_opinion == "white" and not run.classical
     assert 0 <= run.seed < 2 ** 63
+
+
+def test_per_robot_hash_budget_reaches_that_robot_only():
+    from experiment_manager.run_plan import plan_run
+
+    spec = load_sweep(None, {"robots": 4, "approach": "pow", "repetitions": 1,
+                             "chain.hash_budget_by_robot": {2: 5000}})
+    plan = plan_run(expand_grid(spec)[0])
+    budgets = {r["robot_id"]: r["chain_hash_budget"] for r in plan.robots}
+    assert budgets == {0: 400, 1: 400, 2: 5000, 3: 400}

@@ -8,6 +8,7 @@ from typing import Dict, List, Optional, Tuple
 @dataclass
 class ChainFigures:
     height: int = 0
+    forks: int = 0
     reorgs: int = 0
     orphaned_blocks: int = 0
     rejected_blocks: int = 0
@@ -50,6 +51,7 @@ def outcome_columns(outcome: RunOutcome) -> Dict[str, object]:
         blocks = max(f.height for f in figs)
         row.update({
             "blocks": blocks,
+            "forks": sum(f.forks for f in figs),
             "reorgs": sum(f.reorgs for f in figs),
             "orphaned_blocks": sum(f.orphaned_blocks for f in figs),
             "rejected_blocks": sum(f.rejected_blocks for f in figs),

@@ -70,7 +70,11 @@ def plan_run(spec, state_dir: Optional[str] = None) -> RunPlan:
         if spec.approach in BLOCKCHAIN_APPROACHES:
             robot["contract"] = spec.contract
             robot["robots"] = spec.robots
-            robot.update({f"chain_{k}": v for k, v in spec.chain.items()})
+            chain = dict(spec.chain)
+            boost = chain.pop("hash_budget_by_robot", None) or {}
+            robot.update({f"chain_{k}": v for k, v in chain.items()})
+            if rid in {int(k) for k in boost}:
+                robot["chain_hash_budget"] = int({int(k): v for k, v in boost.items()}[rid])
         robots.append(robot)
     controller = None
     if spec.approach == "poi":

@@ -91,6 +91,7 @@ SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
     "chain": {  # epuck_agent.chain_adapter.CHAIN_PARAMETERS (without the chain_ prefix)
         "pow_difficulty": ("int>=1", 400000, "constant PoW difficulty: ~10 s blocks with 10 miners at hash_budget 400"),
         "hash_budget": ("int>=1", 400, "PoW hashes each robot may try per tick (its mining power)"),
+        "hash_budget_by_robot": ("any", {}, "per-robot overrides {robot_id: hashes per tick}, e.g. a strong miner"),
         "block_period_s": ("int>=0", 1, "minimum block interval for PoI/PoA (s)"),
         "mine_always": ("bool", False, "seal blocks in every phase (default: only while disseminating)"),
         "vote_period_ticks": ("int>=1", 5, "DMVD/DMMD vote every N ticks while disseminating"),
