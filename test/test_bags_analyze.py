@@ -2,12 +2,11 @@
 from __future__ import annotations
 
 import csv
-import random
 
 import pytest
 
 from experiment_manager import analyze_cli
-from experiment_manager.analyze import (DETERMINISTIC_COLUMNS, _StopCondition, analyze_bag,
+from experiment_manager.analyze import (DETERMINISTIC_COLUMNS, analyze_bag,
                                         analyze_path, compare_with_results, replay_stop_condition)
 from experiment_manager.results import RESULT_COLUMNS, ResultStore
 
@@ -91,27 +90,6 @@ def test_without_run_end_the_verdict_is_recomputed(tmp_path):
     assert a.run_end is None and a.outcome.end_tick == 58 and a.outcome.consensus
     assert a.row["wall_s"] == 1.25  # from /run/outcome
     assert any("no /arena/run_end" in w for w in a.warnings)
-
-
-def test_stop_condition_replay_matches_the_arena_rule():
-    """The fallback rule equals arena_sim's StopCondition on random opinion sets."""
-    stop_mod = pytest.importorskip("arena_sim.stop")
-    rng = random.Random(4)
-    for _ in range(500):
-        n = rng.randint(1, 6)
-        opinions = {r: rng.randint(0, 1) for r in range(n) if rng.random() < 0.9}
-        byz = {r: rng.random() < 0.2 for r in range(n)}
-        alive = [r for r in range(n) if rng.random() < 0.9]
-        tick = rng.randint(0, 20)
-        for soc in (True, False):
-            ours = _StopCondition(soc, 15).check(tick, opinions, byz, alive)
-            theirs = stop_mod.StopCondition(stop_on_consensus=soc, max_ticks=15).check(
-                tick, opinions, byz, alive)
-            assert (ours is None) == (theirs is None)
-            if ours is not None:
-                assert (ours.tick, ours.consensus, ours.opinion, ours.reason, ours.white,
-                        ours.black) == (theirs.tick, theirs.consensus, theirs.opinion,
-                                        theirs.reason, theirs.white, theirs.black)
 
 
 def test_replay_edge_cases():

@@ -93,29 +93,9 @@ class Verdict:
 
 
 def _stop_condition(stop_on_consensus: bool, max_ticks: int):
-    try:  # the arena's own rule, when the arena package is importable
-        from arena_sim.stop import StopCondition
-    except Exception:  # noqa: BLE001 - fall back to the same rule, restated
-        StopCondition = _StopCondition  # type: ignore
+    from arena_sim.stop import StopCondition  # the arena's own rule, not a copy
+
     return StopCondition(stop_on_consensus=stop_on_consensus, max_ticks=max_ticks)
-
-
-@dataclasses.dataclass(frozen=True)
-class _StopCondition:
-    """A copy of arena_sim.stop.StopCondition (used when arena_sim is not installed)."""
-
-    stop_on_consensus: bool = True
-    max_ticks: int = 0
-
-    def check(self, tick, opinions, byzantine, alive):
-        honest = [opinions[r] for r in sorted(alive) if r in opinions and not byzantine.get(r, False)]
-        white = sum(1 for o in honest if o == WHITE)
-        black = len(honest) - white
-        if self.stop_on_consensus and honest and (white == 0 or black == 0):
-            return Verdict(tick, True, WHITE if black == 0 else BLACK, "consensus", white, black)
-        if self.max_ticks and tick >= self.max_ticks:
-            return Verdict(tick, False, BLACK if black > white else WHITE, "max_time", white, black)
-        return None
 
 
 def replay_stop_condition(states: Mapping[int, Sequence[Tuple[int, int, bool, bool]]], *,
