@@ -2,6 +2,7 @@
 import itertools
 
 import pytest
+from chain_assertions import rejects
 import rlp
 from eth.db.trie import make_trie_root_and_nodes
 from eth.vm.forks.london.blocks import LondonBlock
@@ -25,13 +26,6 @@ from poi_chain.crypto import SEAL_BYTES
 from poi_chain.engines.poi import POI_VANITY, poi_difficulty
 
 CID = 1337
-
-
-def rejects(chain, raw, now_s, rule):
-    with pytest.raises(E.BlockRejected) as info:
-        chain.import_block(raw, now_s)
-    assert info.value.rule == rule, str(info.value)
-    return info.value
 
 
 @pytest.fixture

@@ -2,10 +2,10 @@
 from fractions import Fraction
 
 import pytest
+from chain_assertions import rejects
 import rlp
 from eth.vm.forks.london.blocks import LondonBlock
 
-from poi_chain import errors as E
 from poi_chain.certificate import issue_certificate
 from poi_chain.crypto import SEAL_BYTES, recover_address, seal_hash
 from poi_chain.engines.poi import PoIEngine, poi_difficulty, priority_offset
@@ -26,14 +26,6 @@ N = 10
 @pytest.fixture
 def swarm():
     return make_swarm("poi", 5, seed="poi-tests", engine_params={"n": N})
-
-
-def rejects(chain, raw, now_s, rule):
-    with pytest.raises(E.BlockRejected) as info:
-        chain.import_block(raw, now_s)
-    assert info.value.rule == rule, str(info.value)
-    assert chain.status().rejected_by_rule.get(rule, 0) >= 1
-    return info.value
 
 
 def test_valid_block_is_accepted_and_author_is_recovered(swarm):

@@ -1,9 +1,9 @@
 """PoW (keccak target) and Clique-style PoA engines."""
 import pytest
+from chain_assertions import rejects
 import rlp
 from eth.vm.forks.london.blocks import LondonBlock
 
-from poi_chain import errors as E
 from poi_chain.engines import make_engine
 from poi_chain.engines.pow import pow_digest
 from poi_chain.testkit import (
@@ -18,13 +18,6 @@ from poi_chain.testkit import (
 )
 
 DIFF = 64
-
-
-def rejects(chain, raw, now_s, rule):
-    with pytest.raises(E.BlockRejected) as info:
-        chain.import_block(raw, now_s)
-    assert info.value.rule == rule, str(info.value)
-    return info.value
 
 
 # ---------------------------------------------------------------------------------- PoW

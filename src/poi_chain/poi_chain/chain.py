@@ -618,16 +618,7 @@ class RobotChain:
         if not candidates and not allow_empty:
             return None
         t0 = time.thread_time()
-        header = self._vm_class.create_header_from_parent(
-            parent,
-            timestamp=tpl.timestamp,
-            difficulty=tpl.difficulty,
-            coinbase=tpl.coinbase,
-            gas_limit=parent.gas_limit,
-            extra_data=tpl.extra_data,
-            mix_hash=tpl.mix_hash,
-            nonce=tpl.nonce,
-        )
+        header = self._child_header(parent, tpl, gas_limit=parent.gas_limit)
         vm = self._chain.get_vm(header)
         applied, receipts, drop = [], [], []
         blocked = set()
@@ -759,18 +750,22 @@ class RobotChain:
                     block_hash=bh,
                 ) from None
 
+    def _child_header(self, parent, fields, gas_limit: int):
+        """A child of ``parent`` with the engine's fields (from a template or a received header)."""
+        return self._vm_class.create_header_from_parent(
+            parent,
+            timestamp=fields.timestamp,
+            difficulty=fields.difficulty,
+            coinbase=fields.coinbase,
+            gas_limit=gas_limit,
+            extra_data=fields.extra_data,
+            mix_hash=fields.mix_hash,
+            nonce=fields.nonce,
+        )
+
     def _run_vm(self, block, parent) -> ExecOutcome:
         h = block.header
-        base = self._vm_class.create_header_from_parent(
-            parent,
-            timestamp=h.timestamp,
-            difficulty=h.difficulty,
-            coinbase=h.coinbase,
-            gas_limit=h.gas_limit,
-            extra_data=h.extra_data,
-            mix_hash=h.mix_hash,
-            nonce=h.nonce,
-        )
+        base = self._child_header(parent, h, gas_limit=h.gas_limit)
         vm = self._chain.get_vm(base)
         self._kv.start()
         error = None

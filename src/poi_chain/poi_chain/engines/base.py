@@ -22,11 +22,13 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Optional, Protocol, Sequence, Tuple
+from collections import OrderedDict
+from typing import Callable, Optional, Protocol, Sequence, Tuple
 
 from eth.constants import ZERO_HASH32
 
-from ..errors import FutureTimestamp
+from ..crypto import SEAL_BYTES, recover_address, seal_hash
+from ..errors import BadSeal, FutureTimestamp
 
 __all__ = ["HeaderTemplate", "ChainView", "ConsensusEngine", "floor_s", "fork_choice_key"]
 
@@ -128,3 +130,27 @@ class ConsensusEngine(ABC):
 
     def describe(self) -> dict:
         return {"engine": self.name, "allowed_drift_s": self.allowed_drift_s}
+
+
+class SealAuthors:
+    """A block's author recovered from its trailing 65-byte seal (Clique-style, PoI and PoA),
+    cached by block hash: every robot sees the same header several times (relays, re-orgs)."""
+
+    def __init__(self, capacity: int = 4096) -> None:
+        self.capacity = capacity
+        self._cache: "OrderedDict[bytes, bytes]" = OrderedDict()
+
+    def recover(self, header, check_extra: Callable[[bytes, bytes], None]) -> bytes:
+        """``check_extra(extra_data, block_hash)`` raises when the engine's layout is wrong."""
+        h = header.hash
+        cached = self._cache.get(h)
+        if cached is not None:
+            return cached
+        check_extra(header.extra_data, h)
+        author = recover_address(seal_hash(header), header.extra_data[-SEAL_BYTES:])
+        if author is None:
+            raise BadSeal("seal does not recover to a public key (or has high s / bad v)", block_hash=h)
+        self._cache[h] = author
+        if len(self._cache) > self.capacity:
+            self._cache.popitem(last=False)
+        return author

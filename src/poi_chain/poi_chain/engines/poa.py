@@ -14,14 +14,13 @@
 """
 from __future__ import annotations
 
-from collections import OrderedDict
 from typing import Optional
 
 from eth_keys import keys
 
-from ..crypto import SEAL_BYTES, VANITY_BYTES, address_of, det_int, recover_address, seal_hash, sign_hash
-from ..errors import BadExtraData, BadSeal, NotASigner, SignerLimit, TimestampTooEarly, WrongAuthor, WrongDifficulty
-from .base import ChainView, ConsensusEngine, HeaderTemplate, floor_s
+from ..crypto import SEAL_BYTES, VANITY_BYTES, address_of, det_int, seal_hash, sign_hash
+from ..errors import BadExtraData, NotASigner, SignerLimit, TimestampTooEarly, WrongAuthor, WrongDifficulty
+from .base import ChainView, ConsensusEngine, HeaderTemplate, SealAuthors, floor_s
 
 __all__ = ["PoAEngine", "POA_VANITY", "DIFF_IN_TURN", "DIFF_NO_TURN"]
 
@@ -48,7 +47,7 @@ class PoAEngine(ConsensusEngine):
         self._miner = address_of(key) if key is not None else None
         self.period_s = int(period_s)
         self.wiggle_seed = bytes(wiggle_seed)
-        self._authors: "OrderedDict[bytes, bytes]" = OrderedDict()
+        self._seal_authors = SealAuthors()
 
     @property
     def miner(self) -> Optional[bytes]:
@@ -109,22 +108,7 @@ class PoAEngine(ConsensusEngine):
         return header.copy(extra_data=extra[:-SEAL_BYTES] + sign_hash(self.key, seal_hash(header)))
 
     def verify_seal(self, header) -> bytes:
-        h = header.hash
-        cached = self._authors.get(h)
-        if cached is not None:
-            return cached
-        if len(header.extra_data) != VANITY_BYTES + SEAL_BYTES:
-            raise BadExtraData(
-                f"extra_data is {len(header.extra_data)} bytes; PoA needs vanity(32)+seal(65)",
-                block_hash=h,
-            )
-        author = recover_address(seal_hash(header), header.extra_data[-SEAL_BYTES:])
-        if author is None:
-            raise BadSeal("seal does not recover (or has high s / bad v)", block_hash=h)
-        self._authors[h] = author
-        if len(self._authors) > 4096:
-            self._authors.popitem(last=False)
-        return author
+        return self._seal_authors.recover(header, _check_poa_extra)
 
     def verify(self, header, parent, view: ChainView, now_s) -> bytes:
         h = header.hash
@@ -162,3 +146,9 @@ class PoAEngine(ConsensusEngine):
         d = super().describe()
         d.update(period_s=self.period_s)
         return d
+
+
+def _check_poa_extra(extra: bytes, block_hash: bytes) -> None:
+    if len(extra) != VANITY_BYTES + SEAL_BYTES:
+        raise BadExtraData(f"extra_data is {len(extra)} bytes; PoA needs vanity(32)+seal(65)",
+                           block_hash=block_hash)

@@ -38,17 +38,15 @@ its own k, and robots that went silent drop out of ``N`` after ``active_window_s
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from fractions import Fraction
 from typing import Callable, Optional, Sequence
 
 from eth_keys import keys
 
-from ..crypto import SEAL_BYTES, VANITY_BYTES, address_of, det_int, recover_address, seal_hash, sign_hash
+from ..crypto import SEAL_BYTES, VANITY_BYTES, address_of, det_int, seal_hash, sign_hash
 from ..errors import (
     BadCertificate,
     BadExtraData,
-    BadSeal,
     ExpiredCertificate,
     NoCertificate,
     RevokedCertificate,
@@ -57,7 +55,7 @@ from ..errors import (
     WrongAuthor,
     WrongDifficulty,
 )
-from .base import ChainView, ConsensusEngine, HeaderTemplate, floor_s
+from .base import ChainView, ConsensusEngine, HeaderTemplate, SealAuthors, floor_s
 
 __all__ = ["PoIEngine", "priority_offset", "PRIORITY_BASE", "POI_VANITY"]
 
@@ -123,7 +121,7 @@ class PoIEngine(ConsensusEngine):
         except ImportError:  # pragma: no cover - test doubles
             _expired = ()
         self._expired_cls = _expired
-        self._authors: "OrderedDict[bytes, bytes]" = OrderedDict()
+        self._seal_authors = SealAuthors()
 
     # -- identity ------------------------------------------------------------------------
     @property
@@ -214,25 +212,7 @@ class PoIEngine(ConsensusEngine):
 
     # -- validating ----------------------------------------------------------------------
     def verify_seal(self, header) -> bytes:
-        h = header.hash
-        cached = self._authors.get(h)
-        if cached is not None:
-            return cached
-        extra = header.extra_data
-        if len(extra) < MIN_EXTRA:
-            if len(extra) == MIN_EXTRA - 1:
-                raise NoCertificate("extra_data holds vanity and seal but no certificate", block_hash=h)
-            raise BadExtraData(
-                f"extra_data is {len(extra)} bytes; PoI needs vanity(32)+certificate+seal(65)",
-                block_hash=h,
-            )
-        author = recover_address(seal_hash(header), extra[-SEAL_BYTES:])
-        if author is None:
-            raise BadSeal("seal does not recover to a public key (or has high s / bad v)", block_hash=h)
-        self._authors[h] = author
-        if len(self._authors) > 4096:
-            self._authors.popitem(last=False)
-        return author
+        return self._seal_authors.recover(header, _check_poi_extra)
 
     def verify(self, header, parent, view: ChainView, now_s) -> bytes:
         h = header.hash
@@ -293,3 +273,11 @@ class PoIEngine(ConsensusEngine):
             priority_base=PRIORITY_BASE,
         )
         return d
+
+
+def _check_poi_extra(extra: bytes, block_hash: bytes) -> None:
+    if len(extra) < MIN_EXTRA:
+        if len(extra) == MIN_EXTRA - 1:
+            raise NoCertificate("extra_data holds vanity and seal but no certificate", block_hash=block_hash)
+        raise BadExtraData(f"extra_data is {len(extra)} bytes; PoI needs vanity(32)+certificate+seal(65)",
+                           block_hash=block_hash)
