@@ -25,6 +25,10 @@ OPINIONS = (WHITE, BLACK)
 
 RULES = ("dmmd", "dmvd", "dc")
 
+#: How a robot decides: over the radio (classical) or through its own chain and the contract.
+CHAIN_APPROACHES = ("pow", "poi", "poa")
+APPROACHES = ("classical",) + CHAIN_APPROACHES
+
 #: Byzantine styles of Strobel et al. (2018): 0 = honest, 1 = always white,
 #: 2 = always black, 3 = half of the Byzantines white / half black,
 #: 5 = always black *and* always reports quality 1.0.
@@ -180,6 +184,6 @@ class AgentConfig:
 
 
 __all__ = [
-    "AgentConfig", "AgentConfigError", "WHITE", "BLACK", "OPINIONS", "RULES",
+    "AgentConfig", "AgentConfigError", "WHITE", "BLACK", "OPINIONS", "RULES", "APPROACHES", "CHAIN_APPROACHES",
     "BYZANTINE_STYLES", "PROXIMITY_ANGLES_DEG", "byzantine_colour",
 ]

@@ -20,7 +20,7 @@ from rclpy.time import Time
 from poi_interfaces.msg import RadioPacket, RobotCommand, RobotState, SensorTick
 
 from epuck_agent.behaviour import Agent
-from epuck_agent.config import AgentConfig
+from epuck_agent.config import CHAIN_APPROACHES, AgentConfig
 
 HELLO_TICK = 2**64 - 1
 
@@ -39,7 +39,6 @@ STATE_QOS = QoSProfile(
 )
 # Parameters that are not AgentConfig fields.
 NODE_PARAMETERS = {"approach": "classical"}
-CHAIN_APPROACHES = ("pow", "poi", "poa")
 
 
 class EpuckNode(Node):

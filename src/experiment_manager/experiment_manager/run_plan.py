@@ -9,9 +9,9 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
 from epuck_agent.byzantine import assign_byzantine
+from epuck_agent.config import CHAIN_APPROACHES as BLOCKCHAIN_APPROACHES  # noqa: F401 (re-exported)
 
 WHITE, BLACK = 0, 1
-BLOCKCHAIN_APPROACHES = ("pow", "poi", "poa")
 
 
 @dataclass(frozen=True)

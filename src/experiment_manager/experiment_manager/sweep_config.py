@@ -47,7 +47,7 @@ __all__ = [
 ]
 
 RULES: Tuple[str, ...] = ("dmvd", "dc", "dmmd")
-APPROACHES: Tuple[str, ...] = ("classical", "pow", "poi", "poa")
+from epuck_agent.config import APPROACHES  # noqa: E402 (one list for the robot and the sweep)
 BYZANTINE_STYLES: Tuple[int, ...] = (1, 2, 3, 5)
 ISOLATION_MODES: Tuple[str, ...] = ("composed", "process")
 CONTRACTS: Tuple[str, ...] = ("strobel", "native")
