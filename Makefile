@@ -6,7 +6,7 @@ ACTIVATE := source $(VENV)/bin/activate
 DEMO_OUT ?= results/demo
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-fast bench lock clean
+.PHONY: setup demo test test-fast colcon-check bench lock clean
 
 setup:
 	@bash tools/setup.sh
@@ -17,6 +17,11 @@ demo: setup
 
 test: setup
 	@$(ACTIVATE) && python -m pytest test $(PYTEST_ARGS)
+	@bash tools/colcon_check.sh
+
+# colcon (PyPI) builds a clean copy of the tree; one short sweep runs from its install space.
+colcon-check: setup
+	@bash tools/colcon_check.sh
 
 bench: setup
 	@$(ACTIVATE) && python bench/chain.py && python bench/realtime.py

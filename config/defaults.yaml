@@ -22,12 +22,15 @@ record: null               # record bags: true | false | null (the runner's defa
 comm_range: 0.5            # radio range (m); the thesis states 50 cm, Strobel's configs 0.22 m
 max_speed: 0.16            # maximum wheel speed (m/s)
 radio_loss: 0.0            # probability that a radio packet is lost, in [0, 1)
+profile: null              # parameter profile (config/profiles/NAME.yaml) under the file and flags:
+                           # thesis-text (= these defaults) | thesis-code (what made the thesis's export)
 
 agent:                          # epuck_agent.config.AgentConfig (see its docstrings)
   exploration_mean_s: 10.0
   dissemination_g_s: 10.0
   dissemination_extra_s: 0.0
   listen_last_s: 0.0
+  dc_duration: g                # g: DC disseminates Exp(g) (text); g_majority: Exp(g * majority share) (code)
   straight_mean_s: 40.0
   turn_max_s: 4.5
   avoid_threshold: 0.1
@@ -56,3 +59,6 @@ chain:                          # epuck_agent.chain_adapter.CHAIN_PARAMETERS
   block_period_s: 1              # minimum block interval for PoI/PoA (s)
   mine_always: false             # seal in every phase (default: only while disseminating, as Strobel)
   vote_period_ticks: 5           # DMVD/DMMD vote every N ticks while disseminating
+  mine_window_s: 30.0            # seal in the last N s of dissemination and while awaiting the decision (0 = all of it)
+  gossip_while_exploring: true   # false: explorers drop chain traffic (the thesis's code)
+  quality_steps: 10000           # on-chain quality truncated to 1/N (the thesis's code: 100)

@@ -9,5 +9,8 @@ def rejects(chain, raw, now_s, rule):
     with pytest.raises(E.BlockRejected) as info:
         chain.import_block(raw, now_s)
     assert info.value.rule == rule, str(info.value)
-    assert chain.status().rejected_by_rule.get(rule, 0) >= 1
+    status = chain.status()
+    # deferrals ("not yet") are counted apart from validation failures
+    counts = status.deferred_by_rule if rule in E.DEFERRED_RULES else status.rejected_by_rule
+    assert counts.get(rule, 0) >= 1
     return info.value

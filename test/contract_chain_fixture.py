@@ -129,8 +129,9 @@ class ContractChain:
             self.view(data, sender)
         return out, (time.process_time() - t0) / repeat
 
-    def ask(self, i: int, rule: int) -> int:
-        return self.contract.decode_ask(self.view(self.contract.ask_calldata(rule), self.addresses[i]))
+    def ask(self, i: int, rule: int, quality: Optional[int] = None) -> int:
+        """Robot i's ``ask`` view (strobel: with its current ``quality``; native: none)."""
+        return self.contract.decode_ask(self.view(self.contract.ask_calldata(rule, quality), self.addresses[i]))
 
     def info(self, i: int):
         return self.contract.decode_robot_info(self.view(self.contract.robot_info_calldata(self.addresses[i])))

@@ -27,8 +27,8 @@ def step(agent, k, p):
 
 
 def test_side_sign():
-    assert obstacle_side(prox(s0=0.5, s1=0.5)) > 0  # left
-    assert obstacle_side(prox(s7=0.5, s6=0.5)) < 0  # right
+    assert obstacle_side(prox(s7=0.5, s6=0.5)) > 0  # ps7, ps6: front-left
+    assert obstacle_side(prox(s0=0.5, s1=0.5)) < 0  # ps0, ps1: front-right (e-puck)
 
 
 def test_wall_on_left_turns_right_until_clear():
@@ -36,13 +36,13 @@ def test_wall_on_left_turns_right_until_clear():
     c = step(a, 0, prox())
     assert (c.left, c.right) == (V, V)  # first segment is straight
     assert c.wake_on_proximity == a.config.avoid_threshold
-    c = step(a, 1, prox(s0=0.6, s1=0.3))
+    c = step(a, 1, prox(s7=0.6, s6=0.3))
     assert (c.left, c.right) == (V, -V)  # clockwise: away from the left
     assert c.sleep_until_tick == 2  # re-check every tick while avoiding
     # obstacle drifts to the right of the front while turning: keep the direction
-    c = step(a, 2, prox(s7=0.5))
+    c = step(a, 2, prox(s0=0.5))
     assert (c.left, c.right) == (V, -V)
-    c = step(a, 3, prox(s2=0.9))  # only the side sensor now: front clear
+    c = step(a, 3, prox(s5=0.9))  # only the side sensor now: front clear
     assert (c.left, c.right) == (V, V)
     assert c.sleep_until_tick > 4
 
@@ -50,7 +50,7 @@ def test_wall_on_left_turns_right_until_clear():
 def test_wall_on_right_turns_left():
     a = make_agent()
     step(a, 0, prox())
-    c = step(a, 1, prox(s7=0.4, s6=0.2))
+    c = step(a, 1, prox(s0=0.4, s1=0.2))
     assert (c.left, c.right) == (-V, V)
 
 
@@ -61,7 +61,7 @@ def test_below_threshold_or_behind_is_ignored():
     assert (c.left, c.right) == (V, V)
     c = step(a, 2, prox(s3=1.0, s4=1.0))  # touching from behind: not in front
     assert (c.left, c.right) == (V, V)
-    c = step(a, 3, prox(s0=0.3))
+    c = step(a, 3, prox(s7=0.3))
     assert (c.left, c.right) == (V, -V)
 
 

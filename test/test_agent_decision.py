@@ -6,7 +6,7 @@ import pytest
 from epuck_agent.behaviour import Agent
 from epuck_agent.command import OutPacket
 from epuck_agent.config import AgentConfig
-from epuck_agent.decision import DISSEMINATION, EXPLORATION, AgentState, ClassicalBackend, DecisionBackend
+from epuck_agent.decision import DISSEMINATION, EXPLORATION, PENDING, AgentState, ClassicalBackend, DecisionBackend
 from epuck_agent.messages import KIND_OPINION, KIND_TX, encode_opinion
 from epuck_agent.observation import Observation, RadioPacket
 
@@ -191,3 +191,42 @@ def test_step_rejects_wrong_robot_and_time_travel():
         agent.step(Observation(3, 4, 0, 1, 0))
     with pytest.raises(ValueError):
         agent.step(Observation(4, 4, 0, 1, 0, proximity=(0.0,) * 7))
+
+
+class PendingBackend(ScriptedBackend):
+    """Answers PENDING ``waits`` times per decision, then ``answer`` (a rule call being mined)."""
+
+    def __init__(self, answer, waits):
+        super().__init__(answer, every_tick=False)
+        self.waits = waits
+        self._left = waits
+
+    def decide(self, agent_state, tick, rng):
+        self.calls.append(("decide", tick, agent_state.awaiting_decision))
+        if self._left > 0:
+            self._left -= 1
+            return PENDING
+        self._left = self.waits
+        return self.answer
+
+
+def test_pending_decision_keeps_the_robot_disseminating_silent_until_the_answer():
+    cfg = AgentConfig(robot_id=0, rule="dmvd", seed=3, initial_opinion=0, broadcast_period_ticks=1)
+    be = PendingBackend(answer=1, waits=7)
+    agent = Agent(cfg, be)
+    k, last = 0, -1
+    log = []
+    while agent.decision_count == 0 and k < 5000:
+        cmd = agent.step(Observation(k, 0, 0, k - last, 0))
+        log.append((k, agent.state, [p.kind for p in cmd.outbox]))
+        last, k = k, cmd.sleep_until_tick
+    decides = [c for c in be.calls if c[0] == "decide"]
+    assert len(decides) == 8  # 7 x PENDING, then the answer
+    ticks = [c[1] for c in decides]
+    assert ticks == list(range(ticks[0], ticks[0] + 8))  # asked again at every next tick
+    assert [c[2] for c in decides] == [False] + [True] * 7
+    waiting = [(t, st, kinds) for t, st, kinds in log if st.awaiting_decision]
+    assert len(waiting) == 7
+    assert all(st.phase == DISSEMINATION and KIND_OPINION not in kinds for _t, st, kinds in waiting)
+    assert agent.opinion == 1 and agent.phase == EXPLORATION
+    assert agent.last_decision.tick == ticks[-1]

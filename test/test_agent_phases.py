@@ -98,3 +98,19 @@ def test_streams_are_deterministic_and_separate():
     assert a != make_rng(7, 3, "phases").random()
     assert a != make_rng(7, 4, "walk").random()
     assert a != make_rng(8, 3, "walk").random()
+
+
+def test_dc_dissemination_weighted_by_the_majority_share_as_the_thesis_code():
+    cfg = AgentConfig(robot_id=2, rule="dc", seed="phases-e", initial_opinion=0,
+                      dc_duration="g_majority", majority_share=0.66)
+    d = durations(phase_log(cfg, 500_000, lambda k: 1), DISSEMINATION)
+    assert statistics.mean(d) == pytest.approx(6.6, rel=0.06)  # Exp(g * p) with g = 10 s, p = 0.66
+
+
+def test_dc_duration_and_majority_share_are_validated():
+    from epuck_agent.config import AgentConfigError
+
+    with pytest.raises(AgentConfigError, match="dc_duration"):
+        AgentConfig(robot_id=0, rule="dc", seed=1, initial_opinion=0, dc_duration="gq")
+    with pytest.raises(AgentConfigError, match="majority_share"):
+        AgentConfig(robot_id=0, rule="dc", seed=1, initial_opinion=0, majority_share=0.3)

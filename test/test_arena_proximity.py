@@ -109,8 +109,46 @@ def test_cheap_threshold_path_agrees_with_full_readings(x, y, th, dist, bearing,
     assert all(0.0 <= v <= 1.0 for v in a.proximity(0))
 
 
-def test_pure_function_matches_arena():
-    poses = [(0.1, 0.1, 2.0), (0.1 + 2 * R + 0.01, 0.12, 1.0)]
-    a = arena_with(poses)
-    direct = proximity_readings(*poses[0], R, RANGE, L, True, [poses[1][:2]], R)
-    assert a.proximity(0) == pytest.approx(direct)
+# e-puck hardware bearings (degrees from the heading, positive = the robot's left), written
+# out here rather than read from the code under test: ps0 front-right, ps7 front-left.
+EPUCK_PS0_DEG, EPUCK_PS1_DEG, EPUCK_PS7_DEG = -17.0, -49.0, 17.0
+
+
+def _on_ray(x, y, heading, bearing_deg, gap):
+    """Centre of a robot whose near side is ``gap`` beyond the body edge along the sensor ray
+    at ``bearing_deg``: the ray passes through its centre, so it hits after exactly ``gap``."""
+    a = heading + math.radians(bearing_deg)
+    return (x + (R + gap + R) * math.cos(a), y + (R + gap + R) * math.sin(a), 0.0)
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 90.0, 200.0])
+@pytest.mark.parametrize("bearing_deg, seen_by", [(EPUCK_PS0_DEG, PS0), (EPUCK_PS7_DEG, PS7)])
+def test_robot_on_one_front_ray_is_seen_by_that_sensor_only(heading_deg, bearing_deg, seen_by):
+    # Worked by hand for heading 0, gap 0.02 m, robot on the -17 deg ray: its centre is
+    # 0.09 m out at -17 deg, i.e. 0.0503 m from the ps7 ray line and 0.0477 m from the ps1
+    # one, both more than R = 0.035 m: only ps0 hits it, after 0.02 m -> 1 - 0.02 / 0.07.
+    # The placement is symmetric (+17 deg for ps7) and rotation invariant.
+    me = (1.0, 1.0, math.radians(heading_deg))
+    other = _on_ray(*me, bearing_deg, 0.02)
+    expected = [0.0] * 8
+    expected[seen_by] = 1 - 0.02 / RANGE
+    assert arena_with([me, other]).proximity(0) == pytest.approx(expected, abs=1e-9)
+    assert proximity_readings(*me, R, RANGE, L, True, [other[:2]], R) == pytest.approx(
+        expected, abs=1e-9)
+
+
+def test_wall_on_the_right_reaches_the_right_hand_rays_only():
+    # Heading east 0.01 m off the bottom wall (y = 0) -- on the robot's right. A ray at
+    # bearing b (< 0) starts at height y + R sin b and falls by |sin b| per metre, so it
+    # meets the wall after (y + R sin b) / |sin b|; ps0 (-17 deg) would need 0.119 m > range.
+    y = R + 0.01
+    p = arena_with([(1.0, y, 0.0)]).proximity(0)
+
+    def hits(bearing_deg):
+        s = abs(math.sin(math.radians(bearing_deg)))
+        return 1 - ((y - R * s) / s) / RANGE
+
+    expected = (0.0, hits(EPUCK_PS1_DEG), hits(-90.0), hits(-150.0), 0.0, 0.0, 0.0, 0.0)
+    assert p == pytest.approx(expected, abs=1e-9)
+    assert p[PS2] == pytest.approx(1 - 0.01 / RANGE)      # straight down: the bare gap
+    assert p[PS3] == pytest.approx(1 - 0.055 / RANGE)     # (0.045 - 0.0175) / 0.5 = 0.055 m

@@ -8,7 +8,7 @@ import pytest
 from experiment_manager import analyze_cli
 from experiment_manager.analyze import (DETERMINISTIC_COLUMNS, analyze_bag,
                                         analyze_path, compare_with_results, replay_stop_condition)
-from experiment_manager.results import RESULT_COLUMNS, ResultStore
+from experiment_manager.results import RESULT_COLUMNS, ResultStore, row_from_run
 
 from test_bags_helpers import Scenario, consensus_scenario, make_run, write_scenario
 
@@ -112,9 +112,25 @@ def test_replay_edge_cases():
     assert replay_stop_condition({0: [(0, 0, False, False)], 1: [(0, 1, False, False)]}) is None
 
 
+def expected_row(sc):
+    """The results row a sweep would store for ``consensus_scenario(robots=4)``, written from
+    the scenario's definition, not from analyze_bag: the last black robot turns white at
+    tick 57, the arena sees consensus at tick 58 = 5.8 s (10 ticks/s), all 4 robots white."""
+    outcome = dict(consensus=True, consensus_opinion="white", correct=True,
+                   consensus_time_s=5.8, end_reason="consensus", sim_time_s=5.8,
+                   final_white=4, final_black=0, wall_s=1.25)
+    if sc.chain:  # robot r reports height 10 + r, 1 fork, r reorgs, 2r orphans, 1 rejected,
+        # 2 deferred, r % 2 equivocations, 3 + r transactions: max height 13, sums 4, 0+1+2+3,
+        # 2*(0+1+2+3), 4, 8, 2, 12 + 6
+        outcome.update(blocks=13, forks=4, reorgs=6, orphaned_blocks=12, rejected_blocks=4,
+                       deferred_blocks=8, equivocations=2, txs=18, mean_block_interval_s=round(5.8 / 13, 3))
+    return row_from_run(sc.run, **outcome)
+
+
 @pytest.fixture()
 def sweep_like(tmp_path):
-    """OUT/bags/<run_id> for three runs plus OUT/results.* holding the same rows."""
+    """OUT/bags/<run_id> for three runs plus OUT/results.* holding the rows the scenarios
+    define (worked out by hand, independent of analyze_bag)."""
     out = tmp_path / "sweep"
     scs = [consensus_scenario(robots=4), consensus_scenario(robots=4, approach="poa"),
            consensus_scenario(robots=4, seed=7)]
@@ -123,8 +139,8 @@ def sweep_like(tmp_path):
         bag = write_scenario(out / "bags" / sc.run.run_id, sc)
         analyses.append(analyze_bag(bag))
     with ResultStore(out) as store:
-        for a in analyses:
-            store.append(a.row)
+        for sc in scs:
+            store.append(expected_row(sc))
     return out, analyses
 
 
@@ -160,7 +176,8 @@ def test_cli_table_csv_and_check(sweep_like, tmp_path, capsys):
 def test_cli_reports_a_mismatch(sweep_like, capsys):
     out, analyses = sweep_like
     with ResultStore(out) as store:
-        row = dict(analyses[0].row, consensus_time_s=9.9)
+        (row,) = [r for r in store.rows() if r["run_id"] == analyses[0].run_id]
+        row = dict(row, consensus_time_s=9.9)
         store.append(row, replace=True)
     rc = analyze_cli.main([str(out / "bags")])
     captured = capsys.readouterr()

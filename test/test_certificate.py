@@ -148,8 +148,9 @@ def test_revocation_round_trip_and_queries():
 
 
 def test_revocation_entries_normalised():
-    rl = RevocationList(5, ((b"\x02" * 20, 1), (b"\x01" * 20, 2), (b"\x02" * 20, 1)))
-    assert rl.entries == ((b"\x01" * 20, 2), (b"\x02" * 20, 1))
+    rl = RevocationList(5, ((b"\x02" * 20, 1, 30), (b"\x01" * 20, 2), (b"\x02" * 20, 1, 20)))
+    # (address, serial, effective_s); a 2-tuple is effective from 0; a duplicate keeps the earlier point
+    assert rl.entries == ((b"\x01" * 20, 2, 0), (b"\x02" * 20, 1, 20))
 
 
 def test_revocation_monotonic():
@@ -177,7 +178,7 @@ def test_revocation_rejections():
     # unsorted entries are refused even when correctly signed
     from poi_chain.revocation import REVOCATION_DOMAIN
     from eth_utils import keccak
-    entries = [[b"\x02" * 20, 1], [b"\x01" * 20, 1]]
+    entries = [[b"\x02" * 20, 1, 0], [b"\x01" * 20, 1, 0]]
     digest = keccak(rlp.encode([REVOCATION_DOMAIN, CHAIN, 1, entries]))
     sig = CTRL.sign_msg_hash(digest).to_bytes()
     with pytest.raises(RevocationError, match="sorted"):

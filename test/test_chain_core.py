@@ -252,7 +252,7 @@ def _poi_fork_blocks():
     s = make_swarm("poi", 5, seed="fork")
     a, b, c, d, _ = s.chains
     a1 = a.mine(10)
-    d1 = d.mine(10)          # same height, same timestamp as a1: hash tie-break
+    d1 = d.mine(10)          # same height, same timestamp as a1: tie-break keccak(parent | author)
     b1 = b.mine(12)          # later
     c.import_block(b1, 12)
     c2 = None
@@ -260,7 +260,8 @@ def _poi_fork_blocks():
     while c2 is None:
         t += 1
         c2 = c.mine(t)       # on b1: longest chain
-    return s, [a1, d1, b1, c2], c.head_hash, min(a.head_hash, d.head_hash), t
+    best_short = min((a.head, d.head), key=a.engine.tie_break).hash
+    return s, [a1, d1, b1, c2], c.head_hash, best_short, t
 
 
 def test_poi_forks_converge_regardless_of_arrival_order():

@@ -1,4 +1,5 @@
 """PoI engine: valid blocks are accepted, each invalid kind is rejected with its typed error."""
+import math
 from fractions import Fraction
 
 import pytest
@@ -167,20 +168,30 @@ def test_future_block(swarm):
     x.import_block(raw, 11)                   # within the allowed drift later on
 
 
+def _slot(x, miner, o):
+    """Eq. 6.2 gap validators enforce: ceil(4/5 * o + 1/5 * r), r = 1 + H(seed, miner, parent) mod n."""
+    r = x.engine.noise(miner, x.head.hash)
+    assert 1 <= r <= N
+    return max(1, math.ceil(Fraction(4, 5) * o + Fraction(1, 5) * r))
+
+
 def test_timestamp_priority_lower_bound(swarm):
     a, x = swarm.chains[0], swarm.chains[4]
     cert = swarm.certificates[swarm.addresses[0]]
     b1 = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=cert, timestamp=10)
     x.import_block(b1, 10)
-    # A sealed the parent: o = n/1 = 10, bound = ceil(4/5 * 10) = 8 s
-    early = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=cert, timestamp=17)
-    exc = rejects(x, early, 17, "timestamp_too_early")
+    # A sealed the parent: o = n/1 = 10, bound = ceil(4/5 * 10 + 1/5 * r) in 9..10 s
+    lower = 10 + _slot(x, swarm.addresses[0], 10)
+    assert 19 <= lower <= 20
+    early = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=cert, timestamp=lower - 1)
+    exc = rejects(x, early, lower - 1, "timestamp_too_early")
     assert "o=10" in exc.detail
-    ok = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=cert, timestamp=18)
-    x.import_block(ok, 18)
-    # somebody else may follow after one second
-    other = forge_poi_block(x, x.head, key=swarm.keys[1], certificate=swarm.certificates[swarm.addresses[1]], timestamp=19)
-    x.import_block(other, 19)
+    ok = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=cert, timestamp=lower)
+    x.import_block(ok, lower)
+    # somebody else (o = 0) may follow after ceil(r / 5) <= 2 s
+    ts = lower + _slot(x, swarm.addresses[1], 0)
+    other = forge_poi_block(x, x.head, key=swarm.keys[1], certificate=swarm.certificates[swarm.addresses[1]], timestamp=ts)
+    x.import_block(other, ts)
 
 
 def test_offset_counts_every_recent_block_not_only_the_parent():
@@ -200,10 +211,15 @@ def test_grandparent_sealer_is_slowed_down(swarm):
     certs = swarm.certificates
     k, a = swarm.keys, swarm.addresses
     x.import_block(forge_poi_block(x, x.head, key=k[0], certificate=certs[a[0]], timestamp=10), 10)
-    x.import_block(forge_poi_block(x, x.head, key=k[1], certificate=certs[a[1]], timestamp=11), 11)
-    # A sealed block -2: o = 10/2 = 5, bound 4 s after the parent (thesis code: 0 -> 1 s)
-    rejects(x, forge_poi_block(x, x.head, key=k[0], certificate=certs[a[0]], timestamp=14), 14, "timestamp_too_early")
-    x.import_block(forge_poi_block(x, x.head, key=k[0], certificate=certs[a[0]], timestamp=15), 15)
+    t1 = 10 + _slot(x, a[1], 0)
+    x.import_block(forge_poi_block(x, x.head, key=k[1], certificate=certs[a[1]], timestamp=t1), t1)
+    # A sealed block -2: o = 10/2 = 5, bound ceil(4 + r/5) = 5..6 s after the parent
+    # (thesis code: o = 0 -> 1 s)
+    lower = t1 + _slot(x, a[0], 5)
+    assert t1 + 5 <= lower <= t1 + 6
+    rejects(x, forge_poi_block(x, x.head, key=k[0], certificate=certs[a[0]], timestamp=lower - 1), lower - 1,
+            "timestamp_too_early")
+    x.import_block(forge_poi_block(x, x.head, key=k[0], certificate=certs[a[0]], timestamp=lower), lower)
 
 
 def test_signer_limit(swarm):

@@ -36,8 +36,9 @@ def test_calldata_matches_web3(strobel, native):
     cases = [
         (strobel, ws, "vote", [C.BLACK, 8123, 77, STABLE_HASH]),
         (strobel, ws, "register", [C.WHITE]),
-        (strobel, ws, "apply_rule", [C.RULE_DC]),
-        (strobel, ws, "ask", [C.RULE_DMMD]),
+        (strobel, ws, "apply_rule", [C.RULE_DC, 7321]),
+        (strobel, ws, "ask", [C.RULE_DMMD, 10_000]),
+        (strobel, ws, "ask_for", [robot, C.RULE_DC, 1]),
         (strobel, ws, "robot_info", [robot]),
         (strobel, ws, "assignment", [robot]),
         (native, wn, "publish", [C.WHITE, 10_000]),
@@ -48,7 +49,10 @@ def test_calldata_matches_web3(strobel, native):
         assert "0x" + ours.calldata(fn, *args).hex() == theirs.encode_abi(fn, args=args), fn
     assert strobel.vote_calldata(C.BLACK, 8123, 77, "0x" + STABLE_HASH.hex()) == \
         strobel.calldata("vote", C.BLACK, 8123, 77, STABLE_HASH)
-    assert strobel.ask_calldata(3) == strobel.calldata("ask", 3)
+    assert strobel.ask_calldata(3, 42) == strobel.calldata("ask", 3, 42)
+    assert strobel.ask_for_calldata(robot, 2, 42) == strobel.calldata("ask_for", robot, 2, 42)
+    assert strobel.apply_rule_calldata(2, 42) == strobel.calldata("apply_rule", 2, 42)
+    assert native.ask_calldata(3) == native.calldata("ask", 3)
 
 
 def test_mode_specific_functions(strobel, native):
@@ -58,6 +62,13 @@ def test_mode_specific_functions(strobel, native):
         strobel.publish_calldata(1, 1)
     with pytest.raises(TypeError):
         strobel.calldata("ask")
+    # strobel's rules need the caller's current quality, native's read the published one
+    with pytest.raises(TypeError, match="quality"):
+        strobel.ask_calldata(C.RULE_DC)
+    with pytest.raises(TypeError, match="quality"):
+        strobel.ask_for_calldata(STABLE_HASH[:20], C.RULE_DC)
+    with pytest.raises(TypeError, match="quality"):
+        native.ask_calldata(C.RULE_DC, 5000)
     common = {"ask", "ask_for", "robot_info", "counts", "opinion_of", "is_byzantine", "vote_count", "last_code"}
     assert common <= set(strobel.functions) and common <= set(native.functions)
 

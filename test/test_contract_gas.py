@@ -85,12 +85,17 @@ def test_strobel_gas_and_timing():
     assert ch.head.block_number == 19
     assert ch.contract.decode_one("votes_in_block", ch.view(ch.contract.calldata("votes_in_block", 14))) == n
     for rule, name in ((C.RULE_DMVD, "DMVD"), (C.RULE_DC, "DC"), (C.RULE_DMMD, "DMMD")):
-        data = ch.contract.ask_calldata(rule)
+        data = ch.contract.ask_calldata(rule, 5000)
         out, t = ch.timed_view(data, ch.addresses[0])
         _record(f"strobel: ask({name}) view gas as tx", _view_gas(ch, data, ch.addresses[0]), "gas")
         _record(f"strobel: ask({name}) view-call time", t * 1000, "ms")
-    m = ch.mine([ch.tx(i, "apply_rule", C.RULE_DMMD) for i in range(n)])
+    m = ch.mine([ch.tx(i, "apply_rule", C.RULE_DMMD, 5000) for i in range(n)])
     _record("strobel: apply_rule(DMMD) tx", f"{m.gas_used[0]}/{m.gas_used[1]}", "gas")
+    assert max(m.gas_used) < 200_000
+    # DC with the caller's current quality (the rule robots run most in the thesis's sweep)
+    m = ch.mine([ch.tx(i, "apply_rule", C.RULE_DC, 5000 + i) for i in range(n)])
+    assert {ch.contract.decode_code(o) for o in m.outputs()} <= {C.WHITE, C.BLACK}   # none rejected
+    _record("strobel: apply_rule(DC) tx", f"{m.gas_used[0]}/{m.gas_used[1]}", "gas")
     assert max(m.gas_used) < 200_000
     info, t = ch.timed_view(ch.contract.robot_info_calldata(ch.addresses[0]), ch.addresses[0])
     _record("strobel: robot_info view-call time", t * 1000, "ms")

@@ -54,9 +54,9 @@ def test_strobel_on_robot_chain():
     info = r.dc.decode_robot_info(r.view(r.dc.robot_info_calldata(r.addr)))
     assert info.vote_count == 1 and info.quality == 9000 and not info.is_byzantine
     # ask needs the caller as sender; ask_for works with view_call's default sender
-    assert r.dc.decode_ask(r.view(r.dc.ask_calldata(C.RULE_DMMD), sender=r.addr)) == C.BLACK
-    assert r.dc.decode_ask_for(r.view(r.dc.ask_for_calldata(r.addr, C.RULE_DMVD))) == C.BLACK
-    assert r.dc.decode_ask(r.view(r.dc.ask_calldata(C.RULE_DMMD))) == C.NO_COLOUR   # zero address: unregistered
+    assert r.dc.decode_ask(r.view(r.dc.ask_calldata(C.RULE_DMMD, 9000), sender=r.addr)) == C.BLACK
+    assert r.dc.decode_ask_for(r.view(r.dc.ask_for_calldata(r.addr, C.RULE_DMVD, 9000))) == C.BLACK
+    assert r.dc.decode_ask(r.view(r.dc.ask_calldata(C.RULE_DMMD, 9000))) == C.NO_COLOUR   # zero address: unregistered
 
 
 def test_native_on_robot_chain():

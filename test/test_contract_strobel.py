@@ -120,7 +120,7 @@ def test_contingent_of_50_per_stable_block():
     assert codes(ch, m) == [C.REJECT_CONTINGENT]
     assert ch.info(0).vote_count == C.CONTINGENT and not ch.info(0).is_byzantine
     # a new assignment refers to a new stable block: a fresh contingent
-    m = ch.mine([ch.tx(0, "apply_rule", C.RULE_DMVD)])
+    m = ch.mine([ch.tx(0, "apply_rule", C.RULE_DMVD, 5000)])
     new = vote_args(ch, 0)
     assert new[2] != args[2]
     m = ch.mine([ch.tx(0, "vote", *new)])
@@ -147,8 +147,8 @@ def test_bad_input_rejected_without_flag():
     ch = registered_chain([C.WHITE])
     m = ch.mine([ch.tx(0, "vote", *vote_args(ch, 0, colour=3)),
                  ch.tx(0, "vote", *vote_args(ch, 0, quality=C.QUALITY_SCALE + 1)),
-                 ch.tx(0, "apply_rule", 9),
-                 ch.tx(1, "apply_rule", C.RULE_DMMD)])
+                 ch.tx(0, "apply_rule", 9, 5000),
+                 ch.tx(1, "apply_rule", C.RULE_DMMD, 5000)])
     got = codes(ch, m)
     assert got[:2] == [C.REJECT_BAD_INPUT, C.REJECT_BAD_INPUT]
     assert got[2:] == [C.NO_COLOUR, C.NO_COLOUR]          # apply_rule returns the colour, 0 = rejected
@@ -171,59 +171,64 @@ def prepared(colours, votes):
     return ch, s, [(colours[i], q) for i, q in votes]
 
 
-def mirror(ch, s, votes, i, rule):
-    return strobel_rule(rule, ch.assignment(i).opinion, ch.info(i).quality, votes, ch.block_hash(s), ch.addresses[i])
+def mirror(ch, s, votes, i, rule, quality):
+    return strobel_rule(rule, ch.assignment(i).opinion, quality, votes, ch.block_hash(s), ch.addresses[i])
 
 
 def test_no_votes_in_stable_block_keeps_own():
     ch = registered_chain([C.WHITE, C.BLACK])
     for rule in (C.RULE_DMVD, C.RULE_DC, C.RULE_DMMD):
-        assert ch.ask(0, rule) == C.WHITE and ch.ask(1, rule) == C.BLACK
-    assert ch.ask(0, 7) == C.NO_COLOUR                    # unknown rule
-    assert ch.ask(2, C.RULE_DMMD) == C.NO_COLOUR          # robot 2 never registered
+        assert ch.ask(0, rule, 5000) == C.WHITE and ch.ask(1, rule, 0) == C.BLACK
+    assert ch.ask(0, 7, 5000) == C.NO_COLOUR              # unknown rule
+    assert ch.ask(0, C.RULE_DC, C.QUALITY_SCALE + 1) == C.NO_COLOUR    # quality out of range
+    assert ch.ask(2, C.RULE_DMMD, 5000) == C.NO_COLOUR    # robot 2 never registered
 
 
 def test_unanimous_stable_block():
     # robots 1..4 black with quality 0.9, robot 0 white; all votes in block S are black
     colours = [C.WHITE, C.BLACK, C.BLACK, C.BLACK, C.BLACK]
     ch, s, votes = prepared(colours, [(1, 9000), (2, 9000), (3, 9000), (4, 9000)])
-    assert ch.ask(0, C.RULE_DMVD) == C.BLACK
-    assert ch.ask(0, C.RULE_DMMD) == C.BLACK             # 2 black samples beat own white
-    assert ch.ask(0, C.RULE_DC) == C.BLACK               # own quality 0 < 0.9
-    assert ch.ask(1, C.RULE_DC) == C.BLACK               # equal quality: keeps own (black)
+    assert ch.ask(0, C.RULE_DMVD, 5000) == C.BLACK
+    assert ch.ask(0, C.RULE_DMMD, 5000) == C.BLACK       # 2 black samples beat own white
+    assert ch.ask(0, C.RULE_DC, 8999) == C.BLACK         # current quality 0.8999 < 0.9
+    assert ch.ask(0, C.RULE_DC, 9000) == C.WHITE         # equal quality: keeps own (white)
 
 
-def test_dc_needs_strictly_better_quality():
+def test_dc_compares_current_quality_not_last_vote():
+    # robot 0's last accepted vote (an earlier block) carried 0.95; the stable block S holds
+    # only black votes of quality 0.9, so both draws give a black 0.9 vote
     colours = [C.WHITE, C.BLACK, C.BLACK]
     ch = registered_chain(colours)
-    m = ch.mine([ch.tx(0, "vote", *vote_args(ch, 0, quality=9500)),       # robot 0's own quality
-                 ch.tx(1, "vote", *vote_args(ch, 1, quality=9000)),
+    assert codes(ch, ch.mine([ch.tx(0, "vote", *vote_args(ch, 0, quality=9500))])) == [C.OK]
+    m = ch.mine([ch.tx(1, "vote", *vote_args(ch, 1, quality=9000)),
                  ch.tx(2, "vote", *vote_args(ch, 2, quality=9000))])
     s = m.block.header.block_number
     ch.mine_until(s + C.BLOCK_DELAY - 1)
-    votes = [(C.WHITE, 9500), (C.BLACK, 9000), (C.BLACK, 9000)]
     assert ch.info(0).quality == 9500
-    got = ch.ask(0, C.RULE_DC)
-    assert got == C.WHITE == mirror(ch, s, votes, 0, C.RULE_DC)       # nobody beats 0.95
-    assert ch.ask(1, C.RULE_DC) == mirror(ch, s, votes, 1, C.RULE_DC)
+    assert ch.ask(0, C.RULE_DC, 8999) == C.BLACK         # 0.9 beats the current 0.8999
+    assert ch.ask(0, C.RULE_DC, 9000) == C.WHITE         # strictly greater needed
+    m = ch.mine([ch.tx(0, "apply_rule", C.RULE_DC, 8999)])
+    assert m.block.header.block_number == s + C.BLOCK_DELAY
+    assert codes(ch, m) == [C.BLACK] and ch.assignment(0).opinion == C.BLACK
 
 
 def test_rules_match_reference_over_mixed_votes():
     colours = [C.WHITE, C.BLACK, C.WHITE, C.BLACK, C.WHITE, C.BLACK, C.WHITE, C.BLACK]
     qs = [1000, 8000, 3000, 6000, 5000, 4000, 7000, 2000]
+    now = [4500, 0, 9999, 6000, 10_000, 2500, 7001, 3000]     # each robot's current quality
     ch, s, votes = prepared(colours, list(enumerate(qs)))
     seen = set()
     for i in range(len(colours)):
         i1, i2, pick = strobel_draw(ch.block_hash(s), ch.addresses[i], len(votes))
         seen.add((votes[i1][0], votes[i2][0]))
         for rule in (C.RULE_DMVD, C.RULE_DC, C.RULE_DMMD):
-            assert ch.ask(i, rule) == mirror(ch, s, votes, i, rule), (i, rule)
+            assert ch.ask(i, rule, now[i]) == mirror(ch, s, votes, i, rule, now[i]), (i, rule)
             assert ch.contract.decode_ask_for(
-                ch.view(ch.contract.ask_for_calldata(ch.addresses[i], rule))) == ch.ask(i, rule)
+                ch.view(ch.contract.ask_for_calldata(ch.addresses[i], rule, now[i]))) == ch.ask(i, rule, now[i])
     assert len(seen) > 1                                  # the draw does vary between robots
     # the transactions mined in the next block (stable block S) assign what the views said
-    preview = [ch.ask(i, C.RULE_DMVD) for i in range(len(colours))]
-    m = ch.mine([ch.tx(i, "apply_rule", C.RULE_DMVD) for i in range(len(colours))])
+    preview = [ch.ask(i, C.RULE_DC, now[i]) for i in range(len(colours))]
+    m = ch.mine([ch.tx(i, "apply_rule", C.RULE_DC, now[i]) for i in range(len(colours))])
     assert m.block.header.block_number == s + C.BLOCK_DELAY
     assert codes(ch, m) == preview
     assert [ch.assignment(i).opinion for i in range(len(colours))] == preview
@@ -237,14 +242,14 @@ def test_dmmd_majority_of_two_samples_plus_own():
         i1, i2, _ = strobel_draw(ch.block_hash(s), ch.addresses[i], len(votes))
         c1, c2 = votes[i1][0], votes[i2][0]
         expected = c1 if c1 == c2 else colours[i]
-        assert ch.ask(i, C.RULE_DMMD) == expected
+        assert ch.ask(i, C.RULE_DMMD, 5000) == expected
 
 
 def test_apply_rule_records_assignment_matching_ask_and_enforces_it():
     colours = [C.WHITE, C.BLACK, C.BLACK, C.BLACK, C.BLACK]
     ch, s, votes = prepared(colours, [(1, 9000), (2, 9000), (3, 9000), (4, 9000)])
-    preview = ch.ask(0, C.RULE_DMVD)                      # view on head S+5 runs as block S+6
-    m = ch.mine([ch.tx(0, "apply_rule", C.RULE_DMVD)])    # mined in S+6
+    preview = ch.ask(0, C.RULE_DMVD, 5000)                # view on head S+5 runs as block S+6
+    m = ch.mine([ch.tx(0, "apply_rule", C.RULE_DMVD, 5000)])    # mined in S+6
     assert m.block.header.block_number == s + C.BLOCK_DELAY
     assert codes(ch, m) == [preview] == [C.BLACK]
     ev = ch.contract.decode_logs(m.receipts[0].logs)[0]

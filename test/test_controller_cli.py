@@ -49,7 +49,10 @@ def test_request_yaml_and_end_to_end(tmp_path, capsys):
     assert list(body) == SIGN_FIELDS
     assert body["robot_address"] == "0x" + load_key(key_path).public_key.to_canonical_address().hex()
     assert body["chain_id"] == CHAIN and body["timestamp"] == 1000 and body["nonce"] == "abc"
-    assert body["enrollment_token"] == token
+    from swarm_controller.enrollment import hash_token
+
+    assert body["enrollment_token"].startswith(hash_token(token) + ":")  # a proof, not the token
+    assert token not in out
     assert isinstance(body["signature"], list) and len(body["signature"]) == 65
     assert all(isinstance(b, int) and 0 <= b < 256 for b in body["signature"])
     req = SignRequestData(**{**body, "signature": bytes(body["signature"])})
@@ -111,4 +114,7 @@ def test_command_quoting_survives_shell_special_token(capsys):
                        "--token", 'we"ird$tok`en!', "--command")
     assert code == 0
     body = yaml.safe_load(shlex.split(out)[5])
-    assert body["enrollment_token"] == 'we"ird$tok`en!'
+    from swarm_controller.enrollment import hash_token
+
+    assert body["enrollment_token"].startswith(hash_token('we"ird$tok`en!') + ":")
+    assert 'we"ird$tok`en!' not in out

@@ -187,7 +187,10 @@ def test_serial_revocation_does_not_ban_robot(make):
     c = make(open_enrollment=True)
     r = c.sign(_req(nonce="a"), 100)
     c.revoke(ROBOT_ADDR, r.serial, "lost")
-    r2 = c.sign(_req(nonce="b"), 100)
+    # open enrollment alone does not undo the revocation (issue 9, finding 6c) ...
+    _refused(c.sign(_req(nonce="b"), 100), "revoked_certificate", "revoked certificate")
+    # ... a token bound to the robot, the operator's explicit decision, does
+    r2 = c.sign(_req(nonce="c", token=c.issue_token(address=ROBOT_ADDR)), 100)
     assert r2.ok and r2.serial == 2
 
 

@@ -46,7 +46,10 @@ def test_revocation_list_signed_and_verifiable(make):
         RevocationList.from_bytes(data2, ADDRS[2], CHAIN)
     with pytest.raises(CertificateError):
         c.verify(r1.certificate, 30)
-    assert c.verify(_enroll(c, 0, "b").certificate, 30).serial == 2  # serials count per robot
+    # after a revocation only a token bound to the robot re-admits it (issue 9, finding 6c)
+    token = c.issue_token(address=ADDRS[0])
+    again = c.sign(make_sign_request(ROBOTS[0], CHAIN, 10, "b", token), 10)
+    assert c.verify(again.certificate, 30).serial == 2  # serials count per robot
 
 
 def test_revoke_is_idempotent(make):

@@ -179,8 +179,11 @@ def test_run_ids_and_seeds_stable_and_deterministic():
     assert [r.run_id.rsplit("-", 1)[0] for r in a[:4]] == [
         "classical-dmmd-d0.52-b0s5-r00", "classical-dmmd-d0.52-b0s5-r01",
         "classical-dmmd-d0.52-b1s5-r00", "classical-dmmd-d0.52-b1s5-r01"]
-    # a pinned value guards against accidental changes to the id / seed scheme
-    assert sc.derive_seed("run", 7, 10, "classical-dmmd-d0.52-b0s5-r00") == first.seed
+    # Pinned literals guard against accidental changes to the id / seed scheme. The seed is
+    # the top 63 bits of sha256(b"run|7|10|classical-dmmd-d0.52-b0s5-r00"), worked out once
+    # with hashlib outside the code under test and written here as a number.
+    assert first.seed == 2471982306715980204
+    assert sc.derive_seed("run", 7, 10, "classical-dmmd-d0.52-b0s5-r00") == 2471982306715980204
     # execution-only keys do not change ids or seeds
     c = expand_grid(load_sweep(None, {**over, "jobs": 4, "out": "elsewhere",
                                       "isolation": "process", "record": True}))

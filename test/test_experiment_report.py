@@ -1,6 +1,7 @@
 """Report: PNG figures and report.md from a results directory; CLI errors."""
 import json
 import os
+import pathlib
 import random
 
 import pytest
@@ -11,7 +12,8 @@ from experiment_manager.results import ResultStore, row_from_run
 from experiment_manager.stats import summarize
 from experiment_manager.sweep_config import expand_grid, load_sweep
 
-THESIS_CSV = "/work/shared/data/thesis-experiment-data.csv"
+# the shared data folder next to the repository
+THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "thesis-experiment-data.csv")
 
 
 def fill(out_dir, byzantine="0", approach="classical,poi", difficulty="0.52,0.92",
@@ -71,7 +73,8 @@ def test_report_full(tmp_path):
     out = tmp_path / "rep"
     result = generate_report(res, out_dir=out, compare=THESIS_CSV)
     names = sorted(os.path.basename(p) for p in result.figures)
-    assert names == ["arena.png", "consensus_time.png", "exit_probability.png", "trajectory.png"]
+    assert names == ["arena.png", "compare_consensus_time.png", "compare_exit_probability.png",
+                     "consensus_time.png", "exit_probability.png", "trajectory.png"]
     for p in result.figures:
         assert_png(p)
     md = (out / "report.md").read_text()
@@ -82,7 +85,7 @@ def test_report_full(tmp_path):
     for img in names:
         assert f"]({img})" in md
     assert "Comparison with thesis-experiment-data" in md
-    assert "| classical | dc | 0.52 | 0 |" in md  # a matched comparison row
+    assert "| classical | dc | 10 | 0 | 0.52 |" in md  # a matched comparison row
     assert runs[3].run_id in md
     assert "No runs with Byzantine robots" in md
     assert "Chain metrics" in md and "Performance" in md

@@ -1,5 +1,6 @@
 """The thesis tool's CSV export: import reproduces the file's own numbers; round trips."""
 import csv
+import pathlib
 import statistics
 import warnings
 from collections import defaultdict
@@ -12,7 +13,8 @@ from experiment_manager.thesis_format import (THESIS_COLUMNS, ThesisFormatError,
                                               difficulty_from_percentage, export_thesis_csv,
                                               import_thesis_csv, percentage_from_difficulty)
 
-THESIS_CSV = "/work/shared/data/thesis-experiment-data.csv"
+# the shared data folder next to the repository
+THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "thesis-experiment-data.csv")
 RULE = {"1": "dmvd", "2": "dc", "3": "dmmd"}
 THESIS_DIFFICULTY = {34: 0.52, 36: 0.56, 38: 0.61, 40: 0.67, 42: 0.72, 44: 0.79, 46: 0.85,
                      48: 0.92}

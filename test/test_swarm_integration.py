@@ -72,7 +72,9 @@ def test_poi_chains_are_deterministic_and_agree(tmp_path):
     run = one_run(robots=4, rule="dmvd", approach="poi", max_time=40)
     row_a, a = run_row(run, 47, tmp_path)
     row_b, b = run_row(run, 48, tmp_path)
-    assert deterministic(row_a) == deterministic(row_b)
+    row_p, p = run_row(run, 52, tmp_path, isolation="process")
+    assert deterministic(row_a) == deterministic(row_b) == deterministic(row_p)
+    assert {rid: f.head_hash for rid, f in p.chains.items()} == {rid: f.head_hash for rid, f in a.chains.items()}
     assert row_a["blocks"] >= 3 and row_a["txs"] > 0
     heads_a = {rid: f.head_hash for rid, f in a.chains.items()}
     heads_b = {rid: f.head_hash for rid, f in b.chains.items()}

@@ -7,9 +7,11 @@ uint8[] head_hash
 uint32 forks               # competing blocks seen at an already-known height
 uint32 reorgs
 uint32 orphaned_blocks     # blocks that left the canonical chain in re-orgs
-uint32 rejected_blocks     # total, all reasons
+uint32 rejected_blocks     # blocks that failed validation, all reasons (sum)
 string[] reject_reasons    # rejection rule names, sorted
 uint32[] reject_counts     # count per reason, same order
+uint32 deferred_blocks     # "not yet" outcomes: unknown parent, future timestamp (not failures)
+uint32 equivocations       # blocks rejected as a second block of one signer at one height
 uint32 blocks_sealed
 uint32 txs_sent
 uint32 mempool

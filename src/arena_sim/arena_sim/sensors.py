@@ -18,9 +18,11 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-# ps0..ps7 of the e-puck, in radians counter-clockwise from the heading (positive = left):
-# ps0 front-right, going clockwise round the body to ps7 front-left.
-SENSOR_ANGLES_DEG: tuple[float, ...] = (-17.0, -49.0, -90.0, -150.0, 150.0, 90.0, 49.0, 17.0)
+from poi_interfaces.msg import Proximity
+
+# ps0..ps7 of the e-puck, degrees counter-clockwise from the heading (positive = left): ps0
+# front-right round to ps7 front-left. One definition, in the interface, for arena and agent.
+SENSOR_ANGLES_DEG: tuple[float, ...] = tuple(float(getattr(Proximity, f"PS{i}_DEG")) for i in range(8))
 SENSOR_ANGLES_RAD: tuple[float, ...] = tuple(math.radians(a) for a in SENSOR_ANGLES_DEG)
 _SENSOR_COS_SIN = tuple((math.cos(a), math.sin(a)) for a in SENSOR_ANGLES_RAD)
 SENSOR_COUNT = len(SENSOR_ANGLES_DEG)

@@ -8,13 +8,16 @@ Cycle (thesis 2.3.5, Strobel et al. 2018)
 - Exploration for ``Exp(exploration_mean_s)``: the robot random-walks and counts the
   ticks spent on each ground colour; at its end quality = share of exploration ticks on
   the colour of its current opinion (:mod:`epuck_agent.quality`).
-- Dissemination for ``Exp(g * quality)`` (DMMD, DMVD) or ``Exp(g)`` (DC), plus
-  ``dissemination_extra_s`` (0; Strobel 3 s): the robot keeps walking and broadcasts an
+- Dissemination for ``Exp(g * quality)`` (DMMD, DMVD) or ``Exp(g)`` (DC; ``Exp(g * p)``
+  with ``dc_duration = g_majority``, p the arena's majority share, as the thesis's code),
+  plus ``dissemination_extra_s`` (0; Strobel 3 s): the robot keeps walking and broadcasts an
   opinion packet (opinion + quality, :mod:`epuck_agent.messages`) at its first tick and
   then every ``broadcast_period_ticks`` (default 10 = 1 s; Strobel's range-and-bearing
   repeats every tick, which costs one agent step per tick -- set 1 to reproduce it).
   At its end the backend decides (:mod:`epuck_agent.decision`, which documents which
-  opinions count as heard) and the robot goes back to exploration.
+  opinions count as heard) and the robot goes back to exploration -- unless the backend
+  answers ``PENDING`` (a chain robot's rule call not mined yet): then the robot stays in
+  dissemination, silent, and asks again at every next tick.
 - Durations are drawn as ``Exp(1) * mean`` (one draw even when the mean is 0) from the
   ``phases`` stream and rounded to whole ticks, at least one.
 
@@ -50,7 +53,7 @@ from typing import List, Optional
 
 from .command import Command, OutPacket
 from .config import AgentConfig
-from .decision import DISSEMINATION, EXPLORATION, AgentState, ClassicalBackend, DecisionBackend
+from .decision import DISSEMINATION, EXPLORATION, PENDING, AgentState, ClassicalBackend, DecisionBackend
 from .messages import KIND_OPINION, encode_opinion
 from .quality import QualityEstimator
 from .rng import STREAM_PHASES, STREAM_RULE, STREAM_WALK, make_rng
@@ -90,6 +93,7 @@ class Agent:
         self._phase_start: Optional[int] = None
         self._phase_end: Optional[int] = None
         self._listen_start: Optional[int] = None
+        self._awaiting = False  # dissemination over, the backend's decision not in yet
         self._next_broadcast: Optional[int] = None
         self._last_tick: Optional[int] = None
         self._last_public: Optional[tuple] = None
@@ -134,7 +138,7 @@ class Agent:
             byzantine=self.config.byzantine, byzantine_style=self.config.byzantine_style,
             phase_start_tick=self._phase_start if self._phase_start is not None else tick,
             phase_end_tick=self._phase_end if self._phase_end is not None else tick,
-            listen_start_tick=self._listen_start,
+            listen_start_tick=self._listen_start, awaiting_decision=self._awaiting,
         )
 
     # ------------------------------------------------------------------ durations
@@ -144,7 +148,12 @@ class Agent:
 
     def _dissemination_ticks(self, quality: float) -> int:
         cfg = self.config
-        mean = cfg.dissemination_g_s if cfg.rule == "dc" else cfg.dissemination_g_s * quality
+        if cfg.rule != "dc":
+            mean = cfg.dissemination_g_s * quality
+        elif cfg.dc_duration == "g_majority":
+            mean = cfg.dissemination_g_s * cfg.majority_share  # Strobel's code: Exp(g * p_majority)
+        else:
+            mean = cfg.dissemination_g_s
         return cfg.seconds_to_ticks(self._phase_rng.expovariate(1.0) * mean + cfg.dissemination_extra_s)
 
     # ------------------------------------------------------------------ transitions
@@ -153,6 +162,7 @@ class Agent:
         self._phase_start = tick
         self._phase_end = tick + self._exploration_ticks()
         self._listen_start = None
+        self._awaiting = False
         self._next_broadcast = None
         self._estimator.reset()
 
@@ -176,6 +186,10 @@ class Agent:
     def _end_dissemination(self, tick: int) -> None:
         previous = self._opinion
         proposed = self.backend.decide(self._snapshot(tick), tick, self._rule_rng)
+        if proposed is PENDING:  # e.g. the rule transaction is not mined yet: ask again next step
+            self._awaiting = True
+            self._phase_end = tick + 1
+            return
         if proposed is not None:
             if isinstance(proposed, bool) or proposed not in (0, 1):
                 raise ValueError(f"decision backend returned {proposed!r}; expected 0, 1 or None")
@@ -215,7 +229,7 @@ class Agent:
             else:
                 self._end_dissemination(k)
 
-        if self._phase == DISSEMINATION and k >= self._next_broadcast:
+        if self._phase == DISSEMINATION and not self._awaiting and k >= self._next_broadcast:
             outbox.append(OutPacket(KIND_OPINION, encode_opinion(self._opinion, self._quality)))
             period = cfg.broadcast_period_ticks
             while self._next_broadcast <= k:
@@ -228,7 +242,7 @@ class Agent:
 
         state = self._snapshot(k)
         wake = min(self._walk.segment_end, self._phase_end)
-        if self._phase == DISSEMINATION:
+        if self._phase == DISSEMINATION and not self._awaiting:
             wake = min(wake, self._next_broadcast)
         if avoiding is not None or self.backend.wants_every_tick(state):
             wake = k + 1

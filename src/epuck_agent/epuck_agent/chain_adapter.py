@@ -1,8 +1,12 @@
 """ROS glue of the blockchain backend: keys, genesis, certificate, status topics.
 
-At start a PoI robot asks the swarm controller for its public key (the genesis names the
-controller) and then for a certificate, proving possession of its own key; PoW and PoA
-robots need neither. The robot says "I am up" to the arena only once its chain is ready.
+The robot's key comes from a key file (``robot_key_file``, mode 0600, written by the runner
+from the sweep's secret), the genesis accounts from ``robot_addresses`` and, for PoI, the
+controller from ``controller_address``: configuration, never an unauthenticated answer on
+the ROS graph.  At start a PoI robot asks the controller for a certificate, proving
+possession of its own key; PoW and PoA robots need none. The robot says "I am up" to the
+arena only once its chain is ready.  A malformed or forged revocation list on
+``/swarm_controller/revocations`` is counted (``bad_revocation_lists``) and ignored.
 """
 from __future__ import annotations
 
@@ -17,10 +21,9 @@ from poi_chain.chain import RobotChain
 from poi_chain.engines import make_engine
 from poi_chain.genesis import DEFAULT_CHAIN_ID, GenesisConfig, build_genesis
 from poi_chain.gossip import Gossip
-from poi_chain.testkit import address as address_of
-from poi_chain.testkit import key_from_seed
-from poi_interfaces.msg import ChainStatus, RevocationList, SealedBlock
-from poi_interfaces.srv import GetPublicKey, Sign
+from poi_chain.keys import address_of
+from poi_interfaces.msg import ChainStatus, EquivocationEvidence, RevocationList, SealedBlock
+from poi_interfaces.srv import Sign
 
 from .chain_backend import ChainBackend, ChainBackendConfig
 from .decision import AgentState
@@ -39,16 +42,49 @@ CHAIN_PARAMETERS = {
     "chain_block_period_s": 1,
     "chain_mine_always": False,
     "chain_vote_period_ticks": 5,
+    "chain_mine_window_s": 30.0,
+    "chain_gossip_while_exploring": True,
+    "chain_quality_steps": 10_000,
 }
 
+
+#: equivocation evidence for the swarm controller (see poi_chain.evidence)
+EVIDENCE_TOPIC = "/swarm_controller/evidence"
+EVIDENCE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
 
 ENROLL_RETRY_S = 3.0  # wall seconds before an unanswered enrollment request is sent again
 SIGN_GRACE_S = 0.5  # wall seconds between the sign service showing up and the first request
 
 
-def robot_key(seed: int, robot_id: int):
-    """Every robot's key follows from the run seed, so all robots agree on the genesis."""
-    return key_from_seed(seed, "robot", robot_id)
+class IdentityConfigError(ValueError):
+    """The robot's key file, the swarm's addresses or the controller address are missing or bad."""
+
+
+def declare_identity(node) -> dict:
+    """``robot_key_file`` (path), ``robot_addresses`` (0x strings, genesis order) and
+    ``controller_address`` (0x string; PoI only) -> ``{"key", "addresses", "controller"}``."""
+    from rclpy.exceptions import ParameterUninitializedException
+    from rclpy.parameter import Parameter
+    from swarm_controller.keystore import KeyFileError, load_key
+    from swarm_controller.request import parse_address
+
+    key_file = node.declare_parameter("robot_key_file", "").value
+    controller = node.declare_parameter("controller_address", "").value
+    node.declare_parameter("robot_addresses", Parameter.Type.STRING_ARRAY)
+    try:
+        addresses = list(node.get_parameter("robot_addresses").value or [])
+    except ParameterUninitializedException:
+        addresses = []
+    if not key_file:
+        raise IdentityConfigError("robot_key_file is not set: robot keys come from the sweep's "
+                                  "secret (DIR/secret.key), never from the seed")
+    try:
+        key = load_key(key_file)
+        return {"key": key, "addresses": tuple(parse_address(a) for a in addresses),
+                "controller": parse_address(controller) if controller else None}
+    except (KeyFileError, ValueError) as exc:
+        raise IdentityConfigError(f"robot identity: {exc}") from None
 
 
 class ChainAdapter:
@@ -60,22 +96,32 @@ class ChainAdapter:
         self.exec_cache = exec_cache
         self.p = {name: node.declare_parameter(name, default).value for name, default in CHAIN_PARAMETERS.items()}
         self.engine_name = node.approach if hasattr(node, "approach") else node.get_parameter("approach").value
-        self.key = robot_key(agent_config.seed, agent_config.robot_id)
+        identity = declare_identity(node)
+        self.key = identity["key"]
         self.address = address_of(self.key)
+        self.swarm_addresses = identity["addresses"]
+        self.controller_address = identity["controller"]
+        if self.address not in self.swarm_addresses:
+            raise IdentityConfigError(f"robot_addresses does not list this robot's key 0x{self.address.hex()}")
+        if self.engine_name == "poi" and self.controller_address is None:
+            raise IdentityConfigError("controller_address is not set: a PoI genesis names its controller")
+        #: revocation-list messages refused (malformed, forged, other chain)
+        self.bad_revocation_lists = 0
+        self._early_revocations: Optional[bytes] = None
         self.inner: Optional[ChainBackend] = None
         self.chain: Optional[RobotChain] = None
         self._last_status = None
         rid = agent_config.robot_id
         self.status_pub = node.create_publisher(ChainStatus, f"/epuck_{rid}/chain/status", STATUS_QOS)
         self.sealed_pub = node.create_publisher(SealedBlock, f"/epuck_{rid}/chain/sealed", 100)
+        self.evidence_pub = node.create_publisher(EquivocationEvidence, EVIDENCE_TOPIC, EVIDENCE_QOS)
         if self.engine_name == "poi":
             node.create_subscription(RevocationList, "/swarm_controller/revocations", self._on_revocations, LATCHED_QOS)
-            self._key_client = node.create_client(GetPublicKey, "/swarm_controller/get_public_key")
             self._sign_client = node.create_client(Sign, "/swarm_controller/sign")
             self._timer = node.create_timer(0.05, self._enroll_step, clock=steady_clock())
-            self._enroll_state = "want_key"
+            self._enroll_state = "want_sign"
+            self._sign_ready_at = None
             self._future = None
-            self._controller = None
             self._sent_at = 0.0
             self._attempt = 0
         else:
@@ -101,18 +147,8 @@ class ChainAdapter:
             if now - self._sent_at < ENROLL_RETRY_S:
                 return
             self._future = None  # unanswered: ask again
-            self._enroll_state = {"key_requested": "want_key", "sign_requested": "want_sign"}[self._enroll_state]
-        if self._enroll_state == "want_key":
-            if self._key_client.service_is_ready():
-                self._future = self._key_client.call_async(GetPublicKey.Request())
-                self._sent_at = now
-                self._enroll_state = "key_requested"
-        elif self._enroll_state == "key_requested":
-            self._controller = bytes.fromhex(self._future.result().address[2:])
-            self._future = None
             self._enroll_state = "want_sign"
-            self._sign_ready_at = None
-        elif self._enroll_state == "want_sign":
+        if self._enroll_state == "want_sign":
             if not self._sign_client.service_is_ready():
                 return
             if self._sign_ready_at is None:
@@ -131,13 +167,18 @@ class ChainAdapter:
             if not res.ok:
                 self.node.get_logger().error(f"enrollment refused: {res.error}")
                 raise RuntimeError(f"robot {self.agent_config.robot_id}: enrollment refused: {res.error}")
-            self._build(controller=self._controller, certificate=bytes(res.certificate))
+            self._build(controller=self.controller_address, certificate=bytes(res.certificate))
+            early, self._early_revocations = self._early_revocations, None
+            if early is not None:
+                self._on_revocations(RevocationList(data=list(early)))
             self._enroll_state = "done"
 
     def _build(self, controller: Optional[bytes], certificate: Optional[bytes]) -> None:
         p = self.p
         robots = int(p["robots"])
-        addresses = tuple(address_of(robot_key(self.agent_config.seed, i)) for i in range(robots))
+        addresses = self.swarm_addresses
+        if len(addresses) != robots:
+            raise IdentityConfigError(f"robot_addresses lists {len(addresses)} robots, robots={robots}")
         artifact = load_artifact(p["contract"])
         genesis = build_genesis(GenesisConfig(
             chain_id=int(p["chain_id"]), accounts=addresses, signers=addresses, controller=controller,
@@ -154,16 +195,29 @@ class ChainAdapter:
         engine = make_engine(self.engine_name, **params)
         self.chain = RobotChain(genesis, engine, name=f"epuck_{self.agent_config.robot_id}", exec_cache=self.exec_cache)
         config = ChainBackendConfig(
-            contract_mode=p["contract"], chain_id=int(p["chain_id"]), ticks_per_second=self.agent_config.ticks_per_second,
+            contract_mode=p["contract"], chain_id=int(p["chain_id"]), robots=robots,
+            ticks_per_second=self.agent_config.ticks_per_second,
             vote_period_ticks=int(p["chain_vote_period_ticks"]), mine_always=bool(p["chain_mine_always"]),
-            hash_budget=int(p["chain_hash_budget"]))
+            mine_window_s=float(p["chain_mine_window_s"]),
+            gossip_while_exploring=bool(p["chain_gossip_while_exploring"]),
+            quality_steps=int(p["chain_quality_steps"]), hash_budget=int(p["chain_hash_budget"]))
         self.inner = ChainBackend(config, self.agent_config.rule, self.chain, Gossip(self.chain),
                                   DecisionContract(artifact), self.key.to_bytes(), self.address,
                                   self.agent_config.initial_opinion)
 
     def _on_revocations(self, msg: RevocationList) -> None:
-        if self.chain is not None:
+        """Topic bytes are hostile: a bad list is counted and logged, never raised."""
+        from poi_chain.errors import ChainError
+        from poi_chain.revocation import RevocationError
+
+        if self.chain is None:
+            self._early_revocations = bytes(msg.data)  # latched once: keep it for the chain
+            return
+        try:
             self.chain.apply_revocation_list(bytes(msg.data))
+        except (RevocationError, ChainError, ValueError) as exc:
+            self.bad_revocation_lists += 1
+            self.node.get_logger().warning(f"revocation list refused ({self.bad_revocation_lists} so far): {exc}")
 
     # -- DecisionBackend protocol (delegation) ------------------------------------------
     def on_step(self, obs, agent_state: AgentState):
@@ -191,8 +245,9 @@ class ChainAdapter:
         for raw in self.inner.sealed:
             self._publish_sealed(tick, raw)
         self.inner.sealed.clear()
+        self._publish_evidence()
         s = self.chain.status()
-        key = (s.height, s.head_hash, s.reorgs, sum(s.rejected_by_rule.values()), self.inner.txs_sent)
+        key = (s.height, s.head_hash, s.reorgs, s.rejected_blocks, s.deferred_blocks, self.inner.txs_sent)
         if key == self._last_status and not final:
             return
         self._last_status = key
@@ -200,10 +255,18 @@ class ChainAdapter:
         self.status_pub.publish(ChainStatus(
             robot_id=self.agent_config.robot_id, tick=tick, engine=self.engine_name, height=s.height,
             head_hash=bytes.fromhex(s.head_hash.removeprefix("0x")), forks=s.forks_seen, reorgs=s.reorgs,
-            orphaned_blocks=s.orphaned_blocks, rejected_blocks=sum(s.rejected_by_rule.values()),
+            orphaned_blocks=s.orphaned_blocks, rejected_blocks=s.rejected_blocks,
             reject_reasons=reasons, reject_counts=[s.rejected_by_rule[r] for r in reasons],
+            deferred_blocks=s.deferred_blocks, equivocations=s.equivocations,
             blocks_sealed=s.blocks_sealed_by_me, txs_sent=self.inner.txs_sent, mempool=s.mempool_size,
             seal_cpu_s=s.seal_cpu_s, verify_cpu_s=s.verify_cpu_s, final=final))
+
+    def _publish_evidence(self) -> None:
+        """Hand equivocation evidence the chain gathered to the controller (once each)."""
+        for ev in self.chain.take_new_evidence():
+            self.evidence_pub.publish(EquivocationEvidence(
+                robot_id=self.agent_config.robot_id, number=ev.number, signer=ev.signer,
+                header_a=ev.header_a, header_b=ev.header_b))
 
     def _publish_sealed(self, tick: int, raw: bytes) -> None:
         from poi_chain.chain import decode_block

@@ -4,19 +4,37 @@ Each robot owns a :class:`poi_chain.chain.RobotChain` and a :class:`poi_chain.go
 transactions and blocks travel only over the range-filtered radio. No rclpy here: the ROS
 glue (certificate request, status topics) lives in :mod:`epuck_agent.chain_adapter`.
 
-Contract ``strobel`` (Strobel et al. 2018): the robot registers its initial opinion once,
-asks the contract to apply its rule at the start of each dissemination (``apply_rule``),
-votes the colour the contract assigned it — with the assignment's stable block number and
-hash, so a vote from another fork is rejected — every ``vote_period_ticks`` while
-disseminating (DMVD/DMMD; DC votes once), and at the end of dissemination adopts the
-assignment recorded on its own chain. A Byzantine robot votes its fixed colour instead,
-which the contract detects (wrong colour) and ignores from then on.
+Contract ``strobel`` -- the loop of Strobel et al. (2018) and of the thesis (6, appendix):
+
+1. Registration: the robot registers its initial opinion at its first step. Until every
+   robot of the swarm is registered on its own chain (``robot_count == robots``), every robot
+   seals and relays in every phase -- the thesis's auxiliary miner that mines "until all
+   the robots are registered", played by the swarm itself (deterministic, radio only).
+2. Dissemination: the robot votes its *current opinion* with the quality it measured for
+   that opinion in the exploration that just ended, referencing its assignment's stable
+   block (number, hash): once at the start, then every ``vote_period_ticks`` (DMVD, DMMD;
+   DC votes once). Nothing is broadcast before the assignment exists (registration not
+   mined yet).
+3. Sealing: in the last ``mine_window_s`` seconds of dissemination (Strobel's code: the
+   last 30 ticks; 0 = the whole dissemination) and while waiting for the decision, so that
+   the votes and the rule call get into blocks before the robot acts on them.
+4. Decision: at the end of dissemination the robot sends ``apply_rule(rule, quality)`` with
+   its current quality and waits (``decide`` answers :data:`PENDING`) until that
+   transaction is on its canonical chain; it then adopts the assignment recorded there. A
+   rule call that left the mempool without being mined is sent again; there is no time-out
+   (moving on without the decision would leave the robot's opinion and its assignment apart,
+   and its next votes would flag it Byzantine).
+5. Radio: with ``gossip_while_exploring`` False an exploring robot neither takes nor sends
+   chain traffic (Strobel's robots drop their peers while exploring); True relays always.
+
+A Byzantine robot votes its fixed colour, which the contract detects (wrong colour) and
+ignores from then on. An honest robot whose assignment was moved by a re-org skips its votes
+until its next rule call (``votes_skipped``). Qualities go on chain truncated to ``1/quality_steps`` (Strobel's
+code: ``(uint)(quality * 100)``), in the contract's fixed point (0..10000).
 
 Contract ``native``: one ``publish(opinion, quality)`` per dissemination; at its end the
 robot adopts the contract's rule outcome over the swarm-wide current opinions (a view call
 on its head).
-
-Sealing: while disseminating (Strobel) or always (``mine_always``).
 """
 from __future__ import annotations
 
@@ -30,7 +48,7 @@ from poi_chain.errors import TransactionRejected
 from poi_chain.gossip import Gossip
 
 from .command import OutPacket
-from .decision import DISSEMINATION, AgentState
+from .decision import DISSEMINATION, PENDING, AgentState
 
 # Contract colour encoding (0 = none) and rule numbers (Strobel's).
 CONTRACT_COLOUR = {0: 1, 1: 2}  # agent WHITE=0 -> 1, BLACK=1 -> 2
@@ -43,12 +61,24 @@ QUALITY_SCALE = 10_000
 class ChainBackendConfig:
     contract_mode: str = "strobel"  # strobel | native
     chain_id: int = 1337
+    robots: int = 10  # swarm size: registration ends when this many are registered
     ticks_per_second: int = 10
     vote_period_ticks: int = 5  # Strobel: DMVD/DMMD vote every 5 ticks while disseminating
-    mine_always: bool = False  # False: seal only while disseminating (Strobel)
+    mine_always: bool = False  # seal in every phase
+    mine_window_s: float = 0.0  # seal in the last N s of dissemination; 0 = whole dissemination
+    gossip_while_exploring: bool = True  # False: explorers drop chain traffic (Strobel's code)
+    quality_steps: int = QUALITY_SCALE  # on-chain quality resolution (Strobel's code: 100)
     hash_budget: int = 400  # PoW hashes per tick (the robot's mining power)
     max_fee_per_gas: int = 100 * 10**9
     max_priority_fee_per_gas: int = 10**9
+
+    def __post_init__(self) -> None:
+        if self.contract_mode not in ("strobel", "native"):
+            raise ValueError(f"contract_mode must be strobel or native, got {self.contract_mode!r}")
+        if not 1 <= self.quality_steps <= QUALITY_SCALE or QUALITY_SCALE % self.quality_steps:
+            raise ValueError(f"quality_steps must divide {QUALITY_SCALE}, got {self.quality_steps!r}")
+        if self.mine_window_s < 0:
+            raise ValueError(f"mine_window_s must be >= 0, got {self.mine_window_s!r}")
 
 
 class ChainBackend:
@@ -66,11 +96,20 @@ class ChainBackend:
         self.initial_opinion = initial_opinion
         self.txs_sent = 0
         self.tx_errors = 0
+        self.votes_sent = 0
+        self.votes_skipped = 0  # honest votes not sent: my chain assigns me another colour (re-org)
+        self.decision_wait_ticks = 0  # steps spent waiting for my rule call to be mined
+        self.rule_calls_resent = 0
         self.sealed: List[bytes] = []  # raw blocks sealed since the adapter last looked
-        self._registered = False
+        self._register_sent = False
+        self._registration_done = config.contract_mode != "strobel"
         self._next_vote_tick: Optional[int] = None
+        self._rule_nonce: Optional[int] = None  # nonce of my apply_rule tx while waiting for it
+        self._rule_quality = 0
+        self._registration_checked_at: Optional[bytes] = None
         self._assignment = None
         self._assignment_at: Optional[bytes] = None
+        self._window_ticks = int(round(config.mine_window_s * config.ticks_per_second))
 
     # -- helpers ---------------------------------------------------------------------
     def _now_s(self, tick: int) -> float:
@@ -81,21 +120,31 @@ class ChainBackend:
         pending = sum(1 for ptx in self.chain.mempool if ptx.sender == self.address)
         return self.chain.nonce_of(self.address) + pending
 
-    def _send(self, data: bytes, tick: int) -> None:
+    def _send(self, data: bytes, tick: int) -> Optional[int]:
+        """Sign and publish a contract call; returns its nonce (None if my chain refused it)."""
+        nonce = self._nonce()
         raw = self.contract.signed_tx(
-            data, nonce=self._nonce(), chain_id=self.config.chain_id, private_key=self.private_key,
+            data, nonce=nonce, chain_id=self.config.chain_id, private_key=self.private_key,
             gas=250_000, max_fee_per_gas=self.config.max_fee_per_gas,
             max_priority_fee_per_gas=self.config.max_priority_fee_per_gas)
         try:
             self.gossip.publish_tx(raw, self._now_s(tick))
-            self.txs_sent += 1
         except TransactionRejected:
             self.tx_errors += 1  # counted in the chain's tx_rejected_by_rule as well
+            return None
+        self.txs_sent += 1
+        return nonce
 
     def _view(self, data: bytes) -> bytes:
         return self.chain.view_call(self.contract.address_bytes, data, sender=self.address)
 
-    def _assigned_colour(self):
+    def on_chain_quality(self, quality: float) -> int:
+        """Quality in the contract's fixed point, truncated to ``1/quality_steps``."""
+        steps = self.config.quality_steps
+        q = min(1.0, max(0.0, float(quality)))
+        return int(q * steps) * (QUALITY_SCALE // steps)
+
+    def _assigned(self):
         """My assignment on my current head; a view call (~5 ms of EVM) only when the head moved."""
         head = self.chain.head_hash
         if self._assignment_at != head:
@@ -104,59 +153,111 @@ class ChainBackend:
             self._assignment_at = head
         return self._assignment
 
+    def _check_registration(self) -> None:
+        if self._registration_done:
+            return
+        head = self.chain.head_hash
+        if self._registration_checked_at == head:
+            return
+        self._registration_checked_at = head
+        count = self.contract.decode_one("robot_count", self._view(self.contract.calldata("robot_count")))
+        self._registration_done = count >= self.config.robots
+
     def _vote(self, state: AgentState, tick: int) -> None:
-        assignment = self._assigned_colour()
+        assignment = self._assigned()
         if assignment is None or assignment.opinion == 0:
-            return  # registration not mined yet
-        colour = CONTRACT_COLOUR[state.opinion] if state.byzantine else assignment.opinion
-        quality = max(0, min(QUALITY_SCALE, int(round(state.quality * QUALITY_SCALE))))
-        self._send(self.contract.vote_calldata(colour, quality, assignment.stable_block, assignment.stable_hash), tick)
+            return  # my registration is not on my chain yet: nothing to reference
+        colour = CONTRACT_COLOUR[state.opinion]
+        if colour != assignment.opinion and not state.byzantine:
+            # a re-org moved my rule call: voting my opinion would flag me, voting the new
+            # colour would carry a quality measured for another colour -- skip until my next rule
+            self.votes_skipped += 1
+            return
+        quality = self.on_chain_quality(state.quality)
+        if self._send(self.contract.vote_calldata(colour, quality, assignment.stable_block,
+                                                  assignment.stable_hash), tick) is not None:
+            self.votes_sent += 1
+
+    def _sealing(self, state: AgentState) -> bool:
+        if self.config.mine_always or not self._registration_done:
+            return True
+        if state.phase != DISSEMINATION:
+            return False
+        if state.awaiting_decision or self._window_ticks == 0:
+            return True
+        return state.tick >= state.phase_end_tick - self._window_ticks
+
+    def _connected(self, state: AgentState) -> bool:
+        return (self.config.gossip_while_exploring or state.phase == DISSEMINATION
+                or self.config.mine_always or not self._registration_done)
 
     # -- DecisionBackend protocol ----------------------------------------------------
     def on_step(self, obs, agent_state: AgentState) -> List[OutPacket]:
         tick = int(obs.tick)
         now = self._now_s(tick)
-        for packet in obs.radio:
-            if packet.kind >= 2:  # chain traffic (opinion beacons are kind 1)
-                self.gossip.on_packet(packet.kind, packet.payload, now)
-        if not self._registered:
-            self._registered = True
-            if self.config.contract_mode == "strobel":
+        connected = self._connected(agent_state)
+        if connected:
+            for packet in obs.radio:
+                if packet.kind >= 2:  # chain traffic (opinion beacons are kind 1)
+                    self.gossip.on_packet(packet.kind, packet.payload, now, sender=packet.sender)
+        if self.config.contract_mode == "strobel":
+            if not self._register_sent:
+                self._register_sent = True
                 self._send(self.contract.register_calldata(CONTRACT_COLOUR[self.initial_opinion]), tick)
-        disseminating = agent_state.phase == DISSEMINATION
-        if (self.config.contract_mode == "strobel" and disseminating and self._next_vote_tick is not None
-                and tick >= self._next_vote_tick):
-            self._vote(agent_state, tick)
-            self._next_vote_tick = tick + self.config.vote_period_ticks if self.rule != "dc" else None
-        if disseminating or self.config.mine_always:
+            self._check_registration()
+            if (agent_state.phase == DISSEMINATION and not agent_state.awaiting_decision
+                    and self._next_vote_tick is not None and tick >= self._next_vote_tick):
+                self._vote(agent_state, tick)
+                self._next_vote_tick = tick + self.config.vote_period_ticks if self.rule != "dc" else None
+        if self._sealing(agent_state):
             raw = self.chain.mine(now, self.config.hash_budget)
             if raw is not None:
                 self.gossip.publish_block(raw)
                 self.sealed.append(raw)
+        if not connected:
+            return []  # my own transactions and blocks wait in my chain until I listen again
         return [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
 
     def on_dissemination_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]:
         if self.config.contract_mode == "strobel":
-            self._send(self.contract.apply_rule_calldata(CONTRACT_RULE[self.rule]), tick)
-            self._next_vote_tick = tick + 1  # first vote on the next step, after the rule tx
+            self._next_vote_tick = tick  # the first vote goes out in this very step
         else:
             colour = CONTRACT_COLOUR[agent_state.opinion]
-            quality = max(0, min(QUALITY_SCALE, int(round(agent_state.quality * QUALITY_SCALE))))
-            self._send(self.contract.publish_calldata(colour, quality), tick)
+            self._send(self.contract.publish_calldata(colour, self.on_chain_quality(agent_state.quality)), tick)
         return []
 
-    def decide(self, agent_state: AgentState, tick: int, rng: random.Random) -> Optional[int]:
+    def decide(self, agent_state: AgentState, tick: int, rng: random.Random):
         self._next_vote_tick = None
-        if self.config.contract_mode == "strobel":
-            assignment = self._assigned_colour()
-            colour = assignment.opinion if assignment is not None else 0
-        else:
+        if self.config.contract_mode != "strobel":
             colour = self.contract.decode_ask(self._view(self.contract.ask_calldata(CONTRACT_RULE[self.rule])))
-        return AGENT_COLOUR.get(colour)  # None (keep) while the contract has no answer
+            return AGENT_COLOUR.get(colour)  # None (keep) while the contract has no answer
+        if self._rule_nonce is None:
+            assignment = self._assigned()
+            if assignment is None or assignment.opinion == 0:
+                return None  # not registered on my chain yet: nothing to apply a rule to
+            self._rule_quality = self.on_chain_quality(agent_state.quality)
+            self._rule_nonce = self._send(self._rule_call(), tick)
+            return None if self._rule_nonce is None else PENDING
+        if self.chain.nonce_of(self.address) > self._rule_nonce:  # my rule call is on my canonical chain
+            self._rule_nonce = None
+            assignment = self._assigned()
+            return AGENT_COLOUR.get(assignment.opinion if assignment is not None else 0)
+        self.decision_wait_ticks += 1
+        if not any(p.sender == self.address for p in self.chain.mempool) and \
+                self.chain.nonce_of(self.address) <= self._rule_nonce:
+            # my rule call left my mempool without reaching my chain (dropped): send it again
+            self.rule_calls_resent += 1
+            self._rule_nonce = self._send(self._rule_call(), tick)
+            if self._rule_nonce is None:
+                return None
+        return PENDING
+
+    def _rule_call(self) -> bytes:
+        return self.contract.apply_rule_calldata(CONTRACT_RULE[self.rule], self._rule_quality)
 
     def wants_every_tick(self, agent_state: AgentState) -> bool:
-        # Sealing and gossip run per tick; an idle explorer only needs its radio.
-        return agent_state.phase == DISSEMINATION or self.config.mine_always
+        # Sealing and votes run per tick while disseminating; an idle explorer only needs its radio.
+        return agent_state.phase == DISSEMINATION or self.config.mine_always or not self._registration_done
 
     def wake_on_radio(self, agent_state: AgentState) -> bool:
-        return True
+        return self._connected(agent_state)

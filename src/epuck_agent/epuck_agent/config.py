@@ -3,7 +3,7 @@
 Every constant of the behaviour is a field of :class:`AgentConfig`; the defaults are
 the values of Valentini et al. (2016) as summarised in the thesis, sections 2.3.4-2.3.5,
 and of Strobel, Castello Ferrer & Dorigo (2018) where the thesis is silent
-(see ``/work/shared/notes/prior-art.md``).
+(see ``../shared/notes/prior-art.md``, next to the repository).
 
 Validation happens in ``__post_init__``; every problem raises :class:`AgentConfigError`
 whose ``key`` and ``value`` attributes (and message) name the offending field.
@@ -19,11 +19,14 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Tuple, Union
 
+from poi_interfaces.msg import Proximity
+
 WHITE = 0
 BLACK = 1
 OPINIONS = (WHITE, BLACK)
 
 RULES = ("dmmd", "dmvd", "dc")
+DC_DURATIONS = ("g", "g_majority")
 
 #: How a robot decides: over the radio (classical) or through its own chain and the contract.
 CHAIN_APPROACHES = ("pow", "poi", "poa")
@@ -35,8 +38,9 @@ APPROACHES = ("classical",) + CHAIN_APPROACHES
 BYZANTINE_STYLES = (0, 1, 2, 3, 5)
 
 #: e-puck proximity sensor bearings in degrees (index 0..7), relative to the heading,
-#: positive = counter-clockwise (to the robot's left).
-PROXIMITY_ANGLES_DEG = (17.0, 49.0, 90.0, 150.0, -150.0, -90.0, -49.0, -17.0)
+#: positive = counter-clockwise (to the robot's left): ps0 front-right .. ps7 front-left.
+#: The arena places its rays from the same constants (poi_interfaces/msg/Proximity).
+PROXIMITY_ANGLES_DEG = tuple(float(getattr(Proximity, f"PS{i}_DEG")) for i in range(8))
 
 Seed = Union[int, str]
 
@@ -92,13 +96,17 @@ class AgentConfig:
     dissemination_g_s: float = 10.0  # DMMD/DMVD ~ Exp(g * quality), DC ~ Exp(g)
     dissemination_extra_s: float = 0.0  # constant added to every dissemination (Strobel: 3.0)
     listen_last_s: float = 0.0  # only opinions sent in the last N s count; 0 = whole period (Strobel: 3.0)
+    # DC dissemination: "g" = Exp(g) (thesis text 2.3.5), "g_majority" = Exp(g * majority_share)
+    # (the thesis's and Strobel's code weight it by the arena's true majority share)
+    dc_duration: str = "g"
+    majority_share: float = 0.5  # share of the majority colour in the arena (set by the run plan)
     # --- random walk (thesis 2.3.5) ---
     straight_mean_s: float = 40.0  # straight ~ Exp(mean)
     turn_max_s: float = 4.5  # turn in place ~ U(0, turn_max), direction 50/50
     max_speed_m_s: float = 0.16  # e-puck max wheel speed
     # --- obstacle avoidance ---
     avoid_threshold: float = 0.1  # proximity value (1 = touching) that triggers avoidance
-    front_sensors: Tuple[int, ...] = (0, 1, 6, 7)  # +17, +49, -49, -17 degrees
+    front_sensors: Tuple[int, ...] = (0, 1, 6, 7)  # -17, -49, +49, +17 degrees
     # --- timing / radio ---
     ticks_per_second: int = 10
     heard_window: int = 2  # 0 = every sender heard this period; N = the N most recent senders (see decision.py)
@@ -131,6 +139,10 @@ class AgentConfig:
             v = getattr(self, key)
             if not _is_num(v) or v <= 0:
                 raise AgentConfigError(key, v, "must be a finite number > 0")
+        if self.dc_duration not in DC_DURATIONS:
+            raise AgentConfigError("dc_duration", self.dc_duration, f"expected one of {DC_DURATIONS}")
+        if not _is_num(self.majority_share) or not 0.5 <= self.majority_share <= 1.0:
+            raise AgentConfigError("majority_share", self.majority_share, "must be in [0.5, 1]")
         for key in ("turn_max_s", "dissemination_extra_s", "listen_last_s"):
             v = getattr(self, key)
             if not _is_num(v) or v < 0:

@@ -55,6 +55,19 @@ EXPLORATION = 0
 DISSEMINATION = 1
 
 
+class _Pending:
+    """``decide`` returns :data:`PENDING` while its answer is not available yet."""
+
+    def __repr__(self) -> str:
+        return "PENDING"
+
+
+#: A chain backend's decision is a transaction: until it is mined the robot waits in
+#: dissemination (it keeps walking and mining, votes and broadcasts stop) and the agent
+#: calls ``decide`` again at every later step.
+PENDING = _Pending()
+
+
 @dataclass(frozen=True)
 class AgentState:
     """Snapshot of the agent handed to the backend (and to the node).
@@ -76,6 +89,7 @@ class AgentState:
     phase_start_tick: int
     phase_end_tick: int
     listen_start_tick: Optional[int]
+    awaiting_decision: bool = False
 
     @property
     def public(self) -> tuple:
@@ -92,6 +106,11 @@ class DecisionBackend(Protocol):
     or, if dissemination ends at ``k``, ``decide``; finally ``wants_every_tick`` and
     ``wake_on_radio`` (with the state after the step) to schedule the next step.
     Returned packets are appended to the step's outbox in that order.
+
+    ``decide`` answers 0/1 (adopt), ``None`` (keep the opinion) or :data:`PENDING`: the
+    decision is under way (a rule transaction not mined yet); the agent stays in
+    dissemination, stops broadcasting and calls ``decide`` again at its next step
+    (``AgentState.awaiting_decision`` is then True).
 
     Optional extra: ``next_wake_tick(agent_state) -> int | None``, the next tick the
     backend needs a step at (cheaper than ``wants_every_tick`` for e.g. a vote every 5
@@ -198,6 +217,6 @@ class ClassicalBackend:
 
 
 __all__ = [
-    "EXPLORATION", "DISSEMINATION", "AgentState", "DecisionBackend", "HeardOpinion",
+    "EXPLORATION", "DISSEMINATION", "PENDING", "AgentState", "DecisionBackend", "HeardOpinion",
     "ClassicalBackend",
 ]

@@ -409,7 +409,11 @@ def _analyse(bag, files, config, states, chain_last, chain_final, run_ends, text
         for rid, s in sorted(chain_final.items()):
             data = {"height": int(s.height), "forks": int(s.forks), "reorgs": int(s.reorgs),
                     "orphaned_blocks": int(s.orphaned_blocks),
-                    "rejected_blocks": int(s.rejected_blocks), "txs_sent": int(s.txs_sent),
+                    "rejected_blocks": int(s.rejected_blocks),
+                    # bags recorded before these fields existed carry neither
+                    "deferred_blocks": int(getattr(s, "deferred_blocks", 0)),
+                    "equivocations": int(getattr(s, "equivocations", 0)),
+                    "txs_sent": int(s.txs_sent),
                     "blocks_sealed": int(s.blocks_sealed), "seal_cpu_s": float(s.seal_cpu_s),
                     "verify_cpu_s": float(s.verify_cpu_s), "head_hash": bytes(s.head_hash).hex(),
                     "engine": str(s.engine), "tick": int(s.tick),

@@ -17,6 +17,8 @@ import sys
 from pathlib import Path
 from typing import Any, List, Optional, Sequence
 
+from experiment_manager.cli_flags import add_bool_flag, parse_args_with_bool_flags
+
 __all__ = ["main", "build_parser", "write_rows_csv", "format_runs_table"]
 
 
@@ -33,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-check", action="store_true", help="do not look for a sweep's results")
     parser.add_argument("--trajectories", metavar="DIR",
                         help="write DIR/<run_id>.csv opinion trajectories (the sweep's format)")
-    parser.add_argument("-q", "--quiet", action="store_true", help="summary table only")
+    add_bool_flag(parser, "-q", "--quiet", dest="quiet", default=False, help="summary table only")
     return parser
 
 
@@ -116,7 +118,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         argv = remove_ros_args(sys.argv if argv is None else ["analyze"] + list(argv))[1:]
     except ImportError:  # analysis needs no ROS
         argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser().parse_args(argv)
+    args = parse_args_with_bool_flags(build_parser(), argv)
 
     from experiment_manager.analyze import analyze_path, compare_with_results
     from experiment_manager.bagio import BagError

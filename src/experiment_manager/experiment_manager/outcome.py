@@ -12,6 +12,8 @@ class ChainFigures:
     reorgs: int = 0
     orphaned_blocks: int = 0
     rejected_blocks: int = 0
+    deferred_blocks: int = 0
+    equivocations: int = 0
     txs_sent: int = 0
     blocks_sealed: int = 0
     seal_cpu_s: float = 0.0
@@ -55,6 +57,8 @@ def outcome_columns(outcome: RunOutcome) -> Dict[str, object]:
             "reorgs": sum(f.reorgs for f in figs),
             "orphaned_blocks": sum(f.orphaned_blocks for f in figs),
             "rejected_blocks": sum(f.rejected_blocks for f in figs),
+            "deferred_blocks": sum(f.deferred_blocks for f in figs),
+            "equivocations": sum(f.equivocations for f in figs),
             "txs": sum(f.txs_sent for f in figs),
             "mean_block_interval_s": round(outcome.time_s / blocks, 3) if blocks else None,
             "seal_cpu_s": round(sum(f.seal_cpu_s for f in figs), 4),

@@ -1,10 +1,16 @@
-"""Sweep progress: a tqdm bar with ETA on a terminal, one plain line per run otherwise.
+"""Sweep progress: one line per finished run; on a terminal also live bars.
 
 Usage by the sweep runner::
 
     with Progress(total=len(runs), done_already=len(skipped)) as progress:
+        progress.started(run.run_id, run.max_time)      # as each run starts
+        progress.running(run.run_id, sim_seconds)       # as it reports
         for row in results_as_they_finish():
             progress.advance(row)
+
+On a TTY (stdout by default) a tqdm bar counts the sweep's runs with ETA, and one bar per
+running run shows its simulated time against ``max_time``; the finished-run lines scroll above
+them. Node logs never come here (they go to DIR/logs, see ``run_logs``).
 
 The ETA uses the pace of the runs finished in this session only (runs skipped on resume do
 not make it look faster). On a non-TTY stream (CI logs, ``| tee``) every finished run prints
@@ -60,6 +66,31 @@ def describe_row(row: Optional[Mapping[str, Any]]) -> str:
     return " ".join(parts)
 
 
+class _RunningBar:
+    """A running run on the terminal: its simulated seconds against its max_time."""
+
+    def __init__(self, run_id: str, max_time_s: float, position: int, stream: TextIO) -> None:
+        from tqdm import tqdm
+
+        self.position = position
+        self.bar = tqdm(total=max(float(max_time_s), 1e-9), desc=_short_id(run_id), position=position,
+                        leave=False, file=stream, dynamic_ncols=True, unit="s",
+                        bar_format="  {desc} {bar} {n:.0f}/{total:.0f} s simulated [{elapsed}]")
+
+    def show(self, sim_time_s: float) -> None:
+        self.bar.n = min(float(sim_time_s), self.bar.total)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _short_id(run_id: str) -> str:
+    """The run id without its config hash (the part a reader tells runs apart by)."""
+    head, _, tail = run_id.rpartition("-")
+    return head if head and len(tail) == 6 else run_id
+
+
 class Progress:
     """Progress of a sweep of ``total`` runs of which ``done_already`` were done before."""
 
@@ -71,12 +102,14 @@ class Progress:
         self.total = int(total)
         self.done_already = int(done_already)
         self.done = int(done_already)
-        self.stream = stream if stream is not None else sys.stderr
+        self.stream = stream if stream is not None else sys.stdout
         self.desc = desc
         self._clock = clock
         self._start = clock()
         self.failed = 0
         self._closed = False
+        self.running_runs: dict = {}  # run_id -> [max_time_s, latest simulated seconds]
+        self._running_bars: dict = {}
         if bar is None:
             isatty = getattr(self.stream, "isatty", None)
             bar = bool(isatty and isatty())
@@ -86,7 +119,7 @@ class Progress:
                 from tqdm import tqdm
 
                 self._bar = tqdm(total=self.total, initial=self.done_already, desc=desc,
-                                 unit="run", file=self.stream, dynamic_ncols=True,
+                                 unit="run", file=self.stream, dynamic_ncols=True, position=0,
                                  smoothing=0.1)
             except ImportError:  # pragma: no cover
                 self._bar = None
@@ -122,25 +155,56 @@ class Progress:
         """Print a log line without breaking the bar."""
         self._print(text)
 
+    def started(self, run_id: str, max_time_s: float) -> None:
+        """A run began (a live bar on a terminal; nothing on a plain stream)."""
+        self.running_runs[run_id] = [float(max_time_s), 0.0]
+        if self._bar is not None and run_id not in self._running_bars:
+            taken = {b.position for b in self._running_bars.values()}
+            position = next(p for p in range(1, len(taken) + 2) if p not in taken)
+            self._running_bars[run_id] = _RunningBar(run_id, max_time_s, position, self.stream)
+
+    def running(self, run_id: str, sim_time_s: float) -> None:
+        """A running run reached ``sim_time_s`` simulated seconds (unknown runs are ignored)."""
+        state = self.running_runs.get(run_id)
+        if state is None:
+            return
+        state[1] = float(sim_time_s)
+        bar = self._running_bars.get(run_id)
+        if bar is not None:
+            bar.show(sim_time_s)
+
+    def _stopped(self, run_id: Optional[str]) -> None:
+        self.running_runs.pop(run_id, None)
+        bar = self._running_bars.pop(run_id, None)
+        if bar is not None:
+            bar.close()
+
+    def run_failed(self, run_id: str, message: str) -> None:
+        """A run ended without a row: print ``message``, stop its live bar."""
+        self.failed += 1
+        self._stopped(run_id)
+        self._print(message)
+
     def advance(self, row: Optional[Mapping[str, Any]] = None, n: int = 1) -> None:
-        """Count ``n`` finished runs; ``row`` (the last one's result) is described."""
+        """Count ``n`` finished runs; ``row`` (the last one's result) gets one line."""
         self.done = min(self.total, self.done + n)
         if row is not None and row.get("error"):
             self.failed += 1
-        if self._bar is not None:
-            self._bar.update(n)
-            if row is not None:
-                self._bar.set_postfix_str(describe_row(row)[:80], refresh=True)
-            return
+        if row is not None:
+            self._stopped(row.get("run_id"))
         width = len(str(self.total))
         line = (f"[{self.done:>{width}}/{self.total}] {describe_row(row)}"
                 f" | elapsed {format_duration(self.elapsed)} eta {format_duration(self.eta())}")
+        if self._bar is not None:
+            self._bar.update(n)
         self._print(line.replace("]  |", "] |"))
 
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
+        for run_id in list(self._running_bars):
+            self._stopped(run_id)
         if self._bar is not None:
             self._bar.close()
             self._bar = None

@@ -12,6 +12,8 @@ import sys
 import threading
 from typing import List, Optional
 
+from experiment_manager.cli_flags import add_bool_flag, parse_args_with_bool_flags
+
 __all__ = ["main", "build_parser"]
 
 
@@ -21,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("bag", help="a bag (rosbag2 directory, .mcap or .db3)")
     parser.add_argument("--rate", type=float, default=1.0,
                         help="playback speed, times the recorded sim rate (default 1.0)")
-    parser.add_argument("--loop", action="store_true", help="start again at the end")
+    add_bool_flag(parser, "--loop", dest="loop", default=False, help="start again at the end")
     parser.add_argument("--topics", nargs="+", metavar="TOPIC",
                         help="replay only these topics (/clock is always replayed)")
     parser.add_argument("--wait", type=float, default=2.0, metavar="S",
@@ -37,7 +39,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from experiment_manager.replay import replay
 
     full = sys.argv if argv is None else ["replay"] + list(argv)
-    args = build_parser().parse_args(remove_ros_args(full)[1:])
+    args = parse_args_with_bool_flags(build_parser(), remove_ros_args(full)[1:])
     if not args.rate > 0:
         print(f"replay: error: --rate must be > 0, got {args.rate}", file=sys.stderr)
         return 2

@@ -22,6 +22,12 @@ Figures (PNG, in the output directory):
   (``grid`` is accepted for ``tiles``; a pose may also be ``[x, y, theta]``). Skipped with a
   note when absent or unreadable.
 
+With ``compare`` (another data set, e.g. the thesis tool's export): the agreement of
+:mod:`experiment_manager.agreement` in ``report.md``, ``agreement.csv`` (per cell) and
+``agreement_pooled.csv`` (per approach and rule), and two overlay figures on an approach x rule
+grid, ours solid and the reference dashed: ``compare_exit_probability.png`` (Wilson bars) and
+``compare_consensus_time.png`` (median, inter-quartile bars).
+
 When a results directory holds several swarm sizes, figures 15/16 are drawn per size
 (``exit_probability_n20.png`` ...). Figures 15/16 use the runs without Byzantine robots (or the
 fewest Byzantines present).
@@ -42,10 +48,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Patch  # noqa: E402
 
+from .agreement import (Agreement, CellAgreement, compare_summaries,  # noqa: E402
+                        format_agreement_markdown, write_agreement_csv)
 from .results import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
 from .stats import SettingSummary, format_summary_markdown, summarize  # noqa: E402
 from .sweep_config import APPROACHES, RULES  # noqa: E402
-from .thesis_format import THESIS_COLUMNS, import_thesis_csv  # noqa: E402
+from .thesis_format import THESIS_COLUMNS, ThesisFormatError, import_thesis_csv  # noqa: E402
 
 __all__ = ["ReportError", "ReportOutput", "generate_report", "load_results_dir",
            "load_compare"]
@@ -65,6 +73,9 @@ class ReportOutput:
     figures: List[str] = field(default_factory=list)
     notes: List[str] = field(default_factory=list)
     summaries: List[SettingSummary] = field(default_factory=list)
+    #: with ``compare``: the agreement table (also in report.md and agreement*.csv)
+    agreement: Optional[Agreement] = None
+    tables: List[str] = field(default_factory=list)  # CSV files written besides report.md
 
 
 # --------------------------------------------------------------------------------------------
@@ -105,7 +116,10 @@ def load_compare(path: "os.PathLike[str] | str") -> Tuple[List[Dict[str, Any]], 
         header = next(csv.reader(fh), [])
     label = os.path.splitext(os.path.basename(path))[0]
     if all(c in header for c in THESIS_COLUMNS):
-        imported = import_thesis_csv(path, warn=False)
+        try:
+            imported = import_thesis_csv(path, warn=False)
+        except ThesisFormatError as exc:  # names file, line and column
+            raise ReportError(f"comparison file: {exc}") from None
         return imported.rows, label
     if "run_id" in header and "approach" in header:
         return read_results_csv(path, complete_only=True), label
@@ -426,31 +440,85 @@ def plot_snapshot(path_json: str, path_png: str, run_id: str) -> str:
     return _save(fig, path_png)
 
 
+def _compare_grid(agreement: Agreement):
+    """Rows = approaches, columns = rules of the matched cells; cells per panel by difficulty."""
+    approaches = _ordered({c.ours.approach for c in agreement.cells}, APPROACHES)
+    rules = _ordered({c.ours.rule for c in agreement.cells}, RULES)
+    fig, grid = plt.subplots(len(approaches), len(rules), squeeze=False, sharex=True,
+                             sharey=True, figsize=(4.2 * len(rules), 2.9 * len(approaches) + 0.8))
+    panels: Dict[Tuple[str, str], Tuple[Any, List[CellAgreement]]] = {}
+    for i, approach in enumerate(approaches):
+        for j, rule in enumerate(rules):
+            cells = sorted((c for c in agreement.cells if c.ours.approach == approach
+                            and c.ours.rule == rule), key=lambda c: c.ours.difficulty)
+            ax = grid[i][j]
+            ax.set_title(f"{approach} {rule.upper()}", fontsize=10)
+            ax.grid(alpha=0.3)
+            panels[(approach, rule)] = (ax, cells)
+    for ax in grid[-1]:
+        ax.set_xlabel("difficulty")
+    return fig, grid, panels
+
+
+def _compare_step(agreement: Agreement) -> float:
+    diffs = sorted({c.ours.difficulty for c in agreement.cells})
+    return min((b - a for a, b in zip(diffs, diffs[1:])), default=0.1)
+
+
+def plot_compare_exit_probability(agreement: Agreement, path: str) -> str:
+    """Ours (solid) vs the reference (dashed): exit probability with 95 % Wilson bars."""
+    fig, grid, panels = _compare_grid(agreement)
+    shift = _compare_step(agreement) * 0.12
+    for (approach, _), (ax, cells) in panels.items():
+        for side, sign, style in (("ours", -1, "-"), (agreement.label, 1, "--")):
+            pts = [c.ours if side == "ours" else c.ref for c in cells]
+            if not pts:
+                continue
+            y = np.array([s.exit_probability for s in pts])
+            ax.errorbar(np.array([s.difficulty for s in pts]) + sign * shift, y,
+                        yerr=np.array([y - [s.ci_low for s in pts], [s.ci_high for s in pts] - y]),
+                        ls=style, marker="o" if side == "ours" else "s",
+                        mfc=None if side == "ours" else "none", ms=4, capsize=3, lw=1.3,
+                        color=_COLOURS.get(approach), label=side)
+        ax.set_ylim(-0.03, 1.05)
+    for row in grid:
+        row[0].set_ylabel("exit probability")
+    _shared_legend(fig, [ax for row in grid for ax in row])
+    fig.suptitle(f"Exit probability (95 % Wilson CI): ours vs {agreement.label}")
+    return _save(fig, path)
+
+
+def plot_compare_consensus_time(agreement: Agreement, path: str) -> str:
+    """Ours (solid) vs the reference (dashed): median consensus time, bars = inter-quartile
+    range of the correct runs."""
+    fig, grid, panels = _compare_grid(agreement)
+    shift = _compare_step(agreement) * 0.12
+    for (approach, _), (ax, cells) in panels.items():
+        for side, sign, style in (("ours", -1, "-"), (agreement.label, 1, "--")):
+            pts = [s for s in (c.ours if side == "ours" else c.ref for c in cells)
+                   if s.median_time_s is not None]
+            if not pts:
+                continue
+            y = np.array([s.median_time_s for s in pts])
+            ax.errorbar(np.array([s.difficulty for s in pts]) + sign * shift, y,
+                        yerr=np.array([y - [s.q1_time_s for s in pts],
+                                       [s.q3_time_s for s in pts] - y]),
+                        ls=style, marker="o" if side == "ours" else "s",
+                        mfc=None if side == "ours" else "none", ms=4, capsize=3, lw=1.3,
+                        color=_COLOURS.get(approach), label=side)
+        ax.set_ylim(bottom=0)
+    for row in grid:
+        row[0].set_ylabel("median time to\ncorrect consensus (s)")
+    _shared_legend(fig, [ax for row in grid for ax in row])
+    fig.suptitle(f"Median consensus time (IQR bars): ours vs {agreement.label}")
+    return _save(fig, path)
+
+
 # --------------------------------------------------------------------------------------------
 # Markdown sections
 # --------------------------------------------------------------------------------------------
 def _fmt(v: Optional[float], digits: int = 1) -> str:
     return "-" if v is None else f"{v:.{digits}f}"
-
-
-def _compare_table(ours: Sequence[SettingSummary], theirs: Sequence[SettingSummary],
-                   label: str) -> Tuple[str, int]:
-    index = {s.key: s for s in theirs}
-    lines = [f"| approach | rule | difficulty | byz | ours exit_p (95% CI) | {label} exit_p "
-             f"(95% CI) | ours median_t_s | {label} median_t_s |",
-             "|---|---|---:|---:|---:|---:|---:|---:|"]
-    matched = 0
-    for s in ours:
-        o = index.get(s.key)
-        if o is None:
-            continue
-        matched += 1
-        lines.append(
-            f"| {s.approach} | {s.rule} | {s.difficulty:g} | {s.byzantine} | "
-            f"{s.exit_probability:.2f} ({s.ci_low:.2f}-{s.ci_high:.2f}) | "
-            f"{o.exit_probability:.2f} ({o.ci_low:.2f}-{o.ci_high:.2f}) | "
-            f"{_fmt(s.median_time_s)} | {_fmt(o.median_time_s)} |")
-    return "\n".join(lines) + "\n", matched
 
 
 def _mean(values: Iterable[Any]) -> Optional[float]:
@@ -532,13 +600,13 @@ def generate_report(results_dir: "os.PathLike[str] | str",
     summaries = summarize(rows)
     result = ReportOutput(out_dir=out, markdown=os.path.join(out, "report.md"),
                           summaries=summaries)
-    compare_summaries: Optional[List[SettingSummary]] = None
+    ref_summaries: Optional[List[SettingSummary]] = None
     compare_label = ""
     if compare is not None:
         crows, compare_label = load_compare(compare)
         if not crows:
             raise ReportError(f"comparison file {os.fspath(compare)} holds no runs")
-        compare_summaries = summarize(crows)
+        ref_summaries = summarize(crows)
 
     md: List[str] = []
     md.append(f"# Sweep report: {os.path.basename(os.path.normpath(results_dir))}\n")
@@ -562,15 +630,15 @@ def generate_report(results_dir: "os.PathLike[str] | str",
     for n in robots_values:
         base = _base_summaries(summaries, n)
         cmp_base = None
-        if compare_summaries is not None:
-            cmp_base = [c for c in compare_summaries if c.robots == n and c.byzantine == 0] or \
-                [c for c in compare_summaries if c.byzantine == 0]
+        if ref_summaries is not None:
+            cmp_base = [c for c in ref_summaries if c.robots == n and c.byzantine == 0] or \
+                [c for c in ref_summaries if c.byzantine == 0]
         name = f"exit_probability{_suffix(n, many)}.png"
         plot_exit_probability(base, os.path.join(out, name), cmp_base, compare_label or "other",
                               title=f"Exit probability, {n} robots")
         result.figures.append(os.path.join(out, name))
         md.append(f"![exit probability, {n} robots]({name})\n")
-    if compare_summaries is not None:
+    if ref_summaries is not None:
         md.append(f"Dashed lines: `{os.fspath(compare)}` ({compare_label}).\n")
 
     md.append("## Consensus time (thesis Figure 16)\n")
@@ -595,13 +663,25 @@ def generate_report(results_dir: "os.PathLike[str] | str",
     else:
         md.append("No runs with Byzantine robots in these results.\n")
 
-    if compare_summaries is not None:
+    if ref_summaries is not None:
+        agreement = compare_summaries(summaries, ref_summaries, compare_label)
+        result.agreement = agreement
         md.append(f"## Comparison with {compare_label}\n")
-        table, matched = _compare_table(summaries, compare_summaries, compare_label)
-        if matched:
-            md.append(table)
-        md.append(f"{matched} of {len(summaries)} settings also appear in `{os.fspath(compare)}` "
-                  f"({len(compare_summaries)} settings there).\n")
+        md.append(f"{len(agreement.cells)} of {len(summaries)} settings also appear in "
+                  f"`{os.fspath(compare)}` ({len(ref_summaries)} settings there).\n")
+        if agreement.cells:
+            md.append(format_agreement_markdown(agreement))
+            for name, plot in (("compare_exit_probability.png", plot_compare_exit_probability),
+                               ("compare_consensus_time.png", plot_compare_consensus_time)):
+                plot(agreement, os.path.join(out, name))
+                result.figures.append(os.path.join(out, name))
+                md.append(f"![{name[:-4].replace('_', ' ')}]({name})\n")
+        cells_csv = os.path.join(out, "agreement.csv")
+        pooled_csv = os.path.join(out, "agreement_pooled.csv")
+        write_agreement_csv(agreement, cells_csv, pooled_csv)
+        result.tables += [cells_csv, pooled_csv]
+        md.append("Tables as CSV: `agreement.csv` (per cell), `agreement_pooled.csv` "
+                  "(per approach and rule).\n")
 
     chain = _chain_table(rows)
     if chain:

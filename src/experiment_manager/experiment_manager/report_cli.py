@@ -1,7 +1,10 @@
 """``ros2 run experiment_manager report <results dir> [--compare file.csv] [--out DIR]``.
 
 Writes the figures and ``report.md`` (default ``<results dir>/report/``) and prints the
-per-setting summary table. Exit status 2 with a message naming the path when the results
+per-setting summary table. With ``--compare`` it also prints the agreement table (per cell and
+per approach/rule pooled, with issue 8's tolerances and a summary line) and writes it to
+``report.md``, ``agreement.csv`` and ``agreement_pooled.csv``, plus the overlay figures
+``compare_exit_probability.png`` and ``compare_consensus_time.png``. Exit status 2 with a message naming the path when the results
 directory is missing or empty.
 """
 from __future__ import annotations
@@ -9,6 +12,8 @@ from __future__ import annotations
 import argparse
 import sys
 from typing import List, Optional
+
+from experiment_manager.cli_flags import add_bool_flag, parse_args_with_bool_flags
 
 __all__ = ["main", "build_parser"]
 
@@ -20,21 +25,22 @@ def build_parser() -> argparse.ArgumentParser:
                     "arena) and a Markdown report of a sweep's results directory.")
     parser.add_argument("results_dir", help="directory holding results.sqlite / results.csv")
     parser.add_argument("--compare", metavar="FILE.csv", default=None,
-                        help="overlay another data set (thesis-format CSV, or one of our "
-                             "results CSVs/directories) dashed")
+                        help="compare with another data set (thesis-format CSV, or one of our "
+                             "results CSVs/directories): agreement table, overlay figures")
     parser.add_argument("--out", metavar="DIR", default=None,
                         help="output directory (default: <results_dir>/report)")
     parser.add_argument("--trajectory-run", metavar="RUN_ID", default=None,
                         help="which run's trajectory/snapshot to plot (default: the first)")
     parser.add_argument("--export-thesis", metavar="FILE.csv", default=None,
                         help="also write the results in the thesis tool's CSV format")
-    parser.add_argument("-q", "--quiet", action="store_true",
-                        help="do not print the summary table")
+    add_bool_flag(parser, "-q", "--quiet", dest="quiet", default=False,
+                  help="do not print the summary table")
     return parser
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = parse_args_with_bool_flags(build_parser(), argv)
+    from .agreement import format_agreement_text
     from .report import ReportError, generate_report
     from .stats import format_summary_table
 
@@ -46,6 +52,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 2
     if not args.quiet:
         sys.stdout.write(format_summary_table(result.summaries))
+    if result.agreement is not None:  # printed even with -q: it is what --compare asks for
+        sys.stdout.write("\n" + format_agreement_text(result.agreement))
     if args.export_thesis:
         from .report import load_results_dir
         from .thesis_format import export_thesis_csv
@@ -55,7 +63,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"wrote {args.export_thesis} ({n} runs, thesis format)")
     for note in result.notes:
         print(f"note: {note}", file=sys.stderr)
-    for path in result.figures:
+    for path in result.figures + result.tables:
         print(f"wrote {path}")
     print(f"wrote {result.markdown}")
     return 0

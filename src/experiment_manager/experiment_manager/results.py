@@ -80,7 +80,9 @@ _COLUMNS = (
     ("forks", "INTEGER", "competing blocks seen at an already-known height (sum over robots)"),
     ("reorgs", "INTEGER", "re-organisations (sum over robots)"),
     ("orphaned_blocks", "INTEGER", "blocks that left a canonical chain in re-orgs (sum)"),
-    ("rejected_blocks", "INTEGER", "blocks rejected by validation, all reasons (sum)"),
+    ("rejected_blocks", "INTEGER", "blocks that failed validation, all reasons (sum); 0 when honest"),
+    ("deferred_blocks", "INTEGER", "blocks deferred, not failed: unknown parent, future timestamp (sum)"),
+    ("equivocations", "INTEGER", "blocks rejected as a second block of one signer at one height (sum)"),
     ("txs", "INTEGER", "vote transactions sent (sum over robots)"),
     ("mean_block_interval_s", "REAL", "mean simulated seconds between canonical blocks"),
     ("seal_cpu_s", "REAL", "CPU seconds spent sealing (sum over robots)"),
@@ -98,7 +100,8 @@ RESULT_COLUMNS: tuple = tuple(c[0] for c in _COLUMNS)
 COLUMN_TYPES: Dict[str, str] = {c[0]: c[1] for c in _COLUMNS}
 COLUMN_DOCS: Dict[str, str] = {c[0]: c[2] for c in _COLUMNS}
 #: Chain columns, empty (NULL) for classical runs.
-CHAIN_COLUMNS: tuple = ("blocks", "forks", "reorgs", "orphaned_blocks", "rejected_blocks", "txs",
+CHAIN_COLUMNS: tuple = ("blocks", "forks", "reorgs", "orphaned_blocks", "rejected_blocks",
+                        "deferred_blocks", "equivocations", "txs",
                         "mean_block_interval_s", "seal_cpu_s", "verify_cpu_s")
 _BOOL_COLUMNS = ("consensus", "correct")
 

@@ -22,6 +22,10 @@ class RunPlan:
     controller: Optional[Dict[str, Any]] = None
     majority: int = WHITE
     byzantine_ids: tuple = field(default_factory=tuple)
+    #: private keys (0x hex) by node name, derived from the secret: never a node parameter
+    #: (parameter services are open to the whole ROS graph) and never in the bag metadata;
+    #: the runner writes them to key files of mode 0600 (see :func:`runner.write_key_files`)
+    key_material: Dict[str, str] = field(default_factory=dict, repr=False, compare=False)
 
     def node_parameters(self) -> Dict[str, Dict[str, Any]]:
         """Parameters per node name, as a --params-file would hold them."""
@@ -38,7 +42,23 @@ def initial_opinions(robots: int) -> Dict[int, int]:
     return {i: (WHITE if i % 2 == 0 else BLACK) for i in range(robots)}
 
 
-def plan_run(spec, state_dir: Optional[str] = None) -> RunPlan:
+#: certificate lifetime (simulated s): a fixed configuration value, so a run does not depend
+#: on max_time (``chain.certificate_validity_s`` in a sweep file)
+DEFAULT_CERTIFICATE_VALIDITY_S = 1_000_000
+
+
+def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = None) -> RunPlan:
+    """``secret``: the sweep directory's key secret (:mod:`experiment_manager.secret`);
+    without one, the process's own random secret (tests, preflight checks)."""
+    from experiment_manager.secret import process_secret
+    from poi_chain import keys as swarm_keys
+
+    secret = process_secret() if secret is None else secret
+    chain_keys = {}
+    if spec.approach in BLOCKCHAIN_APPROACHES:
+        chain_keys = {f"epuck_{i}": swarm_keys.robot_key(secret, spec.seed, i) for i in range(spec.robots)}
+    robot_addresses = ["0x" + swarm_keys.address_of(k).hex() for k in chain_keys.values()]
+    ctrl_key = swarm_keys.controller_key(secret, spec.seed) if spec.approach == "poi" else None
     opinions = initial_opinions(spec.robots)
     byz = set()
     if spec.byzantine:
@@ -64,33 +84,37 @@ def plan_run(spec, state_dir: Optional[str] = None) -> RunPlan:
             "byzantine": rid in byz,
             "byzantine_style": int(spec.byzantine_style) if rid in byz else 0,
             "max_speed_m_s": float(spec.max_speed),
+            "majority_share": max(float(spec.black_share), 1.0 - float(spec.black_share)),
             "approach": spec.approach,
         }
         robot.update(spec.agent)
         if spec.approach in BLOCKCHAIN_APPROACHES:
             robot["contract"] = spec.contract
             robot["robots"] = spec.robots
+            robot["robot_addresses"] = list(robot_addresses)
+            if ctrl_key is not None:
+                robot["controller_address"] = "0x" + swarm_keys.address_of(ctrl_key).hex()
             chain = dict(spec.chain)
+            chain.pop("certificate_validity_s", None)  # the controller's, not the robots'
             boost = chain.pop("hash_budget_by_robot", None) or {}
             robot.update({f"chain_{k}": v for k, v in chain.items()})
             if rid in {int(k) for k in boost}:
                 robot["chain_hash_budget"] = int({int(k): v for k, v in boost.items()}[rid])
         robots.append(robot)
     controller = None
-    if spec.approach == "poi":
-        from epuck_agent.chain_adapter import robot_key
-        from poi_chain.testkit import address
-
+    key_material = {name: "0x" + k.to_bytes().hex() for name, k in chain_keys.items()}
+    if ctrl_key is not None:
         # The robots of this run are on the allow-list; enrollment stays authenticated.
-        allow = ["0x" + address(robot_key(int(spec.seed), i)).hex() for i in range(spec.robots)]
-        controller = {"allow_list": allow, "key_seed": f"controller/{spec.seed}", "use_sim_time": True,
-                      "validity_s": int(spec.max_time) + 3600, "state_dir": state_dir or "", "key_file": ""}
+        validity = int(spec.chain.get("certificate_validity_s", DEFAULT_CERTIFICATE_VALIDITY_S))
+        controller = {"allow_list": list(robot_addresses), "use_sim_time": True,
+                      "validity_s": validity, "state_dir": state_dir or "", "key_file": ""}
+        key_material["swarm_controller"] = "0x" + ctrl_key.to_bytes().hex()
     majority = BLACK if spec.black_share > 0.5 else WHITE
-    return RunPlan(spec.run_id, arena, robots, controller, majority, tuple(sorted(byz)))
+    return RunPlan(spec.run_id, arena, robots, controller, majority, tuple(sorted(byz)), key_material)
 
 
 # Robot parameters that are the node's own, not AgentConfig fields.
-ROBOT_NODE_KEYS = ("approach", "contract", "robots")
+ROBOT_NODE_KEYS = ("approach", "contract", "robots", "robot_addresses", "controller_address")
 ARENA_NODE_KEYS = ("max_time", "stop_on_consensus", "pace", "observer_period_ticks", "robot_timeout_s")
 _ARENA_SHORT = {"robots": "robot_count", "comm_range": "comm_range_m", "radio_loss": "radio_loss_prob",
                 "max_speed": "max_speed_m_s"}
@@ -108,6 +132,15 @@ def check_plan(plan: RunPlan) -> None:
     from epuck_agent.config import AgentConfig
 
     ArenaConfig(**arena_config_kwargs(plan))
+    from epuck_agent.chain_backend import ChainBackendConfig
+
     for robot in plan.robots:
         AgentConfig.from_mapping({k: v for k, v in robot.items()
                                   if k not in ROBOT_NODE_KEYS and not k.startswith("chain_")})
+        if "chain_quality_steps" in robot:
+            try:
+                ChainBackendConfig(contract_mode=robot["contract"], quality_steps=int(robot["chain_quality_steps"]),
+                                   mine_window_s=float(robot["chain_mine_window_s"]))
+            except ValueError as exc:
+                raise ValueError(f"chain.quality_steps={robot['chain_quality_steps']!r} / "
+                                 f"chain.mine_window_s={robot['chain_mine_window_s']!r}: {exc}") from None

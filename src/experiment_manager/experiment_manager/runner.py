@@ -4,11 +4,15 @@ Composed: every node of the run (arena, robots, controller, supervisor) on one
 EventsExecutor in this process, in its own rclpy context and ROS domain.
 Process: one OS process per node started with ``--ros-args --params-file``, the supervisor
 here. Both start the nodes from the same :class:`RunPlan`.
+
+Given a ``log_dir``, node output goes to files there (``experiment_manager.run_logs``), and to
+the terminal too only with ``echo``; ``on_progress(sim_seconds)`` reports how far the run is.
 """
 from __future__ import annotations
 
 import os
 import signal
+import contextlib
 import subprocess
 import sys
 import tempfile
@@ -19,9 +23,11 @@ from typing import Callable, List, Optional
 import yaml
 
 from experiment_manager.outcome import RunOutcome
+from experiment_manager.run_logs import COMPOSED_LOG, RCL_LOG_SUBDIR, LogSink, captured_output, tail
 from experiment_manager.run_plan import BLOCKCHAIN_APPROACHES, RunPlan
 
 STARTUP_TIMEOUT_S = 120.0
+PROGRESS_PERIOD_S = 0.5  # wall seconds between two on_progress reports
 
 
 class _PlainDumper(yaml.SafeDumper):
@@ -47,7 +53,56 @@ def _wall_limit(plan: RunPlan) -> float:
     return STARTUP_TIMEOUT_S + max_time * 2.0
 
 
-def run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: Optional[Callable] = None) -> RunOutcome:
+class _ProgressReporter:
+    """Calls ``on_progress`` with the run's simulated seconds, at most every PROGRESS_PERIOD_S."""
+
+    def __init__(self, plan: RunPlan, on_progress: Optional[Callable[[float], None]]) -> None:
+        self._on_progress = on_progress
+        self._ticks_per_s = float(plan.arena.get("ticks_per_second", 10)) or 10.0
+        self._next = 0.0
+        self._last_tick = -1
+
+    def __call__(self, supervisor) -> None:
+        poses = supervisor.last_poses
+        if self._on_progress is None or poses is None or poses.tick == self._last_tick:
+            return
+        now = time.monotonic()
+        if now < self._next:
+            return
+        self._next = now + PROGRESS_PERIOD_S
+        self._last_tick = int(poses.tick)
+        self._on_progress(self._last_tick / self._ticks_per_s)
+
+
+@contextlib.contextmanager
+def _ros_log_dir(log_dir: Optional[Path]):
+    """rcl writes its own log file where ROS_LOG_DIR points when a context starts logging."""
+    if log_dir is None:
+        yield
+        return
+    before = os.environ.get("ROS_LOG_DIR")
+    os.environ["ROS_LOG_DIR"] = str(log_dir)
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("ROS_LOG_DIR", None)
+        else:
+            os.environ["ROS_LOG_DIR"] = before
+
+
+def run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: Optional[Callable] = None,
+                 log_dir: Optional[Path] = None, echo: bool = True,
+                 on_progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
+    """Every node in this process; with ``log_dir`` their output goes to ``log_dir/nodes.log``."""
+    if log_dir is None:
+        return _run_composed(plan, domain_id, state_dir, extra_nodes, on_progress)
+    with _ros_log_dir(Path(log_dir) / RCL_LOG_SUBDIR), captured_output(Path(log_dir) / COMPOSED_LOG, echo=echo):
+        return _run_composed(plan, domain_id, state_dir, extra_nodes, on_progress)
+
+
+def _run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: Optional[Callable],
+                  on_progress: Optional[Callable[[float], None]]) -> RunOutcome:
     import rclpy
     from rclpy.experimental import EventsExecutor
 
@@ -75,13 +130,16 @@ def run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: Op
         backend_factory = _backend_factory(plan)
         for robot in plan.robots:
             params = {k: v for k, v in robot.items() if k != "robot_id"}
+            params.update(_robot_key_params(plan, state_dir, robot["robot_id"]))
             nodes.append(EpuckNode(robot_id=robot["robot_id"], backend_factory=backend_factory,
                                    context=context, parameter_overrides=_overrides(params)))
         for node in nodes:
             executor.add_node(node)
         deadline = time.monotonic() + _wall_limit(plan)
+        report = _ProgressReporter(plan, on_progress)
         while not supervisor.done:
             executor.spin_once(timeout_sec=0.05)
+            report(supervisor)
             if time.monotonic() > deadline:
                 raise RunFailed(f"run {plan.run_id} exceeded its wall-clock limit of {_wall_limit(plan):.0f} s")
         return supervisor.outcome()
@@ -109,12 +167,54 @@ def _controller_params(plan: RunPlan, state_dir: Path) -> dict:
     params = dict(plan.controller)
     params["state_dir"] = str(state_dir / "controller")
     params["key_file"] = str(state_dir / "controller" / "controller.key")
+    if "swarm_controller" in plan.key_material:
+        _write_key_file(Path(params["key_file"]), plan.key_material["swarm_controller"])
     return params
 
 
+def _robot_key_params(plan: RunPlan, state_dir: Path, robot_id: int) -> dict:
+    """A robot's key goes to a 0600 file it reads; the parameter is only the path."""
+    name = f"epuck_{robot_id}"
+    if name not in plan.key_material:
+        return {}
+    path = state_dir / "keys" / f"{name}.key"
+    _write_key_file(path, plan.key_material[name])
+    return {"robot_key_file": str(path)}
+
+
+def _write_key_file(path: Path, key_hex: str) -> None:
+    from eth_keys import keys
+
+    from swarm_controller.keystore import load_key, write_new_key
+    from swarm_controller.storage import ensure_private_dir
+
+    key = keys.PrivateKey(bytes.fromhex(key_hex.removeprefix("0x")))
+    ensure_private_dir(path.parent)
+    if path.exists():  # a run started again in the same directory: the same key or nothing
+        if load_key(path) != key:
+            raise RunFailed(f"{path} holds another key than this run's secret derives")
+        return
+    write_new_key(path, key)
+
+
 def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Optional[Path] = None,
-                 extra_nodes: Optional[Callable] = None) -> RunOutcome:
-    """One OS process per node; the supervisor runs here."""
+                 extra_nodes: Optional[Callable] = None, echo: bool = True,
+                 on_progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
+    """One OS process per node, each writing ``log_dir/<node>.log``; the supervisor runs here.
+
+    Without ``log_dir`` the nodes' output is kept in a temporary directory (for the error
+    message of a node that died) and not shown.
+    """
+    if log_dir is None:
+        with tempfile.TemporaryDirectory(prefix="poi-run-logs-") as tmp:
+            return _run_isolated(plan, domain_id, state_dir, Path(tmp), extra_nodes, None, on_progress)
+    with _ros_log_dir(Path(log_dir) / RCL_LOG_SUBDIR), \
+            captured_output(Path(log_dir) / "supervisor.log", echo=echo) as own:
+        return _run_isolated(plan, domain_id, state_dir, Path(log_dir), extra_nodes, own.echo_fd, on_progress)
+
+
+def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path, extra_nodes: Optional[Callable],
+                  echo_fd: Optional[int], on_progress: Optional[Callable[[float], None]]) -> RunOutcome:
     import rclpy
     from rclpy.experimental import EventsExecutor
 
@@ -122,13 +222,14 @@ def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Option
 
     state_dir.mkdir(parents=True, exist_ok=True)
     params = plan.node_parameters()
+    for robot in plan.robots:
+        params[f"epuck_{robot['robot_id']}"].update(_robot_key_params(plan, state_dir, robot["robot_id"]))
     if plan.controller is not None:
         params["swarm_controller"] = _controller_params(plan, state_dir)
     params_file = state_dir / "params.yaml"
     params_file.write_text(yaml.dump({name: {"ros__parameters": p} for name, p in params.items()}, Dumper=_PlainDumper))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    if log_dir is not None:
-        env["ROS_LOG_DIR"] = str(log_dir)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOG_DIR=str(log_dir / RCL_LOG_SUBDIR))
     commands = []
     if plan.controller is not None:
         commands.append(("swarm_controller", [sys.executable, "-m", "swarm_controller.controller_node"]))
@@ -145,23 +246,25 @@ def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Option
     extras = list(extra_nodes(context)) if extra_nodes is not None else []  # e.g. the bag recorder
     for node in extras:
         executor.add_node(node)
-    stderr_files = []
+    sinks: List[LogSink] = []
     try:
         for name, cmd in commands:
             ros_args = ["--ros-args", "-r", f"__node:={name}", "--params-file", str(params_file)]
             if name.startswith("epuck_"):
                 ros_args += ["-p", f"robot_id:={name.split('_')[1]}"]
-            err = tempfile.TemporaryFile()
-            stderr_files.append((name, err))
-            procs.append(subprocess.Popen(cmd + ros_args, env=env, stdout=subprocess.DEVNULL, stderr=err,
-                                          start_new_session=True, preexec_fn=_die_with_parent))
+            sink = LogSink(log_dir / f"{name}.log", echo_fd=echo_fd)
+            sinks.append(sink)
+            procs.append(subprocess.Popen(cmd + ros_args, env=env, stdin=subprocess.DEVNULL, stdout=sink.fd,
+                                          stderr=sink.fd, start_new_session=True, preexec_fn=_die_with_parent))
         deadline = time.monotonic() + _wall_limit(plan)
+        report = _ProgressReporter(plan, on_progress)
         while not supervisor.done:
             executor.spin_once(timeout_sec=0.05)
-            for (name, _), proc in zip(stderr_files, procs):
+            report(supervisor)
+            for sink, proc in zip(sinks, procs):
                 if proc.poll() is not None:
-                    raise RunFailed(f"node {name} of run {plan.run_id} exited with code {proc.returncode}: "
-                                    f"{_tail(stderr_files, name)}")
+                    raise RunFailed(f"node {sink.path.stem} of run {plan.run_id} exited with code "
+                                    f"{proc.returncode}: {tail(sink.path)}")
             if time.monotonic() > deadline:
                 raise RunFailed(f"run {plan.run_id} exceeded its wall-clock limit of {_wall_limit(plan):.0f} s")
         return supervisor.outcome()
@@ -175,8 +278,8 @@ def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Option
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
-        for _, err in stderr_files:
-            err.close()
+        for sink in sinks:
+            sink.close()  # the nodes have exited: the echo threads reach the end of their pipes
         executor.shutdown()
         for node in extras:
             node.destroy_node()  # the recorder collects what is still queued here
@@ -191,10 +294,3 @@ def _die_with_parent() -> None:
     PR_SET_PDEATHSIG = 1
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
-
-def _tail(stderr_files, name: str, lines: int = 15) -> str:
-    for n, err in stderr_files:
-        if n == name:
-            err.seek(0)
-            return "\n".join(err.read().decode(errors="replace").splitlines()[-lines:])
-    return ""

@@ -29,6 +29,8 @@ __all__ = [
     "SUMMARY_HEADERS",
     "summary_cells",
     "format_summary_markdown",
+    "format_aligned_table",
+    "format_markdown_table",
 ]
 
 #: Fields that identify a setting; a summary groups rows by these.
@@ -201,14 +203,14 @@ SUMMARY_HEADERS = ["approach", "rule", "robots", "difficulty", "byz", "style", "
                    "correct", "exit_p", "95% CI", "median_t_s", "IQR_t_s"]
 
 
-def format_summary_table(summaries: Sequence[SettingSummary]) -> str:
-    """An aligned plain-text table (one line per setting) for terminals and logs."""
-    rows = [SUMMARY_HEADERS] + [summary_cells(s) for s in summaries]
-    widths = [max(len(r[i]) for r in rows) for i in range(len(SUMMARY_HEADERS))]
-    numeric = set(range(2, len(SUMMARY_HEADERS)))
+def format_aligned_table(headers: Sequence[str], rows: Sequence[Sequence[str]],
+                         left: int = 2) -> str:
+    """An aligned plain-text table: the first ``left`` columns left-aligned, the rest right."""
+    table = [list(headers)] + [list(r) for r in rows]
+    widths = [max(len(r[i]) for r in table) for i in range(len(headers))]
     lines = []
-    for n, r in enumerate(rows):
-        cells = [c.rjust(widths[i]) if i in numeric else c.ljust(widths[i])
+    for n, r in enumerate(table):
+        cells = [c.ljust(widths[i]) if i < left else c.rjust(widths[i])
                  for i, c in enumerate(r)]
         lines.append("  ".join(cells).rstrip())
         if n == 0:
@@ -216,10 +218,21 @@ def format_summary_table(summaries: Sequence[SettingSummary]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def format_markdown_table(headers: Sequence[str], rows: Sequence[Sequence[str]],
+                          left: int = 2) -> str:
+    """The same table as GitHub Markdown (first ``left`` columns left-aligned)."""
+    lines = ["| " + " | ".join(headers) + " |",
+             "|" + "|".join("---" if i < left else "---:" for i in range(len(headers))) + "|"]
+    for r in rows:
+        lines.append("| " + " | ".join(r) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def format_summary_table(summaries: Sequence[SettingSummary]) -> str:
+    """An aligned plain-text table (one line per setting) for terminals and logs."""
+    return format_aligned_table(SUMMARY_HEADERS, [summary_cells(s) for s in summaries])
+
+
 def format_summary_markdown(summaries: Sequence[SettingSummary]) -> str:
     """The same table as GitHub Markdown."""
-    lines = ["| " + " | ".join(SUMMARY_HEADERS) + " |",
-             "|" + "|".join("---" if i < 2 else "---:" for i in range(len(SUMMARY_HEADERS))) + "|"]
-    for s in summaries:
-        lines.append("| " + " | ".join(summary_cells(s)) + " |")
-    return "\n".join(lines) + "\n"
+    return format_markdown_table(SUMMARY_HEADERS, [summary_cells(s) for s in summaries])

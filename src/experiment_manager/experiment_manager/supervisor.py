@@ -74,7 +74,8 @@ class SupervisorNode(Node):
         end = self.run_end
         chains = {rid: ChainFigures(
             height=int(s.height), forks=int(s.forks), reorgs=int(s.reorgs), orphaned_blocks=int(s.orphaned_blocks),
-            rejected_blocks=int(s.rejected_blocks), txs_sent=int(s.txs_sent), blocks_sealed=int(s.blocks_sealed),
+            rejected_blocks=int(s.rejected_blocks), deferred_blocks=int(s.deferred_blocks),
+            equivocations=int(s.equivocations), txs_sent=int(s.txs_sent), blocks_sealed=int(s.blocks_sealed),
             seal_cpu_s=float(s.seal_cpu_s), verify_cpu_s=float(s.verify_cpu_s), head_hash=bytes(s.head_hash).hex(),
         ) for rid, s in sorted(self.final_chain.items())}
         return RunOutcome(

@@ -4,12 +4,16 @@ Every run executes in a worker process of its own ROS domain, so parallel runs (
 cannot hear each other and a crashed run cannot take the sweep down. Rows are appended and
 flushed to DIR/results.csv and DIR/results.sqlite as each run ends; re-running the same
 command skips the runs already in DIR.
+
+The terminal shows progress only: each run's node logs go to DIR/logs/<run_id>/ (``--verbose``
+shows them on the terminal as well).
 """
 from __future__ import annotations
 
 import argparse
 import multiprocessing
 import os
+import queue as queue_module
 import shutil
 import sys
 import time
@@ -18,6 +22,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Optional
 
+from experiment_manager.cli_flags import add_bool_flag, parse_args_with_bool_flags
 from experiment_manager.sweep_config import (
     SweepConfigError,
     add_sweep_arguments,
@@ -27,18 +32,31 @@ from experiment_manager.sweep_config import (
 )
 
 DOMAIN_SPAN = 100  # worker domain ids: base+1 .. base+jobs, wrapped inside 1..DOMAIN_SPAN
+POLL_S = 0.5  # how often the sweep refreshes the running runs' bars
 _worker_domain: Optional[int] = None
+_worker_progress = None  # queue of (run_id, simulated seconds) to the sweep process
 
 
-def _init_worker(domains) -> None:
-    global _worker_domain
+def _init_worker(domains, progress_queue=None) -> None:
+    global _worker_domain, _worker_progress
     _worker_domain = domains.get()
+    _worker_progress = progress_queue
 
 
-def execute_run(run, out_dir: str, domain_id: Optional[int] = None) -> dict:
-    """Run one RunSpec and return its result row (runs in a worker process)."""
+def _progress_reporter(run_id: str):
+    if _worker_progress is None:
+        return None
+    return lambda sim_time_s: _worker_progress.put((run_id, sim_time_s))
+
+
+def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: bool = False) -> dict:
+    """Run one RunSpec and return its result row (runs in a worker process).
+
+    The nodes' output goes to DIR/logs/<run_id>/; ``verbose`` also echoes it to the terminal.
+    """
     from experiment_manager.outcome import outcome_columns
     from experiment_manager.results import row_from_run
+    from experiment_manager.run_logs import run_log_dir
     from experiment_manager.run_plan import plan_run
     from experiment_manager.runner import RunFailed, run_composed, run_isolated
 
@@ -47,7 +65,15 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None) -> dict:
     if run_dir.exists():
         shutil.rmtree(run_dir)  # a half-finished earlier attempt: start clean, deterministically
     run_dir.mkdir(parents=True)
-    plan = plan_run(run, state_dir=str(run_dir))
+    log_dir = run_log_dir(Path(out_dir), run.run_id)
+    if log_dir.exists():
+        shutil.rmtree(log_dir)  # logs of an earlier sweep's attempt (both attempts of this one stay)
+    log_dir.mkdir(parents=True)
+    on_progress = _progress_reporter(run.run_id)
+    from experiment_manager.secret import load_or_create_secret
+
+    # every key of the run is derived from DIR/secret.key (0600), never from the seed
+    plan = plan_run(run, state_dir=str(run_dir), secret=load_or_create_secret(out_dir))
     recorder = None
     extra = None
     if run.record:
@@ -57,16 +83,18 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None) -> dict:
     for attempt in (1, 2):
         try:
             if run.isolation == "process":
-                outcome = run_isolated(plan, domain, run_dir, log_dir=run_dir / "log", extra_nodes=extra)
+                outcome = run_isolated(plan, domain, run_dir, log_dir=log_dir, extra_nodes=extra, echo=verbose,
+                                       on_progress=on_progress)
             else:
-                outcome = run_composed(plan, domain, run_dir, extra_nodes=extra)
+                outcome = run_composed(plan, domain, run_dir, extra_nodes=extra, log_dir=log_dir, echo=verbose,
+                                       on_progress=on_progress)
             break
         except RunFailed as exc:
             # A node that failed to start (DDS set-up under heavy load) is retried once from
             # scratch; the run is deterministic, so a retry cannot change its result.
             if attempt == 2:
                 raise
-            print(f"sweep: run {run.run_id}: {exc}; retrying once", file=sys.stderr)
+            print(f"sweep: run {run.run_id}: {exc}; retrying once (logs: {log_dir})", file=sys.stderr)
             shutil.rmtree(run_dir)
             run_dir.mkdir(parents=True)
     if recorder is not None:
@@ -105,6 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run one collective-perception experiment or a grid of them over ROS 2.")
     parser.add_argument("--config", metavar="FILE.yaml", help="sweep file (flags override its keys)")
     add_sweep_arguments(parser)
+    add_bool_flag(parser, "--verbose", dest="verbose", default=False,
+                  help="also show the nodes' logs on the terminal (they always go to DIR/logs/<run_id>/)")
     return parser
 
 
@@ -112,7 +142,7 @@ def main(argv=None) -> int:
     from rclpy.utilities import remove_ros_args
 
     argv = remove_ros_args(sys.argv if argv is None else argv)[1:]
-    args = build_parser().parse_args(argv)
+    args = parse_args_with_bool_flags(build_parser(), argv)
     try:
         spec = load_sweep(args.config, overrides_from_args(args))
         runs = expand_grid(spec)
@@ -126,7 +156,7 @@ def main(argv=None) -> int:
     except ValueError as exc:  # every component's config error is a ValueError naming key and value
         print(f"sweep: {exc}", file=sys.stderr)
         return 2
-    return _run_all(spec, runs)
+    return _run_all(spec, runs, verbose=bool(args.verbose))
 
 
 def _preflight(runs) -> None:
@@ -145,13 +175,16 @@ def _with_record(run, single: bool):
     return dataclasses.replace(run, record=single)
 
 
-def _run_all(spec, runs) -> int:
+def _run_all(spec, runs, verbose: bool = False) -> int:
     from experiment_manager.progress import Progress
     from experiment_manager.results import ResultStore
     from experiment_manager.stats import format_summary_table, summarize
 
     out_dir = Path(spec.out)
     out_dir.mkdir(parents=True, exist_ok=True)
+    from experiment_manager.secret import load_or_create_secret
+
+    load_or_create_secret(out_dir)  # created once here, before any worker reads it
     failures = 0
     with ResultStore(out_dir) as store:
         done = store.completed_run_ids()
@@ -164,23 +197,27 @@ def _run_all(spec, runs) -> int:
         domains = ctx.Queue()
         for j in range(jobs):
             domains.put((base + 1 + j - 1) % DOMAIN_SPAN + 1)
+        sim_times = ctx.Queue()
         with Progress(total=len(runs), done_already=len(runs) - len(todo)) as progress, \
                 ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
-                                    initargs=(domains,)) as pool:
+                                    initargs=(domains, sim_times)) as pool:
             pending = {}
             queue = list(todo)
             while queue or pending:
                 while queue and len(pending) < jobs:
                     run = queue.pop(0)
-                    pending[pool.submit(execute_run, run, str(out_dir))] = run
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    pending[pool.submit(execute_run, run, str(out_dir), None, verbose)] = run
+                    progress.started(run.run_id, run.max_time)
+                finished, _ = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                _show_sim_times(progress, sim_times)
                 for fut in finished:
                     run = pending.pop(fut)
                     try:
                         row = fut.result()
                     except Exception as exc:  # one broken run must not lose the others
                         failures += 1
-                        progress.write(f"sweep: run {run.run_id} failed: {exc}")
+                        progress.run_failed(run.run_id, f"sweep: run {run.run_id} failed: {exc} "
+                                                        f"(logs: {out_dir / 'logs' / run.run_id})")
                         _log_failure(out_dir, run, exc)
                         continue
                     store.append(row)
@@ -194,6 +231,16 @@ def _run_all(spec, runs) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _show_sim_times(progress, sim_times) -> None:
+    """Hand every (run_id, simulated seconds) the workers reported since last time to the bars."""
+    while True:
+        try:
+            run_id, sim_time_s = sim_times.get_nowait()
+        except queue_module.Empty:
+            return
+        progress.running(run_id, sim_time_s)
 
 
 def _log_failure(out_dir: Path, run, exc: BaseException) -> None:

@@ -72,6 +72,7 @@ DEFAULTS: Dict[str, Any] = {
     "comm_range": 0.5,
     "max_speed": 0.16,
     "radio_loss": 0.0,
+    "profile": None,
     "agent": {},
     "arena": {},
     "chain": {},
@@ -95,12 +96,20 @@ SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
         "block_period_s": ("int>=0", 1, "minimum block interval for PoI/PoA (s)"),
         "mine_always": ("bool", False, "seal blocks in every phase (default: only while disseminating)"),
         "vote_period_ticks": ("int>=1", 5, "DMVD/DMMD vote every N ticks while disseminating"),
+        "certificate_validity_s": ("int>=1", 1_000_000, "PoI certificate lifetime (sim s), fixed so runs do not depend on max_time"),
+        "mine_window_s": ("float>=0", 30.0, "seal in the last N s of dissemination and while waiting for the "
+                          "decision (thesis text: 30 s; its code: 3 s); 0 = the whole dissemination"),
+        "gossip_while_exploring": ("bool", True, "relay chain traffic while exploring (false: only while "
+                                   "disseminating, as the thesis's code)"),
+        "quality_steps": ("int>=1", 10000, "on-chain quality resolution: quality truncated to 1/N "
+                          "(the thesis's code: 100); must divide 10000"),
     },
 
 }
 
 # Keys the sweep sets itself (top-level flags or per-robot plan), not allowed in the sections.
-_AGENT_OWNED = {"robot_id", "rule", "seed", "initial_opinion", "byzantine", "byzantine_style", "max_speed_m_s"}
+_AGENT_OWNED = {"robot_id", "rule", "seed", "initial_opinion", "byzantine", "byzantine_style", "max_speed_m_s",
+                "majority_share"}
 _ARENA_OWNED = {"robot_count", "black_share", "seed", "comm_range_m", "radio_loss_prob", "max_speed_m_s"}
 
 
@@ -195,6 +204,7 @@ class SweepSpec:
     arena: Dict[str, Any] = field(default_factory=dict)
     chain: Dict[str, Any] = field(default_factory=dict)
     source: Optional[str] = field(default=None, compare=False)
+    profile: Optional[str] = None
 
     @property
     def n_runs(self) -> int:
@@ -471,13 +481,16 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
         raise _fail("radio_loss", r["radio_loss"], "a loss probability must be in [0, 1)")
 
     sections = {s: _validate_section(s, r[s]) for s in _SECTIONS}
+    profile = r["profile"]
+    if profile is not None and (not isinstance(profile, str) or not profile.strip()):
+        raise _fail("profile", profile, "expected a profile name (config/profiles/NAME.yaml)")
 
     return SweepSpec(
         robots=robots, difficulty=tuple(difficulty), rule=tuple(rule),
         approach=tuple(approach), byzantine=tuple(byzantine), byzantine_style=style,
         repetitions=repetitions, seed=seed, max_time=max_time, jobs=jobs, out=str(out),
         isolation=isolation, contract=contract, record=record, comm_range=comm_range,
-        max_speed=max_speed, radio_loss=radio_loss, source=source, **sections)
+        max_speed=max_speed, radio_loss=radio_loss, source=source, profile=profile, **sections)
 
 
 def _normalise_key(key: str) -> str:
@@ -508,38 +521,85 @@ def _merge_overrides(base: Dict[str, Any], overrides: Mapping[str, Any]) -> None
             base[name] = value
 
 
+def _read_yaml_mapping(source: str, what: str) -> Dict[str, Any]:
+    import yaml  # local import keeps the module importable without PyYAML for RunSpec use
+
+    if not os.path.isfile(source):
+        raise SweepConfigError(f"{what} not found: {source}")
+    with open(source, "r", encoding="utf-8") as fh:
+        try:
+            data = yaml.safe_load(fh)
+        except yaml.YAMLError as exc:
+            raise SweepConfigError(f"{source}: not valid YAML: {exc}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise SweepConfigError(f"{source}: expected a mapping of sweep keys at the top level")
+    out = {str(k): v for k, v in data.items()}
+    for key in out:
+        if key not in DEFAULTS:
+            raise SweepConfigError(
+                f"{key}: unknown key in {source} (value {out[key]!r})"
+                + _suggest(key, DEFAULTS) + f" (valid keys: {', '.join(DEFAULTS)})")
+    return out
+
+
+PROFILE_DIR = os.path.join("config", "profiles")
+
+
+def profile_path(name: str, start: Optional[str] = None) -> str:
+    """``config/profiles/NAME.yaml`` found from ``start`` (default: cwd) upwards, or NAME as a file."""
+    if name.endswith((".yaml", ".yml")) and os.path.isfile(name):
+        return name
+    here = os.path.abspath(start or os.getcwd())
+    known: set = set()
+    while True:
+        folder = os.path.join(here, PROFILE_DIR)
+        candidate = os.path.join(folder, f"{name}.yaml")
+        if os.path.isfile(candidate):
+            return candidate
+        known.update(f[:-5] for f in _listdir(folder) if f.endswith(".yaml"))
+        parent = os.path.dirname(here)
+        if parent == here:
+            break
+        here = parent
+    hint = f"; known profiles: {', '.join(sorted(known))}" + _suggest(name, known) if known else ""
+    raise SweepConfigError(f"profile: invalid value {name!r}: no {PROFILE_DIR}/{name}.yaml in "
+                           f"this directory or above{hint}")
+
+
+def _listdir(path: str) -> List[str]:
+    try:
+        return os.listdir(path)
+    except OSError:
+        return []
+
+
+def _layer(base: Dict[str, Any], data: Mapping[str, Any]) -> None:
+    """Put ``data``'s keys over ``base``; section mappings merge key by key."""
+    for key, value in data.items():
+        if key in _SECTIONS and isinstance(value, Mapping) and isinstance(base.get(key), Mapping):
+            base[key] = {**base[key], **value}
+        else:
+            base[key] = value
+
+
 def load_sweep(yaml_path: Optional[str] = None,
                overrides: Optional[Mapping[str, Any]] = None) -> SweepSpec:
-    """Defaults <- YAML file (if any) <- overrides (flags; ``None`` values mean "not given").
+    """Defaults <- profile (if any) <- YAML file (if any) <- overrides (flags; ``None`` = not given).
 
     Override keys may be spelled as flags (``--byzantine-style``) or keys
     (``byzantine_style``); list values may be comma-separated strings; section values may be
-    dicts (``{"agent": {...}}``) or dotted keys (``"agent.listen_s"``).
+    dicts (``{"agent": {...}}``) or dotted keys (``"agent.listen_s"``). The profile is named by
+    the ``profile`` key (flag or file) and read from ``config/profiles/NAME.yaml``; it holds
+    sweep keys like any sweep file and is validated the same way.
     """
-    merged: Dict[str, Any] = {}
+    file_data: Dict[str, Any] = {}
     source = None
     if yaml_path is not None:
-        import yaml  # local import keeps the module importable without PyYAML for RunSpec use
-
         source = os.fspath(yaml_path)
-        if not os.path.isfile(source):
-            raise SweepConfigError(f"sweep file not found: {source}")
-        with open(source, "r", encoding="utf-8") as fh:
-            try:
-                data = yaml.safe_load(fh)
-            except yaml.YAMLError as exc:
-                raise SweepConfigError(f"{source}: not valid YAML: {exc}") from None
-        if data is None:
-            data = {}
-        if not isinstance(data, Mapping):
-            raise SweepConfigError(f"{source}: expected a mapping of sweep keys at the top level")
-        for key, value in data.items():
-            merged[str(key)] = value
-        for key in list(merged):
-            if key not in DEFAULTS:
-                raise SweepConfigError(
-                    f"{key}: unknown key in {source} (value {merged[key]!r})"
-                    + _suggest(key, DEFAULTS) + f" (valid keys: {', '.join(DEFAULTS)})")
+        file_data = _read_yaml_mapping(source, "sweep file")
+    flags: Dict[str, Any] = {}
     if overrides:
         # Unknown flag names are reported before merging so the message names the flag.
         for key, value in overrides.items():
@@ -548,7 +608,17 @@ def load_sweep(yaml_path: Optional[str] = None,
                 raise SweepConfigError(
                     f"{name}: unknown key (value {value!r})" + _suggest(name, DEFAULTS)
                     + f" (valid keys: {', '.join(DEFAULTS)})")
-        _merge_overrides(merged, overrides)
+        _merge_overrides(flags, overrides)
+    merged: Dict[str, Any] = {}
+    profile = flags.get("profile", file_data.get("profile"))
+    if isinstance(profile, str) and profile.strip():
+        path = profile_path(profile.strip())
+        profile_data = _read_yaml_mapping(path, "profile")
+        if "profile" in profile_data:
+            raise SweepConfigError(f"{path}: a profile cannot name another profile")
+        _layer(merged, profile_data)
+    _layer(merged, file_data)
+    _layer(merged, flags)
     return validate(merged, source=source)
 
 
@@ -627,11 +697,16 @@ _FLAG_HELP = {
     "out": "results directory",
     "isolation": "composed (one process) or process (one process per node)",
     "contract": "strobel (EVM contract) or native (Python rules)",
-    "record": "record bags: true/false (default: the runner's choice)",
+    "record": "record bags: --record, --no-record, or true/false/null (default: the runner's choice)",
     "comm_range": "radio range (m)",
     "max_speed": "maximum wheel speed (m/s)",
     "radio_loss": "probability that a radio packet is lost",
+    "profile": "parameter profile under the file and flags: thesis-text (the defaults) or "
+               "thesis-code (what produced the thesis's published export); config/profiles/NAME.yaml",
 }
+
+
+_BOOL_FLAG_KEYS = ("record",)  # top-level keys whose flag takes the boolean forms
 
 
 def add_sweep_arguments(parser: Any) -> None:
@@ -639,8 +714,14 @@ def add_sweep_arguments(parser: Any) -> None:
 
     ``--set agent.listen_s=2.5`` (repeatable) sets a nested section parameter.
     """
+    from experiment_manager.cli_flags import add_bool_flag
+
     for key in DEFAULTS:
         if key in _SECTIONS:
+            continue
+        if key in _BOOL_FLAG_KEYS:  # --record, --no-record, --record true|false|null
+            add_bool_flag(parser, "--" + key.replace("_", "-"), dest=key, allow_null=True,
+                          help=_FLAG_HELP.get(key, key))
             continue
         parser.add_argument("--" + key.replace("_", "-"), dest=key, default=None,
                             help=_FLAG_HELP.get(key, key))

@@ -51,6 +51,9 @@ from eth_keys.exceptions import BadSignature, ValidationError
 from eth_utils import keccak
 from rlp.sedes import Binary, List, big_endian_int
 
+from .errors import MalformedPayload
+from .wire import BYTES, Fields, check_shape
+
 __all__ = [
     "CERTIFICATE_DOMAIN",
     "CERTIFICATE_VERSION",
@@ -89,6 +92,8 @@ _CERT_SEDES = List(
     ],
     strict=True,
 )
+#: the same seven fields, for the shape guard that runs before rlp decodes anything
+CERTIFICATE_SHAPE = Fields("certificate", *([BYTES] * 7))
 
 
 class CertificateError(Exception):
@@ -193,7 +198,10 @@ def decode_certificate(cert: bytes) -> tuple[int, int, bytes, int, int, bytes]:
             f"certificate too long ({len(cert)} > {MAX_CERTIFICATE_BYTES} bytes)"
         )
     try:
+        check_shape(cert, CERTIFICATE_SHAPE, what="certificate", max_bytes=MAX_CERTIFICATE_BYTES)
         fields = rlp.decode(cert, sedes=_CERT_SEDES, strict=True)
+    except MalformedPayload as exc:
+        raise CertificateMalformed(str(exc)) from None
     except (rlp.DecodingError, rlp.DeserializationError) as exc:
         raise CertificateMalformed(f"certificate is not valid RLP: {exc}") from None
     version, domain, chain_id, robot_address, serial, expiry_s, signature = fields

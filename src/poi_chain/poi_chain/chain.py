@@ -9,17 +9,30 @@ Receiving a block (:meth:`RobotChain.import_block`), in order, stopping at the f
 with a typed :class:`~poi_chain.errors.BlockRejected`:
 
 1. size bound, strict/canonical RLP decode with py-evm's ``LondonBlock`` sedes;
-2. already known?  parent known (else ``unknown_parent``: gossip keeps it as an orphan);
+2. already known?  parent known?  If not, the block is authenticated without its parent
+   (body bound to the header, ``engine.check_header_standalone``: seal and certificate, or
+   the PoW target; no equivocation) and only then deferred as ``unknown_parent`` (gossip
+   keeps it as an orphan);
 3. py-evm header rules (number, gas limit, base fee, timestamp > parent, extra-data size),
    no uncles, transaction root matches the body, every transaction signed for this chain id;
 4. the engine's rules (seal, author, certificate, revocation, timestamps, difficulty,
-   signer limit), then the transactions' signatures (EIP-2 low s, sender recovery) -- all
-   before any EVM execution;
+   signer limit); one block per authenticated signer and height (a second one is rule
+   ``equivocation`` and both headers are kept as :attr:`RobotChain.evidence`), at most
+   ``max_blocks_per_height`` stored blocks per height (``too_many_siblings``); then the
+   transactions' signatures (EIP-2 low s, sender recovery) -- all before any EVM execution;
 5. execution (or a hit in the shared :class:`~poi_chain.execcache.ExecutionCache`) and the
    comparison of state root, receipt root, gas used and bloom with the header;
-6. persist; fork choice = py-evm total difficulty, ties broken by the lower block hash;
-   on a re-org, transactions of orphaned blocks go back to the mempool and included ones
-   leave it.
+Deferrals ("not yet": ``unknown_parent``, ``future_timestamp``) are counted in
+``deferred_by_rule``, everything else in ``rejected_by_rule``: an honest swarm rejects nothing.
+
+6. persist; fork choice = py-evm total difficulty, ties broken by the engine's
+   ``tie_break`` (a value no author can choose), then the lower block hash.  A *late* block
+   (``timestamp < now - engine.max_block_age_s`` at receipt) is stored but does not take the
+   head from a head received in time unless it is higher (``HEADER_LAYOUT.md``, "Fork
+   choice").  On a re-org, transactions of orphaned blocks go back to the mempool and
+   included ones leave it; one that cannot go back, or that leaves the pool without reaching
+   the chain, is counted in ``txs_lost_by_rule`` with its typed error (nothing is lost
+   silently).
 
 Building a block follows the py-evm notes: ``create_header_from_parent`` ->
 ``apply_transaction`` per candidate -> ``set_block_transactions_and_withdrawals`` ->
@@ -28,7 +41,7 @@ Building a block follows the py-evm notes: ``create_header_from_parent`` ->
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple, Union
 
@@ -51,7 +64,7 @@ from eth.vm.forks.london.headers import create_london_header_from_parent
 from eth.vm.spoof import SpoofTransaction
 from eth_utils import ValidationError, keccak
 
-from .engines.base import ConsensusEngine, floor_s
+from .engines.base import ConsensusEngine, floor_s, fork_choice_key
 from .errors import (
     BadBlockTransaction,
     BadChainIdInBlock,
@@ -65,20 +78,28 @@ from .errors import (
     InvalidHeader,
     InvalidReceipts,
     InvalidStateRoot,
+    MalformedPayload,
     MalformedRLP,
     MalformedTransaction,
     MempoolFull,
     NonceGap,
+    RequeueFailed,
+    RevokedCertificate,
     StaleNonce,
     TransactionRejected,
     TransactionTooLarge,
+    DEFERRED_RULES,
+    Equivocation,
+    TooManySiblings,
     TxGasTooHigh,
     UnclesNotAllowed,
     UnknownParent,
 )
+from .evidence import EquivocationEvidence
 from .execcache import ExecOutcome, ExecutionCache, RecordingMemoryDB
 from .genesis import Genesis, GenesisConfig, build_genesis, decode_genesis_extra, genesis_chain_id
 from .mempool import Mempool, PooledTx
+from . import wire
 
 __all__ = [
     "RobotChain",
@@ -217,6 +238,11 @@ class ImportResult:
     reorg: bool = False
     known: bool = False
     exec_cached: bool = False
+    #: older than ``engine.max_block_age_s`` at receipt (stored; see fork choice)
+    late: bool = False
+    #: transactions that left the pool without reaching the chain in this import, each as
+    #: the typed error saying why (also counted in ``ChainStatus.txs_lost_by_rule``)
+    lost_transactions: Tuple[TransactionRejected, ...] = ()
 
     @property
     def head_changed(self) -> bool:
@@ -230,6 +256,7 @@ class ChainStatus:
     forks_seen: int
     reorgs: int
     orphaned_blocks: int
+    #: blocks that failed validation, by rule (deferrals are in ``deferred_by_rule``)
     rejected_by_rule: Dict[str, int]
     mempool_size: int
     blocks_sealed_by_me: int
@@ -245,6 +272,27 @@ class ChainStatus:
     tx_rejected_by_rule: Dict[str, int] = field(default_factory=dict)
     head_timestamp: int = 0
     engine: str = ""
+    #: "not yet" outcomes (unknown parent, future timestamp), by rule: not failures
+    deferred_by_rule: Dict[str, int] = field(default_factory=dict)
+    #: blocks rejected as a second block of one signer at one height
+    equivocations: int = 0
+    #: signers with equivocation evidence kept
+    equivocators: int = 0
+    #: blocks older than ``max_block_age_s`` when received (stored, may not steal the head)
+    late_blocks: int = 0
+    #: late blocks that fork choice alone would have made head but that were kept beside it
+    late_heads_refused: int = 0
+    #: transactions that left the pool without reaching the chain (orphaned and not
+    #: re-queued, evicted, superseded), by the rule of the typed error that says why
+    txs_lost_by_rule: Dict[str, int] = field(default_factory=dict)
+
+    @property
+    def rejected_blocks(self) -> int:
+        return sum(self.rejected_by_rule.values())
+
+    @property
+    def deferred_blocks(self) -> int:
+        return sum(self.deferred_by_rule.values())
 
 
 @dataclass
@@ -266,6 +314,7 @@ def decode_block(raw: bytes, max_bytes: int = DEFAULT_MAX_BLOCK_BYTES):
     raw = bytes(raw)
     if len(raw) > max_bytes:
         raise BlockTooLarge(f"{len(raw)} bytes > limit {max_bytes}")
+    _check_block_shape(raw, max_bytes)
     try:
         block = rlp.decode(raw, sedes=LondonBlock)
     except Exception as exc:
@@ -277,9 +326,19 @@ def decode_block(raw: bytes, max_bytes: int = DEFAULT_MAX_BLOCK_BYTES):
     return block
 
 
+def _check_block_shape(raw: bytes, max_bytes: int) -> None:
+    """Refuse a wrong structure before rlp recurses into it (nested lists crash the process)."""
+    try:
+        wire.check_block(raw, max_bytes=max_bytes)
+    except MalformedPayload as exc:
+        raise MalformedRLP(str(exc)) from None
+
+
 def block_hash_of(raw: bytes) -> bytes:
     """Block hash from raw block RLP without building py-evm objects (keccak of header RLP)."""
-    items = rlp.decode(bytes(raw), strict=True)
+    raw = bytes(raw)
+    _check_block_shape(raw, len(raw))
+    items = rlp.decode(raw, strict=True)
     if not isinstance(items, list) or not items or not isinstance(items[0], list):
         raise MalformedRLP("block RLP is not [header, ...]")
     return keccak(rlp.encode(items[0]))
@@ -326,6 +385,8 @@ class RobotChain:
         exec_cache: Optional[ExecutionCache] = None,
         seal_empty: bool = True,
         check_cached_nodes: bool = True,
+        max_blocks_per_height: int = 32,
+        max_evidence: int = 256,
     ) -> None:
         if isinstance(genesis, GenesisConfig):
             genesis = build_genesis(genesis)
@@ -344,6 +405,8 @@ class RobotChain:
         self.exec_cache = exec_cache
         self.seal_empty = bool(seal_empty)
         self.check_cached_nodes = bool(check_cached_nodes)
+        self.max_blocks_per_height = int(max_blocks_per_height)
+        self.max_evidence = int(max_evidence)
 
         self._vm_class = make_vm_class(engine)
         chain_class = Chain.configure(
@@ -358,6 +421,10 @@ class RobotChain:
         self.genesis_hash: bytes = self._chaindb.get_canonical_head().hash
         self._chain_context = ChainContext(self.chain_id)
         self._view = _View(self)
+        #: stored blocks without a stored child (fork choice picks among their ancestors)
+        self._tips = {self.genesis_hash}
+        #: stored blocks a revocation list invalidated after import, and their descendants
+        self._revoked_out: set = set()
 
         self.mempool = Mempool(mempool_max)
         self._headers: "OrderedDict[bytes, object]" = OrderedDict()
@@ -365,12 +432,27 @@ class RobotChain:
         self._head_state = None  # (head hash, state)
         self._children: Dict[bytes, int] = {}
         self._pending: Optional[PendingBlock] = None
+        # equivocation / side-block bookkeeping over every stored block
+        self._signed_at: Dict[Tuple[int, bytes], bytes] = {}  # (number, author) -> block hash
+        self._blocks_at: Dict[int, int] = {}  # number -> stored blocks at that height
+        #: first evidence per equivocating signer (bounded by ``max_evidence``)
+        self.evidence: "OrderedDict[bytes, EquivocationEvidence]" = OrderedDict()
+        self._evidence_outbox: List[EquivocationEvidence] = []
 
         # statistics
         self.forks_seen = 0
         self.reorgs = 0
         self.orphaned_blocks = 0
         self.rejected_by_rule: Dict[str, int] = {}
+        self.deferred_by_rule: Dict[str, int] = {}
+        #: blocks received late (bounded, newest last): a head among them is not protected
+        self._late: "OrderedDict[bytes, None]" = OrderedDict()
+        self.late_blocks = 0
+        self.late_heads_refused = 0
+        self.txs_lost_by_rule: Dict[str, int] = {}
+        #: the most recent lost-transaction errors, oldest first (bounded)
+        self.lost_transactions: "deque[TransactionRejected]" = deque(maxlen=64)
+        self.equivocations = 0
         self.tx_rejected_by_rule: Dict[str, int] = {}
         self.blocks_sealed_by_me = 0
         self.blocks_imported = 0
@@ -516,17 +598,95 @@ class RobotChain:
         """Install a controller-signed revocation list if it verifies and is newer.
 
         Raises ``poi_chain.revocation.RevocationError`` for a bad list; returns whether it was
-        installed.  Affects blocks validated (and sealed) from now on.
+        installed.  Each entry takes effect from the time it carries, for every robot alike:
+        stored blocks stamped at or after that time by a revoked certificate leave the chain
+        with their descendants (the head moves to the best block left), exactly the blocks a
+        robot that receives the list first would have rejected.
         """
         from .revocation import RevocationList
 
         if self.controller is None:
             raise ChainError("genesis has no controller: cannot verify revocation lists")
         rl = RevocationList.from_bytes(data, self.controller, self.chain_id)
-        if rl.newer_than(self.revocations):
-            self.revocations = rl
-            return True
-        return False
+        if not rl.newer_than(self.revocations):
+            return False
+        before = set(self.revocations.entries) if self.revocations is not None else set()
+        self.revocations = rl
+        added = [e for e in rl.entries if e not in before]
+        if added:
+            self._drop_revoked_blocks(rl, min(e[2] for e in added))
+        return True
+
+    def _drop_revoked_blocks(self, rl, since_s: int) -> None:
+        """Mark stored blocks the list invalidates (only those stamped >= ``since_s`` can
+        be) and their descendants; move the head off them.  Tips are walked in sorted order
+        and every block is visited once, so the cost is the number of blocks after
+        ``since_s``."""
+        verdict: Dict[bytes, bool] = {}
+        for tip in sorted(self._tips):
+            path = []
+            h = self.get_header(tip)
+            while (h is not None and h.block_number > 0 and h.timestamp >= since_s
+                   and h.hash not in verdict and h.hash not in self._revoked_out):
+                path.append(h)
+                h = self.get_header(h.parent_hash)
+            bad = h is not None and (h.hash in self._revoked_out or verdict.get(h.hash, False))
+            for hdr in reversed(path):  # oldest first: a bad parent makes every child bad
+                own = not bad and self.engine.violates_revocations(hdr, rl)
+                if own:
+                    self.rejected_by_rule["revoked_certificate"] = (
+                        self.rejected_by_rule.get("revoked_certificate", 0) + 1)
+                bad = bad or own
+                verdict[hdr.hash] = bad
+        self._revoked_out.update(bh for bh, is_bad in verdict.items() if is_bad)
+        if self.head_hash in self._revoked_out:
+            self._move_head_off_revoked()
+
+    def _move_head_off_revoked(self) -> None:
+        """Head := the best stored block outside ``_revoked_out`` (fork choice: score, then
+        the lower hash), i.e. the head a robot that never accepted those blocks holds."""
+        best = None
+        for tip in sorted(self._tips):
+            h = self.get_header(tip)
+            while h is not None and h.hash in self._revoked_out:
+                h = self.get_header(h.parent_hash)
+            if h is None:
+                continue
+            key = self.fork_key(h)
+            if best is None or key > best[0]:
+                best = (key, h)
+        target = best[1]  # genesis is never revoked, so some block is left
+        old_path, new_path = [], []
+        a, b = self.head, target
+        while a.hash != b.hash:  # walk both back to the common ancestor
+            if a.block_number >= b.block_number:
+                old_path.append(a.hash)
+                a = self.get_header(a.parent_hash)
+            else:
+                new_path.append(b.hash)
+                b = self.get_header(b.parent_hash)
+        if new_path:
+            self._force_head(target)  # py-evm also de-canonicalises the old blocks above it
+        else:
+            self._rewind_head(target, len(old_path))
+        self._pending = None
+        self._on_head_change(None, tuple(reversed(new_path)), tuple(old_path))
+
+    def _rewind_head(self, ancestor, dropped: int) -> None:
+        """Make the canonical ``ancestor`` the head: py-evm never shortens a chain itself, so
+        the number -> hash entries above it go as its own de-canonicalisation does."""
+        from eth.db.chain_gaps import reopen_gap
+        from eth.db.header import HeaderDB
+        from eth.rlp.sedes import chain_gaps
+
+        with self._db.atomic_batch() as db:
+            gaps = start = HeaderDB._get_header_chain_gaps(db)
+            for number in range(ancestor.block_number + 1, ancestor.block_number + 1 + dropped):
+                db.delete(SchemaV1.make_block_number_to_hash_lookup_key(number))
+                gaps = reopen_gap(number, gaps)
+            if gaps != start:
+                db.set(SchemaV1.make_header_chain_gaps_lookup_key(), rlp.encode(gaps, sedes=chain_gaps))
+            db.set(_HEAD_KEY, ancestor.hash)
 
     # -- transactions --------------------------------------------------------------------
     def _count_tx(self, exc: TransactionRejected) -> None:
@@ -536,6 +696,10 @@ class RobotChain:
         raw = bytes(raw)
         if len(raw) > self.max_tx_bytes:
             raise TransactionTooLarge(f"{len(raw)} bytes > limit {self.max_tx_bytes}")
+        try:
+            wire.check_transaction(raw, max_bytes=self.max_tx_bytes)
+        except MalformedPayload as exc:
+            raise MalformedTransaction(str(exc)) from None
         try:
             tx = _TX_BUILDER.decode(raw)
         except Exception as exc:
@@ -584,33 +748,79 @@ class RobotChain:
             if tx.nonce >= n + self.nonce_window:
                 raise NonceGap(f"nonce {tx.nonce} >= account nonce {n} + window {self.nonce_window}", tx_hash=h)
             ptx = PooledTx(tx_hash=h, sender=sender, nonce=tx.nonce, gas=tx.gas, raw=bytes(raw), tx=tx)
-            inserted, _evicted = self.mempool.add(ptx)
+            inserted, evicted = self.mempool.add(ptx)
             if not inserted:
                 raise MempoolFull(f"pool holds {len(self.mempool)} transactions", tx_hash=h)
         except TransactionRejected as exc:
             self._count_tx(exc)
             raise
+        if evicted is not None:
+            self._count_lost(self._evicted_error(evicted, h))
         self.txs_accepted += 1
         return h
 
     def has_transaction(self, tx_hash: bytes) -> bool:
         return bytes(tx_hash) in self.mempool
 
-    def _readd_tx(self, tx) -> None:
+    def _requeue_tx(self, tx) -> List[TransactionRejected]:
+        """Put a transaction of an orphaned block back into the pool, under the rules of
+        :meth:`add_transaction` against the new head.  Returns the typed errors of what was
+        lost: this transaction (why it could not go back) and/or one it evicted."""
+        h = tx.hash
         try:
-            sender = tx.sender
-            if tx.nonce < self.nonce_of(sender):
-                return
-            raw = tx.encode()
-            self.mempool.add(PooledTx(tx.hash, sender, tx.nonce, tx.gas, raw, tx))
-        except Exception:
-            pass
+            sender = self._check_tx(tx)
+            if tx.gas > self.head.gas_limit:
+                raise TxGasTooHigh(f"gas {tx.gas} > block gas limit {self.head.gas_limit}", tx_hash=h)
+            n = self.nonce_of(sender)
+            if tx.nonce < n:
+                raise StaleNonce(
+                    f"orphaned; nonce {tx.nonce} < account nonce {n}: another transaction of "
+                    "its sender took that nonce on the new canonical chain",
+                    tx_hash=h,
+                )
+            if tx.nonce >= n + self.nonce_window:
+                raise NonceGap(f"orphaned; nonce {tx.nonce} >= account nonce {n} + window {self.nonce_window}",
+                               tx_hash=h)
+            inserted, evicted = self.mempool.add(PooledTx(h, sender, tx.nonce, tx.gas, tx.encode(), tx))
+            if not inserted:
+                raise MempoolFull(f"orphaned; pool full ({len(self.mempool)}) and it sorts after every "
+                                  "pooled transaction", tx_hash=h)
+        except TransactionRejected as exc:
+            return [exc]
+        except Exception as exc:  # not a known rule: still typed and counted, never dropped quietly
+            return [RequeueFailed(f"{type(exc).__name__}: {exc}", tx_hash=h)]
+        return [] if evicted is None else [self._evicted_error(evicted, h)]
+
+    @staticmethod
+    def _evicted_error(evicted: PooledTx, by: bytes) -> MempoolFull:
+        return MempoolFull(f"evicted from the full pool by 0x{bytes(by).hex()}", tx_hash=evicted.tx_hash)
+
+    def _drop_superseded(self) -> List[TransactionRejected]:
+        """Remove pooled transactions whose nonce the new head already used (another
+        transaction of the same sender is on the chain); returns them as errors."""
+        out: List[TransactionRejected] = []
+        nonces: Dict[bytes, int] = {}
+        for ptx in list(self.mempool):
+            n = nonces.get(ptx.sender)
+            if n is None:
+                n = nonces[ptx.sender] = self.nonce_of(ptx.sender)
+            if ptx.nonce < n:
+                self.mempool.remove(ptx.tx_hash)
+                out.append(StaleNonce(
+                    f"superseded: nonce {ptx.nonce} < account nonce {n} on the new head", tx_hash=ptx.tx_hash))
+        return out
+
+    def _count_lost(self, exc: TransactionRejected) -> None:
+        self.txs_lost_by_rule[exc.rule] = self.txs_lost_by_rule.get(exc.rule, 0) + 1
+        self.lost_transactions.append(exc)
 
     # -- building / sealing --------------------------------------------------------------
     def build_block(self, now_s, *, allow_empty: Optional[bool] = None) -> Optional[PendingBlock]:
         """Execute a new block on the head if the engine allows it now; unsealed result."""
         allow_empty = self.seal_empty if allow_empty is None else allow_empty
         parent = self.head
+        if self.sealed_at(parent.block_number + 1):
+            return None  # a second block at this height would be an equivocation
         tpl = self.engine.prepare(parent, now_s, self._view)
         if tpl is None:
             return None
@@ -713,7 +923,62 @@ class RobotChain:
 
     # -- importing -----------------------------------------------------------------------
     def _reject(self, exc: BlockRejected) -> None:
-        self.rejected_by_rule[exc.rule] = self.rejected_by_rule.get(exc.rule, 0) + 1
+        counts = self.deferred_by_rule if exc.rule in DEFERRED_RULES else self.rejected_by_rule
+        counts[exc.rule] = counts.get(exc.rule, 0) + 1
+
+    # -- equivocation / side blocks ------------------------------------------------------
+    def sealed_at(self, number: int) -> bool:
+        """Whether this robot already signed a stored block at height ``number``."""
+        miner = self.engine.miner
+        return self.engine.authenticates_author and miner is not None and (number, miner) in self._signed_at
+
+    def _check_height_slot(self, header, author: bytes) -> None:
+        """One block per authenticated signer and height; a bounded number per height."""
+        number, bh = header.block_number, header.hash
+        if self.engine.authenticates_author:
+            first = self._signed_at.get((number, author))
+            if first is not None and first != bh:
+                self._keep_evidence(author, number, first, header)
+                raise Equivocation(
+                    f"0x{author.hex()} already sealed 0x{first.hex()} at #{number}", block_hash=bh
+                )
+        if self._blocks_at.get(number, 0) >= self.max_blocks_per_height:
+            raise TooManySiblings(
+                f"{self.max_blocks_per_height} blocks already stored at #{number}", block_hash=bh
+            )
+
+    def _keep_evidence(self, signer: bytes, number: int, first_hash: bytes, header) -> None:
+        self.equivocations += 1
+        if signer in self.evidence or len(self.evidence) >= self.max_evidence:
+            return
+        first = self.get_header(first_hash)
+        if first is None:
+            return
+        ev = EquivocationEvidence(signer=signer, number=number, header_a=rlp.encode(first),
+                                  header_b=rlp.encode(header))
+        self.evidence[signer] = ev
+        self._evidence_outbox.append(ev)
+
+    def take_new_evidence(self) -> List[EquivocationEvidence]:
+        """Evidence gathered since the last call (for the controller), oldest first."""
+        out, self._evidence_outbox = self._evidence_outbox, []
+        return out
+
+    def _index_stored(self, header) -> None:
+        number = header.block_number
+        self._blocks_at[number] = self._blocks_at.get(number, 0) + 1
+        # every engine requires coinbase == the authenticated author
+        self._signed_at.setdefault((number, header.coinbase), header.hash)
+
+    def _check_orphan(self, block, now_s) -> bytes:
+        """A block whose parent is unknown is authenticated before anyone keeps it: the body
+        binds to the header (else a copied header with a junk body would squat its hash), the
+        header passes the engine's parent-free rules and is no equivocation.  Returns the author."""
+        header = block.header
+        self._check_binding(block)
+        author = self.engine.check_header_standalone(header, self._view, now_s)
+        self._check_height_slot(header, author)
+        return author
 
     def _check_body(self, block, parent) -> None:
         """Header rules and body binding: cheap, no public-key recovery."""
@@ -723,6 +988,12 @@ class RobotChain:
             self._vm_class.validate_header(header, parent)
         except ValidationError as exc:
             raise InvalidHeader(str(exc).splitlines()[0], block_hash=bh) from None
+        self._check_binding(block)
+
+    def _check_binding(self, block) -> None:
+        """No uncles, the transaction root commits to the body, chain id of every transaction."""
+        header = block.header
+        bh = header.hash
         if block.uncles or header.uncles_hash != EMPTY_UNCLE_HASH:
             raise UnclesNotAllowed("uncles are not used on this chain", block_hash=bh)
         tx_root, _ = make_trie_root_and_nodes(block.transactions)
@@ -841,17 +1112,26 @@ class RobotChain:
                 return ImportResult(block_hash=bh, number=header.block_number, known=True)
             parent = self.get_header(header.parent_hash)
             if parent is None:
+                author = self._check_orphan(block, now_s)
                 raise UnknownParent(
                     f"parent 0x{header.parent_hash.hex()} of #{header.block_number} not known",
                     parent_hash=header.parent_hash,
                     number=header.block_number,
+                    author=author,
+                    block_hash=bh,
+                )
+            if parent.hash in self._revoked_out:
+                raise RevokedCertificate(
+                    f"parent 0x{parent.hash.hex()} was sealed under a revoked certificate "
+                    "(or descends from such a block)",
                     block_hash=bh,
                 )
             cached = None
             if self.exec_cache is not None:
                 cached = self.exec_cache.get(parent.state_root, bh)
             self._check_body(block, parent)
-            self.engine.verify(header, parent, self._view, now_s)
+            author = self.engine.verify(header, parent, self._view, now_s)
+            self._check_height_slot(header, author)
             # With a successful cached execution of exactly this body (the transaction root
             # was just checked, and the block hash commits to it) the senders were already
             # recovered by that execution; chain ids were still checked by this robot.
@@ -869,7 +1149,8 @@ class RobotChain:
             raise
         if hit:
             self.exec_cache_hits += 1
-        result = self._persist(block, bytes(raw), exec_cached=hit)
+        result = self._persist(block, bytes(raw), exec_cached=hit,
+                               timely=self.engine.is_timely(header, now_s))
         self.blocks_imported += 1
         return result
 
@@ -882,7 +1163,39 @@ class RobotChain:
                     ChainDB._add_transaction_to_canonical_chain(db, txh, hh, idx)
         return tuple(x.hash for x in new_h), tuple(x.hash for x in old_h)
 
-    def _persist(self, block, raw: bytes, exec_cached: bool = False) -> ImportResult:
+    def fork_key(self, header, score: Optional[int] = None) -> Tuple[int, int, int]:
+        """Fork choice, bigger is better: total difficulty, then the engine's tie-break
+        (lower wins; no author can choose it), then the lower hash."""
+        score = self.score(header.hash) if score is None else score
+        return fork_choice_key(score, header.hash, self.engine.tie_break(header))
+
+    def _takes_head(self, header, prev_head, timely: bool) -> Tuple[bool, bool]:
+        """(wins fork choice, becomes head).  A late block that wins is kept beside the head
+        when the head came in time and the late block is not higher: publishing a
+        back-dated block late cannot orphan a tip the robot already holds.  A late block
+        still takes a head that itself came late (a robot syncing old blocks reaches the
+        swarm's head) and a lower head (old blocks with descendants are fine)."""
+        score = self.score(header.parent_hash) + header.difficulty  # py-evm's score rule
+        if self.fork_key(header, score) <= self.fork_key(prev_head):
+            return False, False
+        protected = prev_head.hash not in self._late
+        return True, timely or not protected or header.block_number > prev_head.block_number
+
+    def _store_beside_head(self, block) -> None:
+        """Persist a block without making it canonical: header and score, as py-evm stores
+        any side block (its state and transactions were written by execution)."""
+        header = block.header
+        cls = type(self._chaindb)
+        with self._db.atomic_batch() as db:
+            db.set(header.hash, rlp.encode(header))
+            cls._set_hash_scores_to_db(db, header, cls._get_score(db, header.parent_hash))
+
+    def _remember_late(self, block_hash: bytes) -> None:
+        self._late[block_hash] = None
+        if len(self._late) > 4096:
+            self._late.popitem(last=False)
+
+    def _persist(self, block, raw: bytes, exec_cached: bool = False, *, timely: bool = True) -> ImportResult:
         header = block.header
         bh = header.hash
         parent_hash = header.parent_hash
@@ -891,17 +1204,29 @@ class RobotChain:
             self.forks_seen += 1
         self._children[parent_hash] = siblings + 1
 
-        new_hashes, old_hashes = self._chaindb.persist_block(block)
-        new_hashes, old_hashes = tuple(new_hashes), tuple(old_hashes)
-        if not new_hashes:
-            head = self._chaindb.get_canonical_head()
-            if head.hash != bh and self.score(bh) == self.score(head.hash) and bh < head.hash:
+        prev_head = self.head
+        wins, takes = self._takes_head(header, prev_head, timely)
+        if wins and not takes:
+            self._store_beside_head(block)
+            new_hashes, old_hashes = (), ()
+            self.late_heads_refused += 1
+        else:
+            new_hashes, old_hashes = self._chaindb.persist_block(block)
+            new_hashes, old_hashes = tuple(new_hashes), tuple(old_hashes)
+            if takes and not new_hashes:  # equal score: py-evm keeps the old head
                 new_hashes, old_hashes = self._force_head(header)
+        if not timely:
+            self.late_blocks += 1
+            self._remember_late(bh)
+        self._index_stored(header)
+        self._tips.discard(parent_hash)
+        self._tips.add(bh)
         self._headers[bh] = header
         self._remember_raw(bh, raw)
 
+        lost: Tuple[TransactionRejected, ...] = ()
         if new_hashes:
-            self._on_head_change(block, new_hashes, old_hashes)
+            lost = self._on_head_change(block, new_hashes, old_hashes)
         return ImportResult(
             block_hash=bh,
             number=header.block_number,
@@ -909,6 +1234,8 @@ class RobotChain:
             old_canonical=old_hashes,
             reorg=bool(old_hashes),
             exec_cached=exec_cached,
+            late=not timely,
+            lost_transactions=lost,
         )
 
     def _block_txs(self, block_hash: bytes, known_block=None):
@@ -916,20 +1243,25 @@ class RobotChain:
             return known_block.transactions
         return self._chain.get_block_by_hash(block_hash).transactions
 
-    def _on_head_change(self, block, new_hashes, old_hashes) -> None:
+    def _on_head_change(self, block, new_hashes, old_hashes) -> Tuple[TransactionRejected, ...]:
+        """Pool bookkeeping after the head moved; returns (and counts) what was lost."""
         included = set()
         for nh in new_hashes:
             for tx in self._block_txs(nh, block):
                 included.add(tx.hash)
                 self.mempool.remove(tx.hash)
+        lost: List[TransactionRejected] = []
         if old_hashes:
             self.reorgs += 1
             self.orphaned_blocks += len(old_hashes)
             for oh in old_hashes:
                 for tx in self._block_txs(oh):
                     if tx.hash not in included:
-                        self._readd_tx(tx)
-        self.mempool.prune(self.nonce_of)
+                        lost.extend(self._requeue_tx(tx))
+        lost.extend(self._drop_superseded())
+        for exc in lost:
+            self._count_lost(exc)
+        return tuple(lost)
 
     # -- status --------------------------------------------------------------------------
     def status(self) -> ChainStatus:
@@ -953,6 +1285,12 @@ class RobotChain:
             tx_rejected_by_rule=dict(sorted(self.tx_rejected_by_rule.items())),
             head_timestamp=head.timestamp,
             engine=self.engine.name,
+            deferred_by_rule=dict(sorted(self.deferred_by_rule.items())),
+            equivocations=self.equivocations,
+            equivocators=len(self.evidence),
+            late_blocks=self.late_blocks,
+            late_heads_refused=self.late_heads_refused,
+            txs_lost_by_rule=dict(sorted(self.txs_lost_by_rule.items())),
         )
 
     def __repr__(self) -> str:

@@ -13,12 +13,14 @@ from typing import Optional, Union
 
 __all__ = [
     "ChainError",
+    "MalformedPayload",
     "BlockRejected",
     "MalformedRLP",
     "BlockTooLarge",
     "UnknownParent",
     "InvalidHeader",
     "BadExtraData",
+    "BadVanity",
     "BadSeal",
     "WrongAuthor",
     "BadCertificate",
@@ -31,6 +33,8 @@ __all__ = [
     "WrongDifficulty",
     "PowTargetNotMet",
     "NotASigner",
+    "Equivocation",
+    "TooManySiblings",
     "UnclesNotAllowed",
     "BadTransactionRoot",
     "BadBlockTransaction",
@@ -47,7 +51,9 @@ __all__ = [
     "NonceGap",
     "MempoolFull",
     "TxGasTooHigh",
+    "RequeueFailed",
     "BLOCK_RULES",
+    "DEFERRED_RULES",
     "TX_RULES",
     "to_hex",
 ]
@@ -63,6 +69,23 @@ def to_hex(value: Union[bytes, str, None]) -> Optional[str]:
 
 class ChainError(Exception):
     """Base of everything this package raises on purpose."""
+
+
+class MalformedPayload(ChainError):
+    """Hostile bytes of the wrong RLP shape, refused before any recursive decoding.
+
+    Raised by :mod:`poi_chain.wire`; each entry point re-raises it as its own typed
+    rejection.  ``what`` names the message kind, ``offset`` the byte where the walk stopped.
+    """
+
+    rule = "malformed_payload"
+
+    def __init__(self, what: str, reason: str, *, offset: Optional[int] = None) -> None:
+        self.what = what
+        self.reason = reason
+        self.offset = offset
+        where = "" if offset is None else f" at byte {offset}"
+        super().__init__(f"malformed {what}{where}: {reason}")
 
 
 class BlockRejected(ChainError):
@@ -102,9 +125,12 @@ class UnknownParent(BlockRejected):
     rule = "unknown_parent"
     default_field = "parent_hash"
 
-    def __init__(self, detail: str = "", *, parent_hash: bytes = b"", number: int = 0, **kw):
+    def __init__(self, detail: str = "", *, parent_hash: bytes = b"", number: int = 0,
+                 author: Optional[bytes] = None, **kw):
         self.parent_hash = bytes(parent_hash)
         self.number = number
+        #: the header's authenticated author (seal/certificate or PoW target checked)
+        self.author = author
         super().__init__(detail, **kw)
 
 
@@ -117,6 +143,13 @@ class InvalidHeader(BlockRejected):
 class BadExtraData(BlockRejected):
     rule = "bad_extra_data"
     default_field = "extra_data"
+
+
+class BadVanity(BadExtraData):
+    """The 32 vanity bytes are not the engine's fixed value (free bytes would let an author
+    grind its block hash)."""
+
+    rule = "bad_vanity"
 
 
 class UnclesNotAllowed(BlockRejected):
@@ -157,6 +190,20 @@ class NoCertificate(BadCertificate):
 class NotASigner(BlockRejected):
     rule = "not_a_signer"
     default_field = "extra_data"
+
+
+class Equivocation(BlockRejected):
+    """A second block by the same authenticated signer at the same height (evidence kept)."""
+
+    rule = "equivocation"
+    default_field = "extra_data"
+
+
+class TooManySiblings(BlockRejected):
+    """The per-height bound on stored blocks (side-block storage) is reached."""
+
+    rule = "too_many_siblings"
+    default_field = "number"
 
 
 class PowTargetNotMet(BlockRejected):
@@ -276,6 +323,13 @@ class TxGasTooHigh(TransactionRejected):
     default_field = "gas"
 
 
+class RequeueFailed(TransactionRejected):
+    """A transaction of an orphaned block could not go back to the pool for a reason no
+    other rule names (the original exception type and message are in the detail)."""
+
+    rule = "requeue_failed"
+
+
 def _rules(base: type) -> frozenset:
     out = set()
     stack = [base]
@@ -287,4 +341,7 @@ def _rules(base: type) -> frozenset:
 
 
 BLOCK_RULES = _rules(BlockRejected)
+#: rules that say "not yet", not "invalid": the block may import later (counted apart from
+#: rejections, as ``deferred_blocks``)
+DEFERRED_RULES = frozenset({UnknownParent.rule, FutureTimestamp.rule})
 TX_RULES = _rules(TransactionRejected)

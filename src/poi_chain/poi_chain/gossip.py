@@ -17,9 +17,19 @@ kind               id    payload
 
 * Dedup by hash (bounded FIFO "seen" sets); a valid new transaction or block is relayed
   once.  After a sync (BLOCKS reply, or orphans connecting) the new head is relayed once.
-* A block whose parent is unknown goes to a bounded orphan pool and the first missing
-  ancestor is requested by hash (re-requested every ``request_retry_s`` while missing,
-  because the radio loses packets).
+* A block whose parent is unknown is first authenticated by the chain (seal and
+  certificate, or PoW target: ``RobotChain.import_block`` raises ``unknown_parent`` only
+  for such blocks) and then goes to a bounded orphan pool; the first missing ancestor is
+  requested by hash (re-requested every ``request_retry_s`` while missing, because the
+  radio loses packets).  The pool is shared fairly between authors: at most
+  ``max_orphans_per_author`` each, and when it is full the author holding the most orphans
+  loses its oldest one, so a flood by one signer evicts only its own blocks.
+* Block requests are answered from a per-sender byte budget (``reply_bytes_per_s``, burst
+  ``reply_burst_bytes``; ``sender`` is the radio's ground-truth id), so a small request cannot
+  draw unbounded replies.
+* Sending is fair: the robot's own blocks and transactions go first every step, then
+  relays, requests, replies and relayed transactions take turns (round robin, rotating
+  start), so no kind of received traffic can starve the others or the robot's own.
 * Every ``head_announce_s`` (default 10 s; None: never) the head block is re-broadcast, so
   robots that come into range after a partition learn each other's heads even when no new
   block is being sealed.
@@ -35,8 +45,9 @@ from typing import Deque, Dict, List, Optional, Tuple
 import rlp
 from eth_utils import keccak
 
+from . import wire
 from .chain import RobotChain, block_hash_of
-from .errors import BlockRejected, ChainError, TransactionRejected
+from .errors import DEFERRED_RULES, BlockRejected, ChainError, TransactionRejected
 
 __all__ = [
     "KIND_TX",
@@ -59,7 +70,7 @@ KIND_BLOCKS = 5
 GOSSIP_KINDS = (KIND_TX, KIND_BLOCK, KIND_GET_BLOCKS, KIND_BLOCKS)
 
 #: rejections that may succeed later: the block is not remembered as bad
-TRANSIENT_RULES = frozenset({"future_timestamp", "unknown_parent"})
+TRANSIENT_RULES = DEFERRED_RULES
 
 
 class GossipError(ChainError):
@@ -78,7 +89,9 @@ def encode_get_blocks(block_hash: bytes, count: int) -> bytes:
 
 def decode_get_blocks(payload: bytes) -> Tuple[bytes, int]:
     try:
-        item = rlp.decode(bytes(payload), strict=True)
+        payload = wire.check_shape(payload, wire.GET_BLOCKS_SHAPE, what="get-blocks request",
+                                   max_bytes=wire.MAX_GET_BLOCKS_BYTES)
+        item = rlp.decode(payload, strict=True)
     except Exception as exc:
         raise GossipError("malformed_get_blocks", str(exc)) from None
     if not (isinstance(item, list) and len(item) == 2 and isinstance(item[0], bytes)
@@ -98,7 +111,9 @@ def encode_blocks(raw_blocks) -> bytes:
 
 def decode_blocks(payload: bytes) -> List[bytes]:
     try:
-        items = rlp.decode(bytes(payload), strict=True)
+        payload = wire.check_shape(payload, wire.BLOCKS_SHAPE, what="blocks reply",
+                                   max_bytes=len(payload))
+        items = rlp.decode(payload, strict=True)
     except Exception as exc:
         raise GossipError("malformed_blocks", str(exc)) from None
     if not isinstance(items, list) or not all(isinstance(x, bytes) for x in items):
@@ -135,6 +150,28 @@ class _Orphan:
     raw: bytes
     parent_hash: bytes
     number: int
+    author: Optional[bytes] = None
+
+
+class _ByteBudget:
+    """Token bucket per sender in simulated seconds (LRU-bounded number of senders)."""
+
+    def __init__(self, rate_per_s: float, burst: int, max_senders: int = 256) -> None:
+        self.rate = float(rate_per_s)
+        self.burst = int(burst)
+        self.max_senders = int(max_senders)
+        self._tokens: "OrderedDict[object, Tuple[float, float]]" = OrderedDict()
+
+    def available(self, sender, now_s) -> float:
+        tokens, at = self._tokens.get(sender, (float(self.burst), float(now_s)))
+        return min(float(self.burst), tokens + max(0.0, float(now_s) - at) * self.rate)
+
+    def spend(self, sender, amount: int, now_s) -> None:
+        left = self.available(sender, now_s) - amount
+        self._tokens[sender] = (left, float(now_s))
+        self._tokens.move_to_end(sender)
+        while len(self._tokens) > self.max_senders:
+            self._tokens.popitem(last=False)
 
 
 class Gossip:
@@ -151,6 +188,9 @@ class Gossip:
         request_retry_s: float = 2.0,
         head_announce_s: Optional[float] = 10.0,
         max_queue: int = 256,
+        max_orphans_per_author: Optional[int] = None,
+        reply_bytes_per_s: float = 8192.0,
+        reply_burst_bytes: Optional[int] = None,
     ) -> None:
         self.chain = chain
         self.max_payload_bytes = int(max_payload_bytes)
@@ -161,18 +201,25 @@ class Gossip:
         self.request_retry_s = float(request_retry_s)
         self.head_announce_s = head_announce_s
         self.max_queue = int(max_queue)
+        self.max_orphans_per_author = (
+            max(1, self.max_orphans // 4) if max_orphans_per_author is None else int(max_orphans_per_author)
+        )
+        burst = self.max_payload_bytes if reply_burst_bytes is None else int(reply_burst_bytes)
+        self._reply_budget = _ByteBudget(reply_bytes_per_s, burst)
 
         self._seen_tx = _Seen(seen_capacity)
         self._seen_block = _Seen(seen_capacity)
         self._orphans: "OrderedDict[bytes, _Orphan]" = OrderedDict()
         self._orphan_children: Dict[bytes, set] = {}
         self._requested: Dict[bytes, float] = {}
-        # outgoing queues, by priority
+        # outgoing queues: own traffic first, then the others in turn
+        self._q_own: Deque[Tuple[int, bytes]] = deque()
         self._q_blocks: Deque[Tuple[int, bytes]] = deque()
         self._q_requests: Deque[Tuple[int, bytes]] = deque()
         self._q_replies: Deque[Tuple[int, bytes]] = deque()
         self._q_txs: Deque[Tuple[int, bytes]] = deque()
         self._queued_keys: set = set()
+        self._turn = 0
         self._last_relayed_head: bytes = chain.head_hash
         self._last_announce: Optional[float] = None
 
@@ -187,19 +234,21 @@ class Gossip:
         self.rejected_by_rule[rule] = self.rejected_by_rule.get(rule, 0) + 1
         return "rejected:" + rule
 
-    def _enqueue(self, queue: Deque, kind: int, payload: bytes) -> None:
+    def _enqueue(self, queue: Deque, kind: int, payload: bytes) -> bool:
+        """Queue a packet; False when it is too big or already queued."""
         if len(payload) > self.max_payload_bytes:
             self._inc("dropped_oversize_out")
-            return
+            return False
         key = (kind, keccak(payload))
         if key in self._queued_keys:
-            return
+            return False
         queue.append((kind, payload))
         self._queued_keys.add(key)
         while len(queue) > self.max_queue:
             k, p = queue.popleft()
             self._queued_keys.discard((k, keccak(p)))
             self._inc("dropped_queue_full")
+        return True
 
     @property
     def orphan_count(self) -> int:
@@ -211,7 +260,7 @@ class Gossip:
             "rejected_by_rule": dict(sorted(self.rejected_by_rule.items())),
             "orphans": len(self._orphans),
             "pending_requests": len(self._requested),
-            "queued": len(self._q_blocks) + len(self._q_requests) + len(self._q_replies) + len(self._q_txs),
+            "queued": sum(len(q) for q in self._queues()),
         }
 
     # -- local publishing ----------------------------------------------------------------
@@ -220,7 +269,7 @@ class Gossip:
         h = self.chain.add_transaction(raw)
         if h not in self._seen_tx:
             self._seen_tx.add(h)
-            self._enqueue(self._q_txs, KIND_TX, bytes(raw))
+            self._enqueue(self._q_own, KIND_TX, bytes(raw))
         return h
 
     def publish_block(self, raw: bytes) -> None:
@@ -230,13 +279,17 @@ class Gossip:
         except Exception:
             return
         self._seen_block.add(h)
-        self._enqueue(self._q_blocks, KIND_BLOCK, bytes(raw))
+        self._enqueue(self._q_own, KIND_BLOCK, bytes(raw))
         if self.chain.head_hash == h:
             self._last_relayed_head = h
 
     # -- receiving -----------------------------------------------------------------------
-    def on_packet(self, kind: int, payload: bytes, now_s) -> str:
-        """Handle one received packet; returns a short outcome tag (never raises)."""
+    def on_packet(self, kind: int, payload: bytes, now_s, sender=None) -> str:
+        """Handle one received packet; returns a short outcome tag (never raises).
+
+        ``sender`` is the radio's ground-truth id of the transmitter (the arena stamps it);
+        it keys the per-sender reply budget.
+        """
         try:
             payload = bytes(payload)
         except Exception:
@@ -251,7 +304,7 @@ class Gossip:
                 self._relay_head_if_changed()
                 return out
             if kind == KIND_GET_BLOCKS:
-                return self._on_get_blocks(payload)
+                return self._on_get_blocks(payload, now_s, sender)
             if kind == KIND_BLOCKS:
                 return self._on_blocks(payload, now_s)
             return self._rejected("unknown_kind")
@@ -296,8 +349,8 @@ class Gossip:
             self.chain.import_block(raw, now_s)
         except BlockRejected as exc:
             if exc.rule == "unknown_parent":
-                self._add_orphan(h, raw, exc.parent_hash, exc.number, now_s)
-                return "orphan"
+                self._add_orphan(h, raw, exc.parent_hash, exc.number, now_s, author=exc.author)
+                return "orphan" if h in self._orphans else "orphan_dropped"
             if exc.rule not in TRANSIENT_RULES:
                 self._seen_block.add(h)
             self._inc("block_rejected")
@@ -310,27 +363,33 @@ class Gossip:
         self._connect_orphans(h, now_s)
         return "new"
 
-    def _on_get_blocks(self, payload: bytes) -> str:
+    def _on_get_blocks(self, payload: bytes, now_s, sender=None) -> str:
         want, count = decode_get_blocks(payload)
         count = min(count, self.request_batch)
         hashes = self.chain.ancestor_hashes(want, count)
         if not hashes:
             self._inc("get_blocks_unknown")
             return "unknown"
+        allowance = min(self.max_payload_bytes, self._reply_budget.available(sender, now_s))
         raws: List[bytes] = []
         size = 8
         for bh in hashes:
             raw = self.chain.get_block_rlp(bh)
             if raw is None:
                 break
-            if size + len(raw) + 8 > self.max_payload_bytes:
+            if size + len(raw) + 8 > allowance:
                 break
             raws.append(raw)
             size += len(raw) + 8
         if not raws:
+            if allowance < self.max_payload_bytes:
+                self._inc("get_blocks_throttled")
+                return "throttled"
             self._inc("get_blocks_too_big")
             return "too_big"
-        self._enqueue(self._q_replies, KIND_BLOCKS, encode_blocks(raws))
+        reply = encode_blocks(raws)
+        if self._enqueue(self._q_replies, KIND_BLOCKS, reply):
+            self._reply_budget.spend(sender, len(reply), now_s)
         self._inc("get_blocks_served")
         return "served"
 
@@ -345,20 +404,35 @@ class Gossip:
         return f"blocks:{new}/{len(raws)}"
 
     # -- orphans / sync ------------------------------------------------------------------
-    def _add_orphan(self, h: bytes, raw: bytes, parent_hash: bytes, number: int, now_s) -> None:
-        self._orphans[h] = _Orphan(raw, parent_hash, number)
+    def _add_orphan(self, h: bytes, raw: bytes, parent_hash: bytes, number: int, now_s,
+                    author: Optional[bytes] = None) -> None:
+        self._orphans[h] = _Orphan(raw, parent_hash, number, author)
         self._orphan_children.setdefault(parent_hash, set()).add(h)
         self._inc("orphans_added")
+        mine = [oh for oh, o in self._orphans.items() if o.author == author]
+        if len(mine) > self.max_orphans_per_author:
+            self._evict_orphan(mine[0])  # over its own share: the author's oldest goes
         while len(self._orphans) > self.max_orphans:
-            old_h, old = self._orphans.popitem(last=False)
-            kids = self._orphan_children.get(old.parent_hash)
-            if kids is not None:
-                kids.discard(old_h)
-                if not kids:
-                    del self._orphan_children[old.parent_hash]
-            self._inc("orphans_evicted")
+            self._evict_orphan(self._eviction_victim())
         if h in self._orphans:
             self._request_missing(h, now_s, force=False)
+
+    def _eviction_victim(self) -> bytes:
+        """Oldest orphan of the author holding the most orphans."""
+        per_author: Dict[Optional[bytes], int] = {}
+        for o in self._orphans.values():
+            per_author[o.author] = per_author.get(o.author, 0) + 1
+        most = max(per_author.values())
+        return next(oh for oh, o in self._orphans.items() if per_author[o.author] == most)
+
+    def _evict_orphan(self, old_h: bytes) -> None:
+        old = self._orphans.pop(old_h)
+        kids = self._orphan_children.get(old.parent_hash)
+        if kids is not None:
+            kids.discard(old_h)
+            if not kids:
+                del self._orphan_children[old.parent_hash]
+        self._inc("orphans_evicted")
 
     def _missing_root(self, h: bytes) -> Tuple[bytes, int]:
         """(first missing ancestor hash, number of that ancestor) for orphan ``h``."""
@@ -431,19 +505,36 @@ class Gossip:
                 if raw is not None:
                     self._enqueue(self._q_blocks, KIND_BLOCK, raw)
         out: List[Tuple[int, bytes]] = []
-        budget = self.max_bytes_per_step
-        for q in (self._q_blocks, self._q_requests, self._q_replies, self._q_txs):
-            while q and len(out) < self.max_msgs_per_step:
-                kind, payload = q[0]
-                if budget is not None and len(payload) > budget:
-                    break
-                q.popleft()
-                self._queued_keys.discard((kind, keccak(payload)))
-                out.append((kind, payload))
-                if budget is not None:
-                    budget -= len(payload)
+        budget = [self.max_bytes_per_step]
+
+        def take(q: Deque) -> bool:
+            if not q or len(out) >= self.max_msgs_per_step:
+                return False
+            kind, payload = q[0]
+            if budget[0] is not None and len(payload) > budget[0]:
+                return False
+            q.popleft()
+            self._queued_keys.discard((kind, keccak(payload)))
+            out.append((kind, payload))
+            if budget[0] is not None:
+                budget[0] -= len(payload)
+            return True
+
+        while take(self._q_own):
+            pass
+        others = (self._q_blocks, self._q_requests, self._q_replies, self._q_txs)
+        start = self._turn % len(others)
+        self._turn += 1
+        progress = True
+        while progress and len(out) < self.max_msgs_per_step:
+            progress = False
+            for i in range(len(others)):
+                progress = take(others[(start + i) % len(others)]) or progress
         self._inc("sent", len(out))
         return out
+
+    def _queues(self):
+        return (self._q_own, self._q_blocks, self._q_requests, self._q_replies, self._q_txs)
 
 
 def _malformed():

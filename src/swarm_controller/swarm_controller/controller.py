@@ -38,7 +38,7 @@ from .ledger import IssuedCertificate, Ledger
 from .request import SignRequestData, format_address
 from .storage import ensure_private_dir
 
-__all__ = ["SignResult", "RevokeResult", "SwarmController"]
+__all__ = ["SignResult", "RevokeResult", "EvidenceResult", "SwarmController"]
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,20 @@ class RevokeResult:
 
     ok: bool
     error: str = ""
+    version: int = 0
+    revocation_list: bytes = b""
+    changed: bool = False
+
+
+@dataclass(frozen=True)
+class EvidenceResult:
+    """Outcome of :meth:`SwarmController.handle_equivocation`."""
+
+    ok: bool
+    error: str = ""
+    reason: str = ""  # InvalidEvidence reason code ("" when ok)
+    signer: bytes = b""
+    number: int = 0
     version: int = 0
     revocation_list: bytes = b""
     changed: bool = False
@@ -123,6 +137,7 @@ class SwarmController:
             approval = check_request(
                 request, now_s, self.policy, self.nonces, self.tokens,
                 self.ledger.revocations.is_robot_revoked,
+                self.ledger.revocations.has_revocation_for,
             )
             expiry = now_s + self.validity_s
             if not 0 <= expiry < UINT64_LIMIT:
@@ -181,10 +196,14 @@ class SwarmController:
                reason: str = "", now_s: int = 0) -> bytes:
         """Revoke certificate ``serial`` of the robot (``None``/0 = all of them).
 
-        Returns the new signed revocation list.  Revoking what is already revoked changes
-        nothing (same version, same bytes).  Raises ValueError for a bad address or a serial
-        that was not issued to that robot.
+        Returns the new signed revocation list.  The revocation takes effect on chain from
+        ``now_s`` (the entry's ``effective_s``): blocks the certificate sealed before stay
+        valid, so every robot agrees on the chain whenever it receives the list.  Revoking
+        what is already revoked changes nothing (same version, same bytes).  Raises
+        ValueError for a bad address or time, or a serial not issued to that robot.
         """
+        if isinstance(now_s, bool) or not isinstance(now_s, int) or not 0 <= now_s < UINT64_LIMIT:
+            raise ValueError(f"now_s must be a 64-bit unsigned integer, got {now_s!r}")
         if isinstance(robot_address, str):
             from .request import parse_address
 
@@ -207,6 +226,28 @@ class SwarmController:
                                       reason=str(reason), at=int(now_s))
             self._revocation_bytes = None
         return self.revocation_list_bytes()
+
+    def handle_equivocation(self, header_a: bytes, header_b: bytes, now_s: int) -> EvidenceResult:
+        """Check equivocation evidence and revoke the signer (every serial) when it holds.
+
+        Both headers must decode (bounded, shape-checked), be at one height, differ, and carry
+        seals that recover the robot named by a certificate of this controller for this chain
+        (valid at the block's own timestamp).  Never raises for bad evidence: it comes from a
+        topic.  Revoking an already revoked robot changes nothing.
+        """
+        from poi_chain.evidence import InvalidEvidence, verify_poi_equivocation
+
+        before = self.ledger.revocations.version
+        try:
+            proof = verify_poi_equivocation(header_a, header_b, self.address, self.chain_id)
+        except InvalidEvidence as exc:
+            return EvidenceResult(ok=False, error=str(exc), reason=exc.reason, version=before)
+        reason = (f"equivocation at #{proof.number}: 0x{proof.block_hashes[0].hex()} and "
+                  f"0x{proof.block_hashes[1].hex()}")
+        data = self.revoke(proof.signer, ALL_SERIALS, reason=reason, now_s=int(now_s))
+        version = self.ledger.revocations.version
+        return EvidenceResult(ok=True, signer=proof.signer, number=proof.number, version=version,
+                              revocation_list=data, changed=version != before)
 
     def try_revoke(self, robot_address, serial=ALL_SERIALS, reason: str = "",
                    now_s: int = 0) -> RevokeResult:

@@ -6,7 +6,9 @@ Node ``swarm_controller`` (names are private, so ``/swarm_controller/...`` witho
 * service ``~/get_public_key`` (``poi_interfaces/srv/GetPublicKey``);
 * service ``~/revoke`` (``poi_interfaces/srv/Revoke``): needs ``admin_token``;
 * topic ``~/revocations`` (``poi_interfaces/msg/RevocationList``, reliable, transient local,
-  depth 1): the signed list, published at start and whenever it changes.
+  depth 1): the signed list, published at start and whenever it changes;
+* topic ``~/evidence`` (``poi_interfaces/msg/EquivocationEvidence``, subscribed): two headers
+  sealed by one robot at one height; checked by the controller, which then revokes the robot.
 
 Parameters: ``key_file`` (default ``<state_dir>/controller.key``), ``state_dir`` (default
 ``~/.ros/swarm_controller``), ``chain_id``, ``validity_s``, ``allow_list`` (string array of
@@ -77,6 +79,10 @@ class SwarmControllerNode(Node):
         self.create_service(Sign, "~/sign", self._on_sign)
         self.create_service(GetPublicKey, "~/get_public_key", self._on_get_public_key)
         self.create_service(Revoke, "~/revoke", self._on_revoke)
+        from poi_interfaces.msg import EquivocationEvidence
+
+        self.evidence_counts = {"accepted": 0, "invalid": 0, "internal_error": 0}
+        self.create_subscription(EquivocationEvidence, "~/evidence", self._on_evidence, 50)
         self._published_version: int | None = None
         self.publish_revocations()
 
@@ -192,6 +198,26 @@ class SwarmControllerNode(Node):
         if not response.ok:
             self.get_logger().warning(f"revoke refused: {response.error}")
         return response
+
+    def _on_evidence(self, msg) -> None:
+        """Equivocation evidence from a robot: hostile bytes, counted, never raised."""
+        try:
+            result = self.controller.handle_equivocation(bytes(msg.header_a), bytes(msg.header_b),
+                                                         self.now_s())
+        except Exception as exc:
+            self.evidence_counts["internal_error"] += 1
+            self.get_logger().error(f"evidence: internal error: {exc!r}")
+            return
+        if not result.ok:
+            self.evidence_counts["invalid"] += 1
+            self.get_logger().warning(f"evidence from robot {msg.robot_id} refused: {result.error}")
+            return
+        self.evidence_counts["accepted"] += 1
+        if result.changed:
+            self.get_logger().warning(
+                f"revoked 0x{result.signer.hex()} for equivocation at #{result.number} "
+                f"(reported by robot {msg.robot_id}): revocation list v{result.version}")
+            self.publish_revocations()
 
 
 def build_node(parameters: dict | None = None, *, controller: SwarmController | None = None,

@@ -3,33 +3,40 @@
 A request (:class:`swarm_controller.request.SignRequestData`) is accepted only if, in order:
 
 1. it is well formed (``malformed request``): 0x + 40-hex address, 65-byte signature,
-   1-64 character nonce of ``[A-Za-z0-9._:-]``, 64-bit integers, token of at most 128
-   printable characters;
+   1-64 character nonce of ``[A-Za-z0-9._:-]``, 64-bit integers, token field empty or
+   ``token_id:proof`` (64 + 64 lower-case hex digits, see :mod:`swarm_controller.request`);
 2. it is for this chain (``wrong chain``);
-3. its signature over ``keccak(RLP([b"POI-SWARM/enroll/v1", chain_id, address, timestamp,
-   nonce]))`` recovers a key (``bad signature``) whose address equals the claimed address
-   (``address mismatch``) — the robot proves it holds the key the certificate will name;
+3. its signature over ``keccak(RLP([b"POI-SWARM/enroll/v2", chain_id, address, timestamp,
+   nonce, token_id]))`` recovers a key (``bad signature``) whose address equals the claimed
+   address (``address mismatch``) — the robot proves it holds the key the certificate will
+   name, and the token id is covered by that signature;
 4. ``|timestamp - now| <= max_clock_skew_s`` on the controller's clock (``stale timestamp``);
-5. the (address, nonce) pair was never seen before (``replayed nonce``); from here on the
-   pair is burnt, whatever the outcome (the replay cache is persisted in the state dir);
+5. the (address, nonce) pair was not used by an approved request (``replayed nonce``);
 6. the robot is not revoked as a whole (``revoked robot``);
-7. it carries a credential: a non-empty enrollment token is always checked — it must exist
-   (``unknown token``), have uses left (``token used``) and, when bound to an address, be
-   bound to this one (``token bound to another address``); without a token the robot must
-   be on the allow-list (``not on allow-list``), unless open enrollment was explicitly
-   configured.
+7. it carries a credential: a token must exist (``unknown token``), have uses left
+   (``token used``), when bound to an address be bound to this one (``token bound to another
+   address``) and come with a proof computed from the token for *this* request (``bad token
+   proof``): an eavesdropper who saw the request cannot use the token with its own key.
+   Without a token the robot must be on the allow-list (``not on allow-list``), unless open
+   enrollment was explicitly configured.  A robot one of whose certificates was revoked is
+   not re-admitted by the allow-list or open enrollment (``revoked certificate``): it needs a
+   token bound to its address, an explicit decision of the operator.
+
+Only an approved request burns its nonce (written to the replay cache): refused requests,
+from unknown keys above all, leave no state behind, so they cannot grow the cache.
 
 Every refusal is an :class:`EnrollmentError` subclass with a stable ``code`` (snake case)
 and a message ``"<reason>: <detail>"``.
 
-Tokens are stored hashed (SHA-256 of a domain tag and the token) in an append-only log
-``<state_dir>/tokens.jsonl`` that the enroll CLI may append to while the controller runs; the
-store re-reads the log on every lookup.  The nonce cache is ``<state_dir>/nonces.jsonl``.
+Tokens are stored hashed (the token id, and the key of the proof — never the token text) in
+an append-only log ``<state_dir>/tokens.jsonl`` that the enroll CLI may append to while the
+controller runs; the store re-reads the log on every lookup.  The nonce cache is
+``<state_dir>/nonces.jsonl``.
 """
 from __future__ import annotations
 
 import fcntl
-import hashlib
+import hmac
 import re
 import secrets
 from contextlib import contextmanager
@@ -45,6 +52,9 @@ from .request import (
     enrollment_digest,
     format_address,
     parse_address,
+    token_id_of,
+    token_mac_key,
+    token_proof,
 )
 from .storage import append_jsonl, read_jsonl
 
@@ -61,6 +71,8 @@ __all__ = [
     "TokenUsed",
     "TokenAddressMismatch",
     "NotOnAllowList",
+    "BadTokenProof",
+    "RevokedCertificateHolder",
     "EnrollmentPolicy",
     "Approval",
     "NonceCache",
@@ -73,7 +85,7 @@ __all__ = [
 TOKENS_FILE = "tokens.jsonl"
 NONCES_FILE = "nonces.jsonl"
 _TOKEN_PATTERN = re.compile(r"[\x21-\x7e]{1,128}")
-_TOKEN_DOMAIN = b"POI-SWARM/enroll-token/v1\x00"
+_TOKEN_PROOF_PATTERN = re.compile(r"([0-9a-f]{64}):([0-9a-f]{64})")
 
 
 # ---- refusals ----------------------------------------------------------------------------
@@ -131,6 +143,14 @@ class NotOnAllowList(EnrollmentError):
     code, reason = "not_on_allow_list", "not on allow-list"
 
 
+class BadTokenProof(EnrollmentError):
+    code, reason = "bad_token_proof", "bad token proof"
+
+
+class RevokedCertificateHolder(EnrollmentError):
+    code, reason = "revoked_certificate", "revoked certificate"
+
+
 # ---- replay cache ------------------------------------------------------------------------
 
 class NonceCache:
@@ -164,7 +184,8 @@ class NonceCache:
 # ---- enrollment tokens -------------------------------------------------------------------
 
 def hash_token(token: str) -> str:
-    return hashlib.sha256(_TOKEN_DOMAIN + token.encode("utf-8")).hexdigest()
+    """Hex token id (see :func:`swarm_controller.request.token_id_of`)."""
+    return token_id_of(token).hex()
 
 
 @dataclass(frozen=True)
@@ -174,6 +195,8 @@ class TokenInfo:
     used: int
     address: bytes | None
     label: str
+    #: key of the token proof (None for a token logged before proofs existed: unusable)
+    mac_key: bytes | None = None
 
     @property
     def uses_left(self) -> int:
@@ -205,16 +228,19 @@ class TokenStore:
             tid = record.get("id")
             if record.get("type") == "token" and tid not in out:
                 address = record.get("address")
+                mac_key = record.get("mac_key")
                 out[tid] = TokenInfo(
                     token_id=tid,
                     uses=int(record["uses"]),
                     used=0,
                     address=parse_address(address) if address else None,
                     label=str(record.get("label", "")),
+                    mac_key=bytes.fromhex(mac_key) if mac_key else None,
                 )
             elif record.get("type") == "use" and tid in out:
                 info = out[tid]
-                out[tid] = TokenInfo(info.token_id, info.uses, info.used + 1, info.address, info.label)
+                out[tid] = TokenInfo(info.token_id, info.uses, info.used + 1, info.address, info.label,
+                                     info.mac_key)
         return out
 
     def issue(self, uses: int = 1, address: bytes | None = None, token: str | None = None,
@@ -241,14 +267,16 @@ class TokenStore:
                     "address": format_address(address) if address is not None else None,
                     "label": label,
                     "issued_at": int(issued_at),
+                    "mac_key": token_mac_key(token).hex(),
                 },
                 fsync=self._fsync,
             )
         return token
 
-    def check(self, token: str, robot_address: bytes) -> TokenInfo:
-        """Raise the refusal the token would cause for ``robot_address``, else its info."""
-        info = self.tokens().get(hash_token(token))
+    def check(self, token_id: str, robot_address: bytes) -> TokenInfo:
+        """Raise the refusal the token (by hex id) would cause for ``robot_address``, else
+        its info.  The proof is checked by :func:`check_request`."""
+        info = self.tokens().get(token_id)
         if info is None:
             raise UnknownToken("the enrollment token was never issued by this controller")
         if info.uses_left <= 0:
@@ -259,16 +287,17 @@ class TokenStore:
             )
         return info
 
-    def consume(self, token: str, robot_address: bytes, at: int = 0) -> TokenInfo:
+    def consume(self, token_id: str, robot_address: bytes, at: int = 0) -> TokenInfo:
         with self._locked():
-            info = self.check(token, robot_address)
+            info = self.check(token_id, robot_address)
             append_jsonl(
                 self.path,
                 {"type": "use", "id": info.token_id, "robot": format_address(robot_address),
                  "at": int(at)},
                 fsync=self._fsync,
             )
-        return TokenInfo(info.token_id, info.uses, info.used + 1, info.address, info.label)
+        return TokenInfo(info.token_id, info.uses, info.used + 1, info.address, info.label,
+                         info.mac_key)
 
 
 # ---- policy and the checks ---------------------------------------------------------------
@@ -299,15 +328,16 @@ class EnrollmentPolicy:
 class Approval:
     robot_address: bytes
     credential: str  # "token:<id prefix>", "allow-list" or "open"
-    token: str = ""
+    token: str = ""  # hex token id to consume ("" without a token)
 
 
 def _is_uint64(value) -> bool:
     return isinstance(value, int) and not isinstance(value, bool) and 0 <= value < UINT64_LIMIT
 
 
-def parse_request(request: SignRequestData) -> tuple[bytes, bytes]:
-    """Structural checks; returns ``(claimed_address, signature)`` or MalformedRequest."""
+def parse_request(request: SignRequestData) -> tuple[bytes, bytes, bytes, bytes]:
+    """Structural checks; returns ``(claimed_address, signature, token_id, token_proof)``
+    (the last two empty without a token) or MalformedRequest."""
     try:
         claimed = parse_address(request.robot_address)
     except (ValueError, AttributeError):
@@ -326,9 +356,15 @@ def parse_request(request: SignRequestData) -> tuple[bytes, bytes]:
     if len(signature) != 65:
         raise MalformedRequest(f"signature must be 65 bytes (r|s|v), got {len(signature)}")
     token = request.enrollment_token
-    if not isinstance(token, str) or (token and not _TOKEN_PATTERN.fullmatch(token)):
-        raise MalformedRequest("enrollment_token must be at most 128 printable characters")
-    return claimed, signature
+    if not isinstance(token, str):
+        raise MalformedRequest("enrollment_token must be a string")
+    if not token:
+        return claimed, signature, b"", b""
+    match = _TOKEN_PROOF_PATTERN.fullmatch(token)
+    if match is None:
+        raise MalformedRequest("enrollment_token must be empty or token_id:proof "
+                               "(64 + 64 lower-case hex digits; the token itself is never sent)")
+    return claimed, signature, bytes.fromhex(match.group(1)), bytes.fromhex(match.group(2))
 
 
 def check_request(
@@ -338,13 +374,14 @@ def check_request(
     nonces: NonceCache,
     tokens: TokenStore,
     is_robot_revoked,
+    has_revoked_certificate=lambda address: False,
 ) -> Approval:
-    """Run checks 1-7 (see module docstring). Burns the nonce once the request is authentic
-    and fresh; does NOT consume the token (the controller does, right before issuing)."""
-    claimed, signature = parse_request(request)
+    """Run checks 1-7 (see module docstring).  Burns the nonce only when the request is
+    approved; does NOT consume the token (the controller does, right before issuing)."""
+    claimed, signature, token_id, proof = parse_request(request)
     if request.chain_id != policy.chain_id:
         raise WrongChain(f"request is for chain {request.chain_id}, controller serves {policy.chain_id}")
-    digest = enrollment_digest(request.chain_id, claimed, request.timestamp, request.nonce)
+    digest = enrollment_digest(request.chain_id, claimed, request.timestamp, request.nonce, token_id)
     recovered = recover_signer(digest, signature)
     if recovered is None:
         raise BadSignature("the signature does not recover a public key (invalid r, s or v)")
@@ -360,12 +397,31 @@ def check_request(
         )
     if (claimed, request.nonce) in nonces:
         raise ReplayedNonce(f"nonce {request.nonce!r} was already used by {format_address(claimed)}")
-    nonces.add(claimed, request.nonce, request.timestamp)
     if is_robot_revoked(claimed):
         raise RevokedRobot(f"{format_address(claimed)} has been revoked by the controller")
-    if request.enrollment_token:
-        info = tokens.check(request.enrollment_token, claimed)
-        return Approval(claimed, f"token:{info.token_id[:16]}", request.enrollment_token)
+    approval = _credential(claimed, token_id, proof, digest, policy, tokens, has_revoked_certificate)
+    nonces.add(claimed, request.nonce, request.timestamp)
+    return approval
+
+
+def _credential(claimed, token_id, proof, digest, policy, tokens, has_revoked_certificate) -> Approval:
+    revoked_before = has_revoked_certificate(claimed)
+    if token_id:
+        info = tokens.check(token_id.hex(), claimed)
+        if info.mac_key is None:
+            raise UnknownToken("the enrollment token was logged before token proofs existed; "
+                               "issue a new one")
+        if not hmac.compare_digest(token_proof(info.mac_key, digest), proof):
+            raise BadTokenProof("the proof was not computed from this token for this request")
+        if revoked_before and info.address != claimed:
+            raise RevokedCertificateHolder(
+                f"a certificate of {format_address(claimed)} was revoked; re-enrollment needs a "
+                "token bound to its address")
+        return Approval(claimed, f"token:{info.token_id[:16]}", info.token_id)
+    if revoked_before and (claimed in policy.allow_list or policy.open_enrollment):
+        raise RevokedCertificateHolder(
+            f"a certificate of {format_address(claimed)} was revoked; the allow-list does not "
+            "re-admit it (issue a token bound to its address)")
     if claimed in policy.allow_list:
         return Approval(claimed, "allow-list")
     if policy.open_enrollment:

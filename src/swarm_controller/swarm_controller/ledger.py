@@ -9,7 +9,8 @@
   "credential": "...", "nonce": "...", "certificate": "<hex>"}``
 * ``{"type": "revoke", "robot": "0x..", "serial": S, "reason": "...", "at": T, "version": V}``
   (``serial`` 0 = every certificate of the robot; ``version`` = the revocation list version
-  that this entry produced).
+  that this entry produced; ``at`` = the controller's clock, from which the revocation takes
+  effect on chain: it is the entry's ``effective_s`` in the signed list).
 
 Serials count per robot (a robot's first certificate is serial 1, its renewal 2, ...), so a
 certificate does not depend on the order in which robots happened to enroll: a simulated run
@@ -124,7 +125,7 @@ class Ledger:
     def _apply_revoke(self, record: dict) -> RevocationList:
         robot = parse_address(record["robot"])
         serial = int(record["serial"])
-        new = self.revocations.revoke(robot, serial)
+        new = self.revocations.revoke(robot, serial, effective_s=int(record["at"]))
         if int(record["version"]) != new.version:
             raise ValueError(
                 f"revocation version {record['version']} out of sequence (expected {new.version})"
@@ -174,7 +175,7 @@ class Ledger:
         """
         if serial != ALL_SERIALS and (bytes(robot_address), serial) not in self.issued:
             raise ValueError(f"serial {serial} was never issued")
-        new = self.revocations.revoke(robot_address, serial)
+        new = self.revocations.revoke(robot_address, serial, effective_s=int(at))
         record = {
             "type": "revoke",
             "robot": format_address(robot_address),

@@ -2,15 +2,25 @@
 
 A robot proves possession of its key by signing the domain-separated enrollment message::
 
-    digest = keccak256(RLP([b"POI-SWARM/enroll/v1", chain_id, robot_address (20 bytes),
-                            timestamp, nonce (ASCII bytes)]))
+    digest = keccak256(RLP([b"POI-SWARM/enroll/v2", chain_id, robot_address (20 bytes),
+                            timestamp, nonce (ASCII bytes), token_id (32 bytes or empty)]))
     signature = secp256k1_sign(robot_key, digest)        # 65 bytes r|s|v, RFC 6979
 
 The controller *recovers* the address from the signature and compares it with the claimed
 one.  The fields map one to one onto ``poi_interfaces/srv/Sign`` (request part).
+
+An enrollment token never travels in clear: the ``enrollment_token`` field carries
+``token_id:proof`` (hex), where ``token_id = sha256(b"POI-SWARM/enroll-token/v1\0" + token)``
+names the token and ``proof = HMAC-SHA256(sha256(b"POI-SWARM/enroll-token-mac/v1\0" + token),
+digest)`` shows that the sender knows the token *and* binds it to this robot address, chain,
+time and nonce.  An eavesdropper who sees a request can neither reuse the token with its own
+key (it cannot compute the proof for its own address) nor move the proof to another request
+(the robot's signature covers the token id).
 """
 from __future__ import annotations
 
+import hashlib
+import hmac
 import re
 from dataclasses import asdict, dataclass
 
@@ -23,12 +33,18 @@ __all__ = [
     "NONCE_PATTERN",
     "SignRequestData",
     "enrollment_digest",
+    "token_id_of",
+    "token_mac_key",
+    "token_proof",
+    "format_token_proof",
     "make_sign_request",
     "parse_address",
     "format_address",
 ]
 
-ENROLL_DOMAIN = b"POI-SWARM/enroll/v1"
+ENROLL_DOMAIN = b"POI-SWARM/enroll/v2"
+_TOKEN_ID_DOMAIN = b"POI-SWARM/enroll-token/v1\x00"
+_TOKEN_MAC_DOMAIN = b"POI-SWARM/enroll-token-mac/v1\x00"
 #: Nonces are 1-64 characters of [A-Za-z0-9._:-] (fits a ROS string, a YAML scalar, a log).
 NONCE_PATTERN = re.compile(r"[A-Za-z0-9._:\-]{1,64}")
 _ADDRESS_PATTERN = re.compile(r"0x[0-9a-fA-F]{40}")
@@ -48,13 +64,35 @@ def format_address(address: bytes) -> str:
     return "0x" + bytes(address).hex()
 
 
-def enrollment_digest(chain_id: int, robot_address: bytes, timestamp: int, nonce: str) -> bytes:
-    """The 32-byte digest a robot signs to enroll."""
+def enrollment_digest(chain_id: int, robot_address: bytes, timestamp: int, nonce: str,
+                      token_id: bytes = b"") -> bytes:
+    """The 32-byte digest a robot signs to enroll (``token_id``: 32 bytes, or empty)."""
     if not NONCE_PATTERN.fullmatch(nonce):
         raise ValueError("nonce must be 1-64 characters of [A-Za-z0-9._:-]")
+    if len(token_id) not in (0, 32):
+        raise ValueError("token_id must be 32 bytes or empty")
     return keccak(
-        rlp.encode([ENROLL_DOMAIN, chain_id, bytes(robot_address), timestamp, nonce.encode("ascii")])
+        rlp.encode([ENROLL_DOMAIN, chain_id, bytes(robot_address), timestamp, nonce.encode("ascii"),
+                    bytes(token_id)])
     )
+
+
+def token_id_of(token: str) -> bytes:
+    """The public name of a token (what the controller stores and the request carries)."""
+    return hashlib.sha256(_TOKEN_ID_DOMAIN + token.encode("utf-8")).digest()
+
+
+def token_mac_key(token: str) -> bytes:
+    """The key of the token proof; the controller stores it, the wire never carries it."""
+    return hashlib.sha256(_TOKEN_MAC_DOMAIN + token.encode("utf-8")).digest()
+
+
+def token_proof(mac_key: bytes, digest: bytes) -> bytes:
+    return hmac.new(mac_key, digest, hashlib.sha256).digest()
+
+
+def format_token_proof(token_id: bytes, proof: bytes) -> str:
+    return f"{token_id.hex()}:{proof.hex()}"
 
 
 @dataclass(frozen=True)
@@ -98,13 +136,15 @@ def make_sign_request(
     if not isinstance(robot_key, keys.PrivateKey):
         raise TypeError("robot_key must be an eth_keys PrivateKey")
     address = robot_key.public_key.to_canonical_address()
-    digest = enrollment_digest(int(chain_id), address, int(timestamp), nonce)
+    tid = token_id_of(token) if token else b""
+    digest = enrollment_digest(int(chain_id), address, int(timestamp), nonce, tid)
     signature = robot_key.sign_msg_hash(digest).to_bytes()
+    wire_token = format_token_proof(tid, token_proof(token_mac_key(token), digest)) if token else ""
     return SignRequestData(
         robot_address=format_address(address),
         chain_id=int(chain_id),
         timestamp=int(timestamp),
         nonce=nonce,
         signature=signature,
-        enrollment_token=token or "",
+        enrollment_token=wire_token,
     )

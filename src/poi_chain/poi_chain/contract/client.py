@@ -5,8 +5,8 @@
 * decoders for view outputs and event logs, so ``RobotChain.view_call(to, data) -> bytes``
   (or py-evm's ``get_transaction_result``) is all a robot needs;
 * genesis placement of the runtime code at ``DECISION_CONTRACT_ADDRESS``;
-* pure-Python mirrors of the contracts' pseudo-random draws and rules (for tests and for
-  simulating without a chain).
+* pure-Python mirrors of the contracts' pseudo-random draws and rules (used by tests only;
+  the hand-worked cases in test_contract_rules_table.py do not use them).
 """
 from __future__ import annotations
 
@@ -130,14 +130,26 @@ class DecisionContract:
         return self.decode(name, data)[0]
 
     # ------------------------------------------------------------------ call data: views
-    def ask_calldata(self, rule: int) -> bytes:
-        return self.calldata("ask", rule)
+    def _rule_args(self, name: str, rule: int, quality: Optional[int]) -> Tuple[int, ...]:
+        """(rule, quality) for strobel, (rule,) for native: strobel's rules take the caller's
+        current quality (fixed point), native's read the published one."""
+        if self.mode == "strobel" and quality is None:
+            raise TypeError(f"strobel {name} needs the caller's current quality (fixed point, 0..10000)")
+        if self.mode != "strobel" and quality is not None:
+            raise TypeError(f"{self.mode} {name} takes no quality (the contract reads the published one)")
+        return (rule,) if quality is None else (rule, quality)
+
+    def ask_calldata(self, rule: int, quality: Optional[int] = None) -> bytes:
+        """Preview of apply_rule for the sender. strobel: ``quality`` = the caller's current
+        quality (fixed point), required; native: no quality."""
+        return self.calldata("ask", *self._rule_args("ask", rule, quality))
 
     def decode_ask(self, data: bytes) -> int:
         return self.decode_one("ask", data)
 
-    def ask_for_calldata(self, robot: AddressLike, rule: int) -> bytes:
-        return self.calldata("ask_for", robot, rule)
+    def ask_for_calldata(self, robot: AddressLike, rule: int, quality: Optional[int] = None) -> bytes:
+        """``ask`` for any robot (view_call's default sender works); same ``quality`` rule as ``ask``."""
+        return self.calldata("ask_for", robot, *self._rule_args("ask_for", rule, quality))
 
     def decode_ask_for(self, data: bytes) -> int:
         return self.decode_one("ask_for", data)
@@ -190,8 +202,11 @@ class DecisionContract:
     def register_calldata(self, opinion: int) -> bytes:
         return self.calldata("register", opinion)
 
-    def apply_rule_calldata(self, rule: int) -> bytes:
-        return self.calldata("apply_rule", rule)
+    def apply_rule_calldata(self, rule: int, quality: int) -> bytes:
+        """strobel: apply ``rule`` with the caller's CURRENT quality (fixed point, 0..10000;
+        DC adopts a sampled vote only if its quality is strictly greater; > 10000 is
+        rejected with code 14)."""
+        return self.calldata("apply_rule", rule, quality)
 
     def vote_calldata(self, opinion: int, quality: int, stable_block_number: int, stable_block_hash: HashLike) -> bytes:
         return self.calldata("vote", opinion, quality, stable_block_number, stable_block_hash)
@@ -228,8 +243,8 @@ class DecisionContract:
     def register_tx(self, opinion: int, *, gas: int = 250_000, **tx: Any) -> bytes:
         return self.signed_tx(self.register_calldata(opinion), gas=gas, **tx)
 
-    def apply_rule_tx(self, rule: int, *, gas: int = 250_000, **tx: Any) -> bytes:
-        return self.signed_tx(self.apply_rule_calldata(rule), gas=gas, **tx)
+    def apply_rule_tx(self, rule: int, quality: int, *, gas: int = 250_000, **tx: Any) -> bytes:
+        return self.signed_tx(self.apply_rule_calldata(rule, quality), gas=gas, **tx)
 
     def vote_tx(self, opinion: int, quality: int, stable_block_number: int, stable_block_hash: HashLike, *,
                 nonce: int, chain_id: int, private_key: Union[bytes, str], gas: int = 200_000, **fees: Any) -> bytes:
@@ -302,11 +317,12 @@ def strobel_draw(stable_hash: HashLike, robot: AddressLike, n_votes: int) -> Tup
     return _rand(seed, 0) % n_votes, _rand(seed, 1) % n_votes, _rand(seed, 2) % 2
 
 
-def strobel_rule(rule: int, own: int, own_quality: int, votes: Sequence[Tuple[int, int]],
+def strobel_rule(rule: int, own: int, quality: int, votes: Sequence[Tuple[int, int]],
                  stable_hash: HashLike, robot: AddressLike) -> int:
-    """Mirror of strobel.vy ``_outcome`` for a registered robot. ``votes``: (colour, quality)
-    of the votes mined in the stable block, in mining order."""
-    if rule not in (C.RULE_DMVD, C.RULE_DC, C.RULE_DMMD):
+    """Mirror of strobel.vy ``_outcome`` for a registered robot. ``own``: its assigned colour;
+    ``quality``: the quality passed to apply_rule/ask (its current one); ``votes``:
+    (colour, quality) of the votes mined in the stable block, in mining order."""
+    if rule not in (C.RULE_DMVD, C.RULE_DC, C.RULE_DMMD) or quality > C.QUALITY_SCALE:
         return C.NO_COLOUR
     if not votes:
         return own
@@ -319,7 +335,7 @@ def strobel_rule(rule: int, own: int, own_quality: int, votes: Sequence[Tuple[in
     s = v1 if pick == 0 else v2
     if rule == C.RULE_DMVD:
         return s[0]
-    return s[0] if s[1] > own_quality else own
+    return s[0] if s[1] > quality else own
 
 
 def native_pick(prev_hash: HashLike, robot: AddressLike, n_robots: int, own_position: Optional[int]) -> Optional[int]:

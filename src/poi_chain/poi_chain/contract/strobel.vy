@@ -15,9 +15,11 @@ Flow per robot (the robot's schedule, not enforced here):
   while disseminating: vote(colour, quality, stable_block, stable_hash) -- DMVD and
   DMMD every 5 ticks, DC once per dissemination phase; the (stable_block,
   stable_hash) pair is the one of the robot's current assignment (see assignment());
-  at the end of dissemination: apply_rule(rule) -> the contract draws two votes
-  swarm-wide from the votes mined IN the stable block (block.number - 6), applies
-  the rule and assigns the result for the current stable block.
+  at the end of dissemination: apply_rule(rule, quality) with the robot's CURRENT
+  quality (Strobel's applyStrategy(rule, opinion, current_quality)) -> the contract
+  draws two votes swarm-wide from the votes mined IN the stable block
+  (block.number - 6), applies the rule and assigns the result for the current
+  stable block.  DC compares the sampled vote's quality with that argument.
 
 Votes never revert on rule violations: vote() returns a code, stores it in
 last_code(robot) and logs it in a VoteCast event.
@@ -52,7 +54,7 @@ REJECT_HASH_MISMATCH: constant(uint8) = 10
 REJECT_WRONG_COLOUR: constant(uint8) = 11      # flags the robot Byzantine
 REJECT_CONTINGENT: constant(uint8) = 12
 REJECT_BYZANTINE: constant(uint8) = 13         # robot flagged earlier: ignored
-REJECT_BAD_INPUT: constant(uint8) = 14         # colour not 1/2 or quality > 10**4
+REJECT_BAD_INPUT: constant(uint8) = 14         # colour not 1/2 or quality > 10**4 (vote, apply_rule)
 REJECT_ALREADY_REGISTERED: constant(uint8) = 15
 REJECT_NOT_REGISTERED: constant(uint8) = 16
 REJECT_BAD_RULE: constant(uint8) = 17
@@ -83,7 +85,8 @@ last_assignment_hash: HashMap[address, bytes32]
 contingent_used: public(HashMap[address, HashMap[uint256, uint256]])
 # per-robot statistics packed in one slot (one SSTORE per vote):
 #   bits 0..7 last vote code | bit 8 Byzantine | bit 9 registered |
-#   bits 16..47 quality of the last accepted vote | bits 48..111 accepted votes |
+#   bits 16..47 quality of the last accepted vote (reported only: DC compares the
+#   quality passed to apply_rule) | bits 48..111 accepted votes |
 #   bits 112..175 rejected votes
 stats: HashMap[address, uint256]
 # block number where the vote was mined -> index -> (quality << 8) | colour
@@ -105,12 +108,6 @@ MASK128: constant(uint256) = (1 << 128) - 1
 @view
 def _registered(robot: address) -> bool:
     return self.stats[robot] & FLAG_REGISTERED != 0
-
-
-@internal
-@view
-def _quality(robot: address) -> uint256:
-    return (self.stats[robot] >> 16) & MASK32
 
 
 @internal
@@ -156,10 +153,13 @@ def _assign(robot: address, opinion: uint8) -> (uint256, bytes32):
 
 @internal
 @view
-def _outcome(robot: address, rule: uint8) -> uint8:
+def _outcome(robot: address, rule: uint8, quality: uint256) -> uint8:
+    # quality: the caller's current quality (fixed point), compared by DC only
     if not self._registered(robot):
         return NO_COLOUR
     if rule != RULE_DMVD and rule != RULE_DC and rule != RULE_DMMD:
+        return NO_COLOUR
+    if quality > QUALITY_SCALE:
         return NO_COLOUR
     own: uint8 = self._own(robot)
     s: uint256 = self._stable_block()
@@ -196,8 +196,8 @@ def _outcome(robot: address, rule: uint8) -> uint8:
         sampled = v2
     if rule == RULE_DMVD:
         return convert(sampled & 255, uint8)
-    # DC: adopt the sampled vote only if its quality beats the caller's
-    if (sampled >> 8) > self._quality(robot):
+    # DC: adopt the sampled vote only if its quality beats the caller's current one
+    if (sampled >> 8) > quality:
         return convert(sampled & 255, uint8)
     return own
 
@@ -228,22 +228,27 @@ def register(opinion: uint8) -> uint8:
 
 
 @external
-def apply_rule(rule: uint8) -> uint8:
+def apply_rule(rule: uint8, quality: uint256) -> uint8:
     """
     @notice Apply a decision rule for the caller and record the result as the colour the
-            caller must vote from now on (Strobel's applyStrategy). Returns the new colour,
-            0 when rejected (not registered, unknown rule); the event carries the code.
+            caller must vote from now on (Strobel's applyStrategy). ``quality`` is the
+            caller's current quality (0..10**4), the one DC compares against. Returns the
+            new colour, 0 when rejected; the event carries the code. Checks in this order:
+            16 not registered, 17 unknown rule, 14 quality > 10**4; a rejection changes
+            no state.
     """
     code: uint8 = OK
     if not self._registered(msg.sender):
         code = REJECT_NOT_REGISTERED
     elif rule != RULE_DMVD and rule != RULE_DC and rule != RULE_DMMD:
         code = REJECT_BAD_RULE
+    elif quality > QUALITY_SCALE:
+        code = REJECT_BAD_INPUT
     if code != OK:
         log OpinionAssigned(robot=msg.sender, code=code, rule=rule, opinion=NO_COLOUR,
                             stable_block=0, stable_hash=empty(bytes32))
         return NO_COLOUR
-    new: uint8 = self._outcome(msg.sender, rule)
+    new: uint8 = self._outcome(msg.sender, rule, quality)
     s: uint256 = 0
     h: bytes32 = empty(bytes32)
     s, h = self._assign(msg.sender, new)
@@ -305,19 +310,19 @@ def vote(opinion: uint8, quality: uint256, stable_block: uint256, stable_hash: b
 # ---------------------------------------------------------------- views
 @external
 @view
-def ask(rule: uint8) -> uint8:
+def ask(rule: uint8, quality: uint256) -> uint8:
     """
-    @notice What apply_rule(rule) would assign the caller if mined in the next block
-            (a view call on top of head H runs as block H+1). 0 if not registered or
-            unknown rule.
+    @notice What apply_rule(rule, quality) would assign the caller if mined in the next
+            block (a view call on top of head H runs as block H+1). 0 if not registered,
+            unknown rule or quality > 10**4.
     """
-    return self._outcome(msg.sender, rule)
+    return self._outcome(msg.sender, rule, quality)
 
 
 @external
 @view
-def ask_for(robot: address, rule: uint8) -> uint8:
-    return self._outcome(robot, rule)
+def ask_for(robot: address, rule: uint8, quality: uint256) -> uint8:
+    return self._outcome(robot, rule, quality)
 
 
 @external

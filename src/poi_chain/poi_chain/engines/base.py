@@ -12,10 +12,17 @@ Life of a block::
     author = engine.verify(header, parent, view, now_s)   # receiver; raises BlockRejected
 
 Fork choice is the same for every engine: the chain with the highest total difficulty
-(py-evm's score) wins; equal scores are broken by the *lower block hash*, so that every robot
+(py-evm's score) wins; equal scores are broken by :meth:`ConsensusEngine.tie_break`, a value
+no author can choose (PoI, PoA: ``keccak(tag | parent hash | author)``; PoW: the block hash,
+which costs a full solution to change), then by the lower block hash, so that every robot
 ends on the same head whatever order blocks arrived in.  Each engine encodes its preference
 in the header ``difficulty`` (PoI: ``2**20 - (ts - parent.ts)``; PoA: in-turn 2 /
 out-of-turn 1; PoW: the constant target difficulty) and :meth:`verify` checks that value.
+
+Timestamps are bounded by the receiver's clock at receipt: ``ts <= now + allowed_drift_s``
+(else ``future_timestamp``), and a block with ``ts < now - max_block_age_s`` is *late*
+(:meth:`ConsensusEngine.is_timely`): the chain stores it but does not let it take the head
+from a head it received in time unless it is higher (see ``HEADER_LAYOUT.md``).
 """
 from __future__ import annotations
 
@@ -26,11 +33,26 @@ from collections import OrderedDict
 from typing import Callable, Optional, Protocol, Sequence, Tuple
 
 from eth.constants import ZERO_HASH32
+from eth_utils import keccak
 
-from ..crypto import SEAL_BYTES, recover_address, seal_hash
-from ..errors import BadSeal, FutureTimestamp
+from ..crypto import SEAL_BYTES, VANITY_BYTES, recover_address, seal_hash
+from ..errors import BadSeal, BadVanity, FutureTimestamp
 
-__all__ = ["HeaderTemplate", "ChainView", "ConsensusEngine", "floor_s", "fork_choice_key"]
+__all__ = [
+    "HeaderTemplate",
+    "ChainView",
+    "ConsensusEngine",
+    "floor_s",
+    "fork_choice_key",
+    "author_tie_break",
+    "check_vanity",
+    "DEFAULT_MAX_BLOCK_AGE_S",
+]
+
+#: Default bound on a block's age at receipt (s): well above an honest radio/sync delay of a
+#: tip (blocks come every few seconds), small against a run; see ``HEADER_LAYOUT.md``.
+DEFAULT_MAX_BLOCK_AGE_S = 30
+TIE_BREAK_TAG = b"POI-SWARM/fork-tie/v1"
 
 
 def floor_s(now_s) -> int:
@@ -38,9 +60,28 @@ def floor_s(now_s) -> int:
     return int(math.floor(now_s))
 
 
-def fork_choice_key(score: int, block_hash: bytes) -> Tuple[int, int]:
-    """Bigger is better: total difficulty, then the lower hash."""
-    return (score, -int.from_bytes(block_hash, "big"))
+def fork_choice_key(score: int, block_hash: bytes, tie_break: Optional[bytes] = None) -> Tuple[int, int, int]:
+    """Bigger is better: total difficulty, then the lower tie-break value (the engine's
+    :meth:`ConsensusEngine.tie_break`; the block hash when not given), then the lower hash."""
+    tie = block_hash if tie_break is None else tie_break
+    return (score, -int.from_bytes(tie, "big"), -int.from_bytes(block_hash, "big"))
+
+
+def author_tie_break(header) -> bytes:
+    """``keccak(tag | parent_hash | author)``: fixed once the author picks a parent, so
+    grinding free header bytes, the seal's nonce or the transaction set changes nothing.
+    ``coinbase`` is the author here: PoI and PoA require it to equal the recovered seal."""
+    return keccak(TIE_BREAK_TAG + bytes(header.parent_hash) + bytes(header.coinbase))
+
+
+def check_vanity(extra_data: bytes, expected: bytes, block_hash: bytes) -> None:
+    """The 32 vanity bytes are fixed per engine: no free bytes to grind."""
+    if extra_data[:VANITY_BYTES] != expected:
+        raise BadVanity(
+            f"vanity 0x{bytes(extra_data[:VANITY_BYTES]).hex()} is not the fixed "
+            f"{expected.rstrip(bytes(1))!r} (zero-padded to {VANITY_BYTES} bytes)",
+            block_hash=block_hash,
+        )
 
 
 @dataclass(frozen=True)
@@ -78,10 +119,14 @@ class ChainView(Protocol):
 class ConsensusEngine(ABC):
     name: str = "base"
 
-    def __init__(self, *, allowed_drift_s: int = 1) -> None:
+    def __init__(self, *, allowed_drift_s: int = 1,
+                 max_block_age_s: Optional[int] = DEFAULT_MAX_BLOCK_AGE_S) -> None:
         if allowed_drift_s < 0:
             raise ValueError("allowed_drift_s must be >= 0")
+        if max_block_age_s is not None and max_block_age_s < 0:
+            raise ValueError("max_block_age_s must be >= 0 (or None: no bound)")
         self.allowed_drift_s = int(allowed_drift_s)
+        self.max_block_age_s = None if max_block_age_s is None else int(max_block_age_s)
 
     # -- identity ------------------------------------------------------------------------
     @property
@@ -116,8 +161,24 @@ class ConsensusEngine(ABC):
         """Every consensus rule of ``header`` as a child of ``parent``; returns the author.
         Called before any transaction is executed.  Raises :class:`BlockRejected`."""
 
+    def check_header_standalone(self, header, view: ChainView, now_s) -> bytes:
+        """The rules a header alone can be held to (no parent): seal, identity, difficulty
+        range, not from the future.  Run before a block whose parent is unknown is kept or
+        answered for.  Returns the authenticated author.  Raises :class:`BlockRejected`."""
+        self.check_not_future(header, now_s)
+        return self.verify_seal(header)
+
+    #: True when the author is authenticated by a signature (PoI, PoA): then two blocks by
+    #: one author at one height are an equivocation.  PoW's coinbase is a free field.
+    authenticates_author: bool = True
+
     def author(self, header) -> bytes:
         return self.verify_seal(header)
+
+    def violates_revocations(self, header, revocations) -> bool:
+        """Whether a stored header is invalid under a newly installed revocation list
+        (only certificate-based engines have anything to revoke)."""
+        return False
 
     # -- shared rules --------------------------------------------------------------------
     def check_not_future(self, header, now_s) -> None:
@@ -128,8 +189,21 @@ class ConsensusEngine(ABC):
                 block_hash=header.hash,
             )
 
+    def is_timely(self, header, now_s) -> bool:
+        """Whether ``header`` is at most ``max_block_age_s`` old by the receiver's (simulated)
+        clock.  A late block is still valid; the chain only keeps it from displacing a head it
+        received in time at the same or a greater height (``HEADER_LAYOUT.md``)."""
+        limit = self.max_block_age_s
+        return limit is None or header.timestamp >= floor_s(now_s) - limit
+
+    def tie_break(self, header) -> bytes:
+        """Equal total difficulty: the lower value wins.  Default: the block hash (PoW,
+        where every candidate hash costs a full solution)."""
+        return header.hash
+
     def describe(self) -> dict:
-        return {"engine": self.name, "allowed_drift_s": self.allowed_drift_s}
+        return {"engine": self.name, "allowed_drift_s": self.allowed_drift_s,
+                "max_block_age_s": self.max_block_age_s}
 
 
 class SealAuthors:

@@ -8,6 +8,7 @@
 * Signer limit: a signer may seal at most one of every ``floor(N/2) + 1`` consecutive blocks
   (it must not appear among the authors of the last ``floor(N/2)`` blocks).
 * ``timestamp >= parent.timestamp + period_s``; blocks from the future are rejected.
+* The vanity is fixed (``bad_vanity``); equal scores break on ``keccak(tag | parent | signer)``.
 * Out-of-turn signers wait a deterministic wiggle of ``1 .. floor(N/2)+1`` seconds (seeded by
   signer and parent hash), the integer-second analogue of Clique's random 500 ms slots.
   The wiggle is the sealer's own choice and is not checked by validators (as in Clique).
@@ -20,7 +21,16 @@ from eth_keys import keys
 
 from ..crypto import SEAL_BYTES, VANITY_BYTES, address_of, det_int, seal_hash, sign_hash
 from ..errors import BadExtraData, NotASigner, SignerLimit, TimestampTooEarly, WrongAuthor, WrongDifficulty
-from .base import ChainView, ConsensusEngine, HeaderTemplate, SealAuthors, floor_s
+from .base import (
+    DEFAULT_MAX_BLOCK_AGE_S,
+    ChainView,
+    ConsensusEngine,
+    HeaderTemplate,
+    SealAuthors,
+    author_tie_break,
+    check_vanity,
+    floor_s,
+)
 
 __all__ = ["PoAEngine", "POA_VANITY", "DIFF_IN_TURN", "DIFF_NO_TURN"]
 
@@ -38,9 +48,10 @@ class PoAEngine(ConsensusEngine):
         *,
         period_s: int = 1,
         allowed_drift_s: int = 1,
+        max_block_age_s: Optional[int] = DEFAULT_MAX_BLOCK_AGE_S,
         wiggle_seed: bytes = b"",
     ) -> None:
-        super().__init__(allowed_drift_s=allowed_drift_s)
+        super().__init__(allowed_drift_s=allowed_drift_s, max_block_age_s=max_block_age_s)
         if period_s < 1:
             raise ValueError("period_s must be >= 1")
         self.key = key
@@ -110,9 +121,17 @@ class PoAEngine(ConsensusEngine):
     def verify_seal(self, header) -> bytes:
         return self._seal_authors.recover(header, _check_poa_extra)
 
-    def verify(self, header, parent, view: ChainView, now_s) -> bytes:
-        h = header.hash
+    def tie_break(self, header) -> bytes:
+        return author_tie_break(header)
+
+    def check_header_standalone(self, header, view: ChainView, now_s) -> bytes:
+        """A PoA header authenticates itself: seal of a genesis signer, coinbase, and the
+        in-turn difficulty (a function of the number alone)."""
         self.check_not_future(header, now_s)
+        return self._check_identity(header, view)
+
+    def _check_identity(self, header, view: ChainView) -> bytes:
+        h = header.hash
         author = self.verify_seal(header)
         if author not in view.signers:
             raise NotASigner(f"0x{author.hex()} is not in the genesis signer set", block_hash=h)
@@ -127,6 +146,12 @@ class PoAEngine(ConsensusEngine):
                 f"({'in' if expected == DIFF_IN_TURN else 'out of'} turn)",
                 block_hash=h,
             )
+        return author
+
+    def verify(self, header, parent, view: ChainView, now_s) -> bytes:
+        h = header.hash
+        self.check_not_future(header, now_s)
+        author = self._check_identity(header, view)
         if header.timestamp < parent.timestamp + self.period_s:
             raise TimestampTooEarly(
                 f"timestamp {header.timestamp} < parent {parent.timestamp} + period {self.period_s}",
@@ -152,3 +177,4 @@ def _check_poa_extra(extra: bytes, block_hash: bytes) -> None:
     if len(extra) != VANITY_BYTES + SEAL_BYTES:
         raise BadExtraData(f"extra_data is {len(extra)} bytes; PoA needs vanity(32)+seal(65)",
                            block_hash=block_hash)
+    check_vanity(extra, POA_VANITY, block_hash)

@@ -22,10 +22,14 @@ Timestamp priority (thesis Eq. 6.1 / 6.2, integer-division bug fixed)::
 The thesis code computes ``(1 / i) * n`` in Go *integer* arithmetic, so ``1/i`` is 0 for
 every i > 1 and only the parent block counts; here the sum is exact.  A miner may seal on
 ``parent`` once ``now >= parent.ts + max(min_gap_s, ceil(o_f))`` and stamps the block with
-``floor(now)``.  The noise ``r`` cannot be verified by others (it is the miner's private
-choice, as in the thesis), so validators enforce the deterministic lower bound
-``timestamp >= parent.ts + max(min_gap_s, ceil(alpha * o))`` (rule ``timestamp_too_early``)
-and reject blocks from the future (``timestamp > now + allowed_drift_s``).
+``floor(now)``.  In the thesis the noise ``r`` is the miner's private choice, so a robot
+that skips it stamps earlier and wins every "earlier timestamp" fork.  Here ``r`` is a public
+function of the swarm-wide ``noise_seed`` (configuration, default empty), the author and the
+parent, so validators enforce the whole slot
+``timestamp >= parent.ts + max(min_gap_s, ceil(o_f))`` (rule ``timestamp_too_early``) and
+reject blocks from the future (``timestamp > now + allowed_drift_s``).  The vanity is fixed
+(``bad_vanity``) and equal-difficulty forks break on ``keccak(tag | parent | author)``, so
+no free byte of a header steers fork choice.
 
 Signer limit (Clique-style, adapted to a dynamically permissioned swarm): let ``N`` be the
 number of distinct authors among the last ``n`` blocks whose timestamp is within
@@ -55,7 +59,16 @@ from ..errors import (
     WrongAuthor,
     WrongDifficulty,
 )
-from .base import ChainView, ConsensusEngine, HeaderTemplate, SealAuthors, floor_s
+from .base import (
+    DEFAULT_MAX_BLOCK_AGE_S,
+    ChainView,
+    ConsensusEngine,
+    HeaderTemplate,
+    SealAuthors,
+    author_tie_break,
+    check_vanity,
+    floor_s,
+)
 
 __all__ = ["PoIEngine", "priority_offset", "PRIORITY_BASE", "POI_VANITY"]
 
@@ -94,10 +107,11 @@ class PoIEngine(ConsensusEngine):
         min_gap_s: int = 1,
         active_window_s: int = 60,
         allowed_drift_s: int = 1,
+        max_block_age_s: Optional[int] = DEFAULT_MAX_BLOCK_AGE_S,
         noise_seed: bytes = b"",
         cert_verifier: Optional[Callable] = None,
     ) -> None:
-        super().__init__(allowed_drift_s=allowed_drift_s)
+        super().__init__(allowed_drift_s=allowed_drift_s, max_block_age_s=max_block_age_s)
         if n < 1:
             raise ValueError("n must be >= 1")
         alpha = Fraction(alpha)
@@ -139,11 +153,11 @@ class PoIEngine(ConsensusEngine):
         return priority_offset(miner, self._authors_of(parent, view), self.n)
 
     def min_gap(self, offset: Fraction) -> int:
-        """Deterministic part of the offset validators enforce."""
+        """The offset's part without noise (``alpha * o``), at least ``min_gap_s``."""
         return max(self.min_gap_s, math.ceil(self.alpha * offset))
 
     def noise(self, miner: bytes, parent_hash: bytes) -> int:
-        """r in [1, n], deterministic in (seed, miner, parent)."""
+        """r in [1, n], deterministic in (swarm seed, miner, parent): checkable by everyone."""
         return 1 + det_int(b"poi-noise", self.noise_seed, miner, parent_hash) % self.n
 
     def target_gap(self, miner: bytes, offset: Fraction, parent_hash: bytes) -> int:
@@ -174,7 +188,7 @@ class PoIEngine(ConsensusEngine):
         if c.robot_address != self._miner:
             return False
         rl = view.revocations
-        return not (rl is not None and rl.is_revoked(c.robot_address, c.serial))
+        return not (rl is not None and rl.is_revoked(c.robot_address, c.serial, at_s=timestamp))
 
     def earliest_time(self, parent, view: ChainView) -> Optional[int]:
         if self._miner is None:
@@ -214,14 +228,10 @@ class PoIEngine(ConsensusEngine):
     def verify_seal(self, header) -> bytes:
         return self._seal_authors.recover(header, _check_poi_extra)
 
-    def verify(self, header, parent, view: ChainView, now_s) -> bytes:
+    def _check_identity(self, header, view: ChainView) -> bytes:
+        """Seal, certificate (controller, chain id, expiry at the block's timestamp), author
+        and revocation: everything that needs no parent.  Returns the author."""
         h = header.hash
-        self.check_not_future(header, now_s)
-        expected = poi_difficulty(header.timestamp, parent.timestamp)
-        if header.difficulty != expected:
-            raise WrongDifficulty(
-                f"difficulty {header.difficulty}, PoI priority encoding needs {expected}", block_hash=h
-            )
         author = self.verify_seal(header)
         if view.controller is None:
             raise BadCertificate("genesis names no PoI controller", block_hash=h)
@@ -244,24 +254,67 @@ class PoIEngine(ConsensusEngine):
                 f"coinbase 0x{header.coinbase.hex()} is not the sealer 0x{author.hex()}", block_hash=h
             )
         rl = view.revocations
-        if rl is not None and rl.is_revoked(cert.robot_address, cert.serial):
+        if rl is not None and rl.is_revoked(cert.robot_address, cert.serial, at_s=header.timestamp):
             raise RevokedCertificate(
-                f"certificate serial {cert.serial} of 0x{author.hex()} is revoked (list v{rl.version})",
+                f"certificate serial {cert.serial} of 0x{author.hex()} is revoked from "
+                f"{rl.revoked_from(cert.robot_address, cert.serial)} s (list v{rl.version}); "
+                f"block stamped {header.timestamp}",
                 block_hash=h,
             )
+        return author
+
+    def check_header_standalone(self, header, view: ChainView, now_s) -> bytes:
+        """A PoI header authenticates itself (seal + certificate); run before a block whose
+        parent is unknown is kept, so only a certified robot can fill the orphan pool."""
+        self.check_not_future(header, now_s)
+        if not 1 <= header.difficulty < PRIORITY_BASE:
+            raise WrongDifficulty(
+                f"difficulty {header.difficulty} outside the PoI priority range [1, {PRIORITY_BASE})",
+                block_hash=header.hash,
+            )
+        return self._check_identity(header, view)
+
+    def verify(self, header, parent, view: ChainView, now_s) -> bytes:
+        h = header.hash
+        self.check_not_future(header, now_s)
+        expected = poi_difficulty(header.timestamp, parent.timestamp)
+        if header.difficulty != expected:
+            raise WrongDifficulty(
+                f"difficulty {header.difficulty}, PoI priority encoding needs {expected}", block_hash=h
+            )
+        author = self._check_identity(header, view)
         recent = view.recent_headers(parent, self.n)
         o = priority_offset(author, [x.coinbase for x in recent], self.n)
-        lower = parent.timestamp + self.min_gap(o)
+        # The whole Eq. 6.2 slot, noise included: r follows from (swarm seed, author, parent),
+        # none of which the author can pick, so stamping earlier than the slot (and winning
+        # "earlier timestamp" forks for it) is refused, not just trusted away.
+        lower = parent.timestamp + self.target_gap(author, o, parent.hash)
         if header.timestamp < lower:
             raise TimestampTooEarly(
-                f"timestamp {header.timestamp} < parent {parent.timestamp} + ceil(alpha*o) "
-                f"(o={o}) = {lower}",
+                f"timestamp {header.timestamp} < parent {parent.timestamp} + "
+                f"max(min_gap, ceil(alpha*o + (1-alpha)*r)) (o={o}, r={self.noise(author, parent.hash)}) "
+                f"= {lower}",
                 block_hash=h,
             )
         why = self.signer_limit_violation(author, header.timestamp, recent)
         if why is not None:
             raise SignerLimit(why, block_hash=h)
         return author
+
+    def tie_break(self, header) -> bytes:
+        return author_tie_break(header)
+
+    def violates_revocations(self, header, revocations) -> bool:
+        """True if ``header`` (validated earlier) was sealed under a certificate that
+        ``revocations`` revokes from a time at or before its timestamp."""
+        from ..certificate import CertificateMalformed, decode_certificate
+
+        try:
+            _v, _chain, robot, serial, _expiry, _sig = decode_certificate(
+                header.extra_data[VANITY_BYTES:-SEAL_BYTES])
+        except CertificateMalformed:
+            return False  # not a PoI header: nothing this list can say about it
+        return revocations.is_revoked(robot, serial, at_s=header.timestamp)
 
     def describe(self) -> dict:
         d = super().describe()
@@ -281,3 +334,4 @@ def _check_poi_extra(extra: bytes, block_hash: bytes) -> None:
             raise NoCertificate("extra_data holds vanity and seal but no certificate", block_hash=block_hash)
         raise BadExtraData(f"extra_data is {len(extra)} bytes; PoI needs vanity(32)+certificate+seal(65)",
                            block_hash=block_hash)
+    check_vanity(extra, POI_VANITY, block_hash)

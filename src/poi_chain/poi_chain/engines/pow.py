@@ -5,7 +5,8 @@
     valid  iff digest == mix_hash  and  int(digest) <= 2**256 // difficulty
 
 ``difficulty`` is a chain-wide constant (py-evm total difficulty then means "longest chain";
-equal lengths break on the lower hash).  The author is ``coinbase``.  Sealing searches nonces
+equal lengths break on the lower hash: another hash costs another solution; the vanity is
+fixed, ``bad_vanity``).  The author is ``coinbase``.  Sealing searches nonces
 for real, at most ``budget`` hashes per :meth:`PoWEngine.seal` call, and resumes where it left
 off on the next call for the same work; the first nonce is a deterministic function of
 (miner, parent hash), so runs are reproducible and miners do not search the same range.
@@ -18,7 +19,7 @@ import sha3  # safe-pysha3: ~10x faster than eth_utils.keccak for the search loo
 
 from ..crypto import VANITY_BYTES, det_int
 from ..errors import BadExtraData, PowTargetNotMet, WrongDifficulty
-from .base import ChainView, ConsensusEngine, HeaderTemplate, floor_s
+from .base import ChainView, ConsensusEngine, HeaderTemplate, check_vanity, floor_s
 
 __all__ = ["PoWEngine", "pow_digest", "POW_VANITY"]
 
@@ -41,8 +42,11 @@ class PoWEngine(ConsensusEngine):
         hash_budget: int = 20_000,
         allowed_drift_s: int = 1,
         max_extra_bytes: int = 32,
+        max_block_age_s: Optional[int] = None,
     ) -> None:
-        super().__init__(allowed_drift_s=allowed_drift_s)
+        # No age bound by default: a PoW block carries the time its search began, which an
+        # honest miner may finish long after, and a late block wins only what its work paid.
+        super().__init__(allowed_drift_s=allowed_drift_s, max_block_age_s=max_block_age_s)
         if difficulty < 1:
             raise ValueError("difficulty must be >= 1")
         self._miner = bytes(coinbase) if coinbase is not None else None
@@ -117,7 +121,12 @@ class PoWEngine(ConsensusEngine):
             )
         return header.coinbase
 
-    def verify(self, header, parent, view: ChainView, now_s) -> bytes:
+    #: the coinbase is a free field: it names nobody (no equivocation rule for PoW)
+    authenticates_author = False
+
+    def check_header_standalone(self, header, view: ChainView, now_s) -> bytes:
+        """A PoW header is paid for by its target: the chain's constant difficulty and a
+        nonce meeting it (one keccak), checked before an orphan is kept."""
         h = header.hash
         if len(header.extra_data) > self.max_extra_bytes:
             raise BadExtraData(f"PoW extra_data is limited to {self.max_extra_bytes} bytes", block_hash=h)
@@ -126,7 +135,12 @@ class PoWEngine(ConsensusEngine):
             raise WrongDifficulty(
                 f"difficulty {header.difficulty}, chain uses constant {self.difficulty}", block_hash=h
             )
-        return self.verify_seal(header)
+        author = self.verify_seal(header)
+        check_vanity(header.extra_data, POW_VANITY, h)  # after the target: costs a solution
+        return author
+
+    def verify(self, header, parent, view: ChainView, now_s) -> bytes:
+        return self.check_header_standalone(header, view, now_s)
 
     def author(self, header) -> bytes:
         return header.coinbase

@@ -1,0 +1,92 @@
+"""Issue 9, finding 1 and "Fuzzing": every decoder and handler that hostile bytes reach,
+fuzzed with hypothesis in a subprocess (``test/fuzz_wire_targets.py``), so that a crash,
+a segfault included, fails the test.  Inside the subprocess each target asserts: no crash,
+only typed errors, state unchanged after a rejected input, CPU per input under a bound; here
+we assert the exit code and the typed-outcome counts it reports."""
+import json
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+HARNESS = pathlib.Path(__file__).resolve().parent / "fuzz_wire_targets.py"
+
+#: target -> examples (deterministic: derandomize=True; the whole suite stays well under 60 s)
+EXAMPLES = {
+    "gossip": 300,
+    "chain": 300,
+    "certificate": 300,
+    "revocation": 300,
+    "gossip_codecs": 300,
+    "opinion": 300,
+    "evidence": 300,
+    "controller": 300,
+    "attack": 200,
+}
+#: the typed rejections each target may report (anything else failed inside the subprocess)
+TYPED = {
+    "certificate": ("Certificate",),
+    "revocation": ("RevocationError",),
+    "gossip_codecs": ("GossipError",),
+    "opinion": ("MalformedPacket",),
+    "evidence": ("InvalidEvidence",),
+}
+
+
+def run_target(target: str, examples: int) -> dict:
+    proc = subprocess.run(
+        [sys.executable, "-W", "ignore", str(HARNESS), target, str(examples)],
+        capture_output=True, text=True, timeout=600,
+    )
+    how = f"killed by signal {-proc.returncode}" if proc.returncode < 0 else f"exit {proc.returncode}"
+    assert proc.returncode == 0, f"fuzz target {target!r}: {how}; stderr tail:\n{proc.stderr[-3000:]}"
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["target"] == target
+    return summary
+
+
+def test_issue_packet_of_6000_nested_lists_is_rejected_not_fatal():
+    """The packet of the report (~18 KB, under the 32 KB radio limit) and its 4000-deep
+    cousin (~90 ms CPU before): a typed ``malformed_rlp`` rejection, under 50 ms CPU."""
+    summary = run_target("issue_packet", 2)
+    assert summary["outcomes"] == {"rejected:malformed_rlp": 4}
+    assert summary["examples"] == 4
+
+
+def test_nested_attack_everywhere_rejected_typed_in_bounded_cpu():
+    """6000- and 100000-deep nests as block (header, header field, transaction list, legacy
+    field, typed access list, uncles), transaction, certificate, blocks reply, get-blocks
+    and revocation list, through every entry point, then hypothesis over (position, depth)."""
+    n = EXAMPLES["attack"]
+    summary = run_target("attack", n)
+    # 2 depths x (6 block payloads x 2 entry points + 2 tx x 2 + certificate, blocks,
+    # get-blocks, revocation)
+    assert summary["fixed_cases"] == 2 * (6 * 2 + 2 * 2 + 4)
+    outcomes = summary["outcomes"]
+    assert sum(outcomes.values()) == summary["examples"] >= summary["fixed_cases"] + n
+    assert not any("accepted" in k for k in outcomes)
+    for entry in ("import_block:MalformedRLP:malformed_rlp", "on_packet:rejected:malformed_rlp",
+                  "add_transaction:MalformedTransaction:malformed_tx",
+                  "on_packet:rejected:malformed_tx", "on_packet:rejected:malformed_blocks",
+                  "on_packet:rejected:malformed_get_blocks",
+                  "verify_certificate:CertificateMalformed:", "apply_revocation_list:RevocationError:"):
+        assert outcomes.get(entry, 0) >= 2, (entry, outcomes)
+    assert summary["max_cpu_ms"] < 50
+
+
+@pytest.mark.parametrize("target", sorted(t for t in EXAMPLES if t != "attack"))
+def test_fuzz_target_in_subprocess(target):
+    n = EXAMPLES[target]
+    summary = run_target(target, n)
+    outcomes = summary["outcomes"]
+    assert summary["examples"] == sum(outcomes.values()) == n
+    rejected = {k: v for k, v in outcomes.items() if k.split(":")[-1] != "accepted"
+                and k not in ("new", "known", "blocks", "orphan", "accepted")}
+    assert rejected, f"{target}: no input was rejected: {outcomes}"
+    for tag in rejected:
+        assert "internal_error" not in tag
+        for needle in TYPED.get(target, ()):
+            assert needle in tag, (target, tag)
+    if target == "controller":  # junk and really signed requests reach the deeper checks
+        assert {"malformed_request", "not_on_allow_list"} <= set(outcomes), outcomes

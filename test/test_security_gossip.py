@@ -1,0 +1,157 @@
+"""Issue 9, finding 2: orphans and block requests are authenticated, budgeted and fair.
+
+Every attack goes through the public entry point a radio packet reaches,
+:meth:`Gossip.on_packet`, with blocks forged and sealed for real.
+"""
+import pytest
+
+from poi_chain.chain import block_hash_of
+from poi_chain.gossip import KIND_BLOCK, KIND_BLOCKS, KIND_GET_BLOCKS, KIND_TX, Gossip, encode_get_blocks
+from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
+from poi_chain.testkit import (
+    COUNTER_RUNTIME,
+    address,
+    forge_poa_block,
+    forge_poi_block,
+    forge_pow_block,
+    key_from_seed,
+    make_swarm,
+    sign_tx,
+)
+
+POW = {"difficulty": 64}
+NOW = 40
+ATTACKER = 99  # radio id of the attacking transmitter
+
+
+def _swarm(engine, n=3, **kw):
+    return make_swarm(engine, n, seed=f"sec-gossip-{engine}", contract_code=COUNTER_RUNTIME,
+                      engine_params=POW if engine == "pow" else None, **kw)
+
+
+def _honest_pair(s):
+    """Robot 1 seals b1 then b2 on it; returns their raw blocks."""
+    a = s.chains[1]
+    raws = []
+    t = 20
+    while len(raws) < 2:
+        t += 1
+        raw = a.mine(t, budget=10**6)
+        if raw is not None:
+            raws.append(raw)
+    return raws
+
+
+def _junk_orphan(engine, s, x, i):
+    """A block with an unknown parent that no certified robot / signer / work stands behind."""
+    fake_parent = x.head.copy(block_number=5 + i, timestamp=10 + i % 20)
+    outsider = key_from_seed("sec-gossip", "outsider", i)
+    if engine == "poi":  # a victim's certificate copied into a header sealed with another key
+        victim = s.addresses[0]
+        return forge_poi_block(x, fake_parent, key=outsider, certificate=s.certificates[victim])
+    if engine == "poa":
+        return forge_poa_block(x, fake_parent, key=outsider)
+    return forge_pow_block(x, fake_parent, coinbase=address(outsider), difficulty=POW["difficulty"], solve=False)
+
+
+@pytest.mark.parametrize("engine", ["poi", "poa", "pow"])
+def test_junk_orphans_are_rejected_and_cannot_evict_an_honest_orphan(engine):
+    s = _swarm(engine)
+    x = Gossip(s.chains[0])
+    b1, b2 = _honest_pair(s)
+    assert x.on_packet(KIND_BLOCK, b2, NOW, sender=1) == "orphan"
+    outcomes = [x.on_packet(KIND_BLOCK, _junk_orphan(engine, s, x.chain, i), NOW, sender=ATTACKER)
+                for i in range(64)]
+    expected = {"poi": "wrong_author", "poa": "not_a_signer", "pow": "pow_target"}[engine]
+    assert set(outcomes) == {"rejected:" + expected}
+    st = x.chain.status()
+    assert st.rejected_by_rule == {expected: 64} and st.deferred_by_rule == {"unknown_parent": 1}
+    assert x.orphan_count == 1 and x.counters.get("orphans_evicted", 0) == 0
+    # the honest orphan connects when its parent arrives
+    assert x.on_packet(KIND_BLOCK, b1, NOW, sender=1) == "new"
+    assert x.chain.head_hash == block_hash_of(b2) and x.orphan_count == 0
+
+
+def test_orphan_with_copied_header_and_junk_body_is_refused():
+    """Without the body check a copied header with another body squats the honest hash."""
+    s = _swarm("poi")
+    x = Gossip(s.chains[0])
+    b1, b2 = _honest_pair(s)
+    import rlp
+
+    header, _txs, _uncles = rlp.decode(b2)
+    tx = sign_tx(s.keys[2], nonce=0, to=DECISION_CONTRACT_ADDRESS, data=b"\x01" * 32, gas=100_000)
+    squat = rlp.encode([header, [tx], []])
+    assert block_hash_of(squat) == block_hash_of(b2)
+    assert x.on_packet(KIND_BLOCK, squat, NOW, sender=ATTACKER) == "rejected:bad_tx_root"
+    assert x.on_packet(KIND_BLOCK, b1, NOW, sender=1) == "new"
+    assert x.on_packet(KIND_BLOCK, b2, NOW, sender=1) == "new"
+
+
+def test_certified_flood_evicts_only_its_own_orphans():
+    """A certified robot may send orphans (its header authenticates), but it gets a share."""
+    s = _swarm("poi")
+    x = Gossip(s.chains[0])
+    b1, b2 = _honest_pair(s)
+    x.on_packet(KIND_BLOCK, b2, NOW, sender=1)
+    flooder = s.keys[2]
+    cert = s.certificates[address(flooder)]
+    for i in range(200):
+        fake_parent = x.chain.head.copy(block_number=5 + i, timestamp=10 + i % 20)
+        raw = forge_poi_block(x.chain, fake_parent, key=flooder, certificate=cert, timestamp=NOW)
+        x.on_packet(KIND_BLOCK, raw, NOW, sender=ATTACKER)
+    assert block_hash_of(b2) in x._orphans
+    authors = [o.author for o in x._orphans.values()]
+    assert authors.count(address(flooder)) == x.max_orphans_per_author
+    assert x.on_packet(KIND_BLOCK, b1, NOW, sender=1) == "new"
+    assert x.chain.head_hash == block_hash_of(b2)
+
+
+def _chain_of(engine, blocks):
+    """One robot alone seals ``blocks`` blocks (so a request can draw a full reply)."""
+    s = make_swarm(engine, 1, seed=f"sec-req-{engine}", contract_code=COUNTER_RUNTIME)
+    g = Gossip(s.chains[0])
+    t = 0
+    while g.chain.height < blocks:
+        t += 1
+        g.chain.mine(t)
+    g.outgoing(t)  # drain the start-up announce
+    return s, g, t
+
+
+def test_request_flood_does_not_starve_own_transactions():
+    """4 junk packets a step (requests from 4 radios) used to outrank the robot's own votes."""
+    s, g, t = _chain_of("poi", 20)
+    sent_own = []
+    for step in range(10):
+        now = t + step
+        raw = sign_tx(s.keys[0], nonce=step, to=DECISION_CONTRACT_ADDRESS, data=bytes([step + 1]) * 32,
+                      gas=100_000)
+        g.publish_tx(raw, now)
+        for j in range(4):
+            g.on_packet(KIND_GET_BLOCKS, encode_get_blocks(g.chain.head_hash, 1 + (step * 4 + j) % 16), now,
+                        sender=ATTACKER + j)
+        out = g.outgoing(now)
+        sent_own += [p for k, p in out if k == KIND_TX]
+        assert raw in sent_own
+    assert len(sent_own) == 10
+
+
+def test_block_request_amplification_is_bounded():
+    s, g, t = _chain_of("poi", 20)
+    request_bytes = reply_bytes = 0
+    seconds = 10
+    for step in range(seconds * 10):  # 10 distinct requests a second from one radio
+        now = t + step / 10
+        req = encode_get_blocks(g.chain.head_hash, 1 + step % 16)
+        request_bytes += len(req)
+        g.on_packet(KIND_GET_BLOCKS, req, now, sender=ATTACKER)
+        reply_bytes += sum(len(p) for k, p in g.outgoing(now) if k == KIND_BLOCKS)
+    # one sender draws at most its burst plus its rate over the time, not ~500 B per byte asked
+    assert reply_bytes <= g.max_payload_bytes + 8192 * seconds
+    assert g.counters["get_blocks_throttled"] > 0
+    # another radio is still answered in full meanwhile
+    now = t + seconds
+    assert g.on_packet(KIND_GET_BLOCKS, encode_get_blocks(g.chain.head_hash, 16), now, sender=1) == "served"
+    honest = [p for k, p in g.outgoing(now) if k == KIND_BLOCKS]
+    assert honest and len(honest[-1]) > 8192

@@ -1,0 +1,141 @@
+"""Issue 9, finding 4: a revocation takes effect from the time carried in the signed list.
+
+Built for real with RobotChains of one PoI swarm: robot 0 seals blocks, is revoked at a time
+T in the middle of the run, and the list reaches the swarm late (the others built on robot
+0's block stamped after T).  A robot that got every block first and the list afterwards, and a
+robot that got the list first and syncs afterwards, end on the same head as the swarm; robot
+0's blocks sealed before T stay in that chain.
+"""
+from poi_chain.errors import BlockRejected, UnknownParent
+from poi_chain.revocation import RevocationList
+from poi_chain.testkit import make_swarm
+
+SEED = "revocation-epoch"
+N = 5
+
+
+def _swarm():
+    return make_swarm("poi", N, seed=SEED, engine_params={"n": N})
+
+
+def deliver(chain, raws, now_s) -> None:
+    """Import in the given order, retrying blocks whose parent arrives later; rejections are
+    the chain's business (it counts them)."""
+    pending = list(raws)
+    progress = True
+    while pending and progress:
+        progress, rest = False, []
+        for raw in pending:
+            try:
+                chain.import_block(raw, now_s)
+                progress = True
+            except UnknownParent:
+                rest.append(raw)
+            except BlockRejected:
+                progress = True
+        pending = rest
+
+
+def run_swarm(chains, t_from, t_to, log, lists_at=None):
+    """Every robot mines each second and every block reaches every robot at once."""
+    for t in range(t_from, t_to):
+        for data, when in (lists_at or {}).items():
+            if when == t:
+                for c in chains:
+                    c.apply_revocation_list(data)
+        for i, c in enumerate(chains):
+            raw = c.mine(t)
+            if raw is None:
+                continue
+            log.append(raw)
+            for j, other in enumerate(chains):
+                if j != i:
+                    deliver(other, [raw], t)
+
+
+def author_of(chain, block_hash):
+    return chain.get_header(block_hash).coinbase
+
+
+def canonical(chain):
+    return [chain.canonical_hash(n) for n in range(1, chain.height + 1)]
+
+
+def test_late_sync_and_early_list_reach_the_same_head():
+    swarm = _swarm()
+    revoked = swarm.addresses[0]
+    log = []
+    run_swarm(swarm.chains, 1, 40, log)
+    by_revoked = [c for c in canonical(swarm.chains[1]) if author_of(swarm.chains[1], c) == revoked]
+    assert len(by_revoked) >= 2, "robot 0 must have sealed blocks before and after T"
+    # T: the timestamp of robot 0's last canonical block, so it and its descendants go
+    effective = swarm.chains[1].get_header(by_revoked[-1]).timestamp
+    head_before = swarm.chains[1].head_hash
+    data = RevocationList().revoke(revoked, 0, effective_s=effective).to_bytes(
+        swarm.controller_key, swarm.genesis.chain_id)
+    before_list = len(log)
+    # the list reaches the swarm at t=40, after the blocks; then the swarm goes on
+    run_swarm(swarm.chains, 40, 70, log, lists_at={data: 40})
+    swarm_heads = {c.head_hash for c in swarm.chains[1:]}
+    assert len(swarm_heads) == 1
+
+    late_list = _swarm().chains[3]  # the blocks up to t=40 first, the list afterwards
+    deliver(late_list, log[:before_list], 40)
+    assert late_list.head_hash == head_before  # it followed robot 0's block stamped at T
+    late_list.apply_revocation_list(data)
+
+    early_list = _swarm().chains[4]  # the list first, then syncs
+    early_list.apply_revocation_list(data)
+    deliver(early_list, log[:before_list], 40)
+    assert late_list.head_hash == early_list.head_hash != head_before
+
+    deliver(late_list, log[before_list:], 70)
+    deliver(early_list, log[before_list:], 70)
+    assert late_list.head_hash == early_list.head_hash == next(iter(swarm_heads))
+    assert head_before not in canonical(early_list)
+    # robot 0's blocks sealed before T are still part of the agreed chain
+    kept = [c for c in canonical(early_list) if author_of(early_list, c) == revoked]
+    assert kept and all(early_list.get_header(c).timestamp < effective for c in kept)
+    assert early_list.rejected_by_rule.get("revoked_certificate", 0) >= 1
+    assert late_list.rejected_by_rule.get("revoked_certificate", 0) >= 1
+
+
+def test_revocation_does_not_reach_back_before_its_time():
+    swarm = _swarm()
+    a, x = swarm.chains[0], swarm.chains[4]
+    raw = a.mine(10)
+    data = RevocationList().revoke(swarm.addresses[0], 0, effective_s=11).to_bytes(
+        swarm.controller_key, swarm.genesis.chain_id)
+    x.apply_revocation_list(data)
+    assert x.import_block(raw, 10).head_changed  # sealed at 10 < 11: still valid
+    a.apply_revocation_list(data)
+    assert a.mine(11) is None  # the revoked robot stops sealing from 11 on
+    # a block stamped at the effective time is refused
+    b = make_swarm("poi", N, seed=SEED, engine_params={"n": N}).chains[0]
+    later = b.mine(11)
+    try:
+        x.import_block(later, 11)
+    except BlockRejected as exc:
+        assert exc.rule == "revoked_certificate"
+    else:
+        raise AssertionError("a block stamped at the revocation time was accepted")
+
+
+def test_effective_time_is_signed():
+    import rlp
+
+    swarm = _swarm()
+    x = swarm.chains[4]
+    data = RevocationList().revoke(swarm.addresses[0], 0, effective_s=50).to_bytes(
+        swarm.controller_key, swarm.genesis.chain_id)
+    fields = rlp.decode(data)
+    fields[3][0][2] = (5).to_bytes(1, "big")  # move T back to 5 without re-signing
+    from poi_chain.revocation import RevocationError
+
+    try:
+        x.apply_revocation_list(rlp.encode(fields))
+    except RevocationError:
+        pass
+    else:
+        raise AssertionError("a list with a changed effective time verified")
+    assert x.revocations is None
