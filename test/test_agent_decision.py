@@ -230,3 +230,18 @@ def test_pending_decision_keeps_the_robot_disseminating_silent_until_the_answer(
     assert all(st.phase == DISSEMINATION and KIND_OPINION not in kinds for _t, st, kinds in waiting)
     assert agent.opinion == 1 and agent.phase == EXPLORATION
     assert agent.last_decision.tick == ticks[-1]
+
+
+def test_a_backend_without_beacons_silences_the_radio_opinions():
+    class Silent(ScriptedBackend):
+        uses_opinion_beacons = False
+
+    cfg = AgentConfig(robot_id=0, rule="dmvd", seed=3, initial_opinion=0, broadcast_period_ticks=1)
+    loud, quiet = Agent(cfg, ScriptedBackend(answer=None)), Agent(cfg, Silent(answer=None))
+    kinds = {id(loud): [], id(quiet): []}
+    for agent in (loud, quiet):
+        for k in range(3000):
+            cmd = agent.step(Observation(k, 0, 0, 1, 0))
+            kinds[id(agent)] += [p.kind for p in cmd.outbox]
+    assert KIND_OPINION in kinds[id(loud)]
+    assert KIND_OPINION not in kinds[id(quiet)] and KIND_TX in kinds[id(quiet)]

@@ -168,3 +168,31 @@ def test_quality_on_chain_is_truncated_like_the_thesis_code():
     assert [b.on_chain_quality(q) for q in (0.0, 0.339, 0.999, 1.0, 1.7, -0.2)] == [0, 3300, 9900, 10000, 10000, 0]
     net = Net(1)
     assert net.backends[0].on_chain_quality(0.33339) == 3333
+
+
+def test_a_dropped_own_transaction_is_put_back_so_no_nonce_gap_stalls_the_robot():
+    net = Net(2, mine_window_s=3.0)
+    net.run(80, exploring)
+    b0 = net.backends[0]
+    start, end = net.tick, net.tick + 200
+    b0.on_dissemination_start(state(0, start, DISSEMINATION, WHITE, 0.6, start, end), start)
+    net.step([state(0, net.tick, DISSEMINATION, WHITE, 0.6, start, end), exploring(1, net.tick)])
+    net.step([state(0, net.tick, DISSEMINATION, WHITE, 0.6, start, end), exploring(1, net.tick)])
+    mine = sorted((p.nonce, p.tx_hash) for p in b0.chain.mempool if p.sender == b0.address)
+    assert len(mine) == 1  # the first vote, not mined yet (outside the sealing window)
+    b0.chain.mempool.remove(mine[0][1])  # evicted, or lost in a re-org
+    for _ in range(5):  # the next vote must not get a nonce behind a gap
+        net.step([state(0, net.tick, DISSEMINATION, WHITE, 0.6, start, end), exploring(1, net.tick)])
+    nonces = sorted(p.nonce for p in b0.chain.mempool if p.sender == b0.address)
+    state_nonce = b0.chain.nonce_of(b0.address)
+    assert nonces == list(range(state_nonce, state_nonce + len(nonces))) and nonces[0] == mine[0][0]
+    assert b0.own_txs_restored == 1
+
+
+def test_block_builder_puts_its_own_transactions_first_then_takes_senders_in_turn():
+    from poi_chain.mempool import fair_order
+
+    txs = [SimpleNamespace(sender=s, nonce=n) for s, n in
+           [(b"\x01", 0), (b"\x01", 1), (b"\x01", 2), (b"\x02", 0), (b"\x02", 1), (b"\x09", 5), (b"\x09", 6)]]
+    order = [(t.sender[0], t.nonce) for t in fair_order(txs, own=b"\x09")]
+    assert order == [(9, 5), (9, 6), (1, 0), (2, 0), (1, 1), (2, 1), (1, 2)]

@@ -139,3 +139,33 @@ def test_effective_time_is_signed():
     else:
         raise AssertionError("a list with a changed effective time verified")
     assert x.revocations is None
+
+
+def _mine_on(chain, parent_raws, t_from=1):
+    """Import ``parent_raws`` into ``chain`` and seal the first block it may seal from t_from."""
+    deliver(chain, parent_raws, 10**6)
+    for t in range(t_from, t_from + 200):
+        raw = chain.mine(t)
+        if raw is not None:
+            return raw, t
+    raise AssertionError("no block sealed")
+
+
+def test_head_moves_to_a_stored_side_branch():
+    a1, t1 = _mine_on(_swarm().chains[1], [])
+    b, tb = _mine_on(_swarm().chains[0], [a1], t1 + 1)        # robot 0, to be revoked from tb
+    d, td = _mine_on(_swarm().chains[3], [a1], tb + 1)        # a later sibling: loses to b
+    c, _tc = _mine_on(_swarm().chains[2], [a1, b], tb + 1)     # extends b
+    swarm = _swarm()
+    data = RevocationList().revoke(swarm.addresses[0], 0, effective_s=tb).to_bytes(
+        swarm.controller_key, swarm.genesis.chain_id)
+    late, early = _swarm().chains[4], _swarm().chains[4]
+    deliver(late, [a1, b, d, c], 10**6)
+    c_hash = late.head_hash
+    assert late.get_header(c_hash).parent_hash == late.get_header(late.canonical_hash(2)).hash
+    late.apply_revocation_list(data)
+    early.apply_revocation_list(data)
+    deliver(early, [a1, b, d, c], 10**6)
+    assert late.head_hash == early.head_hash
+    assert late.head.coinbase == swarm.addresses[3] and late.height == 2  # d, the side branch
+    assert late.canonical_hash(3) is None and late.reorgs >= 1

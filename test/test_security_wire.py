@@ -64,6 +64,28 @@ def test_valid_messages_pass_the_guard(world):
     assert decode_blocks(encode_blocks([world.block])) == [world.block]
 
 
+def test_transactions_with_access_lists_pass_and_decode(world):
+    """The exact lengths the guard asks of access lists are the ones py-evm encodes."""
+    from eth.vm.forks.london.blocks import LondonBlock
+
+    builder = LondonBlock.get_transaction_builder()
+    c, key = world.chains[0], world.keys[1]
+    access = ((world.addresses[0], (0, 1, 2**256 - 1)), (world.addresses[2], ()))
+    common = dict(chain_id=c.chain_id, nonce=0, gas=100_000, to=world.addresses[0], value=1,
+                  data=b"", access_list=access)
+    txs = [
+        builder.new_unsigned_access_list_transaction(gas_price=10**11, **common),
+        builder.new_unsigned_dynamic_fee_transaction(max_priority_fee_per_gas=1,
+                                                     max_fee_per_gas=10**11, **common),
+    ]
+    for unsigned in txs:
+        raw = unsigned.as_signed_transaction(key).encode()
+        assert wire.check_transaction(raw, max_bytes=len(raw)) == raw
+        assert c.decode_transaction(raw).access_list[0][0] == world.addresses[0]
+        in_block = as_list(world.header_rlp, as_list(rlp.encode(raw)), b"\xc0")  # embedded form
+        assert wire.check_block(in_block, max_bytes=len(in_block)) == in_block
+
+
 def test_nested_lists_rejected_at_the_first_misplaced_list(world):
     payload = attack_payloads(6000, world.header_rlp)["block_as_header"][1]
     with pytest.raises(MalformedPayload) as info:
@@ -96,7 +118,7 @@ def test_every_attack_position_rejected(world, name, depth):
 
 @pytest.mark.parametrize("payload, reason", [
     (b"", "empty payload"),
-    (rlp.encode([[b""] * 16, [], []]) + b"\x00", "more than 1 items"),  # trailing bytes
+    (rlp.encode([[b""] * 16, [], []]) + b"\x00", "trailing bytes after the payload"),
     (rlp.encode([[b""] * 16, [], []])[:-1], "overruns"),  # truncated
     (rlp.encode([[b""] * 17, [], []]), "more than 16 items"),
     (rlp.encode([[b""] * 14, [], []]), "expected at least 15"),
@@ -106,6 +128,11 @@ def test_every_attack_position_rejected(world, name, depth):
     (rlp.encode([[b""] * 16, [[b""] * 8], []]), "expected 9"),
     (rlp.encode([[b""] * 16, [], [[b""] * 16] * 3]), "uncles has more than 2"),
     (rlp.encode([b"x", [], []]), "must be a list"),
+    (rlp.encode([[b""] * 16, [[b"\x01"] * 9] * 1025, []]), "transactions has more than 1024 items"),
+    (rlp.encode([[b""] * 16, [b"\x02" + rlp.encode([b""] * 8 + [[[b"\x00" * 19, []]]] + [b""] * 3)], []]),
+     "address is 19 bytes, expected 20"),
+    (rlp.encode([[b""] * 16, [b"\x01" + rlp.encode([b""] * 7 + [[[b"\x00" * 20, [b"k"]]]] + [b""] * 3)], []]),
+     "storage key is 1 bytes, expected 32"),
     (b"\xc3\x81\x05\xc0", "single byte encoded as a string"),
     (b"\xf8\x03\xc0\xc0\xc0", "long-form prefix for a short item"),
     (b"\xf9\x00\x40" + b"\x80" * 64, "zero byte"),
@@ -113,6 +140,12 @@ def test_every_attack_position_rejected(world, name, depth):
 def test_block_shape_rules(payload, reason):
     with pytest.raises(MalformedPayload, match=reason):
         wire.check_block(payload, max_bytes=BIG)
+
+
+def test_blocks_reply_is_bounded_by_what_a_robot_asks_for():
+    wire.check_shape(rlp.encode([b"\x01"] * 64), wire.BLOCKS_SHAPE, what="blocks", max_bytes=BIG)
+    with pytest.raises(GossipError, match="blocks reply has more than 64 items"):
+        decode_blocks(rlp.encode([b"\x01"] * 65))
 
 
 def test_size_item_and_depth_budgets():

@@ -13,7 +13,7 @@ import pytest
 
 from experiment_manager import analyze_cli, replay_cli, report_cli, sweep_cli
 from experiment_manager.cli_flags import normalise_bool_argv
-from experiment_manager.run_logs import LogSink, captured_output, tail
+from experiment_manager.run_logs import LogSink, tail
 from experiment_manager.sweep_config import load_sweep, overrides_from_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -26,6 +26,13 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq cmake g++ make >/dev/null
 fi
 
+# 1b. Headless Chromium and its driver for the dashboard's browser test (Debian's packages).
+if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
+  [ "$(id -u)" = 0 ] || die "missing chromium/chromedriver for the browser test; install them (sudo apt-get install chromium chromium-driver) and re-run"
+  say "installing Debian packages: chromium chromium-driver"
+  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null
+fi
+
 # 2. A Python for which the ros-jazzy-* wheels exist.
 if [ ! -x "$VENV/bin/python3" ]; then
   command -v "$PYTHON" >/dev/null 2>&1 || die "$PYTHON not found: the ros-jazzy-* wheels exist only for CPython 3.11 (set PYTHON=/path/to/python3.11)"

@@ -7,7 +7,7 @@ setup(
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
     include_package_data=True,
-    package_data={"": ["*.json", "*.vy", "*.yaml", "*.md"]},
+    package_data={"": ["*.json", "*.vy", "*.yaml", "*.md"], "experiment_manager.dashboard": ["static/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
@@ -24,6 +24,7 @@ setup(
             'analyze = experiment_manager.analyze_cli:main',
             'replay = experiment_manager.replay_cli:main',
             'report = experiment_manager.report_cli:main',
+            'dashboard = experiment_manager.dashboard.cli:main',
             'ros2 = experiment_manager.ros2cli.main:main'
         ],
     },

@@ -94,6 +94,8 @@ class Agent:
         self._phase_end: Optional[int] = None
         self._listen_start: Optional[int] = None
         self._awaiting = False  # dissemination over, the backend's decision not in yet
+        # a chain backend takes its opinions from the contract: no radio opinion beacons
+        self._beacons = bool(getattr(self.backend, "uses_opinion_beacons", True))
         self._next_broadcast: Optional[int] = None
         self._last_tick: Optional[int] = None
         self._last_public: Optional[tuple] = None
@@ -229,7 +231,8 @@ class Agent:
             else:
                 self._end_dissemination(k)
 
-        if self._phase == DISSEMINATION and not self._awaiting and k >= self._next_broadcast:
+        if (self._phase == DISSEMINATION and not self._awaiting and self._beacons
+                and k >= self._next_broadcast):
             outbox.append(OutPacket(KIND_OPINION, encode_opinion(self._opinion, self._quality)))
             period = cfg.broadcast_period_ticks
             while self._next_broadcast <= k:
@@ -242,7 +245,7 @@ class Agent:
 
         state = self._snapshot(k)
         wake = min(self._walk.segment_end, self._phase_end)
-        if self._phase == DISSEMINATION and not self._awaiting:
+        if self._phase == DISSEMINATION and not self._awaiting and self._beacons:
             wake = min(wake, self._next_broadcast)
         if avoiding is not None or self.backend.wants_every_tick(state):
             wake = k + 1

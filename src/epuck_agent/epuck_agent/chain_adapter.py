@@ -90,6 +90,8 @@ def declare_identity(node) -> dict:
 class ChainAdapter:
     """DecisionBackend for the agent; delegates to :class:`ChainBackend` once the chain exists."""
 
+    uses_opinion_beacons = ChainBackend.uses_opinion_beacons
+
     def __init__(self, node, agent_config, exec_cache=None) -> None:
         self.node = node
         self.agent_config = agent_config

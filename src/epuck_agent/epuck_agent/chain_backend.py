@@ -20,8 +20,9 @@ Contract ``strobel`` -- the loop of Strobel et al. (2018) and of the thesis (6, 
    the votes and the rule call get into blocks before the robot acts on them.
 4. Decision: at the end of dissemination the robot sends ``apply_rule(rule, quality)`` with
    its current quality and waits (``decide`` answers :data:`PENDING`) until that
-   transaction is on its canonical chain; it then adopts the assignment recorded there. A
-   rule call that left the mempool without being mined is sent again; there is no time-out
+   transaction is on its canonical chain; it then adopts the assignment recorded there. The
+   robot keeps its own unmined transactions and puts back any that a re-org or an eviction
+   dropped from its mempool (a nonce gap would stall it for ever); there is no time-out
    (moving on without the decision would leave the robot's opinion and its assignment apart,
    and its next votes would flag it Byzantine).
 5. Radio: with ``gossip_while_exploring`` False an exploring robot neither takes nor sends
@@ -55,6 +56,7 @@ CONTRACT_COLOUR = {0: 1, 1: 2}  # agent WHITE=0 -> 1, BLACK=1 -> 2
 AGENT_COLOUR = {1: 0, 2: 1}
 CONTRACT_RULE = {"dmvd": 1, "dc": 2, "dmmd": 3}
 QUALITY_SCALE = 10_000
+MAX_OWN_PENDING = 64  # my unmined transactions; beyond this a robot stops sending (bounded store)
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,9 @@ class ChainBackendConfig:
 class ChainBackend:
     """A :class:`epuck_agent.decision.DecisionBackend` over a per-robot chain."""
 
+    #: opinions travel as votes on chain, not as radio beacons (they would only wake neighbours)
+    uses_opinion_beacons = False
+
     def __init__(self, config: ChainBackendConfig, rule: str, chain: RobotChain, gossip: Gossip,
                  contract: DecisionContract, private_key: bytes, address: bytes, initial_opinion: int) -> None:
         self.config = config
@@ -99,7 +104,10 @@ class ChainBackend:
         self.votes_sent = 0
         self.votes_skipped = 0  # honest votes not sent: my chain assigns me another colour (re-org)
         self.decision_wait_ticks = 0  # steps spent waiting for my rule call to be mined
-        self.rule_calls_resent = 0
+        self.own_txs_restored = 0  # my dropped transactions put back into my mempool
+        self.own_txs_unrestorable = 0
+        self.txs_held_back = 0  # transactions not sent: MAX_OWN_PENDING of mine unmined
+        self._own: dict = {}  # nonce -> signed bytes of my transactions not yet mined on my chain
         self.sealed: List[bytes] = []  # raw blocks sealed since the adapter last looked
         self._register_sent = False
         self._registration_done = config.contract_mode != "strobel"
@@ -116,12 +124,36 @@ class ChainBackend:
         return tick / self.config.ticks_per_second
 
     def _nonce(self) -> int:
-        # The state nonce plus my own transactions still waiting in my mempool.
-        pending = sum(1 for ptx in self.chain.mempool if ptx.sender == self.address)
-        return self.chain.nonce_of(self.address) + pending
+        """Next nonce: after my own unmined transactions, never below my state nonce."""
+        state = self.chain.nonce_of(self.address)
+        ahead = [n for n in self._own if n >= state]
+        return max(ahead) + 1 if ahead else state
+
+    def _restore_own(self, now_s: float) -> None:
+        """Keep my own unmined transactions in my mempool (geth's local-transaction journal).
+
+        A re-org or an eviction can drop one of them; every later one then waits behind the
+        gap for ever and the robot's rule call is never mined. Re-adding the signed bytes
+        closes the gap."""
+        if not self._own:
+            return
+        state = self.chain.nonce_of(self.address)
+        for nonce in [n for n in self._own if n < state]:
+            del self._own[nonce]
+        pooled = {ptx.nonce for ptx in self.chain.mempool if ptx.sender == self.address}
+        for nonce in sorted(self._own):
+            if nonce not in pooled:
+                try:
+                    self.gossip.publish_tx(self._own[nonce], now_s)
+                    self.own_txs_restored += 1
+                except TransactionRejected:
+                    self.own_txs_unrestorable += 1
 
     def _send(self, data: bytes, tick: int) -> Optional[int]:
         """Sign and publish a contract call; returns its nonce (None if my chain refused it)."""
+        if len(self._own) >= MAX_OWN_PENDING:
+            self.txs_held_back += 1  # my chain is not mining my transactions: do not pile up more
+            return None
         nonce = self._nonce()
         raw = self.contract.signed_tx(
             data, nonce=nonce, chain_id=self.config.chain_id, private_key=self.private_key,
@@ -133,6 +165,7 @@ class ChainBackend:
             self.tx_errors += 1  # counted in the chain's tx_rejected_by_rule as well
             return None
         self.txs_sent += 1
+        self._own[nonce] = raw
         return nonce
 
     def _view(self, data: bytes) -> bytes:
@@ -200,6 +233,7 @@ class ChainBackend:
             for packet in obs.radio:
                 if packet.kind >= 2:  # chain traffic (opinion beacons are kind 1)
                     self.gossip.on_packet(packet.kind, packet.payload, now, sender=packet.sender)
+        self._restore_own(now)
         if self.config.contract_mode == "strobel":
             if not self._register_sent:
                 self._register_sent = True
@@ -243,13 +277,6 @@ class ChainBackend:
             assignment = self._assigned()
             return AGENT_COLOUR.get(assignment.opinion if assignment is not None else 0)
         self.decision_wait_ticks += 1
-        if not any(p.sender == self.address for p in self.chain.mempool) and \
-                self.chain.nonce_of(self.address) <= self._rule_nonce:
-            # my rule call left my mempool without reaching my chain (dropped): send it again
-            self.rule_calls_resent += 1
-            self._rule_nonce = self._send(self._rule_call(), tick)
-            if self._rule_nonce is None:
-                return None
         return PENDING
 
     def _rule_call(self) -> bytes:

@@ -112,6 +112,9 @@ class DecisionBackend(Protocol):
     dissemination, stops broadcasting and calls ``decide`` again at its next step
     (``AgentState.awaiting_decision`` is then True).
 
+    Optional extra: ``uses_opinion_beacons`` (default True): False stops the agent's radio
+    opinion beacons (a chain backend votes on chain instead).
+
     Optional extra: ``next_wake_tick(agent_state) -> int | None``, the next tick the
     backend needs a step at (cheaper than ``wants_every_tick`` for e.g. a vote every 5
     ticks); the agent uses it when present.

@@ -2,11 +2,13 @@
 
 Republishes a recorded run on its original topics (ROS_DOMAIN_ID from the environment) with
 /clock paced at X times the recorded sim rate; watch it with ``ros2 topic echo
-/epuck_0/state`` or Foxglove (use_sim_time). Ctrl-C stops. Exit status 2 for an unusable bag.
+/epuck_0/state`` or, with ``--foxglove``, live in Foxglove (``--foxglove-port``, default 8765).
+Ctrl-C stops. Exit status 2 for an unusable bag.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import sys
 import threading
@@ -28,6 +30,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="replay only these topics (/clock is always replayed)")
     parser.add_argument("--wait", type=float, default=2.0, metavar="S",
                         help="wait up to S wall seconds for a first subscriber (default 2)")
+    from experiment_manager.foxglove_bridge import add_foxglove_arguments
+
+    add_foxglove_arguments(parser, "the replayed run")
     return parser
 
 
@@ -43,15 +48,24 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not args.rate > 0:
         print(f"replay: error: --rate must be > 0, got {args.rate}", file=sys.stderr)
         return 2
+    from experiment_manager.foxglove_bridge import FoxgloveServeError, check_port, serve_replay
+
+    try:
+        check_port(args.foxglove_port)
+    except FoxgloveServeError as exc:
+        print(f"replay: error: {exc}", file=sys.stderr)
+        return 2
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
     context = rclpy.Context()
     rclpy.init(args=full, context=context)
+    log = lambda s: print(s, file=sys.stderr)  # noqa: E731
     try:
-        stats = replay(args.bag, rate=args.rate, loop=args.loop, context=context,
-                       topics=args.topics, stop=stop, wait_for_subscribers_s=args.wait,
-                       log=lambda s: print(s, file=sys.stderr))
-    except BagError as exc:
+        with (serve_replay(args.bag, args.foxglove_port, context, log=log) if args.foxglove
+              else contextlib.nullcontext()):
+            stats = replay(args.bag, rate=args.rate, loop=args.loop, context=context,
+                           topics=args.topics, stop=stop, wait_for_subscribers_s=args.wait, log=log)
+    except (BagError, FoxgloveServeError) as exc:
         print(f"replay: error: {exc}", file=sys.stderr)
         return 2
     finally:

@@ -49,7 +49,8 @@ def _progress_reporter(run_id: str):
     return lambda sim_time_s: _worker_progress.put((run_id, sim_time_s))
 
 
-def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: bool = False) -> dict:
+def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: bool = False,
+                foxglove_port: Optional[int] = None) -> dict:
     """Run one RunSpec and return its result row (runs in a worker process).
 
     The nodes' output goes to DIR/logs/<run_id>/; ``verbose`` also echoes it to the terminal.
@@ -80,6 +81,13 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
         from experiment_manager.recorder import make_recorder_factory
 
         recorder, extra = make_recorder_factory(run, plan, Path(out_dir) / "bags" / run.run_id)
+    if foxglove_port is not None:  # --foxglove: this worker serves its runs, one after the other
+        from experiment_manager.foxglove_bridge import sweep_extra_nodes
+
+        extra = sweep_extra_nodes(run, plan, foxglove_port, extra)
+    from experiment_manager.dashboard.live_feed import with_live_feed
+
+    extra = with_live_feed(extra, run, plan, out_dir)  # DIR/live/<run_id>.json, for the dashboard
     for attempt in (1, 2):
         try:
             if run.isolation == "process":
@@ -135,6 +143,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_arguments(parser)
     add_bool_flag(parser, "--verbose", dest="verbose", default=False,
                   help="also show the nodes' logs on the terminal (they always go to DIR/logs/<run_id>/)")
+    parser.add_argument("--control", metavar="FILE.json", default=None,
+                        help="read pause/resume and cancelled runs from this file between runs "
+                             "(the dashboard writes it)")
+    from experiment_manager.foxglove_bridge import add_foxglove_arguments
+
+    add_foxglove_arguments(parser, "each run as it runs")
     return parser
 
 
@@ -156,7 +170,17 @@ def main(argv=None) -> int:
     except ValueError as exc:  # every component's config error is a ValueError naming key and value
         print(f"sweep: {exc}", file=sys.stderr)
         return 2
-    return _run_all(spec, runs, verbose=bool(args.verbose))
+    from experiment_manager.foxglove_bridge import FoxgloveServeError, sweep_port
+
+    try:  # --foxglove: refused with --jobs > 1 and on a busy port, before any run starts
+        foxglove_port = sweep_port(args.foxglove, args.foxglove_port, min(spec.jobs, len(runs)))
+    except FoxgloveServeError as exc:
+        print(f"sweep: {exc}", file=sys.stderr)
+        return 2
+    if foxglove_port is not None:
+        print(f"sweep: Foxglove WebSocket on ws://127.0.0.1:{foxglove_port} (each run appears there as it starts)")
+    return _run_all(spec, runs, verbose=bool(args.verbose), foxglove_port=foxglove_port,
+                    control=args.control)
 
 
 def _preflight(runs) -> None:
@@ -175,7 +199,9 @@ def _with_record(run, single: bool):
     return dataclasses.replace(run, record=single)
 
 
-def _run_all(spec, runs, verbose: bool = False) -> int:
+def _run_all(spec, runs, verbose: bool = False, foxglove_port: Optional[int] = None,
+             control: Optional[str] = None) -> int:
+    from experiment_manager.dashboard.status import ProgressWithStatus, SweepControl, SweepStatus
     from experiment_manager.progress import Progress
     from experiment_manager.results import ResultStore
     from experiment_manager.stats import format_summary_table, summarize
@@ -201,13 +227,21 @@ def _run_all(spec, runs, verbose: bool = False) -> int:
         with Progress(total=len(runs), done_already=len(runs) - len(todo)) as progress, \
                 ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
                                     initargs=(domains, sim_times)) as pool:
+            status = SweepStatus(out_dir, runs, done)  # DIR/sweep-status.json, for the dashboard
+            progress = ProgressWithStatus(progress, status)
+            sweep_control = SweepControl(control) if control else None
             pending = {}
             queue = list(todo)
             while queue or pending:
-                while queue and len(pending) < jobs:
+                if sweep_control is not None:
+                    queue = _apply_control(sweep_control, queue, status)
+                while queue and len(pending) < jobs and not status.paused:
                     run = queue.pop(0)
-                    pending[pool.submit(execute_run, run, str(out_dir), None, verbose)] = run
+                    pending[pool.submit(execute_run, run, str(out_dir), None, verbose, foxglove_port)] = run
                     progress.started(run.run_id, run.max_time)
+                if not pending:  # paused with nothing running
+                    time.sleep(POLL_S)
+                    continue
                 finished, _ = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
                 _show_sim_times(progress, sim_times)
                 for fut in finished:
@@ -223,6 +257,7 @@ def _run_all(spec, runs, verbose: bool = False) -> int:
                     store.append(row)
                     progress.advance(row)
         rows = [r for r in store.rows() if r["run_id"] in {x.run_id for x in runs}]
+    status.finish()
     print()
     print(format_summary_table(summarize(rows)))
     print(f"\nresults: {out_dir / 'results.csv'} ({len(rows)} runs)")
@@ -231,6 +266,19 @@ def _run_all(spec, runs, verbose: bool = False) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _apply_control(control, queue, status) -> list:
+    """--control: pause or resume starting queued runs; drop the cancelled ones from the queue."""
+    paused, cancelled = control.poll()
+    status.set_paused(paused)
+    kept = []
+    for run in queue:
+        if run.run_id in cancelled:
+            status.cancelled(run.run_id)
+        else:
+            kept.append(run)
+    return kept
 
 
 def _show_sim_times(progress, sim_times) -> None:

@@ -26,8 +26,8 @@ Wire format (fixed, compact, canonical RLP, at most :data:`MAX_CERTIFICATE_BYTES
     signing digest = keccak256(RLP([domain, version, chain_id, robot_address, serial, expiry_s]))
 
 The domain tag is the first element of the signed payload, so a certificate signature can
-never be confused with the controller's revocation-list signature (``POI-SWARM/revocations/v1``)
-or with a robot's enrollment signature (``POI-SWARM/enroll/v1``).  Signatures are RFC 6979
+never be confused with the controller's revocation-list signature (``POI-SWARM/revocations/v2``)
+or with a robot's enrollment signature (``POI-SWARM/enroll/v2``).  Signatures are RFC 6979
 deterministic ECDSA (eth-keys on coincurve), so issuing the same fields twice gives the same
 bytes.  Decoding is strict: integers must be minimal, byte strings of the exact length, no
 trailing bytes, and the input must re-encode to itself, so each certificate has exactly one

@@ -98,7 +98,7 @@ from .errors import (
 from .evidence import EquivocationEvidence
 from .execcache import ExecOutcome, ExecutionCache, RecordingMemoryDB
 from .genesis import Genesis, GenesisConfig, build_genesis, decode_genesis_extra, genesis_chain_id
-from .mempool import Mempool, PooledTx
+from .mempool import Mempool, PooledTx, fair_order
 from . import wire
 
 __all__ = [
@@ -824,7 +824,7 @@ class RobotChain:
         tpl = self.engine.prepare(parent, now_s, self._view)
         if tpl is None:
             return None
-        candidates = list(self.mempool.candidates(self.nonce_of))
+        candidates = fair_order(self.mempool.candidates(self.nonce_of), own=tpl.coinbase)
         if not candidates and not allow_empty:
             return None
         t0 = time.thread_time()

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import bisect
 from dataclasses import dataclass
-from typing import Callable, Dict, Iterator, List, Optional, Tuple
+from typing import Callable, Dict, Iterable, Iterator, List, Optional, Tuple
 
 __all__ = ["PooledTx", "Mempool"]
 
@@ -97,3 +97,18 @@ class Mempool:
             if nonce == expected:
                 expected += 1
                 yield self._by_hash[h]
+
+
+def fair_order(candidates: Iterable[PooledTx], own: Optional[bytes] = None) -> List[PooledTx]:
+    """Block-building order: the builder's own transactions first (as geth treats local
+    ones), then one transaction per sender in turn (senders by address, each in nonce
+    order), so with a per-block cap no sender starves the others by its address."""
+    queues: Dict[bytes, List[PooledTx]] = {}
+    for ptx in candidates:
+        queues.setdefault(ptx.sender, []).append(ptx)
+    out: List[PooledTx] = list(queues.pop(own, [])) if own is not None else []
+    others = [queues[s] for s in sorted(queues)]
+    depth = max((len(q) for q in others), default=0)
+    for i in range(depth):
+        out.extend(q[i] for q in others if i < len(q))
+    return out

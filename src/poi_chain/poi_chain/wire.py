@@ -35,6 +35,8 @@ __all__ = [
     "BYTES",
     "DEFAULT_MAX_DEPTH",
     "DEFAULT_MAX_ITEMS",
+    "MAX_BLOCK_TRANSACTIONS",
+    "MAX_BLOCKS_PER_REPLY",
     "HEADER_SHAPE",
     "LEGACY_TX_SHAPE",
     "TYPED_TX_SHAPES",
@@ -50,8 +52,13 @@ __all__ = [
 #: Deeper than any message of this project (the deepest, an access list inside a typed
 #: transaction inside a block, is 5 levels including the embedding).
 DEFAULT_MAX_DEPTH = 8
-#: Item budget of one payload (a 128 KB block of minimal legacy transactions has ~13000).
-DEFAULT_MAX_ITEMS = 16384
+#: Item budget of one payload: 1024 typed transactions of 13 items plus access-list items
+#: of >= 21 bytes in a 128 KB block stay under it.
+DEFAULT_MAX_ITEMS = 32768
+#: Transactions in one block: a 16 M gas block holds at most 761 (21000 gas each).
+MAX_BLOCK_TRANSACTIONS = 1024
+#: Blocks in one KIND_BLOCKS reply (robots ask for ``Gossip.request_batch`` = 16).
+MAX_BLOCKS_PER_REPLY = 64
 
 _SHORT_STRING = 0x80
 _LONG_STRING = 0xB8
@@ -90,13 +97,17 @@ class Shape:
 
 @dataclass(frozen=True)
 class Bytes(Shape):
-    """A byte string (never a list); ``embedded`` checks an encoding carried inside it."""
+    """A byte string (never a list) of ``length`` bytes if given; ``embedded`` checks an
+    encoding carried inside it."""
 
     name: str = "bytes"
     embedded: Optional[Callable[[bytes, int, int, "_Budget"], None]] = None
+    length: Optional[int] = None
     accepts_bytes = True
 
     def check_bytes(self, data: bytes, start: int, end: int, budget: "_Budget") -> None:
+        if self.length is not None and end - start != self.length:
+            raise _ShapeError(f"{self.name} is {end - start} bytes, expected {self.length}", start)
         if self.embedded is not None:
             self.embedded(data, start, end, budget)
 
@@ -126,6 +137,18 @@ class Fields(_ListShape):
         if count != len(self.items):
             return f"{self.name} has {count} items, expected {len(self.items)}"
         return None
+
+
+class _Payload(Fields):
+    """The whole input: exactly one item."""
+
+    def __init__(self, item: Shape) -> None:
+        super().__init__("payload", item)
+
+    def child(self, index: int) -> Shape:
+        if index >= 1:
+            raise _ShapeError("trailing bytes after the payload")
+        return self.items[0]
 
 
 class ListOf(_ListShape):
@@ -229,7 +252,7 @@ def _long_length(data: bytes, pos: int, limit: int, n_len: int) -> Tuple[int, in
 
 def _walk(data: bytes, start: int, end: int, shape: Shape, budget: _Budget) -> None:
     """Check that ``data[start:end]`` is exactly one item of ``shape`` (iteratively)."""
-    root = Fields("payload", shape)
+    root = _Payload(shape)
     # each frame: [list shape, next item offset, end offset, items seen]
     stack: List[list] = [[root, start, end, 0]]
     while stack:
@@ -241,7 +264,11 @@ def _walk(data: bytes, start: int, end: int, shape: Shape, budget: _Budget) -> N
                 raise _ShapeError(problem, pos)
             stack.pop()
             continue
-        child = shape_here.child(index)
+        try:
+            child = shape_here.child(index)
+        except _ShapeError as exc:
+            exc.offset = pos
+            raise
         budget.take_item(pos)
         is_list, p_start, p_end = _prefix(data, pos, limit)
         frame[1], frame[3] = p_end, index + 1
@@ -292,7 +319,9 @@ def check_shape(
 # ---------------------------------------------------------------------------------------
 # py-evm London formats and the gossip messages
 # ---------------------------------------------------------------------------------------
-_ACCESS_ENTRY = Fields("access list entry", BYTES, ListOf("storage keys", BYTES, max_len=DEFAULT_MAX_ITEMS))
+# exact lengths here keep an access list at >= 21 bytes per item
+_ACCESS_ENTRY = Fields("access list entry", Bytes("address", length=20),
+                       ListOf("storage keys", Bytes("storage key", length=32), max_len=DEFAULT_MAX_ITEMS))
 _ACCESS_LIST = ListOf("access list", _ACCESS_ENTRY, max_len=DEFAULT_MAX_ITEMS)
 
 #: EIP-155 legacy transaction: nonce, gas_price, gas, to, value, data, v, r, s
@@ -320,7 +349,7 @@ _BLOCK_TX = Either("transaction", Bytes("typed transaction", embedded=_typed_tx)
 BLOCK_SHAPE = Fields(
     "block",
     HEADER_SHAPE,
-    ListOf("transactions", _BLOCK_TX, max_len=DEFAULT_MAX_ITEMS),
+    ListOf("transactions", _BLOCK_TX, max_len=MAX_BLOCK_TRANSACTIONS),
     ListOf("uncles", HEADER_SHAPE, max_len=2),
 )
 #: KIND_GET_BLOCKS: [block_hash, count]
@@ -328,7 +357,7 @@ GET_BLOCKS_SHAPE = Fields("get-blocks request", BYTES, BYTES)
 #: a 32-byte hash and a count of at most 8 bytes fit in 45 bytes
 MAX_GET_BLOCKS_BYTES = 64
 #: KIND_BLOCKS: [raw_block, ...] (each raw block is checked again when it is imported)
-BLOCKS_SHAPE = ListOf("blocks reply", BYTES, max_len=DEFAULT_MAX_ITEMS)
+BLOCKS_SHAPE = ListOf("blocks reply", BYTES, max_len=MAX_BLOCKS_PER_REPLY)
 
 
 def check_block(data: bytes, *, max_bytes: int) -> bytes:

@@ -3,7 +3,8 @@
 Node ``swarm_controller`` (names are private, so ``/swarm_controller/...`` without a namespace):
 
 * service ``~/sign`` (``poi_interfaces/srv/Sign``): enrollment -> certificate;
-* service ``~/get_public_key`` (``poi_interfaces/srv/GetPublicKey``);
+* service ``~/get_public_key`` (``poi_interfaces/srv/GetPublicKey``): informational only,
+  robots take the controller address from their configuration (genesis), never from here;
 * service ``~/revoke`` (``poi_interfaces/srv/Revoke``): needs ``admin_token``;
 * topic ``~/revocations`` (``poi_interfaces/msg/RevocationList``, reliable, transient local,
   depth 1): the signed list, published at start and whenever it changes;
