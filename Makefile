@@ -23,8 +23,17 @@ test: setup
 colcon-check: setup
 	@bash tools/colcon_check.sh
 
+# 'make bench' (about 15 min on 2 idle cores): chain costs, real-time factor of 10 and 20 robots,
+# bag sizes, and the thesis sweep projected from 3 measured runs. The big cases by flags:
+#   make bench BENCH_ROBOTS=10,20,50,100 BENCH_SIM_TIME=60 BENCH_CELLS=all
+BENCH_ROBOTS ?= 10,20
+BENCH_SIM_TIME ?= 30
+BENCH_CELLS ?= 3
 bench: setup
-	@$(ACTIVATE) && python bench/chain.py && python bench/realtime.py
+	@$(ACTIVATE) && python bench/chain.py \
+	  && python bench/realtime.py --robots $(BENCH_ROBOTS) --sim-time $(BENCH_SIM_TIME) \
+	  && python bench/bags.py \
+	  && python bench/sweep_time.py --cells $(BENCH_CELLS)
 
 lock:
 	@$(ACTIVATE) && pip freeze --exclude-editable > /tmp/poi-freeze.txt && echo "review /tmp/poi-freeze.txt and update requirements.lock"

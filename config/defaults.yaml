@@ -10,7 +10,10 @@ difficulty: [0.52]         # black/white tile ratio(s), each > 0 and < 1 (white 
 rule: [dmvd]               # decision rule(s): dmvd | dc | dmmd
 approach: [classical]      # approach(es): classical | pow | poi | poa
 byzantine: [0]             # number(s) of Byzantine robots (>= 0, fewer than robots)
-byzantine_style: 5         # 1 always white, 2 always black, 3 half/half, 5 always black with quality 1.0
+byzantine_style: 5         # style(s) of the Byzantine robots (a list like byzantine, or one value):
+                           # 1 always white, 2 always black, 3 half/half, 5 always black with quality 1.0;
+                           # 5 plus a chain attack (epuck_agent.attacks): 6 selfish mining, 7 collusion,
+                           # 8 Sybil identities, 9 selfish mining without a PoI certificate
 repetitions: 10            # runs per setting (>= 1)
 seed: 0                    # sweep seed; each run's seed = sha256(seed, robots, run identity)
 max_time: 5000.0           # simulated seconds before a run stops without consensus (> 0)
@@ -22,6 +25,9 @@ record: null               # record bags: true | false | null (the runner's defa
 comm_range: 0.5            # radio range (m); the thesis states 50 cm, Strobel's configs 0.22 m
 max_speed: 0.16            # maximum wheel speed (m/s)
 radio_loss: 0.0            # probability that a radio packet is lost, in [0, 1)
+attacker_hash_share: []    # attacks (byzantine_style 6-9): the attackers' share(s) of the PoW hash power,
+                           # each in [0, 1); [] = every robot mines with chain.hash_budget
+signer_limit: [true]       # PoI signer limit on and/or off ([true, false] runs both)
 profile: null              # parameter profile (config/profiles/NAME.yaml) under the file and flags:
                            # thesis-text (= these defaults) | thesis-code (what made the thesis's export)
 
@@ -51,6 +57,8 @@ arena:                          # arena_sim.config.ArenaConfig
   pace: 0.0                      # 0 = lockstep as fast as possible; 1.0 = real time
   observer_period_ticks: 10      # ticks between /arena/poses and /arena/radio
   robot_timeout_s: 30.0          # wall seconds without an answer before a robot counts as dead
+  stop_rule: honest              # honest: the run ends when the non-Byzantine robots agree (Strobel's
+                                 # sub-swarm consensus) | all: when every robot agrees (the thesis's code)
 
 chain:                          # epuck_agent.chain_adapter.CHAIN_PARAMETERS
   pow_difficulty: 400000         # constant PoW difficulty: ~10 s blocks with 10 miners at hash_budget 400
@@ -63,3 +71,4 @@ chain:                          # epuck_agent.chain_adapter.CHAIN_PARAMETERS
   gossip_while_exploring: true   # false: explorers drop chain traffic (the thesis's code)
   quality_steps: 10000           # on-chain quality truncated to 1/N (the thesis's code: 100)
   certificate_validity_s: 1000000  # PoI certificate lifetime (sim s), fixed: runs do not depend on max_time
+  sybil_identities: 5             # fresh identities a style-8 (Sybil) attacker funds and votes with (<= 32)

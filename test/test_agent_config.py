@@ -25,7 +25,7 @@ def test_frozen():
 @pytest.mark.parametrize("key,value", [
     ("rule", "majority"), ("rule", "DMMD"), ("robot_id", -1), ("robot_id", "3"), ("seed", 1.5),
     ("initial_opinion", 2), ("initial_opinion", True), ("byzantine", 1), ("byzantine_style", 4),
-    ("byzantine_style", 7), ("exploration_mean_s", -1.0), ("exploration_mean_s", 0.0),
+    ("byzantine_style", 10), ("exploration_mean_s", -1.0), ("exploration_mean_s", 0.0),
     ("dissemination_g_s", -10.0), ("straight_mean_s", -40.0), ("turn_max_s", -4.5),
     ("dissemination_extra_s", -3.0), ("listen_last_s", -1.0), ("max_speed_m_s", 0.0),
     ("avoid_threshold", 0.0), ("avoid_threshold", 1.5), ("ticks_per_second", 0),

@@ -139,13 +139,13 @@ def consensus_scenario(robots: int = 4, approach: str = "classical", **kw) -> Sc
 
 def write_scenario(bag_dir: Path, sc: Scenario, *, storage: str = "mcap", run_end: bool = True,
                    outcome: bool = True, clock: bool = True, shuffle: bool = True,
-                   skip_states_of: Sequence[int] = ()) -> Path:
+                   skip_states_of: Sequence[int] = (), compression: str = "none") -> Path:
     """Write ``sc`` as the recorder would (BagWriter: sim-time stamps, reorder buffer)."""
     from experiment_manager.outcome import ChainFigures, RunOutcome
 
     with_chain = bool(sc.chain)
     config = run_config_dict(sc.run, sc.plan, storage=storage)
-    w = BagWriter(bag_dir, config=config, storage=storage)
+    w = BagWriter(bag_dir, config=config, storage=storage, compression=compression)
     for topic, msgtype in bagio.run_topics(sc.robot_ids, with_chain, record_clock=clock):
         w.add_topic(topic, msgtype)
     msgs: List[Tuple[int, str, bytes]] = []

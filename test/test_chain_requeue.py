@@ -5,6 +5,7 @@ the pool (pool full, nonce taken on the new chain), one it pushes out, and a poo
 new head supersedes are each reported as a typed error in the import's result and counted
 by rule in ``ChainStatus.txs_lost_by_rule``.  An honest re-org loses nothing.
 """
+import pytest
 import rlp
 from eth.vm.forks.london.blocks import LondonBlock
 
@@ -52,6 +53,7 @@ def observer(s, **chain_kw):
     return RobotChain(s.genesis, eng, **chain_kw)
 
 
+@pytest.mark.security(finding="9", attack="re-org orphans transactions (pool full, nonce taken, superseded)", engine="poi", outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`")
 def test_orphaned_tx_refused_by_a_full_pool_is_reported_and_counted():
     s = make_swarm("poi", N, seed="requeue-full")
     a = s.chains[0]
@@ -77,6 +79,7 @@ def test_orphaned_tx_refused_by_a_full_pool_is_reported_and_counted():
     assert list(x.lost_transactions) == [lost]
 
 
+@pytest.mark.security(finding="9", attack="re-org orphans transactions (pool full, nonce taken, superseded)", engine="poi", outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`")
 def test_requeued_tx_evicting_a_pooled_one_is_counted():
     s = make_swarm("poi", N, seed="requeue-evict")
     a = s.chains[0]
@@ -97,6 +100,7 @@ def test_requeued_tx_evicting_a_pooled_one_is_counted():
     assert x.status().txs_lost_by_rule == {"mempool_full": 1}
 
 
+@pytest.mark.security(finding="9", attack="re-org orphans transactions (pool full, nonce taken, superseded)", engine="poi", outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`")
 def test_orphaned_tx_whose_nonce_the_new_chain_took_is_counted():
     s = make_swarm("poi", N, seed="requeue-nonce")
     a, b, c = s.chains[0], s.chains[1], s.chains[2]
@@ -120,6 +124,7 @@ def test_orphaned_tx_whose_nonce_the_new_chain_took_is_counted():
     assert x.status().mempool_size == 0
 
 
+@pytest.mark.security(finding="9", attack="re-org orphans transactions (pool full, nonce taken, superseded)", engine="poi", outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`")
 def test_pooled_tx_superseded_by_the_new_head_is_counted():
     s = make_swarm("poi", N, seed="requeue-superseded")
     b = s.chains[1]
@@ -137,6 +142,7 @@ def test_pooled_tx_superseded_by_the_new_head_is_counted():
     assert x.status().txs_lost_by_rule == {"stale_nonce": 1}
 
 
+@pytest.mark.security(finding="9", attack="none: honest re-org", engine="poi", outcome="no transaction lost")
 def test_honest_reorg_loses_nothing():
     s = make_swarm("poi", N, seed="requeue-honest")
     a = s.chains[0]

@@ -47,6 +47,7 @@ def test_allow_listed_robot_gets_valid_certificate(make):
     assert c.ledger.certificates_of(ROBOT.public_key.to_canonical_address())[0].credential == "allow-list"
 
 
+@pytest.mark.security(finding="identity", attack="robot neither on the allow-list nor holding a token", engine="controller", outcome="refused: `not_on_allow_list`")
 def test_closed_by_default(make):
     _refused(make().sign(_req(), 100), "not_on_allow_list", "not on allow-list")
     _refused(make(allow_list=["0x" + OTHER_ADDR.hex()]).sign(_req(nonce="n-2"), 100),
@@ -59,6 +60,7 @@ def test_open_enrollment_only_when_configured(make):
     assert r.ok and r.serial == 1
 
 
+@pytest.mark.security(finding="identity", attack="enrollment request with tampered fields or another robot's address", engine="controller", outcome="refused: `address_mismatch`")
 def test_open_enrollment_still_authenticated(make):
     c = make(open_enrollment=True)
     forged = dataclasses.replace(_req(key=OTHER), robot_address="0x" + ROBOT_ADDR.hex())
@@ -66,6 +68,7 @@ def test_open_enrollment_still_authenticated(make):
     _refused(c.sign(_req(t=200), 100), "stale_timestamp", "stale timestamp")
 
 
+@pytest.mark.security(finding="identity", attack="enrollment request with a bad signature", engine="controller", outcome="refused: `bad_signature`")
 def test_bad_signature(make):
     c = make(open_enrollment=True)
     req = _req()
@@ -76,6 +79,7 @@ def test_bad_signature(make):
     _refused(c.sign(zero, 100), "bad_signature", "bad signature")
 
 
+@pytest.mark.security(finding="identity", attack="enrollment request with tampered fields or another robot's address", engine="controller", outcome="refused: `address_mismatch`")
 def test_address_mismatch_when_fields_tampered(make):
     c = make(open_enrollment=True)
     req = _req()
@@ -84,6 +88,7 @@ def test_address_mismatch_when_fields_tampered(make):
     _refused(c.sign(dataclasses.replace(req, timestamp=101), 100), "address_mismatch", "address mismatch")
 
 
+@pytest.mark.security(finding="identity", attack="stale or future-dated enrollment request", engine="controller", outcome="refused: `stale_timestamp`")
 def test_stale_timestamp_both_directions(make):
     c = make(open_enrollment=True)
     assert c.sign(_req(t=95, nonce="a"), 100).ok  # exactly at the skew limit
@@ -94,6 +99,7 @@ def test_stale_timestamp_both_directions(make):
     assert "ahead" in r.error
 
 
+@pytest.mark.security(finding="identity", attack="replayed enrollment request", engine="controller", outcome="refused: `replayed_nonce`")
 def test_replayed_nonce(make):
     c = make(open_enrollment=True)
     req = _req()
@@ -103,6 +109,7 @@ def test_replayed_nonce(make):
     assert c.sign(_req(key=OTHER), 100).ok
 
 
+@pytest.mark.security(finding="identity", attack="enrollment request for another chain", engine="controller", outcome="refused: `wrong_chain`")
 def test_wrong_chain(make):
     _refused(make(open_enrollment=True).sign(_req(chain=CHAIN + 1), 100), "wrong_chain", "wrong chain")
 
@@ -122,11 +129,13 @@ def test_wrong_chain(make):
     dict(enrollment_token="bad token with spaces"),
     dict(enrollment_token="x" * 129),
 ])
+@pytest.mark.security(finding="identity", attack="malformed enrollment request (bad fields, wrong types)", engine="controller", outcome="refused: `malformed_request`, never raises")
 def test_malformed_requests(make, change):
     r = make(open_enrollment=True).sign(dataclasses.replace(_req(), **change), 100)
     _refused(r, "malformed_request", "malformed request")
 
 
+@pytest.mark.security(finding="identity", attack="used up or never issued enrollment token", engine="controller", outcome="refused: `token_used` / `unknown_token`")
 def test_token_lifecycle(make, tmp_path):
     c = make()
     token = c.issue_token(uses=2)
@@ -149,6 +158,7 @@ def test_single_use_token_survives_restart(make):
     _refused(make().sign(_req(token=token, nonce="b"), 100), "token_used", "token used")
 
 
+@pytest.mark.security(finding="identity", attack="enrollment token bound to another robot", engine="controller", outcome="refused: `token_address_mismatch`")
 def test_token_bound_to_address(make):
     c = make()
     token = c.issue_token(uses=5, address="0x" + ROBOT_ADDR.hex())
@@ -164,6 +174,7 @@ def test_token_not_consumed_by_refused_request(make):
     assert c.sign(_req(token=token, nonce="fresh"), 100).ok
 
 
+@pytest.mark.security(finding="identity", attack="used up or never issued enrollment token", engine="controller", outcome="refused: `token_used` / `unknown_token`")
 def test_bad_token_refused_even_if_allow_listed(make):
     c = make(allow_list=["0x" + ROBOT_ADDR.hex()])
     _refused(c.sign(_req(token="poi-unknown"), 100), "unknown_token", "unknown token")
@@ -175,6 +186,7 @@ def test_token_issued_by_another_process_is_seen(make, tmp_path):
     assert c.sign(_req(token=token), 100).ok
 
 
+@pytest.mark.security(finding="identity", attack="revoked robot re-enrolls", engine="controller", outcome="refused: `revoked_robot`")
 def test_revoked_robot_cannot_re_enroll(make):
     c = make(open_enrollment=True)
     assert c.sign(_req(nonce="a"), 100).ok
@@ -183,6 +195,7 @@ def test_revoked_robot_cannot_re_enroll(make):
     _refused(make(open_enrollment=True).sign(_req(nonce="c"), 100), "revoked_robot", "revoked robot")
 
 
+@pytest.mark.security(finding="6", attack="(c) robot re-enrolls after a per-serial revocation", engine="controller", outcome="refused: `revoked_certificate`; only a token bound to the robot re-admits it")
 def test_serial_revocation_does_not_ban_robot(make):
     c = make(open_enrollment=True)
     r = c.sign(_req(nonce="a"), 100)
@@ -202,6 +215,7 @@ def test_same_request_same_bytes_in_fresh_state(tmp_path):
     assert certs[0] == certs[1]
 
 
+@pytest.mark.security(finding="identity", attack="malformed enrollment request (bad fields, wrong types)", engine="controller", outcome="refused: `malformed_request`, never raises")
 def test_sign_never_raises_on_garbage(make):
     c = make(open_enrollment=True)
     for change in (dict(robot_address=None), dict(nonce=None), dict(signature=None),

@@ -116,7 +116,7 @@ def test_flags_override_yaml(tmp_path):
     assert spec.robots == 20  # None = flag not given
     assert spec.rule == ("dmmd", "dc")
     assert spec.difficulty == (0.52, 0.92)
-    assert spec.byzantine_style == 2
+    assert spec.byzantine_style == (2,)  # a scalar is a one-value list
     assert spec.max_time == 50.0
     assert spec.agent["listen_last_s"] == 2.0 and spec.agent["exploration_mean_s"] == 12.0
     assert spec.source == path
@@ -128,7 +128,7 @@ def test_argparse_helpers(tmp_path):
     args = parser.parse_args(["--rule", "dc", "--byzantine-style", "3", "--byzantine", "0,2",
                               "--set", "chain.vote_period_ticks=4", "--record", "true"])
     spec = load_sweep(None, sc.overrides_from_args(args))
-    assert spec.rule == ("dc",) and spec.byzantine_style == 3 and spec.byzantine == (0, 2)
+    assert spec.rule == ("dc",) and spec.byzantine_style == (3,) and spec.byzantine == (0, 2)
     assert spec.chain["vote_period_ticks"] == 4 and spec.record is True
 
 
@@ -217,3 +217,48 @@ def test_per_robot_hash_budget_reaches_that_robot_only():
     plan = plan_run(expand_grid(spec)[0])
     budgets = {r["robot_id"]: r["chain_hash_budget"] for r in plan.robots}
     assert budgets == {0: 400, 1: 400, 2: 5000, 3: 400}
+
+
+def test_byzantine_style_is_a_list_axis_and_a_scalar_stays_valid():
+    spec = load_sweep(None, {"byzantine": "0,1,2", "byzantine_style": "5,2", "repetitions": 2})
+    assert spec.byzantine_style == (5, 2)
+    runs = expand_grid(spec)
+    # 0 Byzantine robots have no style: that setting runs once, with the first style
+    assert [(r.byzantine, r.byzantine_style) for r in runs[::2]] == [(0, 5), (1, 5), (1, 2), (2, 5), (2, 2)]
+    assert len(runs) == spec.n_runs == 10 and len({r.run_id for r in runs}) == 10
+    assert {r.run_id.split("-")[3] for r in runs} == {"b0s5", "b1s5", "b1s2", "b2s5", "b2s2"}
+    # one style, as a scalar or as a one-value list: the same runs (ids, seeds) as before
+    scalar = expand_grid(load_sweep(None, {"byzantine": "0,1", "byzantine_style": 2}))
+    listed = expand_grid(load_sweep(None, {"byzantine": "0,1", "byzantine_style": [2]}))
+    assert [(r.run_id, r.seed) for r in scalar] == [(r.run_id, r.seed) for r in listed]
+    assert all(r.byzantine_style == 2 for r in scalar)
+
+
+def test_byzantine_style_list_errors_name_the_value():
+    with pytest.raises(SweepConfigError, match=r"byzantine_style: invalid value '4'"):
+        load_sweep(None, {"byzantine_style": "5,4"})
+    with pytest.raises(SweepConfigError, match="byzantine_style.*listed twice"):
+        load_sweep(None, {"byzantine_style": "5,2,5"})
+
+
+def test_byzantine_yaml_is_strobels_sweep_complete():
+    spec = load_sweep(str(SWEEPS / "byzantine.yaml"))
+    assert spec.robots == 20 and spec.difficulty == (0.52,)
+    assert set(spec.rule) == {"dmvd", "dc", "dmmd"}
+    assert set(spec.approach) == {"classical", "pow", "poi", "poa"}
+    assert spec.byzantine == tuple(range(10)) and set(spec.byzantine_style) == {5, 2}
+    assert spec.repetitions >= 10 and spec.arena["stop_rule"] == "honest"
+    runs = expand_grid(spec)
+    assert len(runs) == spec.n_runs == 4 * 3 * (1 + 9 * 2) * spec.repetitions
+    assert len({r.run_id for r in runs}) == len(runs)
+
+
+def test_stop_rule_validated_and_default_keeps_run_ids():
+    with pytest.raises(SweepConfigError, match=r"arena.stop_rule: invalid value 'most'"):
+        load_sweep(None, {"arena.stop_rule": "most"})
+    default = expand_grid(load_sweep(None, {}))
+    honest = expand_grid(load_sweep(None, {"arena.stop_rule": "honest"}))
+    every = expand_grid(load_sweep(None, {"arena.stop_rule": "all"}))
+    assert [r.run_id for r in default] == [r.run_id for r in honest]
+    assert not {r.run_id for r in every} & {r.run_id for r in default}  # another rule, other runs
+    assert every[0].arena["stop_rule"] == "all"

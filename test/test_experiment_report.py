@@ -165,3 +165,35 @@ def test_report_cli(tmp_path, capsys):
     assert report_cli.main([str(tmp_path / "missing")]) == 2
     err = capsys.readouterr().err
     assert "report: error:" in err and str(tmp_path / "missing") in err
+
+
+def test_report_byzantine_two_styles_panel_and_table(tmp_path):
+    res = tmp_path / "res"
+    spec = load_sweep(None, {"approach": "classical,poi", "rule": "dmvd,dc", "difficulty": "0.52",
+                             "byzantine": "0,2,4", "byzantine_style": "5,2", "repetitions": 3,
+                             "robots": 10, "out": str(res)})
+    runs = expand_grid(spec)
+    with ResultStore(res) as store:
+        for run in runs:  # correct exactly when fewer than 3 Byzantine robots of style 5
+            ok = run.byzantine < 3 or run.byzantine_style == 2
+            store.append(row_from_run(run, consensus=True, consensus_opinion="white" if ok else "black",
+                                      consensus_time_s=100.0, sim_time_s=100.0, wall_s=2.0,
+                                      end_reason="consensus", final_white=10 if ok else 0,
+                                      final_black=0 if ok else 10))
+    result = generate_report(res)
+    assert "byzantine.png" in [os.path.basename(p) for p in result.figures]
+    assert_png(str(res / "report" / "byzantine.png"))
+    md = (res / "report" / "report.md").read_text()
+    # one line per approach, rule and style; the 0-Byzantine runs start both styles' curves
+    assert "| classical | dmvd | 5 | 10 | 0.52 | 1.00 [0.44-1.00] 3/3 | 1.00 [0.44-1.00] 3/3 | " \
+           "0.00 [0.00-0.56] 0/3 |" in md
+    assert "| poi | dc | 2 | 10 | 0.52 | 1.00 [0.44-1.00] 3/3 | 1.00 [0.44-1.00] 3/3 | " \
+           "1.00 [0.44-1.00] 3/3 |" in md
+    import csv
+
+    with open(res / "report" / "byzantine.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 2 * 2 * 2 * 3  # approaches x rules x styles x byzantine counts
+    four = [r for r in rows if r["byzantine"] == "4" and r["byzantine_style"] == "5"]
+    assert {(r["approach"], r["rule"], r["correct"], r["runs"]) for r in four} == {
+        (a, ru, "0", "3") for a in ("classical", "poi") for ru in ("dmvd", "dc")}

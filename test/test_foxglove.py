@@ -468,3 +468,45 @@ def test_sweep_serves_its_run_in_foxglove(tmp_path):
     assert proc.returncode == 0, out_text + err_text
     assert f"Foxglove WebSocket on ws://127.0.0.1:{port}" in out_text
     assert (out / "results.csv").read_text().count("\n") == 2  # header + the run's row
+
+
+def test_bridge_node_drops_bad_bytes_and_keeps_going():
+    """Garbage on a robot's state topic is refused by the bridge; the next good message shows."""
+    import foxglove
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import serialize_message
+
+    from poi_interfaces.msg import RobotState
+
+    from test_bags_helpers import ros_env
+
+    ros_env(56)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=56)
+    view = RunView(foxglove.Context(), [0], with_chain=False)
+    bridge = fb.make_bridge_node(view, context=context)
+    talker = rclpy.create_node("hostile_talker", context=context)
+    from experiment_manager.recorder import _rclpy_qos
+
+    pub = talker.create_publisher(RobotState, "/epuck_0/state", _rclpy_qos("/epuck_0/state"))
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(bridge)
+    try:
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() == 0:
+            executor.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline
+        good = serialize_message(RobotState(id=0, tick=12, opinion=1, quality=0.5))
+        pub.publish(good[:7])  # truncated CDR
+        pub.publish(serialize_message(RobotState(id=0, tick=3, opinion=5)))  # well-formed, bad opinion
+        pub.publish(good)
+        while 0 not in view.states and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert view.states[0]["tick"] == 12 and view.states[0]["opinion"] == 1
+        assert view.rejected == 2
+    finally:
+        executor.shutdown()
+        bridge.destroy_node()
+        talker.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -149,7 +149,7 @@ def test_block_request_amplification_is_bounded():
         reply_bytes += sum(len(p) for k, p in g.outgoing(now) if k == KIND_BLOCKS)
     # one sender draws at most its burst plus its rate over the time, not ~500 B per byte asked
     assert reply_bytes <= g.max_payload_bytes + 8192 * seconds
-    assert g.counters["get_blocks_throttled"] > 0
+    assert g.counters.get("get_blocks_throttled", 0) + g.counters.get("get_blocks_trimmed", 0) > 0
     # another radio is still answered in full meanwhile
     now = t + seconds
     assert g.on_packet(KIND_GET_BLOCKS, encode_get_blocks(g.chain.head_hash, 16), now, sender=1) == "served"

@@ -6,6 +6,8 @@ T in the middle of the run, and the list reaches the swarm late (the others buil
 robot that got the list first and syncs afterwards, end on the same head as the swarm; robot
 0's blocks sealed before T stay in that chain.
 """
+import pytest
+
 from poi_chain.errors import BlockRejected, UnknownParent
 from poi_chain.revocation import RevocationList
 from poi_chain.testkit import make_swarm
@@ -61,6 +63,7 @@ def canonical(chain):
     return [chain.canonical_hash(n) for n in range(1, chain.height + 1)]
 
 
+@pytest.mark.security(finding="4", attack="revocation list arrives after the blocks (late list vs list first)", engine="poi", outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`")
 def test_late_sync_and_early_list_reach_the_same_head():
     swarm = _swarm()
     revoked = swarm.addresses[0]
@@ -100,6 +103,7 @@ def test_late_sync_and_early_list_reach_the_same_head():
     assert late_list.rejected_by_rule.get("revoked_certificate", 0) >= 1
 
 
+@pytest.mark.security(finding="4", attack="revocation list arrives after the blocks (late list vs list first)", engine="poi", outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`")
 def test_revocation_does_not_reach_back_before_its_time():
     swarm = _swarm()
     a, x = swarm.chains[0], swarm.chains[4]
@@ -121,6 +125,7 @@ def test_revocation_does_not_reach_back_before_its_time():
         raise AssertionError("a block stamped at the revocation time was accepted")
 
 
+@pytest.mark.security(finding="4", attack="revocation time moved back without re-signing", engine="poi", outcome="typed `RevocationError`; the list is not applied")
 def test_effective_time_is_signed():
     import rlp
 
@@ -151,6 +156,7 @@ def _mine_on(chain, parent_raws, t_from=1):
     raise AssertionError("no block sealed")
 
 
+@pytest.mark.security(finding="4", attack="revocation list arrives after the blocks (late list vs list first)", engine="poi", outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`")
 def test_head_moves_to_a_stored_side_branch():
     a1, t1 = _mine_on(_swarm().chains[1], [])
     b, tb = _mine_on(_swarm().chains[0], [a1], t1 + 1)        # robot 0, to be revoked from tb

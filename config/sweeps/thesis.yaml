@@ -13,7 +13,9 @@ seed: 2023
 # The thesis tool had no time cap; its slowest run took 9440 s. Runs still undecided at
 # max_time count as failures (no correct consensus).
 max_time: 10000
-comm_range: 0.5             # the thesis's 50 cm (Strobel's configs used 0.22 m)
+# Radio range, speed and the rest come from the profile: the defaults (= --profile thesis-text)
+# or --profile thesis-code, the parameters that produced the published export:
+#   sweep --config config/sweeps/thesis.yaml --profile thesis-code --out results/thesis-code
 contract: strobel
 isolation: composed
 jobs: 2

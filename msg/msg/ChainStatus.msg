@@ -18,3 +18,5 @@ uint32 mempool
 float64 seal_cpu_s
 float64 verify_cpu_s
 bool final
+uint32 max_reorg_depth     # most canonical blocks one re-org took off this robot's chain
+uint32[] canonical_blocks_by_robot  # final status only: canonical blocks sealed by each robot id

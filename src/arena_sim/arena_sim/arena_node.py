@@ -96,7 +96,8 @@ class ArenaNode(Node):
         self.world = World(self.config)
         self.robot_ids: List[int] = list(self.world.robot_ids)
         self.max_ticks = int(round(p["max_time"] * self.config.ticks_per_second))
-        self.stop = StopCondition(stop_on_consensus=p["stop_on_consensus"], max_ticks=self.max_ticks)
+        self.stop = StopCondition(stop_on_consensus=p["stop_on_consensus"], max_ticks=self.max_ticks,
+                                  rule=p["stop_rule"])
         self.paced = p["pace"] > 0.0
         self.pace = p["pace"]
         self.observer_period = max(1, p["observer_period_ticks"])
@@ -142,6 +143,7 @@ class ArenaNode(Node):
             "max_speed": 0.16,
             "max_time": 0.0,  # simulated seconds; 0 = no limit
             "stop_on_consensus": True,
+            "stop_rule": "honest",  # honest: non-Byzantine robots agree (Strobel); all: every robot
             "pace": 0.0,  # 0 = lockstep as fast as possible; 1.0 = real time; 2.0 = twice, ...
             "observer_period_ticks": 10,
             "robot_timeout_s": 30.0,  # wall seconds without an answer before a robot counts as dead
@@ -169,6 +171,11 @@ class ArenaNode(Node):
     def _on_command(self, msg: RobotCommand) -> None:
         rid = int(msg.robot_id)
         if msg.tick == HELLO_TICK:
+            if rid not in self.sense_pubs:
+                return  # not a robot of this run
+            if self.started:
+                self._rejoin(rid, msg)
+                return
             self.hello.add(rid)
             self.opinions.setdefault(rid, int(msg.opinion))
             self.byzantine.setdefault(rid, bool(msg.byzantine))
@@ -186,6 +193,24 @@ class ArenaNode(Node):
         self._last_progress = time.monotonic()
         if not pend.waiting and not self.paced:
             self._advance()
+
+    def _rejoin(self, rid: int, msg: RobotCommand) -> None:
+        """A robot says "I am up" again during the run: its process was restarted.
+
+        Counted dead: it is alive again and stepped from the next tick it is due (its lease
+        was consumed, so that is the next tick). Still awaited: it gets the tick it owes again,
+        its earlier life having taken that one to its grave."""
+        if rid not in self.alive:
+            self.alive.add(rid)
+            self.opinions[rid] = int(msg.opinion)
+            self.byzantine[rid] = bool(msg.byzantine)
+            self.get_logger().warning(f"robot {rid} is up again: rejoins at tick {self.world.tick}")
+        pend = self.pending
+        if self.final_pending is not None:
+            if rid in self.final_pending:
+                self.sense_pubs[rid].publish(self._sense_msg(rid, final=True))
+        elif pend is not None and rid in pend.waiting:
+            self.sense_pubs[rid].publish(self._sense_msg(rid, final=False))
 
     def _paced_tick(self) -> None:
         if self.pending is not None and not self.pending.waiting and not self.finished:

@@ -1,14 +1,24 @@
 """When a run ends: the arena's stop condition (ARGoS's IsExperimentFinished).
 
-A run ends when every live non-Byzantine robot shows one opinion (consensus) or when the
+A run ends when the robots the stop rule counts show one opinion (consensus) or when the
 simulated time limit is reached. Pure logic, tested without ROS.
+
+Stop rules (``arena.stop_rule``):
+
+* ``honest`` (the default): every live non-Byzantine robot agrees — Strobel et al.'s
+  sub-swarm consensus; the Byzantine robots never change their minds, so counting them
+  would make a run with one always-black robot and an all-white swarm never end.
+* ``all``: every live robot agrees, Byzantine ones included (the thesis's ARGoS code).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Iterable, Mapping, Optional
 
+from .errors import ArenaConfigError
+
 WHITE, BLACK = 0, 1
+STOP_RULES = ("honest", "all")
 
 
 @dataclass(frozen=True)
@@ -17,7 +27,7 @@ class StopVerdict:
     consensus: bool
     opinion: int  # the shared opinion when consensus, else the majority shown (ties: white)
     reason: str  # 'consensus' | 'max_time'
-    white: int  # live non-Byzantine robots showing white
+    white: int  # live robots the stop rule counts (non-Byzantine for "honest") showing white
     black: int
 
 
@@ -25,6 +35,11 @@ class StopVerdict:
 class StopCondition:
     stop_on_consensus: bool = True
     max_ticks: int = 0  # 0 = no limit
+    rule: str = "honest"  # one of STOP_RULES
+
+    def __post_init__(self) -> None:
+        if self.rule not in STOP_RULES:
+            raise ArenaConfigError("stop_rule", self.rule, f"expected one of {', '.join(STOP_RULES)}")
 
     def check(
         self,
@@ -33,10 +48,11 @@ class StopCondition:
         byzantine: Mapping[int, bool],
         alive: Iterable[int],
     ) -> Optional[StopVerdict]:
-        honest = [opinions[r] for r in sorted(alive) if r in opinions and not byzantine.get(r, False)]
-        white = sum(1 for o in honest if o == WHITE)
-        black = len(honest) - white
-        if self.stop_on_consensus and honest and (white == 0 or black == 0):
+        counted = [opinions[r] for r in sorted(alive)
+                   if r in opinions and (self.rule == "all" or not byzantine.get(r, False))]
+        white = sum(1 for o in counted if o == WHITE)
+        black = len(counted) - white
+        if self.stop_on_consensus and counted and (white == 0 or black == 0):
             return StopVerdict(tick, True, WHITE if black == 0 else BLACK, "consensus", white, black)
         if self.max_ticks and tick >= self.max_ticks:
             return StopVerdict(tick, False, BLACK if black > white else WHITE, "max_time", white, black)

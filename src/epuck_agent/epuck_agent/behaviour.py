@@ -170,7 +170,7 @@ class Agent:
 
     def _end_exploration(self, tick: int, outbox: List[OutPacket]) -> None:
         cfg = self.config
-        if cfg.byzantine and cfg.byzantine_style == 5:
+        if cfg.byzantine and cfg.byzantine_style >= 5:  # 5 and the attack styles report 1.0
             quality = 1.0
         else:
             quality = self._estimator.quality(self._opinion)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import random
 from typing import Hashable, Mapping, Set, Union
 
-from .config import BLACK, WHITE
+from .config import ATTACK_STYLES, BLACK, BYZANTINE_STYLES, WHITE
 
 
 class ByzantineAssignmentError(ValueError):
@@ -38,15 +38,17 @@ def assign_byzantine(initial_opinions: Mapping[Hashable, int], count: int, style
     if isinstance(count, bool) or not isinstance(count, int) or count < 0:
         raise ByzantineAssignmentError("count", f"Byzantine count must be an int >= 0, got {count!r}",
                                        count=count)
-    if style not in (1, 2, 3, 5) or isinstance(style, bool):
-        raise ByzantineAssignmentError("style", f"unknown Byzantine style {style!r}; expected 1, 2, 3 or 5",
-                                       style=style)
+    if style not in BYZANTINE_STYLES[1:] or isinstance(style, bool):
+        raise ByzantineAssignmentError("style", f"unknown Byzantine style {style!r}; expected one of "
+                                       f"{BYZANTINE_STYLES[1:]}", style=style)
     for rid, op in initial_opinions.items():
         if op not in (WHITE, BLACK) or isinstance(op, bool):
             raise ByzantineAssignmentError("opinion", f"robot {rid!r} has initial opinion {op!r}; expected 0 or 1",
                                            robot=rid, opinion=op)
     if count == 0:
         return set()
+    if style in ATTACK_STYLES:
+        return _attackers(initial_opinions, count, seed)
     if style == 1:
         need = {WHITE: count}
     elif style in (2, 5):
@@ -67,6 +69,21 @@ def assign_byzantine(initial_opinions: Mapping[Hashable, int], count: int, style
                 f"style {style} needs {n} robot(s) with initial opinion {name} ({colour}) to make Byzantine, "
                 f"only {len(candidates)} qualify",
                 style=style, colour=colour, needed=n, available=len(candidates))
+        chosen.update(rng.sample(candidates, n))
+    return chosen
+
+
+def _attackers(initial_opinions: Mapping[Hashable, int], count: int, seed) -> Set[Hashable]:
+    """Attackers (styles 6-9) are drawn among the initially-black robots first, then among
+    the white ones (a coalition of k > n/2 needs some); the plan makes each start black."""
+    if count > len(initial_opinions):
+        raise ByzantineAssignmentError("not_enough", f"{count} attackers requested, only {len(initial_opinions)} "
+                                       "robots", needed=count, available=len(initial_opinions))
+    rng = random.Random(f"{seed}/swarm/byzantine")
+    chosen: Set[Hashable] = set()
+    for colour in (BLACK, WHITE):
+        candidates = sorted((rid for rid, op in initial_opinions.items() if op == colour), key=_sort_key)
+        n = min(count - len(chosen), len(candidates))
         chosen.update(rng.sample(candidates, n))
     return chosen
 

@@ -25,6 +25,7 @@ from poi_chain.keys import address_of
 from poi_interfaces.msg import ChainStatus, EquivocationEvidence, RevocationList, SealedBlock
 from poi_interfaces.srv import Sign
 
+from .attacks import SelfCertifiedPoIEngine, WithholdingGossip, attack_of_style, make_attack
 from .chain_backend import ChainBackend, ChainBackendConfig
 from .decision import AgentState
 from .epuck_node import steady_clock
@@ -45,6 +46,8 @@ CHAIN_PARAMETERS = {
     "chain_mine_window_s": 30.0,
     "chain_gossip_while_exploring": True,
     "chain_quality_steps": 10_000,
+    "chain_signer_limit": True,  # PoI: a signer seals at most one of floor(N/2)+1 blocks
+    "chain_sybil_identities": 5,  # style-8 attackers: fresh identities voting with them
 }
 
 
@@ -53,6 +56,7 @@ EVIDENCE_TOPIC = "/swarm_controller/evidence"
 EVIDENCE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
 
+MAX_ENROLL_ATTEMPTS = 64  # nonces robot-<id>-1 .. -64: bounded, whatever the controller answers
 ENROLL_RETRY_S = 3.0  # wall seconds before an unanswered enrollment request is sent again
 SIGN_GRACE_S = 0.5  # wall seconds between the sign service showing up and the first request
 
@@ -97,6 +101,11 @@ class ChainAdapter:
         self.agent_config = agent_config
         self.exec_cache = exec_cache
         self.p = {name: node.declare_parameter(name, default).value for name, default in CHAIN_PARAMETERS.items()}
+        #: started again during a run (the runner sets it): catch up before sealing or sending
+        self.rejoin = bool(node.declare_parameter("rejoin", False).value)
+        #: the chain attack of this robot's Byzantine style (epuck_agent.attacks), and its coalition
+        self.attack_name = attack_of_style(agent_config.byzantine_style) if agent_config.byzantine else "none"
+        self.coalition_ids = _declare_int_array(node, "chain_coalition")
         self.engine_name = node.approach if hasattr(node, "approach") else node.get_parameter("approach").value
         identity = declare_identity(node)
         self.key = identity["key"]
@@ -117,9 +126,19 @@ class ChainAdapter:
         self.status_pub = node.create_publisher(ChainStatus, f"/epuck_{rid}/chain/status", STATUS_QOS)
         self.sealed_pub = node.create_publisher(SealedBlock, f"/epuck_{rid}/chain/sealed", 100)
         self.evidence_pub = node.create_publisher(EquivocationEvidence, EVIDENCE_TOPIC, EVIDENCE_QOS)
-        if self.engine_name == "poi":
+        if self.engine_name == "poi" and self.attack_name == "selfish_uncertified":
+            self._build(controller=self.controller_address, certificate=None)  # no enrollment: no certificate
+        elif self.engine_name == "poi":
             node.create_subscription(RevocationList, "/swarm_controller/revocations", self._on_revocations, LATCHED_QOS)
             self._sign_client = node.create_client(Sign, "/swarm_controller/sign")
+            #: a rejoining robot's request carries the simulated time of the running arena
+            #: (the controller refuses a stale timestamp): /clock, or the tick the arena waits
+            #: for while it waits (then /clock stands still); at the start of a run that is 0
+            self._clock_s: Optional[int] = None if self.rejoin else 0
+            if self.rejoin:
+                from rosgraph_msgs.msg import Clock
+
+                node.create_subscription(Clock, "/clock", self._on_clock, 10)
             self._timer = node.create_timer(0.05, self._enroll_step, clock=steady_clock())
             self._enroll_state = "want_sign"
             self._sign_ready_at = None
@@ -151,20 +170,29 @@ class ChainAdapter:
             self._future = None  # unanswered: ask again
             self._enroll_state = "want_sign"
         if self._enroll_state == "want_sign":
-            if not self._sign_client.service_is_ready():
+            if self.rejoin:
+                seen = getattr(self.node, "latest_tick_seen", None)
+                if seen is not None:
+                    self._clock_s = max(self._clock_s or 0, seen // self.agent_config.ticks_per_second)
+            if not self._sign_client.service_is_ready() or self._clock_s is None:
                 return
             if self._sign_ready_at is None:
                 self._sign_ready_at = now
             if now - self._sign_ready_at < SIGN_GRACE_S:
                 return
             self._attempt += 1
-            req = make_sign_request(self.key, int(self.p["chain_id"]), timestamp=0,
+            req = make_sign_request(self.key, int(self.p["chain_id"]), timestamp=self._clock_s,
                                     nonce=f"robot-{self.agent_config.robot_id}-{self._attempt}", token="")
             self._future = self._sign_client.call_async(Sign.Request(**req.to_dict()))
             self._sent_at = now
             self._enroll_state = "sign_requested"
         elif self._enroll_state == "sign_requested":
             res = self._future.result()
+            if not res.ok and res.error.startswith("replayed nonce") and self._attempt < MAX_ENROLL_ATTEMPTS:
+                # an earlier life of this robot (restarted mid-run) used this nonce: count on
+                self._future = None
+                self._enroll_state = "want_sign"
+                return
             self._timer.cancel()
             if not res.ok:
                 self.node.get_logger().error(f"enrollment refused: {res.error}")
@@ -174,6 +202,9 @@ class ChainAdapter:
             if early is not None:
                 self._on_revocations(RevocationList(data=list(early)))
             self._enroll_state = "done"
+
+    def _on_clock(self, msg) -> None:
+        self._clock_s = max(self._clock_s or 0, int(msg.clock.sec))
 
     def _build(self, controller: Optional[bytes], certificate: Optional[bytes]) -> None:
         p = self.p
@@ -188,13 +219,17 @@ class ChainAdapter:
         params = {}
         if self.engine_name == "poi":
             params = {"key": self.key, "certificate": certificate, "n": robots,
-                      "min_gap_s": int(p["chain_block_period_s"])}
+                      "min_gap_s": int(p["chain_block_period_s"]), "signer_limit": bool(p["chain_signer_limit"])}
         elif self.engine_name == "poa":
             params = {"key": self.key, "period_s": int(p["chain_block_period_s"]),
                       "wiggle_seed": f"{self.agent_config.seed}/{self.agent_config.robot_id}".encode()}
         elif self.engine_name == "pow":
             params = {"coinbase": self.address, "difficulty": int(p["chain_pow_difficulty"])}
-        engine = make_engine(self.engine_name, **params)
+        if self.engine_name == "poi" and self.attack_name == "selfish_uncertified":
+            del params["certificate"]
+            engine = SelfCertifiedPoIEngine(chain_id=int(p["chain_id"]), **params)
+        else:
+            engine = make_engine(self.engine_name, **params)
         self.chain = RobotChain(genesis, engine, name=f"epuck_{self.agent_config.robot_id}", exec_cache=self.exec_cache)
         config = ChainBackendConfig(
             contract_mode=p["contract"], chain_id=int(p["chain_id"]), robots=robots,
@@ -203,9 +238,15 @@ class ChainAdapter:
             mine_window_s=float(p["chain_mine_window_s"]),
             gossip_while_exploring=bool(p["chain_gossip_while_exploring"]),
             quality_steps=int(p["chain_quality_steps"]), hash_budget=int(p["chain_hash_budget"]))
-        self.inner = ChainBackend(config, self.agent_config.rule, self.chain, Gossip(self.chain),
+        withholds = self.attack_name in ("selfish", "selfish_uncertified")
+        gossip = WithholdingGossip(self.chain) if withholds else Gossip(self.chain)
+        coalition = {self.address} | {addresses[i] for i in self.coalition_ids if 0 <= i < len(addresses)}
+        attack = make_attack(self.attack_name, self.chain, gossip, coalition=coalition,
+                             attacker_key=self.key.to_bytes(), sybil_identities=int(p["chain_sybil_identities"]))
+        self.inner = ChainBackend(config, self.agent_config.rule, self.chain, gossip,
                                   DecisionContract(artifact), self.key.to_bytes(), self.address,
-                                  self.agent_config.initial_opinion)
+                                  self.agent_config.initial_opinion, attack=attack)
+        self.inner.awaiting_sync = self.rejoin
 
     def _on_revocations(self, msg: RevocationList) -> None:
         """Topic bytes are hostile: a bad list is counted and logged, never raised."""
@@ -254,6 +295,10 @@ class ChainAdapter:
             return
         self._last_status = key
         reasons = sorted(s.rejected_by_rule)
+        by_robot = []
+        if final:  # who sealed my canonical chain (robot ids in genesis order); walked once, at the end
+            authors = self.chain.canonical_authors()
+            by_robot = [int(authors.get(a, 0)) for a in self.swarm_addresses]
         self.status_pub.publish(ChainStatus(
             robot_id=self.agent_config.robot_id, tick=tick, engine=self.engine_name, height=s.height,
             head_hash=bytes.fromhex(s.head_hash.removeprefix("0x")), forks=s.forks_seen, reorgs=s.reorgs,
@@ -261,7 +306,8 @@ class ChainAdapter:
             reject_reasons=reasons, reject_counts=[s.rejected_by_rule[r] for r in reasons],
             deferred_blocks=s.deferred_blocks, equivocations=s.equivocations,
             blocks_sealed=s.blocks_sealed_by_me, txs_sent=self.inner.txs_sent, mempool=s.mempool_size,
-            seal_cpu_s=s.seal_cpu_s, verify_cpu_s=s.verify_cpu_s, final=final))
+            seal_cpu_s=s.seal_cpu_s, verify_cpu_s=s.verify_cpu_s, final=final,
+            max_reorg_depth=s.max_reorg_depth, canonical_blocks_by_robot=by_robot))
 
     def _publish_evidence(self) -> None:
         """Hand equivocation evidence the chain gathered to the controller (once each)."""
@@ -279,6 +325,18 @@ class ChainAdapter:
             robot_id=self.agent_config.robot_id, tick=tick, engine=self.engine_name, number=h.block_number,
             block_hash=h.hash, parent_hash=h.parent_hash, timestamp=h.timestamp,
             tx_count=len(block.transactions), rlp=raw))
+
+
+def _declare_int_array(node, name: str) -> list:
+    """An integer-array parameter that may be unset (rclpy cannot infer the type of [])."""
+    from rclpy.exceptions import ParameterUninitializedException
+    from rclpy.parameter import Parameter
+
+    node.declare_parameter(name, Parameter.Type.INTEGER_ARRAY)
+    try:
+        return [int(v) for v in (node.get_parameter(name).value or [])]
+    except ParameterUninitializedException:
+        return []
 
 
 def make_chain_backend(node, agent_config, exec_cache=None) -> ChainAdapter:

@@ -90,7 +90,8 @@ class ChainBackend:
     uses_opinion_beacons = False
 
     def __init__(self, config: ChainBackendConfig, rule: str, chain: RobotChain, gossip: Gossip,
-                 contract: DecisionContract, private_key: bytes, address: bytes, initial_opinion: int) -> None:
+                 contract: DecisionContract, private_key: bytes, address: bytes, initial_opinion: int,
+                 attack=None) -> None:
         self.config = config
         self.rule = rule
         self.chain = chain
@@ -99,6 +100,9 @@ class ChainBackend:
         self.private_key = private_key
         self.address = address
         self.initial_opinion = initial_opinion
+        #: an attacker strategy of :mod:`epuck_agent.attacks` (None: an honest chain robot)
+        self.attack = attack
+        self._voted_at: Optional[int] = None
         self.txs_sent = 0
         self.tx_errors = 0
         self.votes_sent = 0
@@ -118,6 +122,12 @@ class ChainBackend:
         self._assignment = None
         self._assignment_at: Optional[bytes] = None
         self._window_ticks = int(round(config.mine_window_s * config.ticks_per_second))
+        #: a robot restarted mid-run (the adapter's ``rejoin``) sends and seals nothing of its
+        #: own until its chain has caught up from a neighbour's blocks: a block sealed on its
+        #: bare genesis would be a second block at a height its earlier life sealed
+        #: (equivocation), and a transaction signed there would reuse a nonce already mined
+        self.awaiting_sync = False
+        self.sync_wait_ticks = 0
 
     # -- helpers ---------------------------------------------------------------------
     def _now_s(self, tick: int) -> float:
@@ -149,15 +159,18 @@ class ChainBackend:
                 except TransactionRejected:
                     self.own_txs_unrestorable += 1
 
-    def _send(self, data: bytes, tick: int) -> Optional[int]:
-        """Sign and publish a contract call; returns its nonce (None if my chain refused it)."""
+    def _send(self, data: bytes, tick: int, to="self", value: int = 0, gas: int = 250_000) -> Optional[int]:
+        """Sign and publish a contract call (or, with ``to``, a transfer); returns its nonce
+        (None if my chain refused it)."""
+        if self.awaiting_sync:
+            return None  # my nonce is not known before my chain has caught up
         if len(self._own) >= MAX_OWN_PENDING:
             self.txs_held_back += 1  # my chain is not mining my transactions: do not pile up more
             return None
         nonce = self._nonce()
         raw = self.contract.signed_tx(
             data, nonce=nonce, chain_id=self.config.chain_id, private_key=self.private_key,
-            gas=250_000, max_fee_per_gas=self.config.max_fee_per_gas,
+            gas=gas, to=to, value=value, max_fee_per_gas=self.config.max_fee_per_gas,
             max_priority_fee_per_gas=self.config.max_priority_fee_per_gas)
         try:
             self.gossip.publish_tx(raw, self._now_s(tick))
@@ -167,6 +180,23 @@ class ChainBackend:
         self.txs_sent += 1
         self._own[nonce] = raw
         return nonce
+
+    send_call = _send  # for the attacker strategies
+
+    def vote_due(self, agent_state: AgentState, tick: int) -> bool:
+        """Whether I sent (or tried to send) my own vote in this step."""
+        return self._voted_at == tick
+
+    def _caught_up(self) -> bool:
+        """A rejoining robot's chain holds a neighbour's blocks and no orphan waits for an
+        ancestor; then it carries on, registering only if its earlier life had not."""
+        if self.chain.height == 0 or self.gossip.orphan_count:
+            return False
+        self.awaiting_sync = False
+        if self.config.contract_mode == "strobel":
+            assignment = self._assigned()
+            self._register_sent = assignment is not None and assignment.opinion != 0
+        return True
 
     def _view(self, data: bytes) -> bytes:
         return self.chain.view_call(self.contract.address_bytes, data, sender=self.address)
@@ -212,6 +242,8 @@ class ChainBackend:
             self.votes_sent += 1
 
     def _sealing(self, state: AgentState) -> bool:
+        if self.attack is not None and self.attack.mines_always:
+            return True
         if self.config.mine_always or not self._registration_done:
             return True
         if state.phase != DISSEMINATION:
@@ -233,6 +265,9 @@ class ChainBackend:
             for packet in obs.radio:
                 if packet.kind >= 2:  # chain traffic (opinion beacons are kind 1)
                     self.gossip.on_packet(packet.kind, packet.payload, now, sender=packet.sender)
+        if self.awaiting_sync and not self._caught_up():
+            self.sync_wait_ticks += 1  # listen, relay and request ancestors only
+            return [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
         self._restore_own(now)
         if self.config.contract_mode == "strobel":
             if not self._register_sent:
@@ -242,11 +277,15 @@ class ChainBackend:
             if (agent_state.phase == DISSEMINATION and not agent_state.awaiting_decision
                     and self._next_vote_tick is not None and tick >= self._next_vote_tick):
                 self._vote(agent_state, tick)
+                self._voted_at = tick
                 self._next_vote_tick = tick + self.config.vote_period_ticks if self.rule != "dc" else None
+        if self.attack is not None:
+            self.attack.on_step(self, agent_state, tick)
         if self._sealing(agent_state):
             raw = self.chain.mine(now, self.config.hash_budget)
             if raw is not None:
-                self.gossip.publish_block(raw)
+                if self.attack is None or not self.attack.on_sealed(raw, now):  # a withheld block stays off the radio
+                    self.gossip.publish_block(raw)
                 self.sealed.append(raw)
         if not connected:
             return []  # my own transactions and blocks wait in my chain until I listen again
@@ -284,7 +323,8 @@ class ChainBackend:
 
     def wants_every_tick(self, agent_state: AgentState) -> bool:
         # Sealing and votes run per tick while disseminating; an idle explorer only needs its radio.
-        return agent_state.phase == DISSEMINATION or self.config.mine_always or not self._registration_done
+        return (agent_state.phase == DISSEMINATION or self.config.mine_always or not self._registration_done
+                or (self.attack is not None and self.attack.mines_always))
 
     def wake_on_radio(self, agent_state: AgentState) -> bool:
         return self._connected(agent_state)

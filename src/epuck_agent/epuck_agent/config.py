@@ -35,7 +35,10 @@ APPROACHES = ("classical",) + CHAIN_APPROACHES
 #: Byzantine styles of Strobel et al. (2018): 0 = honest, 1 = always white,
 #: 2 = always black, 3 = half of the Byzantines white / half black,
 #: 5 = always black *and* always reports quality 1.0.
-BYZANTINE_STYLES = (0, 1, 2, 3, 5)
+#: 6-9 are style 5 plus a chain attack (epuck_agent.attacks): 6 selfish mining (withheld
+#: fork), 7 collusion (censoring cartel), 8 Sybil identities, 9 selfish without a certificate.
+ATTACK_STYLES = (6, 7, 8, 9)
+BYZANTINE_STYLES = (0, 1, 2, 3, 5) + ATTACK_STYLES
 
 #: e-puck proximity sensor bearings in degrees (index 0..7), relative to the heading,
 #: positive = counter-clockwise (to the robot's left): ps0 front-right .. ps7 front-left.
@@ -66,7 +69,7 @@ def byzantine_colour(style: int, initial_opinion: int) -> int:
     """
     if style == 1:
         return WHITE
-    if style in (2, 5):
+    if style in (2, 5) or style in ATTACK_STYLES:
         return BLACK
     if style == 3:
         return initial_opinion
@@ -128,7 +131,7 @@ class AgentConfig:
                                    f"unknown Byzantine style, expected one of {BYZANTINE_STYLES}")
         if self.byzantine:
             if self.byzantine_style == 0:
-                raise AgentConfigError("byzantine_style", 0, "a Byzantine robot needs a style in (1, 2, 3, 5)")
+                raise AgentConfigError("byzantine_style", 0, f"a Byzantine robot needs a style in {BYZANTINE_STYLES[1:]}")
             colour = byzantine_colour(self.byzantine_style, self.initial_opinion)
             if colour != self.initial_opinion:
                 raise AgentConfigError(
@@ -197,5 +200,5 @@ class AgentConfig:
 
 __all__ = [
     "AgentConfig", "AgentConfigError", "WHITE", "BLACK", "OPINIONS", "RULES", "APPROACHES", "CHAIN_APPROACHES",
-    "BYZANTINE_STYLES", "PROXIMITY_ANGLES_DEG", "byzantine_colour",
+    "BYZANTINE_STYLES", "ATTACK_STYLES", "PROXIMITY_ANGLES_DEG", "byzantine_colour",
 ]

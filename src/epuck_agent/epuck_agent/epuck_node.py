@@ -58,6 +58,10 @@ class EpuckNode(Node):
         self._tps = self.agent_config.ticks_per_second
         self._last_state: Optional[tuple] = None
         self.done = False
+        self._said_hello = False
+        self._last_tick = -1
+        #: newest tick the arena sent me, answered or not (a restarted robot's clock before it is up)
+        self.latest_tick_seen: Optional[int] = None
 
         self.cmd_pub = self.create_publisher(RobotCommand, "/arena/commands", LOCKSTEP_QOS)
         self.state_pub = self.create_publisher(RobotState, f"/epuck_{robot_id}/state", STATE_QOS)
@@ -73,6 +77,7 @@ class EpuckNode(Node):
         if self.backend is not None and not getattr(self.backend, "ready", True):
             return
         self._hello_timer.cancel()
+        self._said_hello = True
         self.cmd_pub.publish(self._command_msg(HELLO_TICK, None))
 
     def _agent_config_from_parameters(self, robot_id: int) -> AgentConfig:
@@ -96,9 +101,14 @@ class EpuckNode(Node):
 
     # -- the tick ----------------------------------------------------------------------
     def _on_tick(self, msg: SensorTick) -> None:
-        if self.done:
-            return
         tick = int(msg.tick)
+        if self.latest_tick_seen is None or tick > self.latest_tick_seen:
+            self.latest_tick_seen = tick
+        if self.done or not self._said_hello:
+            return  # a restarted robot gets the ticks of its earlier life again: not mine yet
+        if tick <= self._last_tick and not msg.final:
+            return  # a tick answered already (the arena sends it again to a restarted robot)
+        self._last_tick = tick
         self._set_clock(tick)
         if msg.final:
             self.done = True

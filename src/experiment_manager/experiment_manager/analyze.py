@@ -92,14 +92,15 @@ class Verdict:
     black: int
 
 
-def _stop_condition(stop_on_consensus: bool, max_ticks: int):
+def _stop_condition(stop_on_consensus: bool, max_ticks: int, stop_rule: str = "honest"):
     from arena_sim.stop import StopCondition  # the arena's own rule, not a copy
 
-    return StopCondition(stop_on_consensus=stop_on_consensus, max_ticks=max_ticks)
+    return StopCondition(stop_on_consensus=stop_on_consensus, max_ticks=max_ticks, rule=stop_rule)
 
 
 def replay_stop_condition(states: Mapping[int, Sequence[Tuple[int, int, bool, bool]]], *,
-                          max_ticks: int = 0, stop_on_consensus: bool = True) -> Optional[Verdict]:
+                          max_ticks: int = 0, stop_on_consensus: bool = True,
+                          stop_rule: str = "honest") -> Optional[Verdict]:
     """The arena's verdict recomputed from each robot's states ``(tick, opinion, byzantine,
     final)`` in publication order; None when the states end before the run would have.
 
@@ -114,7 +115,7 @@ def replay_stop_condition(states: Mapping[int, Sequence[Tuple[int, int, bool, bo
             elif not final:
                 events.append((int(tick) + 1, int(rid), int(opinion), bool(byz)))
     events.sort(key=lambda e: e[0])  # stable: per-robot order kept within one tick
-    stop = _stop_condition(stop_on_consensus, max_ticks)
+    stop = _stop_condition(stop_on_consensus, max_ticks, stop_rule)
     opinions: Dict[int, int] = {}
     byzantine: Dict[int, bool] = {}
     alive = sorted(states)
@@ -344,7 +345,8 @@ def _analyse(bag, files, config, states, chain_last, chain_final, run_ends, text
     max_time = float(arena.get("max_time", run_dict.get("max_time") or 0.0) or 0.0)
     max_ticks = int(round(max_time * tps))
     recomputed = replay_stop_condition(
-        seqs, max_ticks=max_ticks, stop_on_consensus=bool(arena.get("stop_on_consensus", True)))
+        seqs, max_ticks=max_ticks, stop_on_consensus=bool(arena.get("stop_on_consensus", True)),
+        stop_rule=str(arena.get("stop_rule", "honest")))
 
     # -- the arena's verdict ----------------------------------------------------------------
     recorded = None

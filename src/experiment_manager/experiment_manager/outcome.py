@@ -19,6 +19,9 @@ class ChainFigures:
     seal_cpu_s: float = 0.0
     verify_cpu_s: float = 0.0
     head_hash: str = ""
+    max_reorg_depth: int = 0
+    #: canonical blocks of this robot's final chain sealed by each robot id (final status)
+    canonical_by_robot: Tuple[int, ...] = ()
 
 
 @dataclass

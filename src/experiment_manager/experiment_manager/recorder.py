@@ -62,6 +62,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 STORAGES = ("mcap", "sqlite3")
+#: MCAP chunk compression: "zstd" (rosbags' CompressionMode.STORAGE; every MCAP reader, rosbags'
+#: included, decompresses it transparently) or "none". sqlite3 bags are never compressed.
+COMPRESSIONS = ("none", "zstd")
+DEFAULT_COMPRESSION = "zstd"  # bench/bags.py: costs well under 5 % of a run's CPU (issue 11)
 CONFIG_FORMAT = "poi-run-config/1"
 OUTCOME_FORMAT = "poi-run-outcome/1"
 _SQLITE_COMMIT_EVERY = 5000
@@ -178,11 +182,14 @@ class BagWriter:
     def __init__(self, bag_dir: "os.PathLike[str] | str", *, config: Optional[Mapping] = None,
                  storage: str = "mcap", ticks_per_second: int = bagio.DEFAULT_TICKS_PER_SECOND,
                  reorder_window_s: float = 30.0, canonical: bool = True,
-                 overwrite: bool = False) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
+                 overwrite: bool = False, compression: str = "none") -> None:
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
         if storage not in STORAGES:
             raise ValueError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"compression must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
+        self.compression = compression if storage == "mcap" else "none"
         self.bag_dir = Path(bag_dir)
         self.storage = storage
         self.tps = int(ticks_per_second)
@@ -208,6 +215,8 @@ class BagWriter:
         _prepare_dir(self.bag_dir, overwrite)
         plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         self._writer = Writer(self.bag_dir, version=9, storage_plugin=plugin)
+        if self.compression == "zstd":  # zstd-compressed MCAP chunks, not a compressed file
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         if self.config_text is not None:
             self._writer.set_custom_data(CONFIG_KEY, self.config_text)
         self._writer.open()
@@ -328,7 +337,8 @@ class BagWriter:
             log.exception("closing bag %s failed", self.bag_dir)
 
     def stats(self) -> Dict[str, Any]:
-        return {"bag": str(self.bag_dir), "storage": self.storage, "messages": self.message_count,
+        return {"bag": str(self.bag_dir), "storage": self.storage, "compression": self.compression,
+                "messages": self.message_count,
                 "per_topic": dict(self.counts), "late_messages": self.late_messages,
                 "undecodable": self.undecodable, "dropped_after_close": self.dropped_after_close}
 
@@ -432,9 +442,12 @@ class RunRecorder:
 
     def __init__(self, bag_dir: "os.PathLike[str] | str", config: Mapping[str, Any], *,
                  storage: str = "mcap", record_clock: bool = True,
-                 reorder_window_s: float = 30.0, overwrite: bool = True) -> None:
+                 reorder_window_s: float = 30.0, overwrite: bool = True, compression: str = "none") -> None:
         if storage not in STORAGES:
             raise ValueError(f"storage must be one of {', '.join(STORAGES)}, got {storage!r}")
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"compression must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
+        self.compression = compression
         self.bag_dir = Path(bag_dir)
         self.config = dict(config)
         self.storage = storage
@@ -451,7 +464,8 @@ class RunRecorder:
             self.writer = BagWriter(self.bag_dir, config=self.config, storage=self.storage,
                                     ticks_per_second=int(self.config.get("ticks_per_second") or 10),
                                     reorder_window_s=self.reorder_window_s,
-                                    overwrite=self.overwrite or self.attempts > 0)
+                                    overwrite=self.overwrite or self.attempts > 0,
+                                    compression=self.compression)
             self._finalizer = weakref.finalize(self, BagWriter.abort, self.writer)
         return self.writer
 
@@ -507,13 +521,16 @@ class RunRecorder:
 
 def make_recorder_factory(run: Any, plan: Any, bag_dir: "os.PathLike[str] | str", *,
                           storage: Optional[str] = None, record_clock: bool = True,
+                          compression: Optional[str] = None,
                           ) -> Tuple[RunRecorder, Callable[[Any], List[Any]]]:
     """``(recorder, extra_nodes)`` for one run, as ``sweep_cli.execute_run`` expects.
 
-    ``storage`` defaults to ``$POI_BAG_STORAGE`` or ``mcap``. An existing bag at ``bag_dir``
+    ``storage`` defaults to ``$POI_BAG_STORAGE`` or ``mcap``; ``compression`` (MCAP chunks) to
+    ``$POI_BAG_COMPRESSION`` or :data:`DEFAULT_COMPRESSION`. An existing bag at ``bag_dir``
     (from an interrupted attempt) is replaced, like the run's state directory.
     """
     storage = storage or os.environ.get("POI_BAG_STORAGE") or "mcap"
+    compression = compression or os.environ.get("POI_BAG_COMPRESSION") or DEFAULT_COMPRESSION
     config = run_config_dict(run, plan, storage=storage, record_clock=record_clock)
-    recorder = RunRecorder(bag_dir, config, storage=storage, record_clock=record_clock)
+    recorder = RunRecorder(bag_dir, config, storage=storage, record_clock=record_clock, compression=compression)
     return recorder, recorder.extra_nodes

@@ -8,7 +8,10 @@ Figures (PNG, in the output directory):
 * ``consensus_time.png`` — box plots of the correct runs' consensus times per difficulty,
   one panel per rule, one box per approach (thesis Figure 16).
 * ``byzantine.png`` — exit probability vs number of Byzantine robots (only when such runs
-  exist).
+  exist): one panel per rule and Byzantine style, one line per approach, Wilson intervals;
+  the same numbers as a table in ``report.md`` and ``byzantine.csv``.
+* ``attack51.png``, ``collusion.png``, ``sybil.png`` — the attack experiments, with tables
+  (only when such rows exist; :mod:`experiment_manager.report_attacks`).
 * ``trajectory.png`` — one run's opinions over time, from ``trajectories/<run_id>.csv``
   (columns ``tick,time_s,robot_id,opinion``; rows may be changes only, they are carried
   forward). Skipped with a note when absent.
@@ -51,7 +54,7 @@ from matplotlib.patches import Circle, Patch  # noqa: E402
 from .agreement import (Agreement, CellAgreement, compare_summaries,  # noqa: E402
                         format_agreement_markdown, write_agreement_csv)
 from .results import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
-from .stats import SettingSummary, format_summary_markdown, summarize  # noqa: E402
+from .stats import SettingSummary, format_markdown_table, format_summary_markdown, summarize  # noqa: E402
 from .sweep_config import APPROACHES, RULES  # noqa: E402
 from .thesis_format import THESIS_COLUMNS, ThesisFormatError, import_thesis_csv  # noqa: E402
 
@@ -278,43 +281,93 @@ def plot_consensus_time(summaries: Sequence[SettingSummary], path: str, title: s
     return _save(fig, path)
 
 
-def plot_byzantine(summaries: Sequence[SettingSummary], path: str) -> str:
-    rules = _ordered((s.rule for s in summaries), RULES)
-    approaches = _ordered((s.approach for s in summaries), APPROACHES)
+def _byzantine_curves(summaries: Sequence[SettingSummary]) -> Dict[Tuple[Any, ...], List[SettingSummary]]:
+    """Points of each Byzantine curve, keyed (rule, style, approach, difficulty, robots) and
+    sorted by the number of Byzantine robots. Settings with 0 Byzantine robots have no style
+    (:func:`stats.setting_key`): they start the curve of every style."""
     styles = sorted({s.byzantine_style for s in summaries if s.byzantine})
-    fig, axes = _panels(len(rules))
+    curves: Dict[Tuple[Any, ...], List[SettingSummary]] = {}
+    for s in summaries:
+        for style in ([s.byzantine_style] if s.byzantine else styles):
+            curves.setdefault((s.rule, style, s.approach, s.difficulty, s.robots), []).append(s)
+    return {k: sorted(v, key=lambda s: s.byzantine) for k, v in curves.items()
+            if any(p.byzantine for p in v)}
+
+
+def plot_byzantine(summaries: Sequence[SettingSummary], path: str) -> str:
+    """Exit probability vs Byzantine robots (Strobel et al. 2018, Fig. 3, extended): one panel
+    per rule (columns) and Byzantine style (rows), one line per approach, Wilson bars."""
+    curves = _byzantine_curves(summaries)
+    rules = _ordered({k[0] for k in curves}, RULES)
+    styles = sorted({k[1] for k in curves})
+    diffs = sorted({k[3] for k in curves})
+    many_sizes = len({k[4] for k in curves}) > 1
+    fig, grid = plt.subplots(len(styles), len(rules), figsize=(4.6 * len(rules), 3.6 * len(styles)),
+                             squeeze=False, sharey=True)
     markers = "osD^v<>p*"
-    for ax, rule in zip(axes, rules):
-        curves = sorted({(s.approach, s.difficulty, s.robots) for s in summaries
-                         if s.rule == rule},
-                        key=lambda k: (APPROACHES.index(k[0]) if k[0] in APPROACHES else 9,
-                                       k[1], k[2]))
-        diffs = sorted({c[1] for c in curves})
-        for approach, d, robots in curves:
-            for style in styles:
-                pts = sorted((s for s in summaries if s.rule == rule and s.approach == approach
-                              and s.difficulty == d and s.robots == robots
-                              and (s.byzantine == 0 or s.byzantine_style == style)),
-                             key=lambda s: s.byzantine)
-                if len(pts) < 1 or not any(p.byzantine for p in pts):
-                    continue
-                x = [s.byzantine for s in pts]
+    approaches = _ordered({k[2] for k in curves}, APPROACHES)
+    for row, style in enumerate(styles):
+        for col, rule in enumerate(rules):
+            ax = grid[row][col]
+            keys = sorted((k for k in curves if k[0] == rule and k[1] == style),
+                          key=lambda k: (approaches.index(k[2]), k[3], k[4]))
+            for n, key in enumerate(keys):
+                pts = curves[key]
+                approach, d, robots = key[2], key[3], key[4]
+                # a small sideways shift per approach so overlapping bars stay readable
+                x = [s.byzantine + 0.08 * (approaches.index(approach) - (len(approaches) - 1) / 2)
+                     for s in pts]
                 y = [s.exit_probability for s in pts]
                 yerr = [[s.exit_probability - s.ci_low for s in pts],
                         [s.ci_high - s.exit_probability for s in pts]]
+                label = approach + (f" d={d:g}" if len(diffs) > 1 else "") + (
+                    f" n={robots}" if many_sizes else "")
                 ax.errorbar(x, y, yerr=yerr, capsize=3, color=_COLOURS.get(approach),
-                            marker=markers[diffs.index(d) % len(markers)], ms=4,
-                            label=f"{approach} d={d:g} s{style}" + (
-                                f" n={robots}" if len({c[2] for c in curves}) > 1 else ""))
-        ax.set_title(rule.upper())
-        ax.set_xlabel("Byzantine robots")
-        ax.set_ylim(-0.03, 1.05)
-        ax.grid(alpha=0.3)
-        ax.xaxis.get_major_locator().set_params(integer=True)
-    axes[0].set_ylabel("exit probability (95 % Wilson CI)")
-    _shared_legend(fig, axes)
+                            marker=markers[diffs.index(d) % len(markers)], ms=4, label=label)
+            ax.set_title(f"{rule.upper()}, Byzantine style {style}", fontsize=10)
+            ax.set_xlabel("Byzantine robots")
+            ax.set_ylim(-0.03, 1.05)
+            ax.grid(alpha=0.3)
+            ax.xaxis.get_major_locator().set_params(integer=True)
+        grid[row][0].set_ylabel("exit probability (95 % Wilson CI)")
+    _shared_legend(fig, [ax for line in grid for ax in line])
     fig.suptitle("Exit probability vs Byzantine robots")
     return _save(fig, path)
+
+
+BYZANTINE_CSV_COLUMNS = ("approach", "rule", "robots", "difficulty", "byzantine_style", "byzantine",
+                         "runs", "correct", "exit_probability", "ci_low", "ci_high", "median_time_s")
+
+
+def byzantine_table(summaries: Sequence[SettingSummary]) -> Tuple[List[str], List[List[str]]]:
+    """The figure as a table: one line per curve, one column per number of Byzantine robots,
+    each cell ``exit probability [95 % Wilson] correct/runs`` (``-`` where not run)."""
+    curves = _byzantine_curves(summaries)
+    counts = sorted({p.byzantine for pts in curves.values() for p in pts})
+    headers = ["approach", "rule", "style", "robots", "difficulty"] + [f"byz={b}" for b in counts]
+    order = sorted(curves, key=lambda k: (k[4], k[3], RULES.index(k[0]) if k[0] in RULES else 9, k[1],
+                                          APPROACHES.index(k[2]) if k[2] in APPROACHES else 9))
+    rows = []
+    for key in order:
+        by_count = {p.byzantine: p for p in curves[key]}
+        cells = [f"{p.exit_probability:.2f} [{p.ci_low:.2f}-{p.ci_high:.2f}] {p.successes}/{p.runs}"
+                 if p is not None else "-" for p in (by_count.get(b) for b in counts)]
+        rows.append([key[2], key[0], str(key[1]), str(key[4]), f"{key[3]:g}"] + cells)
+    return headers, rows
+
+
+def write_byzantine_csv(summaries: Sequence[SettingSummary], path: str) -> str:
+    """Long form of :func:`byzantine_table` (one line per curve point), for other tools."""
+    curves = _byzantine_curves(summaries)
+    with open(path, "w", encoding="utf-8", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(BYZANTINE_CSV_COLUMNS)
+        for (rule, style, approach, d, robots), pts in sorted(curves.items(), key=lambda kv: str(kv[0])):
+            for p in pts:
+                out.writerow([approach, rule, robots, f"{d:g}", style, p.byzantine, p.runs, p.successes,
+                              f"{p.exit_probability:.4f}", f"{p.ci_low:.4f}", f"{p.ci_high:.4f}",
+                              "" if p.median_time_s is None else f"{p.median_time_s:.1f}"])
+    return path
 
 
 def _opinion_value(v: Any) -> float:
@@ -660,6 +713,12 @@ def generate_report(results_dir: "os.PathLike[str] | str",
         plot_byzantine(summaries, os.path.join(out, name))
         result.figures.append(os.path.join(out, name))
         md.append(f"![exit probability vs Byzantine robots]({name})\n")
+        md.append("Exit probability per number of Byzantine robots: E [95 % Wilson interval] "
+                  "correct/runs; the runs without Byzantine robots start every style's curve.\n")
+        md.append(format_markdown_table(*byzantine_table(summaries), left=5))
+        table_csv = write_byzantine_csv(summaries, os.path.join(out, "byzantine.csv"))
+        result.tables.append(table_csv)
+        md.append("Table as CSV: `byzantine.csv`.\n")
     else:
         md.append("No runs with Byzantine robots in these results.\n")
 
@@ -682,6 +741,12 @@ def generate_report(results_dir: "os.PathLike[str] | str",
         result.tables += [cells_csv, pooled_csv]
         md.append("Tables as CSV: `agreement.csv` (per cell), `agreement_pooled.csv` "
                   "(per approach and rule).\n")
+
+    from .report_attacks import attack_sections  # issue 10: only when attack rows exist
+
+    attack_md, attack_figures = attack_sections(rows, out)
+    md += attack_md
+    result.figures += attack_figures
 
     chain = _chain_table(rows)
     if chain:

@@ -94,6 +94,12 @@ _COLUMNS = (
     ("max_speed", "REAL", "maximum wheel speed (m/s)"),
     ("radio_loss", "REAL", "radio packet loss probability"),
     ("config_hash", "TEXT", "hash of the remaining configuration (also ends the run id)"),
+    # attacks (issue 10; experiment_manager.attack_metrics defines them), empty without attackers
+    ("attacker_hash_share", "REAL", "attackers' PoW hashes per tick / everybody's (configured mining power)"),
+    ("signer_limit", "INTEGER", "1 when the PoI signer limit was on (empty for other engines)"),
+    ("attacker_canonical_share", "REAL", "share of an honest robot's final canonical blocks sealed by attackers (mean)"),
+    ("max_reorg_depth", "INTEGER", "most canonical blocks one re-org took off an honest robot's chain"),
+    ("decision_flipped", "INTEGER", "1 when the honest robots reached consensus on black, the attackers' colour"),
 )
 
 RESULT_COLUMNS: tuple = tuple(c[0] for c in _COLUMNS)
@@ -103,7 +109,7 @@ COLUMN_DOCS: Dict[str, str] = {c[0]: c[2] for c in _COLUMNS}
 CHAIN_COLUMNS: tuple = ("blocks", "forks", "reorgs", "orphaned_blocks", "rejected_blocks",
                         "deferred_blocks", "equivocations", "txs",
                         "mean_block_interval_s", "seal_cpu_s", "verify_cpu_s")
-_BOOL_COLUMNS = ("consensus", "correct")
+_BOOL_COLUMNS = ("consensus", "correct", "signer_limit", "decision_flipped")
 
 
 class DuplicateRunError(ValueError):
@@ -207,6 +213,8 @@ def row_from_run(run: Any, **outcome: Any) -> Dict[str, Any]:
                  "byzantine", "byzantine_style", "repetition", "seed", "contract", "isolation",
                  "max_time", "comm_range", "max_speed", "radio_loss", "config_hash"):
         row[name] = getattr(run, name)
+    if getattr(run, "approach", None) == "poi":
+        row["signer_limit"] = bool(getattr(run, "signer_limit", True))
     row.update(outcome)
     consensus = row.get("consensus")
     opinion = row.get("consensus_opinion")

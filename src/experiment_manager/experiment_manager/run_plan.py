@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
 from epuck_agent.byzantine import assign_byzantine
+from epuck_agent.config import ATTACK_STYLES
 from epuck_agent.config import CHAIN_APPROACHES as BLOCKCHAIN_APPROACHES  # noqa: F401 (re-exported)
 
 WHITE, BLACK = 0, 1
@@ -47,6 +48,18 @@ def initial_opinions(robots: int) -> Dict[int, int]:
 DEFAULT_CERTIFICATE_VALIDITY_S = 1_000_000
 
 
+def attacker_budget(share: float, attackers: int, robots: int, honest_budget: int, attacker: bool) -> int:
+    """Hashes per tick of one robot so that the attackers hold ``share`` of all of them
+    (honest robots keep ``honest_budget``; the attackers split theirs evenly)."""
+    if not attacker:
+        return honest_budget
+    honest = robots - attackers
+    if honest == 0:
+        return honest_budget
+    total = share * honest * honest_budget / (1.0 - share)
+    return max(1, int(round(total / attackers)))
+
+
 def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = None) -> RunPlan:
     """``secret``: the sweep directory's key secret (:mod:`experiment_manager.secret`);
     without one, the process's own random secret (tests, preflight checks)."""
@@ -63,6 +76,9 @@ def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = No
     byz = set()
     if spec.byzantine:
         byz = set(assign_byzantine(opinions, spec.byzantine, spec.byzantine_style, spec.seed))
+    attackers = byz if int(spec.byzantine_style) in ATTACK_STYLES else set()
+    for rid in attackers:
+        opinions[rid] = BLACK  # an attacker holds black from the start (a coalition may exceed the black half)
     arena = {
         "robots": spec.robots,
         "black_share": float(spec.black_share),
@@ -100,6 +116,14 @@ def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = No
             robot.update({f"chain_{k}": v for k, v in chain.items()})
             if rid in {int(k) for k in boost}:
                 robot["chain_hash_budget"] = int({int(k): v for k, v in boost.items()}[rid])
+            share = getattr(spec, "attacker_hash_share", None)
+            if share is not None and attackers:
+                robot["chain_hash_budget"] = attacker_budget(share, len(attackers), spec.robots,
+                                                             int(chain.get("hash_budget", 400)), rid in attackers)
+            if spec.approach == "poi":
+                robot["chain_signer_limit"] = bool(getattr(spec, "signer_limit", True))
+            if rid in attackers:
+                robot["chain_coalition"] = sorted(attackers)
         robots.append(robot)
     controller = None
     key_material = {name: "0x" + k.to_bytes().hex() for name, k in chain_keys.items()}
@@ -115,7 +139,7 @@ def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = No
 
 # Robot parameters that are the node's own, not AgentConfig fields.
 ROBOT_NODE_KEYS = ("approach", "contract", "robots", "robot_addresses", "controller_address")
-ARENA_NODE_KEYS = ("max_time", "stop_on_consensus", "pace", "observer_period_ticks", "robot_timeout_s")
+ARENA_NODE_KEYS = ("max_time", "stop_on_consensus", "stop_rule", "pace", "observer_period_ticks", "robot_timeout_s")
 _ARENA_SHORT = {"robots": "robot_count", "comm_range": "comm_range_m", "radio_loss": "radio_loss_prob",
                 "max_speed": "max_speed_m_s"}
 
@@ -137,6 +161,13 @@ def check_plan(plan: RunPlan) -> None:
     for robot in plan.robots:
         AgentConfig.from_mapping({k: v for k, v in robot.items()
                                   if k not in ROBOT_NODE_KEYS and not k.startswith("chain_")})
+        if "chain_sybil_identities" in robot:
+            from epuck_agent.attacks import AttackConfigError, sybil_keys
+
+            try:
+                sybil_keys(b"", int(robot["chain_sybil_identities"]))
+            except AttackConfigError as exc:
+                raise ValueError(f"chain.sybil_identities: {exc}") from None
         if "chain_quality_steps" in robot:
             try:
                 ChainBackendConfig(contract_mode=robot["contract"], quality_steps=int(robot["chain_quality_steps"]),

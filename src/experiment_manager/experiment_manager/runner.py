@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Callable, List, Optional
+from typing import Callable, Dict, List, Optional
 
 import yaml
 
@@ -199,22 +199,33 @@ def _write_key_file(path: Path, key_hex: str) -> None:
 
 def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Optional[Path] = None,
                  extra_nodes: Optional[Callable] = None, echo: bool = True,
-                 on_progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
+                 on_progress: Optional[Callable[[float], None]] = None, restarts: int = 0,
+                 on_processes: Optional[Callable[[Dict[str, int]], None]] = None) -> RunOutcome:
     """One OS process per node, each writing ``log_dir/<node>.log``; the supervisor runs here.
 
     Without ``log_dir`` the nodes' output is kept in a temporary directory (for the error
     message of a node that died) and not shown.
+
+    ``restarts``: how many times in all a robot or controller process that exits during the
+    run is started again instead of failing the run (0: a node that exits fails it). A robot
+    comes back with ``rejoin:=true``: the arena admits it again, a PoI robot enrolls again and
+    its chain catches up from its neighbours before it seals; the controller comes back with
+    its key and ledger from its state directory. ``on_processes`` gets the node name -> pid
+    map whenever it changes (operators and fault tests kill nodes by pid).
     """
     if log_dir is None:
         with tempfile.TemporaryDirectory(prefix="poi-run-logs-") as tmp:
-            return _run_isolated(plan, domain_id, state_dir, Path(tmp), extra_nodes, None, on_progress)
+            return _run_isolated(plan, domain_id, state_dir, Path(tmp), extra_nodes, None, on_progress,
+                                 restarts, on_processes)
     with _ros_log_dir(Path(log_dir) / RCL_LOG_SUBDIR), \
             captured_output(Path(log_dir) / "supervisor.log", echo=echo) as own:
-        return _run_isolated(plan, domain_id, state_dir, Path(log_dir), extra_nodes, own.echo_fd, on_progress)
+        return _run_isolated(plan, domain_id, state_dir, Path(log_dir), extra_nodes, own.echo_fd, on_progress,
+                             restarts, on_processes)
 
 
 def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path, extra_nodes: Optional[Callable],
-                  echo_fd: Optional[int], on_progress: Optional[Callable[[float], None]]) -> RunOutcome:
+                  echo_fd: Optional[int], on_progress: Optional[Callable[[float], None]], restarts: int = 0,
+                  on_processes: Optional[Callable[[Dict[str, int]], None]] = None) -> RunOutcome:
     import rclpy
     from rclpy.experimental import EventsExecutor
 
@@ -247,24 +258,44 @@ def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path,
     for node in extras:
         executor.add_node(node)
     sinks: List[LogSink] = []
+
+    def start(name: str, cmd: List[str], sink: LogSink, rejoin: bool) -> subprocess.Popen:
+        ros_args = ["--ros-args", "-r", f"__node:={name}", "--params-file", str(params_file)]
+        if name.startswith("epuck_"):
+            ros_args += ["-p", f"robot_id:={name.split('_')[1]}"]
+            if rejoin:
+                ros_args += ["-p", "rejoin:=true"]
+        return subprocess.Popen(cmd + ros_args, env=env, stdin=subprocess.DEVNULL, stdout=sink.fd,
+                                stderr=sink.fd, start_new_session=True, preexec_fn=_die_with_parent)
+
+    def announce() -> None:
+        if on_processes is not None:
+            on_processes({name: proc.pid for (name, _), proc in zip(commands, procs)})
+
     try:
         for name, cmd in commands:
-            ros_args = ["--ros-args", "-r", f"__node:={name}", "--params-file", str(params_file)]
-            if name.startswith("epuck_"):
-                ros_args += ["-p", f"robot_id:={name.split('_')[1]}"]
             sink = LogSink(log_dir / f"{name}.log", echo_fd=echo_fd)
             sinks.append(sink)
-            procs.append(subprocess.Popen(cmd + ros_args, env=env, stdin=subprocess.DEVNULL, stdout=sink.fd,
-                                          stderr=sink.fd, start_new_session=True, preexec_fn=_die_with_parent))
+            procs.append(start(name, cmd, sink, rejoin=False))
+        announce()
         deadline = time.monotonic() + _wall_limit(plan)
         report = _ProgressReporter(plan, on_progress)
         while not supervisor.done:
             executor.spin_once(timeout_sec=0.05)
             report(supervisor)
-            for sink, proc in zip(sinks, procs):
-                if proc.poll() is not None:
-                    raise RunFailed(f"node {sink.path.stem} of run {plan.run_id} exited with code "
-                                    f"{proc.returncode}: {tail(sink.path)}")
+            for i, (sink, proc) in enumerate(zip(sinks, procs)):
+                if proc.poll() is None:
+                    continue
+                name = commands[i][0]
+                if restarts > 0 and name != "arena":  # the arena owns the world: it cannot come back
+                    restarts -= 1
+                    print(f"runner: node {name} of run {plan.run_id} exited with code {proc.returncode}: "
+                          f"starting it again", file=sys.stderr)
+                    procs[i] = start(name, commands[i][1], sink, rejoin=True)
+                    announce()
+                    continue
+                raise RunFailed(f"node {sink.path.stem} of run {plan.run_id} exited with code "
+                                f"{proc.returncode}: {tail(sink.path)}")
             if time.monotonic() > deadline:
                 raise RunFailed(f"run {plan.run_id} exceeded its wall-clock limit of {_wall_limit(plan):.0f} s")
         return supervisor.outcome()

@@ -77,6 +77,7 @@ class SupervisorNode(Node):
             rejected_blocks=int(s.rejected_blocks), deferred_blocks=int(s.deferred_blocks),
             equivocations=int(s.equivocations), txs_sent=int(s.txs_sent), blocks_sealed=int(s.blocks_sealed),
             seal_cpu_s=float(s.seal_cpu_s), verify_cpu_s=float(s.verify_cpu_s), head_hash=bytes(s.head_hash).hex(),
+            max_reorg_depth=int(s.max_reorg_depth), canonical_by_robot=tuple(int(v) for v in s.canonical_blocks_by_robot),
         ) for rid, s in sorted(self.final_chain.items())}
         return RunOutcome(
             end_tick=int(end.tick), time_s=float(end.time_s), consensus=bool(end.consensus), opinion=int(end.opinion),

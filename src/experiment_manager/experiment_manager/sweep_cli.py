@@ -39,6 +39,11 @@ _worker_progress = None  # queue of (run_id, simulated seconds) to the sweep pro
 
 def _init_worker(domains, progress_queue=None) -> None:
     global _worker_domain, _worker_progress
+    # A killed sweep must leave no worker behind: an orphan would finish its run in a ROS
+    # domain the restarted sweep hands to a new worker, and the two runs would hear each other.
+    from experiment_manager.runner import _die_with_parent
+
+    _die_with_parent()
     _worker_domain = domains.get()
     _worker_progress = progress_queue
 
@@ -85,9 +90,10 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
         from experiment_manager.foxglove_bridge import sweep_extra_nodes
 
         extra = sweep_extra_nodes(run, plan, foxglove_port, extra)
-    from experiment_manager.dashboard.live_feed import with_live_feed
+    from experiment_manager.dashboard.live_feed import LiveFeed
 
-    extra = with_live_feed(extra, run, plan, out_dir)  # DIR/live/<run_id>.json, for the dashboard
+    live = LiveFeed(run, plan, out_dir, extra)  # DIR/live/<run_id>.json, for the dashboard
+    extra = live.extra_nodes
     for attempt in (1, 2):
         try:
             if run.isolation == "process":
@@ -107,9 +113,12 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
             run_dir.mkdir(parents=True)
     if recorder is not None:
         recorder.close(outcome)
+    live.finish(outcome)
     _write_trajectory(Path(out_dir) / "trajectories" / f"{run.run_id}.csv", outcome)
     _write_snapshot(Path(out_dir) / "snapshots" / f"{run.run_id}.json", run, plan, outcome)
-    return row_from_run(run, **outcome_columns(outcome))
+    from experiment_manager.attack_metrics import attack_columns
+
+    return row_from_run(run, **outcome_columns(outcome), **attack_columns(run, plan, outcome))
 
 
 def _write_trajectory(path: Path, outcome) -> None:
@@ -146,6 +155,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--control", metavar="FILE.json", default=None,
                         help="read pause/resume and cancelled runs from this file between runs "
                              "(the dashboard writes it)")
+    parser.add_argument("--executor", choices=("local", "dask"), default="local",
+                        help="local: --jobs worker processes here (default); dask: the runs on a "
+                             "dask.distributed cluster (--scheduler)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                        help="the dask scheduler's address (with --executor dask)")
     from experiment_manager.foxglove_bridge import add_foxglove_arguments
 
     add_foxglove_arguments(parser, "each run as it runs")
@@ -170,6 +184,8 @@ def main(argv=None) -> int:
     except ValueError as exc:  # every component's config error is a ValueError naming key and value
         print(f"sweep: {exc}", file=sys.stderr)
         return 2
+    if args.executor == "dask" or args.scheduler is not None:
+        return _run_on_dask(args, spec, runs)
     from experiment_manager.foxglove_bridge import FoxgloveServeError, sweep_port
 
     try:  # --foxglove: refused with --jobs > 1 and on a busy port, before any run starts
@@ -181,6 +197,22 @@ def main(argv=None) -> int:
         print(f"sweep: Foxglove WebSocket on ws://127.0.0.1:{foxglove_port} (each run appears there as it starts)")
     return _run_all(spec, runs, verbose=bool(args.verbose), foxglove_port=foxglove_port,
                     control=args.control)
+
+
+def _run_on_dask(args, spec, runs) -> int:
+    """--executor dask: the grid on a dask.distributed cluster (experiment_manager.dask_executor)."""
+    from experiment_manager.dask_executor import DaskExecutorError, check_scheduler_address, run_sweep_on_dask
+
+    try:
+        if args.executor != "dask":
+            raise DaskExecutorError("--scheduler needs --executor dask")
+        if args.foxglove:
+            raise DaskExecutorError("--foxglove serves runs from this machine; it does not go with --executor dask")
+        scheduler = check_scheduler_address(args.scheduler)
+        return run_sweep_on_dask(spec, runs, scheduler, verbose=bool(args.verbose), control=args.control)
+    except DaskExecutorError as exc:
+        print(f"sweep: {exc}", file=sys.stderr)
+        return 2
 
 
 def _preflight(runs) -> None:

@@ -48,7 +48,8 @@ __all__ = [
 
 RULES: Tuple[str, ...] = ("dmvd", "dc", "dmmd")
 from epuck_agent.config import APPROACHES  # noqa: E402 (one list for the robot and the sweep)
-BYZANTINE_STYLES: Tuple[int, ...] = (1, 2, 3, 5)
+from epuck_agent.config import ATTACK_STYLES, BYZANTINE_STYLES as _AGENT_STYLES  # noqa: E402
+BYZANTINE_STYLES: Tuple[int, ...] = _AGENT_STYLES[1:]  # 1, 2, 3, 5 and the attack styles 6-9
 ISOLATION_MODES: Tuple[str, ...] = ("composed", "process")
 CONTRACTS: Tuple[str, ...] = ("strobel", "native")
 
@@ -73,12 +74,15 @@ DEFAULTS: Dict[str, Any] = {
     "max_speed": 0.16,
     "radio_loss": 0.0,
     "profile": None,
+    # attacks (issue 10, Byzantine styles 6-9): grid dimensions, off by default
+    "attacker_hash_share": [],
+    "signer_limit": [True],
     "agent": {},
     "arena": {},
     "chain": {},
 }
 
-_LIST_KEYS = ("difficulty", "rule", "approach", "byzantine")
+_LIST_KEYS = ("difficulty", "rule", "approach", "byzantine", "byzantine_style", "attacker_hash_share", "signer_limit")
 _SECTIONS = ("agent", "arena", "chain")
 
 # --------------------------------------------------------------------------------------------
@@ -101,6 +105,7 @@ SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
                           "decision (thesis text: 30 s; its code: 3 s); 0 = the whole dissemination"),
         "gossip_while_exploring": ("bool", True, "relay chain traffic while exploring (false: only while "
                                    "disseminating, as the thesis's code)"),
+        "sybil_identities": ("int>=0", 5, "fresh identities a style-8 (Sybil) attacker funds and votes with (at most 32)"),
         "quality_steps": ("int>=1", 10000, "on-chain quality resolution: quality truncated to 1/N "
                           "(the thesis's code: 100); must divide 10000"),
     },
@@ -146,6 +151,8 @@ def _component_schemas() -> None:
         "pace": ("float>=0", 0.0, "0 = lockstep as fast as possible; 1.0 = real time; 2.0 = twice"),
         "observer_period_ticks": ("int>=1", 10, "ticks between /arena/poses and /arena/radio"),
         "robot_timeout_s": ("float>0", 30.0, "wall seconds without an answer before a robot counts as dead"),
+        "stop_rule": ("str:honest|all", "honest", "consensus of the non-Byzantine robots (honest, "
+                      "Strobel's sub-swarm consensus) or of every robot (all, the thesis's code)"),
     })
 
 
@@ -188,7 +195,7 @@ class SweepSpec:
     rule: Tuple[str, ...]
     approach: Tuple[str, ...]
     byzantine: Tuple[int, ...]
-    byzantine_style: int
+    byzantine_style: Tuple[int, ...]
     repetitions: int
     seed: int
     max_time: float
@@ -205,11 +212,12 @@ class SweepSpec:
     chain: Dict[str, Any] = field(default_factory=dict)
     source: Optional[str] = field(default=None, compare=False)
     profile: Optional[str] = None
+    attacker_hash_share: Tuple[float, ...] = ()
+    signer_limit: Tuple[bool, ...] = (True,)
 
     @property
     def n_runs(self) -> int:
-        return (len(self.approach) * len(self.rule) * len(self.difficulty)
-                * len(self.byzantine) * self.repetitions)
+        return len(expand_grid(self))
 
     def to_dict(self) -> Dict[str, Any]:
         """Plain dict of every key (lists as lists), loadable again with ``load_sweep``."""
@@ -246,6 +254,10 @@ class RunSpec:
     agent: Dict[str, Any] = field(default_factory=dict)
     arena: Dict[str, Any] = field(default_factory=dict)
     chain: Dict[str, Any] = field(default_factory=dict)
+    #: the attackers' share of all PoW hashes per tick (None: every robot has chain.hash_budget)
+    attacker_hash_share: Optional[float] = None
+    #: PoI signer limit on (the collusion experiment switches it off)
+    signer_limit: bool = True
 
     @property
     def classical(self) -> bool:
@@ -451,11 +463,15 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
         if b >= robots:
             raise _fail("byzantine", b, f"must be fewer than robots ({robots})")
 
-    style = _as_int("byzantine_style", r["byzantine_style"])
-    if style not in BYZANTINE_STYLES:
-        raise _fail("byzantine_style", r["byzantine_style"],
-                    "expected 1 (always white), 2 (always black), 3 (half/half) or "
-                    "5 (always black with quality 1.0)")
+    style = []
+    for item in _split_list("byzantine_style", r["byzantine_style"]):
+        style.append(_as_int("byzantine_style", item))
+        if style[-1] not in BYZANTINE_STYLES:
+            raise _fail("byzantine_style", item,
+                        "expected 1 (always white), 2 (always black), 3 (half/half), "
+                        "5 (always black with quality 1.0) or an attack: 6 selfish mining, "
+                        "7 collusion, 8 Sybil, 9 selfish without a certificate")
+    _no_duplicates("byzantine_style", style)
 
     repetitions = _as_int("repetitions", r["repetitions"], 1)
     seed = _as_int("seed", r["seed"], 0)
@@ -485,9 +501,23 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
     if profile is not None and (not isinstance(profile, str) or not profile.strip()):
         raise _fail("profile", profile, "expected a profile name (config/profiles/NAME.yaml)")
 
+    raw_shares = r["attacker_hash_share"]
+    shares = [] if raw_shares in (None, [], ()) else [
+        _as_float("attacker_hash_share", x) for x in _split_list("attacker_hash_share", raw_shares)]
+    for x in shares:
+        if not 0.0 <= x < 1.0:
+            raise _fail("attacker_hash_share", x, "a share of the hash power must be in [0, 1)")
+    _no_duplicates("attacker_hash_share", shares)
+    # shares apply to the attack styles (6-9) only; other styles run once (see _attack_settings)
+    limits = [_as_bool_or_none("signer_limit", x) for x in _split_list("signer_limit", r["signer_limit"])]
+    if not limits or any(x is None for x in limits):
+        raise _fail("signer_limit", r["signer_limit"], "expected true and/or false")
+    _no_duplicates("signer_limit", limits)
+
     return SweepSpec(
+        attacker_hash_share=tuple(shares), signer_limit=tuple(limits),
         robots=robots, difficulty=tuple(difficulty), rule=tuple(rule),
-        approach=tuple(approach), byzantine=tuple(byzantine), byzantine_style=style,
+        approach=tuple(approach), byzantine=tuple(byzantine), byzantine_style=tuple(style),
         repetitions=repetitions, seed=seed, max_time=max_time, jobs=jobs, out=str(out),
         isolation=isolation, contract=contract, record=record, comm_range=comm_range,
         max_speed=max_speed, radio_loss=radio_loss, source=source, profile=profile, **sections)
@@ -629,6 +659,11 @@ _HASHED_KEYS = ("robots", "seed", "max_time", "contract", "comm_range", "max_spe
                 "radio_loss", "agent", "arena", "chain")
 
 
+#: section keys added after sweeps existed: hashed only when set away from this default, so
+#: the run ids (and resume) of sweeps made before the key existed stay valid
+_HASHED_ONLY_WHEN_SET = {("arena", "stop_rule"): "honest"}
+
+
 def config_hash(spec: SweepSpec) -> str:
     """Short hash of the configuration that is not spelled out in the run id.
 
@@ -636,6 +671,9 @@ def config_hash(spec: SweepSpec) -> str:
     change a run's outcome, so changing them keeps run ids (and resume) intact.
     """
     payload = {k: getattr(spec, k) for k in _HASHED_KEYS}
+    for (section, key), default in _HASHED_ONLY_WHEN_SET.items():
+        if payload[section].get(key) == default:
+            payload[section] = {k: v for k, v in payload[section].items() if k != key}
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:6]
 
@@ -644,11 +682,39 @@ def _fmt_difficulty(d: float) -> str:
     return f"{d:g}"
 
 
+def _byzantine_settings(spec: SweepSpec) -> List[Tuple[int, int]]:
+    """(number of Byzantine robots, style) pairs; 0 robots once, with the first style."""
+    pairs: List[Tuple[int, int]] = []
+    for byz in spec.byzantine:
+        styles = spec.byzantine_style[:1] if byz == 0 else spec.byzantine_style
+        pairs.extend((byz, style) for style in styles)
+    return pairs
+
+
+def _attack_settings(spec: SweepSpec, approach: str) -> List[Tuple[int, int, Optional[float], bool]]:
+    """(Byzantine robots, style, attacker hash share, signer limit): shares only for attack
+    styles with attackers, signer-limit values only for PoI (others: the first value)."""
+    out = []
+    limits = spec.signer_limit if approach == "poi" else spec.signer_limit[:1]
+    for byz, style in _byzantine_settings(spec):
+        attacked = byz > 0 and style in ATTACK_STYLES
+        shares = (spec.attacker_hash_share or (None,)) if attacked else (None,)
+        out.extend((byz, style, share, limit) for share in shares for limit in limits)
+    return out
+
+
+def _attack_suffix(share: Optional[float], limit: bool) -> str:
+    """Run-id part of the attack dimensions; empty at their defaults (old run ids stay)."""
+    return (f"-h{share:g}" if share is not None else "") + ("" if limit else "-nolimit")
+
+
 def expand_grid(spec: SweepSpec) -> List[RunSpec]:
     """All runs of a sweep in a deterministic order.
 
-    Order: approach, rule, difficulty, byzantine (each in the order listed), then repetition.
-    ``run_id`` = ``{approach}-{rule}-d{difficulty}-b{byzantine}s{style}-r{rep:02d}-{hash}``.
+    Order: approach, rule, difficulty, byzantine, byzantine_style (each in the order listed),
+    then repetition. ``run_id`` = ``{approach}-{rule}-d{difficulty}-b{byzantine}s{style}-r{rep:02d}-{hash}``.
+    A setting with 0 Byzantine robots has no style: it runs once, with the first style listed
+    (the report draws it into every style's panel).
     The seed depends on the sweep seed and the run identity (robots included), not on the
     other config, so changing e.g. ``max_time`` keeps arena layouts and draws comparable.
     """
@@ -658,16 +724,17 @@ def expand_grid(spec: SweepSpec) -> List[RunSpec]:
     for approach in spec.approach:
         for rule in spec.rule:
             for difficulty in spec.difficulty:
-                for byz in spec.byzantine:
+                for byz, style, share, limit in _attack_settings(spec, approach):
                     for rep in range(spec.repetitions):
                         ident = (f"{approach}-{rule}-d{_fmt_difficulty(difficulty)}"
-                                 f"-b{byz}s{spec.byzantine_style}-r{rep:02d}")
-                        seed = derive_seed("run", spec.seed, spec.robots, ident)
+                                 f"-b{byz}s{style}-r{rep:02d}")
+                        seed = derive_seed("run", spec.seed, spec.robots, ident)  # same arena for every share
                         runs.append(RunSpec(
-                            run_id=f"{ident}-{chash}", index=index, approach=approach,
+                            attacker_hash_share=share, signer_limit=limit,
+                            run_id=f"{ident}{_attack_suffix(share, limit)}-{chash}", index=index, approach=approach,
                             rule=rule, difficulty=difficulty,
                             black_share=black_share(difficulty), robots=spec.robots,
-                            byzantine=byz, byzantine_style=spec.byzantine_style,
+                            byzantine=byz, byzantine_style=style,
                             repetition=rep, seed=seed, max_time=spec.max_time,
                             contract=spec.contract, isolation=spec.isolation,
                             record=spec.record, comm_range=spec.comm_range,
@@ -689,7 +756,7 @@ _FLAG_HELP = {
     "rule": "decision rule(s): dmvd, dc, dmmd (comma-separated)",
     "approach": "approach(es): classical, pow, poi, poa (comma-separated)",
     "byzantine": "number(s) of Byzantine robots (comma-separated)",
-    "byzantine_style": "Byzantine style: 1 white, 2 black, 3 half/half, 5 black with quality 1",
+    "byzantine_style": "Byzantine style(s), comma-separated: 1 white, 2 black, 3 half/half, 5 black with quality 1",
     "repetitions": "repetitions per setting",
     "seed": "sweep seed (per-run seeds derive from it)",
     "max_time": "simulated seconds before a run stops without consensus",
@@ -701,6 +768,9 @@ _FLAG_HELP = {
     "comm_range": "radio range (m)",
     "max_speed": "maximum wheel speed (m/s)",
     "radio_loss": "probability that a radio packet is lost",
+    "attacker_hash_share": "attackers' share(s) of the PoW hash power, comma-separated, each in [0, 1) "
+                           "(needs byzantine_style 6-9)",
+    "signer_limit": "PoI signer limit on and/or off: true, false or true,false",
     "profile": "parameter profile under the file and flags: thesis-text (the defaults) or "
                "thesis-code (what produced the thesis's published export); config/profiles/NAME.yaml",
 }

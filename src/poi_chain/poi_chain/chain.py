@@ -43,7 +43,7 @@ from __future__ import annotations
 import time
 from collections import OrderedDict, deque
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Tuple, Union
+from typing import Callable, Dict, List, Optional, Tuple, Union
 
 import rlp
 import sha3
@@ -285,6 +285,8 @@ class ChainStatus:
     #: transactions that left the pool without reaching the chain (orphaned and not
     #: re-queued, evicted, superseded), by the rule of the typed error that says why
     txs_lost_by_rule: Dict[str, int] = field(default_factory=dict)
+    #: most canonical blocks one re-org took off the chain
+    max_reorg_depth: int = 0
 
     @property
     def rejected_blocks(self) -> int:
@@ -442,6 +444,10 @@ class RobotChain:
         # statistics
         self.forks_seen = 0
         self.reorgs = 0
+        #: most canonical blocks one re-org took off the chain
+        self.max_reorg_depth = 0
+        #: senders whose transactions this robot's blocks include (None: all); see build_block
+        self.tx_filter: Optional[Callable[[bytes], bool]] = None
         self.orphaned_blocks = 0
         self.rejected_by_rule: Dict[str, int] = {}
         self.deferred_by_rule: Dict[str, int] = {}
@@ -825,6 +831,8 @@ class RobotChain:
         if tpl is None:
             return None
         candidates = fair_order(self.mempool.candidates(self.nonce_of), own=tpl.coinbase)
+        if self.tx_filter is not None:  # a builder's own inclusion policy (e.g. a censoring attacker)
+            candidates = [ptx for ptx in candidates if self.tx_filter(ptx.sender)]
         if not candidates and not allow_empty:
             return None
         t0 = time.thread_time()
@@ -1254,6 +1262,7 @@ class RobotChain:
         if old_hashes:
             self.reorgs += 1
             self.orphaned_blocks += len(old_hashes)
+            self.max_reorg_depth = max(self.max_reorg_depth, len(old_hashes))
             for oh in old_hashes:
                 for tx in self._block_txs(oh):
                     if tx.hash not in included:
@@ -1264,6 +1273,20 @@ class RobotChain:
         return tuple(lost)
 
     # -- status --------------------------------------------------------------------------
+    def tip_hashes(self) -> List[bytes]:
+        """Stored blocks without a stored child, sorted."""
+        return sorted(self._tips)
+
+    def canonical_authors(self) -> Dict[bytes, int]:
+        """Canonical blocks (genesis excluded) per author, from the head back."""
+        counts: Dict[bytes, int] = {}
+        header = self.head
+        while header.block_number > 0:
+            author = self.engine.author(header)
+            counts[author] = counts.get(author, 0) + 1
+            header = self.get_header(header.parent_hash)
+        return dict(sorted(counts.items()))
+
     def status(self) -> ChainStatus:
         head = self.head
         return ChainStatus(
@@ -1271,6 +1294,7 @@ class RobotChain:
             head_hash="0x" + head.hash.hex(),
             forks_seen=self.forks_seen,
             reorgs=self.reorgs,
+            max_reorg_depth=self.max_reorg_depth,
             orphaned_blocks=self.orphaned_blocks,
             rejected_by_rule=dict(sorted(self.rejected_by_rule.items())),
             mempool_size=len(self.mempool),

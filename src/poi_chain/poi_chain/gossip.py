@@ -71,6 +71,10 @@ GOSSIP_KINDS = (KIND_TX, KIND_BLOCK, KIND_GET_BLOCKS, KIND_BLOCKS)
 
 #: rejections that may succeed later: the block is not remembered as bad
 TRANSIENT_RULES = DEFERRED_RULES
+#: the body does not match the header: the block hash (a header hash) names the honest block
+#: too, so it must not be remembered as bad (else a copied header with a junk body, sent
+#: first, would bar the real block)
+BODY_MISMATCH_RULES = frozenset({"bad_tx_root", "uncles_not_allowed"})
 
 
 class GossipError(ChainError):
@@ -351,7 +355,7 @@ class Gossip:
             if exc.rule == "unknown_parent":
                 self._add_orphan(h, raw, exc.parent_hash, exc.number, now_s, author=exc.author)
                 return "orphan" if h in self._orphans else "orphan_dropped"
-            if exc.rule not in TRANSIENT_RULES:
+            if exc.rule not in TRANSIENT_RULES and exc.rule not in BODY_MISMATCH_RULES:
                 self._seen_block.add(h)
             self._inc("block_rejected")
             return self._rejected(exc.rule)
@@ -373,16 +377,20 @@ class Gossip:
         allowance = min(self.max_payload_bytes, self._reply_budget.available(sender, now_s))
         raws: List[bytes] = []
         size = 8
+        trimmed = False
         for bh in hashes:
             raw = self.chain.get_block_rlp(bh)
             if raw is None:
                 break
             if size + len(raw) + 8 > allowance:
+                trimmed = size + len(raw) + 8 <= self.max_payload_bytes  # the budget cut it short
                 break
             raws.append(raw)
             size += len(raw) + 8
+        if trimmed and raws:
+            self._inc("get_blocks_trimmed")
         if not raws:
-            if allowance < self.max_payload_bytes:
+            if trimmed:
                 self._inc("get_blocks_throttled")
                 return "throttled"
             self._inc("get_blocks_too_big")

@@ -23,6 +23,42 @@ from experiment_manager.dashboard.sweeps import SweepBusyError, SweepFormError, 
 STATIC_DIR = Path(__file__).parent / "static"
 TOKEN_HEADER = "X-Dashboard-Token"
 MAX_BODY_FIELDS = 64
+MAX_BODY_BYTES = 64 * 1024  # a form is a few hundred bytes; more is refused before it is read whole
+LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1", "[::1]")
+
+
+class BodyTooLarge(Exception):
+    """A request body above MAX_BODY_BYTES."""
+
+
+class LimitBody:
+    """ASGI middleware: 413 for a body above ``limit`` bytes, declared or streamed (nothing is kept)."""
+
+    def __init__(self, app: Any, limit: int = MAX_BODY_BYTES) -> None:
+        self.app = app
+        self.limit = limit
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        declared = dict(scope.get("headers") or []).get(b"content-length", b"0")
+        if not declared.isdigit() or int(declared) > self.limit:
+            return await JSONResponse({"error": f"request body: more than {self.limit} bytes"}, 413)(
+                scope, receive, send)
+        seen = 0
+
+        async def limited_receive() -> Any:
+            nonlocal seen
+            message = await receive()
+            seen += len(message.get("body", b""))
+            if seen > self.limit:
+                raise BodyTooLarge()
+            return message
+
+        try:
+            await self.app(scope, limited_receive, send)
+        except BodyTooLarge:
+            await JSONResponse({"error": f"request body: more than {self.limit} bytes"}, 413)(scope, receive, send)
 
 
 def plotly_js_path() -> Path:
@@ -32,17 +68,24 @@ def plotly_js_path() -> Path:
     return Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
 
 
-def create_app(out_dir: "os.PathLike[str] | str", token: str, launcher: SweepLauncher = None) -> FastAPI:
+def create_app(out_dir: "os.PathLike[str] | str", token: str, launcher: SweepLauncher = None,
+               host: str = "127.0.0.1") -> FastAPI:
+    from starlette.middleware.trustedhost import TrustedHostMiddleware
+
     out_dir = Path(out_dir).resolve()
     launcher = launcher or SweepLauncher(out_dir)
     app = FastAPI(title="PoI Swarm dashboard", docs_url=None, redoc_url=None, openapi_url=None)
+    if host in LOOPBACK_NAMES:  # bound to this machine: another name is a DNS-rebinding page
+        app.add_middleware(TrustedHostMiddleware, allowed_hosts=["127.0.0.1", "localhost", "[::1]"])
+    app.add_middleware(LimitBody)
+    results_cache: Dict[str, Any] = {}
     app.state.launcher = launcher
     app.state.out_dir = out_dir
 
     def require_token(x_dashboard_token: str = Header(default="")) -> None:
         if not hmac.compare_digest(x_dashboard_token.encode("utf-8", "replace"), token.encode()):
-            raise HTTPException(status_code=403, detail=f"refused: a valid {TOKEN_HEADER} is needed to change "
-                                                        "the sweep (the token the dashboard printed at start-up)")
+            raise HTTPException(status_code=403, detail=f"missing or wrong token: the {TOKEN_HEADER} header must "
+                                                        "hold the token the dashboard printed at start-up")
 
     @app.get("/", include_in_schema=False)
     def index() -> FileResponse:
@@ -67,7 +110,12 @@ def create_app(out_dir: "os.PathLike[str] | str", token: str, launcher: SweepLau
 
     @app.get("/api/results")
     def results() -> Dict[str, Any]:
-        return views.results_view(out_dir)
+        version = views.results_version(out_dir)
+        if results_cache.get("version") != version:  # many pages, one computation per new row
+            view = views.results_view(out_dir)
+            results_cache.clear()
+            results_cache.update(view, version=version)
+        return dict(results_cache)
 
     @app.post("/api/sweeps", dependencies=[Depends(require_token)])
     def start_sweep(body: Dict[str, Any] = Body(...)) -> JSONResponse:

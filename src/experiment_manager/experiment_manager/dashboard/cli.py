@@ -37,7 +37,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from experiment_manager.dashboard.app import create_app
 
     token = secrets.token_urlsafe(18)
-    app = create_app(out_dir, token)
+    app = create_app(out_dir, token, host=args.host)
     shown = f"[{args.host}]" if ":" in args.host else args.host
     print(f"dashboard: results directory {out_dir}")
     print(f"dashboard: token (needed to start, pause, resume and cancel): {token}")

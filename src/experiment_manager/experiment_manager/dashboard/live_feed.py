@@ -113,14 +113,36 @@ def live_state_for(run: Any, plan: Any) -> LiveRunState:
                         config.arena_size_m, float(run.max_time), ticks_per_second=config.ticks_per_second)
 
 
-def with_live_feed(extra_nodes: Optional[Callable[[Any], List[Any]]], run: Any, plan: Any,
-                   out_dir: "Path | str") -> Callable[[Any], List[Any]]:
-    """``extra_nodes`` for the runner: the given ones (e.g. the bag recorder) plus the live feed."""
-    path = live_path(out_dir, run.run_id)
+class LiveFeed:
+    """The live feed of one run: ``extra_nodes`` for the runner, then :meth:`finish` with its outcome.
 
-    def factory(context: Any) -> List[Any]:
-        nodes = list(extra_nodes(context)) if extra_nodes is not None else []
-        nodes.append(LiveFeedNode(live_state_for(run, plan), path, context=context))
+    The runner stops spinning as soon as the supervisor has the run's end, so the node may not
+    have taken ``/arena/run_end`` yet; :meth:`finish` writes the end the supervisor saw.
+    """
+
+    def __init__(self, run: Any, plan: Any, out_dir: "Path | str",
+                 extra_nodes: Optional[Callable[[Any], List[Any]]] = None) -> None:
+        self.path = live_path(out_dir, run.run_id)
+        self._run = run
+        self._plan = plan
+        self._extra = extra_nodes
+        self.state: Optional[LiveRunState] = None
+
+    def extra_nodes(self, context: Any) -> List[Any]:
+        nodes = list(self._extra(context)) if self._extra is not None else []
+        self.state = live_state_for(self._run, self._plan)  # a retried run starts afresh
+        nodes.append(LiveFeedNode(self.state, self.path, context=context))
         return nodes
 
-    return factory
+    def finish(self, outcome: Any) -> None:
+        if self.state is None:
+            return
+        try:
+            self.state.on_final(outcome.final_poses)
+            self.state.on_end(outcome.end_tick, outcome.time_s, outcome.consensus, outcome.opinion, outcome.reason)
+        except LiveInputError:
+            self.state.ignored += 1
+        try:
+            write_json_atomic(self.path, self.state.to_dict())
+        except OSError:  # the dashboard misses the end; the run's row is unaffected
+            pass

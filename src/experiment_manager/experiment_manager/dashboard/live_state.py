@@ -120,6 +120,24 @@ class LiveRunState:
                     "opinion": OPINIONS.get(int(opinion)) if consensus else None, "reason": _text(reason)}
         self._sample(self.end["time_s"])
 
+    def on_final(self, final_poses: Sequence[Mapping[str, Any]]) -> None:
+        """The run's final poses and opinions as the supervisor collected them (``RunOutcome.final_poses``)."""
+        poses: Dict[int, List[float]] = {}
+        opinions: Dict[int, Dict[str, Any]] = {}
+        for p in final_poses:
+            rid = self._robot(p.get("id"))
+            poses[rid] = [_finite("final.x", p.get("x")), _finite("final.y", p.get("y")),
+                          _finite("final.theta", p.get("theta"))]
+            opinion = p.get("opinion")
+            if opinion is not None:
+                if opinion not in OPINIONS:
+                    raise LiveInputError(f"final.opinion: expected 0 or 1, got {opinion!r}")
+                previous = self.robots.get(rid, {})
+                opinions[rid] = dict(previous, opinion=int(opinion), byzantine=bool(p.get("byzantine")))
+                opinions[rid].setdefault("quality", 0.0)
+        self.poses.update(poses)
+        self.robots.update(opinions)
+
     # -- derived ---------------------------------------------------------------------------------
     def counts(self) -> Dict[str, int]:
         """Robots showing each opinion now (Byzantine robots counted apart)."""

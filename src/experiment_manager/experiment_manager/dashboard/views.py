@@ -131,7 +131,7 @@ def exit_probability_figure(summaries: Sequence[Any], robots: int) -> Dict[str, 
                          "arrayminus": [s.exit_probability - s.ci_low for s in pts]},
                 customdata=[[s.successes, s.runs] for s in pts],
                 hovertemplate="d=%{x}<br>P=%{y:.2f} (%{customdata[0]}/%{customdata[1]})"), row=1, col=col)
-        fig.update_xaxes(title_text="difficulty (black / white tiles)", row=1, col=col)
+        fig.update_xaxes(title_text="difficulty (black / white tiles)", range=[0, 1], row=1, col=col)
     fig.update_yaxes(range=[-0.03, 1.05], row=1, col=1, title_text="exit probability (95 % Wilson CI)")
     fig.update_layout(title=f"Exit probability, {robots} robots", height=340, margin={"t": 60, "b": 40})
     return json.loads(fig.to_json())  # plain JSON types (no numpy arrays) for the API
@@ -154,7 +154,7 @@ def consensus_time_figure(summaries: Sequence[Any], robots: int) -> Dict[str, An
                 ys += list(s.times_s)
             if ys:
                 fig.add_trace(go.Box(x=xs, y=ys, name=approach, legendgroup=approach, showlegend=row == 1,
-                                     marker={"color": colours.get(approach)}, boxpoints="all"), row=row, col=1)
+                                     marker={"color": colours.get(approach)}), row=row, col=1)
         fig.update_yaxes(title_text="time to correct consensus (s)", row=row, col=1)
     fig.update_layout(title=f"Consensus time, {robots} robots", boxmode="group",
                       height=220 * max(1, len(rules)) + 80, margin={"t": 60, "b": 40})

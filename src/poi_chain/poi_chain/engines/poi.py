@@ -110,6 +110,7 @@ class PoIEngine(ConsensusEngine):
         max_block_age_s: Optional[int] = DEFAULT_MAX_BLOCK_AGE_S,
         noise_seed: bytes = b"",
         cert_verifier: Optional[Callable] = None,
+        signer_limit: bool = True,
     ) -> None:
         super().__init__(allowed_drift_s=allowed_drift_s, max_block_age_s=max_block_age_s)
         if n < 1:
@@ -127,6 +128,10 @@ class PoIEngine(ConsensusEngine):
         self.min_gap_s = int(min_gap_s)
         self.active_window_s = int(active_window_s)
         self.noise_seed = bytes(noise_seed)
+        if not isinstance(signer_limit, bool):
+            raise ValueError(f"signer_limit must be a bool, got {signer_limit!r}")
+        #: False switches the signer limit off (the collusion experiment measures both)
+        self.signer_limit = signer_limit
         if cert_verifier is None:
             from ..certificate import verify_certificate as cert_verifier  # noqa: N813
         self._verify_cert = cert_verifier
@@ -165,6 +170,8 @@ class PoIEngine(ConsensusEngine):
         return max(self.min_gap_s, math.ceil(o_f))
 
     def signer_limit_violation(self, miner: bytes, timestamp: int, recent) -> Optional[str]:
+        if not self.signer_limit:
+            return None
         active = {h.coinbase for h in recent if h.timestamp > timestamp - self.active_window_s}
         active.add(miner)
         k = len(active) // 2

@@ -1,0 +1,431 @@
+"""``sweep --executor dask --scheduler tcp://HOST:PORT``: the grid on a dask.distributed cluster.
+
+Client (the ``sweep`` process): the only writer of DIR/results.csv and DIR/results.sqlite. It
+skips the run ids already done (resume, as with ``--executor local``), keeps as many runs in
+flight as the cluster has worker threads (so ``--control`` pause/cancel works between runs),
+appends each row as its future completes, and shows on which worker each run runs.
+
+Worker: every task runs one whole run (:func:`experiment_manager.sweep_cli.execute_run`) in a
+child process of its own, in a ROS domain leased for the run from a per-host lock directory,
+so runs of several workers (or threads) on one host never share a domain. The child dies with
+its worker (``PR_SET_PDEATHSIG``), so a killed worker leaves no run behind; the scheduler then
+runs the lost worker's run again on another worker (dask reschedules the tasks of a lost
+worker; ``retries`` covers a run that raised).
+
+Secret: the client ships DIR/secret.key to the workers once, in a worker plugin. A worker that
+sees the same DIR with the same secret (a shared file system) runs in DIR itself; any other
+worker runs in a scratch directory of its own holding a 0600 copy of the secret, and sends the
+run's trajectory, snapshot and bag back with the row (the client writes them into DIR).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+import queue as queue_module
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, Iterator, List, Optional
+
+__all__ = ["DaskExecutorError", "RunOnWorkerFailed", "DomainLease", "SweepWorkerSetup", "run_on_worker",
+           "run_sweep_on_dask", "sweep_key"]
+
+DOMAIN_SPAN = 100  # like the local executor: ROS domain ids wrap inside 1..DOMAIN_SPAN
+LOCK_DIR_NAME = "poi-swarm-ros-domains"  # per host, under the temp directory: one lock file per domain
+POLL_S = 0.5
+TASK_RETRIES = 1  # a run that raised on a worker is tried once more (execute_run already retried start-up)
+ARTIFACT_DIRS = ("trajectories", "snapshots", "bags")  # what a scratch-directory worker sends back
+
+
+class DaskExecutorError(RuntimeError):
+    """The dask executor cannot start: bad --scheduler, no dask installed, unreachable scheduler."""
+
+
+class RunOnWorkerFailed(RuntimeError):
+    """A run failed in its child process on a worker (the message names run, worker and cause)."""
+
+
+def sweep_key(out_dir: Path, secret: bytes) -> str:
+    """A short id of (results directory, secret): names the plugin, the tasks and the event topic."""
+    return hashlib.sha256(b"poi-sweep\0" + secret + b"\0" + str(out_dir.resolve()).encode()).hexdigest()[:12]
+
+
+# -- worker side ---------------------------------------------------------------------------------
+class DomainLease:
+    """Hold one ROS domain id on this host for the duration of a run (an flock'ed lock file).
+
+    Candidates are ``(base + j) % DOMAIN_SPAN + 1`` for j = 0, 1, ...; the first one no other
+    process of this host holds is taken. The kernel drops the lock when the holder dies, so a
+    killed worker frees its domain without clean-up.
+    """
+
+    def __init__(self, base: int, lock_dir: Optional[Path] = None, wait_s: float = 1.0) -> None:
+        import tempfile
+
+        self.base = int(base)
+        self.lock_dir = Path(lock_dir) if lock_dir is not None else Path(tempfile.gettempdir()) / LOCK_DIR_NAME
+        self.wait_s = wait_s
+        self.domain: Optional[int] = None
+        self._fd: Optional[int] = None
+
+    def candidates(self) -> Iterator[int]:
+        for j in range(DOMAIN_SPAN):
+            yield (self.base + j) % DOMAIN_SPAN + 1
+
+    def acquire(self) -> int:
+        import fcntl
+
+        self.lock_dir.mkdir(parents=True, exist_ok=True)
+        while True:
+            for domain in self.candidates():
+                fd = os.open(str(self.lock_dir / f"{domain}.lock"), os.O_RDWR | os.O_CREAT, 0o600)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    os.close(fd)
+                    continue
+                self._fd, self.domain = fd, domain
+                return domain
+            time.sleep(self.wait_s)  # every domain of the span busy on this host: wait for one
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing the descriptor drops the flock
+        self._fd = self.domain = None
+
+    def __enter__(self) -> int:
+        return self.acquire()
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _install_secret(directory: Path, secret: bytes) -> None:
+    """``directory/secret.key`` holds ``secret`` (0600): written if absent, checked if present."""
+    from experiment_manager.secret import SECRET_FILE, SecretFileError, load_or_create_secret
+
+    path = directory / SECRET_FILE
+    directory.mkdir(parents=True, exist_ok=True)
+    try:
+        fd = os.open(str(path), os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except FileExistsError:
+        if load_or_create_secret(directory) != secret:
+            raise SecretFileError(f"{path} holds another secret than this sweep's") from None
+        return
+    try:
+        os.fchmod(fd, 0o600)
+        os.write(fd, (secret.hex() + "\n").encode("ascii"))
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _shares_out_dir(out_dir: Path, secret: bytes) -> bool:
+    """True when this host sees the client's DIR itself (same path, same secret file)."""
+    from experiment_manager.secret import SECRET_FILE, SecretFileError, load_or_create_secret
+
+    if not (out_dir / SECRET_FILE).is_file():
+        return False  # never create DIR on a host that does not have it
+    try:
+        return load_or_create_secret(out_dir) == secret
+    except SecretFileError:
+        return False
+
+
+def choose_work_dir(out_dir: Path, secret: bytes, scratch: Path):
+    """(directory the runs run in, shared?): DIR itself if this host shares it, else ``scratch``."""
+    if _shares_out_dir(out_dir, secret):
+        return out_dir, True
+    _install_secret(scratch, secret)
+    return scratch, False
+
+
+try:  # the plugin base class only where dask is installed (the module imports without it)
+    from distributed import WorkerPlugin as _WorkerPlugin
+except ImportError:  # pragma: no cover - dask is in requirements.lock
+    _WorkerPlugin = object
+
+
+class SweepWorkerSetup(_WorkerPlugin):
+    """On every worker, present and future: where this sweep's runs run, with which secret."""
+
+    def __init__(self, out_dir: str, secret: bytes, key: str, domain_base: int) -> None:
+        self.out_dir = out_dir
+        self.secret = secret
+        self.key = key
+        self.domain_base = int(domain_base)
+        self.name = f"poi-sweep-{key}"
+        self.work_dir: Optional[str] = None
+        self.shared = False
+
+    def setup(self, worker) -> None:
+        work_dir, self.shared = choose_work_dir(Path(self.out_dir), self.secret, Path(worker.local_directory) / self.name)
+        self.work_dir = str(work_dir)
+
+    def __repr__(self) -> str:  # never print the secret (dask logs plugins by repr)
+        return f"SweepWorkerSetup(out_dir={self.out_dir!r}, key={self.key!r})"
+
+
+def run_on_worker(run, plugin_name: str, topic: str, verbose: bool = False) -> dict:
+    """The dask task: run ``run`` in a child process on this worker and return its row.
+
+    Returns ``{"row", "worker", "artifacts"}``; ``artifacts`` (relative path -> bytes) is
+    non-empty only when this worker runs in a scratch directory.
+    """
+    from distributed import get_worker
+
+    worker = get_worker()
+    name = "" if worker.name is None else str(worker.name)
+    who = worker.address if name in ("", worker.address) else f"{name} ({worker.address})"
+    plugin = worker.plugins.get(plugin_name)
+    if plugin is None or plugin.work_dir is None:
+        raise RunOnWorkerFailed(f"worker {who} has no set-up for this sweep ({plugin_name}): "
+                                f"its plugin failed (see the worker's log)")
+    work_dir = Path(plugin.work_dir)
+
+    def event(kind: str, **fields) -> None:  # ("worker" is a key the scheduler sets on events itself)
+        worker.log_event(topic, {"kind": kind, "run_id": run.run_id, "who": who, **fields})
+
+    with DomainLease(plugin.domain_base) as domain:
+        event("started", domain=domain, max_time=float(run.max_time))
+        row = _run_in_child(run, work_dir, domain, verbose, lambda sim: event("running", sim=sim), who)
+    artifacts = {} if plugin.shared else _collect_artifacts(work_dir, run.run_id)
+    return {"row": row, "worker": who, "artifacts": artifacts}
+
+
+def _child_env() -> dict:
+    # The child imports the same packages as this worker (installed or from a source tree).
+    path = os.pathsep.join(p for p in sys.path if p)
+    return dict(os.environ, PYTHONPATH=path, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+def _run_in_child(run, work_dir: Path, domain: int, verbose: bool, on_progress, who: str) -> dict:
+    from experiment_manager.runner import _die_with_parent
+
+    read_fd, write_fd = os.pipe()
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "experiment_manager.dask_executor", "--child", str(write_fd)],
+            stdin=subprocess.PIPE, pass_fds=(write_fd,), env=_child_env(), preexec_fn=_die_with_parent)
+    except BaseException:
+        os.close(read_fd)
+        os.close(write_fd)
+        raise
+    os.close(write_fd)
+    result: Optional[dict] = None
+    try:
+        proc.stdin.write(pickle.dumps((run, str(work_dir), domain, verbose)))
+        proc.stdin.close()
+        with os.fdopen(read_fd, "rb") as messages:
+            for line in messages:
+                kind, _, payload = line.decode("utf-8", "replace").rstrip("\n").partition(" ")
+                if kind == "progress":
+                    on_progress(float(payload))
+                elif kind in ("row", "error"):
+                    result = {"kind": kind, "value": json.loads(payload)}
+    finally:
+        code = proc.wait()
+    if result is None:
+        raise RunOnWorkerFailed(f"run {run.run_id} on worker {who}: its process exited with code {code} "
+                                f"and no result (logs on that worker: {work_dir / 'logs' / run.run_id})")
+    if result["kind"] == "error":
+        raise RunOnWorkerFailed(f"run {run.run_id} on worker {who}: {result['value']}")
+    return result["value"]
+
+
+def _collect_artifacts(work_dir: Path, run_id: str) -> Dict[str, bytes]:
+    out: Dict[str, bytes] = {}
+    for sub in ARTIFACT_DIRS:
+        folder = work_dir / sub
+        for path in sorted(folder.iterdir()) if folder.is_dir() else ():
+            if run_id not in (path.name, path.stem):
+                continue  # another run's (r1 is not r10)
+            files = [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file())
+            for f in files:
+                out[f.relative_to(work_dir).as_posix()] = f.read_bytes()
+    return out
+
+
+def _child_main(fd: int) -> int:
+    """In the child: read (run, work_dir, domain, verbose), run it, write progress and the row."""
+    from experiment_manager import sweep_cli
+
+    channel = os.fdopen(fd, "w", buffering=1)
+
+    class _Progress:  # the sweep_cli worker-progress queue interface: put((run_id, sim_seconds))
+        def put(self, item) -> None:
+            channel.write(f"progress {float(item[1])}\n")
+
+    run, work_dir, domain, verbose = pickle.loads(sys.stdin.buffer.read())
+    sweep_cli._worker_progress = _Progress()
+    try:
+        row = sweep_cli.execute_run(run, work_dir, domain, verbose)
+    except Exception as exc:  # reported to the task, which raises it (dask's retries apply)
+        channel.write("error " + json.dumps(f"{type(exc).__name__}: {exc}") + "\n")
+        return 1
+    channel.write("row " + json.dumps(row) + "\n")
+    channel.close()
+    return 0
+
+
+# -- client side ---------------------------------------------------------------------------------
+@dataclass
+class _WorkerTally:
+    done: Dict[str, int] = field(default_factory=dict)
+    running: Dict[str, str] = field(default_factory=dict)  # run_id -> worker
+
+    def summary(self) -> str:
+        return ", ".join(f"{w}: {n}" for w, n in sorted(self.done.items())) or "none"
+
+
+def check_scheduler_address(address: Optional[str]) -> str:
+    if not address:
+        raise DaskExecutorError("--executor dask needs --scheduler tcp://HOST:PORT (the dask scheduler's address)")
+    if "://" not in address or not address.split("://", 1)[1]:
+        raise DaskExecutorError(f"--scheduler: invalid value {address!r}: expected PROTOCOL://HOST:PORT, "
+                                f"e.g. tcp://10.0.0.5:8786")
+    return address
+
+
+def _connect(address: str):
+    try:
+        from distributed import Client
+    except ImportError as exc:  # pragma: no cover - dask is in requirements.lock
+        raise DaskExecutorError(f"--executor dask needs dask.distributed: {exc}") from None
+    try:
+        return Client(address, timeout="20s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise DaskExecutorError(f"--scheduler {address}: cannot reach the dask scheduler: {exc}") from None
+
+
+def _write_artifacts(out_dir: Path, artifacts: Dict[str, bytes]) -> None:
+    root = out_dir.resolve()
+    for rel, data in sorted(artifacts.items()):
+        target = (root / rel).resolve()
+        if target.parts[: len(root.parts) + 1] not in [root.parts + (d,) for d in ARTIFACT_DIRS]:
+            raise RunOnWorkerFailed(f"a worker sent an artifact outside {', '.join(ARTIFACT_DIRS)}: {rel!r}")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(data)
+
+
+def run_sweep_on_dask(spec, runs: List, scheduler: str, verbose: bool = False,
+                      control: Optional[str] = None) -> int:
+    """Run ``runs`` on the cluster at ``scheduler``; the same exit codes and output as the local sweep."""
+    from experiment_manager.dashboard.status import ProgressWithStatus, SweepControl, SweepStatus
+    from experiment_manager.progress import Progress
+    from experiment_manager.results import ResultStore
+    from experiment_manager.secret import load_or_create_secret
+    from experiment_manager.stats import format_summary_table, summarize
+    from experiment_manager.sweep_cli import _apply_control, _log_failure
+
+    out_dir = Path(spec.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    secret = load_or_create_secret(out_dir)
+    key = sweep_key(out_dir, secret)
+    topic = f"poi-sweep-{key}"
+    client = _connect(check_scheduler_address(scheduler))
+    events: "queue_module.Queue" = queue_module.Queue()
+    failures = 0
+    tally = _WorkerTally()
+    status = None
+    try:
+        plugin = SweepWorkerSetup(str(out_dir.resolve()), secret, key, int(os.environ.get("ROS_DOMAIN_ID", "0")))
+        client.register_plugin(plugin)
+        client.subscribe_topic(topic, lambda ev: events.put(ev[1]))
+        with ResultStore(out_dir) as store:
+            done = store.completed_run_ids()
+            todo = [r for r in runs if r.run_id not in done]
+            if len(todo) < len(runs):
+                print(f"sweep: resuming in {out_dir}: {len(runs) - len(todo)} of {len(runs)} runs already done")
+            workers = client.nthreads()
+            print(f"sweep: dask scheduler {scheduler}: {len(workers)} worker(s), "
+                  f"{sum(workers.values())} thread(s); each worker runs whole runs in ROS domains of its own")
+            with Progress(total=len(runs), done_already=len(runs) - len(todo)) as progress:
+                status = SweepStatus(out_dir, runs, done)
+                progress = ProgressWithStatus(progress, status)
+                sweep_control = SweepControl(control) if control else None
+                pending: Dict = {}
+                queue = list(todo)
+                while queue or pending:
+                    if sweep_control is not None:
+                        queue = _apply_control(sweep_control, queue, status)
+                    # as many runs in flight as the cluster has threads now (workers may come and go)
+                    window = max(1, sum(client.nthreads().values()))
+                    while queue and len(pending) < window and not status.paused:
+                        run = queue.pop(0)
+                        fut = client.submit(run_on_worker, run, plugin.name, topic, verbose,
+                                            key=f"poi-run-{key}-{run.run_id}", pure=False, retries=TASK_RETRIES)
+                        pending[fut] = run
+                    _show_events(progress, events, tally)
+                    finished = [f for f in pending if f.done()]
+                    if not finished:
+                        time.sleep(POLL_S)
+                        continue
+                    for fut in finished:
+                        run = pending.pop(fut)
+                        tally.running.pop(run.run_id, None)
+                        if store.has(run.run_id):
+                            continue  # a row lands once, whatever the cluster did
+                        try:
+                            result = fut.result()
+                            if result["row"].get("run_id") != run.run_id:
+                                raise RunOnWorkerFailed(f"the worker returned the row of "
+                                                        f"{result['row'].get('run_id')!r}")
+                            _write_artifacts(out_dir, result["artifacts"])
+                            store.append(result["row"])
+                        except Exception as exc:  # one broken run must not lose the others
+                            failures += 1
+                            progress.run_failed(run.run_id, f"sweep: run {run.run_id} failed: {exc}")
+                            _log_failure(out_dir, run, exc)
+                            continue
+                        tally.done[result["worker"]] = tally.done.get(result["worker"], 0) + 1
+                        progress.advance(result["row"])
+                _show_events(progress, events, tally)
+            rows = [r for r in store.rows() if r["run_id"] in {x.run_id for x in runs}]
+    finally:
+        try:
+            client.unsubscribe_topic(topic)
+        except Exception:  # pragma: no cover - a scheduler gone at the end
+            pass
+        client.close()
+    if status is not None:
+        status.finish()
+    print()
+    print(format_summary_table(summarize(rows)))
+    print(f"\nruns per worker this session: {tally.summary()}")
+    print(f"results: {out_dir / 'results.csv'} ({len(rows)} runs)")
+    if failures:
+        print(f"sweep: {failures} run(s) failed; see {out_dir / 'failures.log'}; re-run the same command to retry them",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _show_events(progress, events, tally: _WorkerTally) -> None:
+    """The workers' run events: which worker started which run (again, after a lost worker)."""
+    while True:
+        try:
+            ev = events.get_nowait()
+        except queue_module.Empty:
+            return
+        if not isinstance(ev, dict):
+            continue
+        run_id, who = str(ev.get("run_id")), str(ev.get("who"))
+        if ev.get("kind") == "started":
+            again = " again (its worker was lost or it failed)" if run_id in tally.running else ""
+            tally.running[run_id] = who
+            progress.started(run_id, float(ev.get("max_time", 0.0)))
+            progress.write(f"  {run_id}: started{again} on worker {who} (ROS domain {ev.get('domain')})")
+        elif ev.get("kind") == "running":
+            progress.running(run_id, float(ev.get("sim", 0.0)))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 3 and sys.argv[1] == "--child":
+        sys.exit(_child_main(int(sys.argv[2])))
+    print("usage: python -m experiment_manager.dask_executor --child FD (started by a dask worker)", file=sys.stderr)
+    sys.exit(2)

@@ -1,0 +1,57 @@
+"""One short run of each attack config (config/sweeps/{attack51,collusion,sybil}.yaml) over DDS.
+
+6 robots, 60 simulated seconds: the strategies run in real robot nodes, and the attack
+columns of the result row (experiment_manager.attack_metrics) come out of the normal
+pipeline. Each test has its own ROS domain (75..77 here).
+"""
+import os
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy")
+pytest.importorskip("poi_interfaces")
+
+from experiment_manager.attack_metrics import attack_columns  # noqa: E402
+from experiment_manager.outcome import outcome_columns  # noqa: E402
+from experiment_manager.results import row_from_run  # noqa: E402
+from experiment_manager.run_plan import plan_run  # noqa: E402
+from experiment_manager.runner import run_composed  # noqa: E402
+from experiment_manager.sweep_config import expand_grid, load_sweep  # noqa: E402
+
+SWEEPS = Path(__file__).resolve().parents[1] / "config" / "sweeps"
+
+
+def run_from_config(name, domain, tmp_path, **overrides):
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    settings = {"repetitions": 1, "record": False, "max_time": 60}
+    settings.update(overrides)
+    run = expand_grid(load_sweep(str(SWEEPS / f"{name}.yaml"), settings))[-1]
+    plan = plan_run(run)
+    outcome = run_composed(plan, domain, tmp_path / name)
+    return run, row_from_run(run, **outcome_columns(outcome), **attack_columns(run, plan, outcome))
+
+
+def test_attack51_poi_attacker_without_certificate_gets_no_block_accepted(tmp_path):
+    run, row = run_from_config("attack51", 75, tmp_path, approach="poi", byzantine=1, byzantine_style=9,
+                               attacker_hash_share=0.5)
+    assert run.byzantine_style == 9 and run.attacker_hash_share == 0.5
+    assert row["attacker_hash_share"] == 0.5
+    assert row["attacker_canonical_share"] == 0.0  # every block it seals is refused
+    assert row["rejected_blocks"] > 0
+    assert row["max_reorg_depth"] is not None
+
+
+def test_collusion_one_certified_colluder_is_held_to_the_signer_limit(tmp_path):
+    run, row = run_from_config("collusion", 76, tmp_path, approach="poi", byzantine=1, signer_limit="true")
+    assert run.signer_limit is True and row["signer_limit"] is True
+    assert row["blocks"] > 2
+    # sealing at every opportunity, a lone signer still gets at most one of two consecutive blocks
+    assert 0.0 < row["attacker_canonical_share"] <= 0.5 + 1.0 / row["blocks"]
+
+
+def test_sybil_classical_run_fills_the_attack_columns(tmp_path):
+    run, row = run_from_config("sybil", 77, tmp_path, approach="classical", byzantine=1)
+    assert run.byzantine_style == 8
+    assert row["attacker_hash_share"] is None and row["attacker_canonical_share"] is None  # no chain
+    assert row["decision_flipped"] == (bool(row["consensus"]) and row["consensus_opinion"] == "black")

@@ -1,0 +1,197 @@
+"""docs/security.md is generated from the tests' security marks and stays in step with them.
+
+The first test asks the generator whether the committed document still matches the marks
+(collection only: outcomes come from the generator's own run). The others run the generator
+for real on a small test directory of their own, with a test that passes and one that fails,
+to show that a failed test can only ever appear as FAILED, and that a stale or hand-edited
+document, a broken mark and a broken measured file are caught.
+"""
+import pathlib
+import shutil
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+TOOL = ROOT / "tools" / "security_table.py"
+sys.path.insert(0, str(ROOT / "tools"))
+import security_doc as doc  # noqa: E402
+
+MARK = "@pytest.mark." + "security"  # spelt apart: this file carries no mark itself
+
+
+def run_tool(*args):
+    return subprocess.run([sys.executable, str(TOOL), *map(str, args)], capture_output=True,
+                          text=True, timeout=600, cwd=ROOT)
+
+
+def test_docs_security_md_matches_the_marks():
+    proc = run_tool("--check")
+    assert proc.returncode == 0, proc.stderr[-4000:]
+
+
+@pytest.fixture
+def suite(tmp_path):
+    """A test directory with a passing, a failing and a parametrized marked test."""
+    return make_suite(tmp_path)
+
+
+def make_suite(tmp_path):
+    tests = tmp_path / "tests"
+    tests.mkdir()
+    (tests / "test_attacks.py").write_text(textwrap.dedent(f"""\
+        import pytest
+
+        {MARK}(finding="2", attack="junk orphan", engine="poi", outcome="rejected: rule `wrong_author`")
+        def test_holds():
+            assert sum([1, 1]) == 2
+
+        {MARK}(finding="2", attack="junk orphan", engine="pow", outcome="rejected: rule `pow_target`")
+        def test_broken():
+            assert sum([1, 1]) == 3
+
+        {MARK}(finding="5", attack="equivocation", outcome={{"poi": "rule `equivocation`",
+                                                              "poa": "rule `equivocation` too"}})
+        @pytest.mark.parametrize("engine", ["poi", "poa"])
+        def test_per_engine(engine):
+            assert engine in ("poi", "poa")
+
+        def test_unmarked_is_not_run():
+            raise AssertionError("only marked tests run")
+        """))
+    measured = tmp_path / "measured.yaml"
+    measured.write_text("measured: []\n")
+    return tests, tmp_path / "security.md", measured
+
+
+@pytest.fixture(scope="module")
+def generated_once(tmp_path_factory):
+    """The suite, generated once: (directory, generator run)."""
+    base = tmp_path_factory.mktemp("generated")
+    proc = generate(make_suite(base))
+    return base, proc
+
+
+@pytest.fixture
+def generated(generated_once, tmp_path):
+    """A private copy of the generated suite (tests may edit it)."""
+    base, proc = generated_once
+    shutil.copytree(base, tmp_path, dirs_exist_ok=True)
+    return (tmp_path / "tests", tmp_path / "security.md", tmp_path / "measured.yaml"), proc
+
+
+def generate(suite):
+    tests, out, measured = suite
+    return run_tool("--tests", tests, "--doc", out, "--measured", measured)
+
+
+def check(suite):
+    tests, out, measured = suite
+    return run_tool("--check", "--tests", tests, "--doc", out, "--measured", measured)
+
+
+def row(text, attack):
+    (line,) = [l for l in text.splitlines() if l.startswith("| ") and f"| {attack} |" in l]
+    return [c.strip() for c in line.strip("|").split(" | ")]
+
+
+def test_a_failed_test_shows_failed_in_its_cell(generated):
+    suite, proc = generated
+    assert proc.returncode == 1, proc.stdout + proc.stderr  # one claimed test failed
+    text = suite[1].read_text()
+    cols = ["finding", "attack", *doc.ENGINES, "proved by"]
+    orphan = dict(zip(cols, row(text, "junk orphan")))
+    assert orphan["poi"] == "rejected: rule `wrong_author`"
+    assert orphan["pow"].startswith("**FAILED**") and "`pow_target`" in orphan["pow"]
+    assert orphan["poa"] == "" and orphan["all"] == ""
+    equivocation = dict(zip(cols, row(text, "equivocation")))
+    assert equivocation["poi"] == "rule `equivocation`"
+    assert equivocation["poa"] == "rule `equivocation` too"
+    assert "(2 cases)" in equivocation["proved by"]
+    assert "test_unmarked_is_not_run" not in text
+    assert "test_broken`: failed" in text
+    assert check(suite).returncode == 0  # what was just written is current
+
+
+def test_hand_edits_and_stale_marks_are_caught(generated):
+    suite, _proc = generated
+    tests, out, measured = suite
+    good = out.read_text()
+    out.write_text(good.replace("**FAILED** (claimed: rejected: rule `pow_target`)",
+                                "rejected: rule `pow_target`"))
+    proc = check(suite)
+    assert proc.returncode == 1 and "differs from what its own data renders" in proc.stderr
+
+    out.write_text(good)
+    src = tests / "test_attacks.py"
+    src.write_text(src.read_text().replace('engine="pow", outcome="rejected: rule `pow_target`"',
+                                           'engine="pow", outcome="rejected: rule `bad_vanity`"'))
+    proc = check(suite)
+    assert proc.returncode == 1
+    assert "new claim not in docs/security.md" in proc.stderr and "bad_vanity" in proc.stderr
+    assert "no mark claims now" in proc.stderr and "pow_target" in proc.stderr
+
+
+def test_a_broken_mark_writes_nothing(suite):
+    tests, out, _measured = suite
+    (tests / "test_typo.py").write_text(textwrap.dedent(f"""\
+        {MARK}(finding="1", attack="x", engine="pos", outcome="y")
+        def test_typo():
+            pass
+        """).replace("@", "import pytest\n@", 1))
+    proc = generate(suite)
+    assert proc.returncode == 2 and not out.exists()
+    assert "engine 'pos' is not one of" in proc.stderr and "test_typo.py::test_typo" in proc.stderr
+
+
+def test_measured_rows_are_rendered_and_tracked(suite):
+    tests, out, measured = suite
+    measured.write_text(textwrap.dedent("""\
+        measured:
+          - attack: junk orphan flood
+            engine: poi
+            measured: 0 own transactions delayed over 300 s
+            command: ros2 run experiment_manager sweep --config attack.yaml --out results/a
+            finding: 2
+        """))
+    generate(suite)
+    text = out.read_text()
+    section = text[text.index("## Measured"):]
+    cells = row(section, "junk orphan flood")
+    assert cells[2:4] == ["poi", "0 own transactions delayed over 300 s"]
+    assert cells[4] == "`ros2 run experiment_manager sweep --config attack.yaml --out results/a`"
+    assert check(suite).returncode == 0
+    measured.write_text("measured: []\n")
+    proc = check(suite)
+    assert proc.returncode == 1 and "security-measured.yaml changed" in proc.stderr
+    measured.write_text("measured:\n  - attack: x\n    engine: poi\n")
+    proc = generate(suite)
+    assert proc.returncode == 2 and "missing ['measured', 'command']" in proc.stderr
+
+
+@pytest.mark.parametrize("kwargs, params, problem", [
+    (dict(attack="a", outcome="o"), {}, "missing finding="),
+    (dict(finding="1", attack="a", engine="pos", outcome="o"), {}, "engine 'pos' is not one of"),
+    (dict(finding="1", attack="a", engine=["poi", "poi"], outcome="o"), {}, "twice"),
+    (dict(finding="1", attack="a", outcome="o"), {}, "names 'engine' which is no parameter"),
+    (dict(finding="1", attack="a", engine="poi", outcome={"pow": "o"}), {}, "no entry for engine 'poi'"),
+    (dict(finding="1", attack="a", engine="poi", outcome={"poi": "o", "pos": "x"}), {},
+     "unknown engine(s) ['pos']"),
+    (dict(finding="1", attack="", engine="poi", outcome="o"), {}, "attack must be a non-empty string"),
+    (dict(finding="1", attack="a", engine="poi", outcome="o", severity="high"), {}, "unknown argument"),
+    (dict(finding=True, attack="a", engine="poi", outcome="o"), {}, "finding must be"),
+])
+def test_bad_marks_are_named(kwargs, params, problem):
+    with pytest.raises(doc.SecurityMarkError) as info:
+        doc.claims_from_mark("t.py::test_x", (), kwargs, params)
+    assert problem in info.value.problem and "t.py::test_x" in str(info.value)
+
+
+def test_marks_fill_parameters_and_split_engines():
+    claims = doc.claims_from_mark("t.py::test_x[pow-7]", (), dict(
+        finding="3", attack="grind {tries} tries", engine=["{engine}", "all"],
+        outcome={"pow": "costs {tries} solutions", "all": "n/a"}), {"engine": "pow", "tries": 7})
+    assert claims == [doc.Claim("3", "grind 7 tries", "pow", "costs 7 solutions", "t.py::test_x[pow-7]"),
+                      doc.Claim("3", "grind 7 tries", "all", "n/a", "t.py::test_x[pow-7]")]

@@ -1,0 +1,154 @@
+#!/usr/bin/env python3
+"""Write docs/security.md, one table attack x engine -> outcome, from the tests that prove it.
+
+    source .venv/bin/activate
+    python tools/security_table.py           # run the marked tests (-m security), write the doc
+    python tools/security_table.py --check   # collect only: does the doc match the marks?
+
+Every ``@pytest.mark.security(finding=..., attack=..., engine=..., outcome=...)`` on a test
+claims cells (see tools/security_doc.py); a cell shows its outcome only when every test claiming
+it passed in this run, otherwise FAILED / NOT PROVED, so the table never says more than the
+tests do.  Measured rows come from docs/security-measured.yaml.  Exit status: 0 all proved (or
+check clean), 1 some test did not pass (the doc is still written) or the check found drift,
+2 a mark, the measured file or the collection is broken (nothing is written).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import pathlib
+import shlex
+import subprocess
+import sys
+
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import security_doc as doc  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+class SecurityCollector:
+    """pytest plugin: the claims of the selected tests and how each test ended."""
+
+    def __init__(self):
+        self.claims: list[doc.Claim] = []
+        self.mark_errors: list[str] = []
+        self.collect_errors: list[str] = []
+        self.results: dict[str, str] = {}
+
+    def pytest_configure(self, config):
+        config.addinivalue_line("markers", doc.MARKER_HELP)
+
+    def pytest_collectreport(self, report):
+        if report.failed:
+            self.collect_errors.append(f"{report.nodeid}: {report.longreprtext.strip().splitlines()[-1:]}")
+
+    def pytest_collection_finish(self, session):
+        for item in session.items:  # after -m deselection
+            callspec = getattr(item, "callspec", None)
+            params = callspec.params if callspec is not None else {}
+            for mark in item.iter_markers("security"):
+                try:
+                    self.claims.extend(doc.claims_from_mark(item.nodeid, mark.args, mark.kwargs, params))
+                except doc.SecurityMarkError as exc:
+                    self.mark_errors.append(str(exc))
+
+    def pytest_runtest_logreport(self, report):
+        # a test is passed only if setup, call and teardown all were; the worst phase wins
+        if report.failed:
+            status = "failed" if report.when == "call" else "error"
+        elif report.skipped:
+            status = "skipped"
+        elif report.when == "call":
+            status = "passed"
+        else:
+            return
+        rank = {"passed": 0, "skipped": 1, "error": 2, "failed": 3}
+        old = self.results.get(report.nodeid)
+        if old is None or rank[status] > rank[old]:
+            self.results[report.nodeid] = status
+
+
+def run_pytest(tests: pathlib.Path, files: list[str], collect_only: bool) -> SecurityCollector:
+    collector = SecurityCollector()
+    # node ids relative to the repository (test/test_x.py::...), or to the directory above
+    # a test directory elsewhere
+    rootdir = ROOT if tests.resolve().is_relative_to(ROOT) else tests.resolve().parent
+    args = ["-m", "security", "-p", "no:cacheprovider", "--rootdir", str(rootdir), *files]
+    args[:0] = ["--collect-only", "-qq"] if collect_only else ["-q"]
+    pytest.main(args, plugins=[collector])
+    return collector
+
+
+def git_commit() -> str:
+    def git(*a):
+        return subprocess.run(["git", "-C", str(ROOT), *a], capture_output=True, text=True).stdout.strip()
+
+    commit = git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = git("status", "--porcelain", "--untracked-files=no")
+    return commit + (" + uncommitted changes" if dirty else "")
+
+
+def rel(path: pathlib.Path) -> str:
+    try:
+        return str(path.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--check", action="store_true", help="collect only and compare with the doc")
+    ap.add_argument("--tests", type=pathlib.Path, default=ROOT / "test", help="test directory")
+    ap.add_argument("--doc", type=pathlib.Path, default=ROOT / "docs" / "security.md")
+    ap.add_argument("--measured", type=pathlib.Path, default=ROOT / "docs" / "security-measured.yaml")
+    args = ap.parse_args(argv)
+
+    try:
+        measured = doc.load_measured(args.measured.read_text() if args.measured.exists() else "",
+                                     rel(args.measured))
+    except doc.MeasuredRowError as exc:
+        print(f"security_table: {exc}", file=sys.stderr)
+        return 2
+    files = doc.marked_files(sorted(args.tests.glob("test_*.py")))
+    if not files:
+        print(f"security_table: no test under {args.tests} carries a security mark", file=sys.stderr)
+        return 2
+    collector = run_pytest(args.tests, files, collect_only=args.check)
+    broken = collector.mark_errors + [f"collection error: {e}" for e in collector.collect_errors]
+    if broken:
+        print("security_table: " + "\n  ".join(["nothing written:"] + broken), file=sys.stderr)
+        return 2
+
+    if args.check:
+        text = args.doc.read_text() if args.doc.exists() else ""
+        problems = doc.check(text, collector.claims, measured)
+        for p in problems:
+            print(f"security_table --check: {p}", file=sys.stderr)
+        if problems:
+            print("security_table --check: run `python tools/security_table.py` to regenerate",
+                  file=sys.stderr)
+        return 1 if problems else 0
+
+    command = "python tools/security_table.py"
+    extra = [f"--{k} {shlex.quote(rel(getattr(args, k)))}" for k, default in
+             (("tests", ROOT / "test"), ("doc", ROOT / "docs" / "security.md"),
+              ("measured", ROOT / "docs" / "security-measured.yaml"))
+             if getattr(args, k).resolve() != default]
+    meta = {"command": " ".join([command, *extra]), "commit": git_commit(),
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+    data = doc.make_data(meta, collector.claims, collector.results, measured)
+    args.doc.parent.mkdir(parents=True, exist_ok=True)
+    args.doc.write_text(doc.render(data))
+    not_passed = sorted(t for t, s in data["results"].items() if s != "passed")
+    print(f"security_table: wrote {rel(args.doc)}: {len(data['claims'])} cells claimed by "
+          f"{len(data['results'])} tests, {len(not_passed)} not passed")
+    for t in not_passed:
+        print(f"  {data['results'][t]}: {t}")
+    return 1 if not_passed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
