@@ -15,9 +15,10 @@ demo: setup
 	@$(ACTIVATE) && ros2 run experiment_manager sweep --config config/sweeps/quick.yaml --out $(DEMO_OUT) \
 	  && ros2 run experiment_manager report $(DEMO_OUT)
 
+# The colcon route first, so that pytest's summary is the last line of the output.
 test: setup
-	@$(ACTIVATE) && python -m pytest test $(PYTEST_ARGS)
 	@bash tools/colcon_check.sh
+	@$(ACTIVATE) && python -m pytest test $(PYTEST_ARGS)
 
 # colcon (PyPI) builds a clean copy of the tree; one short sweep runs from its install space.
 colcon-check: setup

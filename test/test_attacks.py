@@ -217,3 +217,15 @@ def test_sybil_identities_funded_by_one_robot_register_on_the_honest_chains_unde
         addr = key.public_key.to_canonical_address()
         registered = CONTRACT.decode_one("registered", honest._view(CONTRACT.calldata("registered", addr)))
         assert registered
+
+
+def test_a_coalition_larger_than_half_leaves_the_honest_robots_split_evenly():
+    from epuck_agent.byzantine import assign_byzantine
+    from experiment_manager.run_plan import initial_opinions
+
+    opinions = initial_opinions(6)
+    for k in (1, 2, 3, 4):
+        chosen = assign_byzantine(opinions, k, 7, seed=3)
+        honest = [op for rid, op in opinions.items() if rid not in chosen]
+        assert len(chosen) == k
+        assert abs(honest.count(0) - honest.count(1)) <= 1  # never an honest swarm agreeing at tick 0

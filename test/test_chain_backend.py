@@ -196,3 +196,36 @@ def test_block_builder_puts_its_own_transactions_first_then_takes_senders_in_tur
            [(b"\x01", 0), (b"\x01", 1), (b"\x01", 2), (b"\x02", 0), (b"\x02", 1), (b"\x09", 5), (b"\x09", 6)]]
     order = [(t.sender[0], t.nonce) for t in fair_order(txs, own=b"\x09")]
     assert order == [(9, 5), (9, 6), (1, 0), (2, 0), (1, 1), (2, 1), (1, 2)]
+
+
+def test_a_restarted_robot_catches_up_before_it_seals_or_sends():
+    """Robot 1's process restarts mid-run: same key, a bare genesis. Sealing there would put a
+    second block of its key at a height its earlier life sealed (equivocation) and its first
+    transaction would reuse a mined nonce; it listens until its chain has caught up instead."""
+    net = Net(3)
+    net.run(80, exploring)  # everybody registered
+    for b in net.backends:
+        b.on_dissemination_start(state(0, 80, DISSEMINATION, 0, 0.5, 80, 150), 80)
+    net.run(70, lambda i, tick: state(i, tick, DISSEMINATION, i % 2, 0.5, 80, 150))  # votes sealed
+    assert net.backends[0].chain.height > 2
+    again = make_swarm("poi", 3, seed="backend", contract_code=ARTIFACT.runtime_bytecode)  # same keys, genesis
+    chain = again.chains[1]
+    assert chain.height == 0
+    old = net.backends[1]
+    fresh = ChainBackend(old.config, "dmvd", chain, Gossip(chain), CONTRACT, old.private_key, old.address,
+                         initial_opinion=1)
+    fresh.awaiting_sync = True
+    net.backends[1] = fresh
+    while fresh.awaiting_sync and net.tick < 500:  # head announcements every 10 s, then ancestors
+        net.step([exploring(i, net.tick) for i in range(3)])
+        assert chain.status().blocks_sealed_by_me == 0 and fresh.txs_sent == 0
+    assert not fresh.awaiting_sync and fresh.sync_wait_ticks > 0
+    assert chain.head_hash == net.backends[0].chain.head_hash
+    # it goes on as a registered robot: no second registration, its next vote takes the next nonce
+    net.run(20, lambda i, tick: state(i, tick, DISSEMINATION, i % 2, 0.5, 400, 1000))
+    fresh.on_dissemination_start(state(1, net.tick, DISSEMINATION, BLACK, 0.6, net.tick, net.tick + 50), net.tick)
+    net.run(60, lambda i, tick: state(i, tick, DISSEMINATION, i % 2, 0.6 if i == 1 else 0.5, 400, 1000))
+    names = [c[0] for c in my_calls(net.backends[0].chain, old.address)]
+    assert names.count("register") == 1 and "vote" in names
+    for b in net.backends:
+        assert b.chain.status().equivocations == 0

@@ -3,6 +3,7 @@ times were chosen by hand (expected figures worked out from the Wilson formula a
 counting, written as numbers), and on the thesis's own export."""
 import csv
 import os
+import pathlib
 
 import pytest
 
@@ -13,7 +14,8 @@ from experiment_manager.results import ResultStore
 from experiment_manager.stats import summarize
 from experiment_manager.thesis_format import THESIS_COLUMNS, import_thesis_csv
 
-THESIS_CSV = "/work/shared/data/thesis-experiment-data.csv"
+# the shared data folder next to the repository
+THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "thesis-experiment-data.csv")
 
 # 95 % Wilson intervals, (p + z²/2n ± z·sqrt(p(1-p)/n + z²/4n²)) / (1 + z²/n), z = 1.959964,
 # worked out by hand (and equal to R's binom.wilson to 4 decimals).

@@ -160,21 +160,28 @@ def test_controller_restarted_keeps_key_and_ledger(tmp_path):
     assert fresh.controller_address.lower() == "0x" + ctrl.hex()
 
 
+def _poi_row(tmp_path, domain, **overrides):
+    run = one_run(approach="poi", max_time=1000, **overrides)
+    return row_from_run(run, **outcome_columns(run_composed(plan_run(run), domain, tmp_path)))
+
+
+@pytest.fixture(scope="module")
+def lossless_row(tmp_path_factory):
+    return _poi_row(tmp_path_factory.mktemp("lossless"), 87)
+
+
 @pytest.mark.parametrize("loss", [0.1, 0.2, 0.3])
-def test_lossy_radio_runs_still_end_in_consensus(tmp_path, loss):
-    """Every loss level still reaches the correct consensus on the chain; how much slower is
-    printed (bench/radio_loss.py measures it over several seeds)."""
-    base = one_run(approach="poi", max_time=1500, seed=5)
-    lossy = one_run(approach="poi", max_time=1500, seed=5, radio_loss=loss)
-    rows = {}
-    for name, run in (("lossless", base), ("lossy", lossy)):
-        out = run_composed(plan_run(run), 87, tmp_path / name)
-        rows[name] = row_from_run(run, **outcome_columns(out))
-    assert rows["lossy"]["end_reason"] == "consensus", rows["lossy"]
-    assert rows["lossy"]["rejected_blocks"] == 0
-    print(f"\nradio_loss={loss}: consensus at {rows['lossy']['consensus_time_s']:.1f} s vs "
-          f"{rows['lossless']['consensus_time_s']:.1f} s lossless "
-          f"(x{rows['lossy']['consensus_time_s'] / rows['lossless']['consensus_time_s']:.2f})")
+def test_lossy_radio_runs_still_end_in_consensus(tmp_path, lossless_row, loss):
+    """Every loss level still reaches consensus on the chains, with no block refused; how much
+    slower is printed (bench/radio_loss.py measures it over several seeds)."""
+    lossy = _poi_row(tmp_path, 87, radio_loss=loss)
+    assert lossless_row["end_reason"] == "consensus", lossless_row
+    assert lossy["end_reason"] == "consensus", lossy
+    assert lossy["rejected_blocks"] == 0 and lossy["blocks"] > 0
+    assert lossy["consensus_time_s"] != lossless_row["consensus_time_s"]  # the loss did change the run
+    print(f"\nradio_loss={loss}: consensus at {lossy['consensus_time_s']:.1f} s vs "
+          f"{lossless_row['consensus_time_s']:.1f} s lossless "
+          f"(x{lossy['consensus_time_s'] / lossless_row['consensus_time_s']:.2f})")
 
 
 def _csv_rows(path):

@@ -207,3 +207,73 @@ def _height_one(chain):
     """A header at height 1 (never imported), to build a block at height 2 on."""
     g = chain.head
     return g.copy(block_number=1, timestamp=g.timestamp + 1)
+
+
+@pytest.mark.security(finding="5", attack="equivocation evidence published on the radio-side topic", engine="controller", outcome="the controller node revokes the signer and republishes the signed list; junk evidence is counted, nothing revoked")
+def test_evidence_over_ros_ends_in_a_published_revocation(tmp_path):
+    """Over a real rclpy graph: a robot publishes evidence on /swarm_controller/evidence, the
+    controller node (controller_node.py) verifies it, revokes the signer and publishes the new
+    list on /swarm_controller/revocations, which a robot's chain installs."""
+    import os
+    import time
+
+    rclpy = pytest.importorskip("rclpy")
+    from poi_interfaces.msg import EquivocationEvidence
+    from poi_interfaces.msg import RevocationList as RevocationListMsg
+    from rclpy.executors import SingleThreadedExecutor
+
+    from swarm_controller.controller_node import REVOCATIONS_QOS, build_node
+
+    keys = [key_from_seed("equiv-ros", "robot", i) for i in range(3)]
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    executor = SingleThreadedExecutor(context=ctx)
+    node = build_node({"state_dir": str(tmp_path / "s"), "chain_id": CHAIN, "validity_s": 10**6,
+                       "allow_list": ["0x" + address(k).hex() for k in keys], "fsync": False,
+                       "use_sim_time": True}, context=ctx)
+    robot = rclpy.create_node("robot_side", context=ctx)
+    executor.add_node(node)
+    executor.add_node(robot)
+    try:
+        ctrl = node.controller
+        certs = {}
+        for i, k in enumerate(keys):
+            res = ctrl.sign(make_sign_request(k, CHAIN, 0, f"ros-{i}"), now_s=0)
+            assert res.ok, res.error
+            certs[address(k)] = res.certificate
+        genesis = build_genesis(GenesisConfig(chain_id=CHAIN, accounts=tuple(address(k) for k in keys),
+                                              signers=(), controller=ctrl.address))
+        x = RobotChain(genesis, make_engine("poi", key=keys[0], certificate=certs[address(keys[0])]))
+        raws = _equivocate(x, keys[2], certs[address(keys[2])])
+        x.import_block(raws[0], NOW)
+        rejects(x, raws[1], NOW, "equivocation")
+        (ev,) = x.take_new_evidence()
+
+        lists = []
+        robot.create_subscription(RevocationListMsg, "/swarm_controller/revocations",
+                                  lambda m: lists.append(bytes(m.data)), REVOCATIONS_QOS)
+        pub = robot.create_publisher(EquivocationEvidence, "/swarm_controller/evidence", 10)
+
+        def spin_until(cond, timeout=20.0):
+            deadline = time.monotonic() + timeout
+            while not cond():
+                executor.spin_once(timeout_sec=0.05)
+                assert time.monotonic() < deadline, "timed out"
+
+        spin_until(lambda: pub.get_subscription_count() > 0)
+        junk = EquivocationEvidence(robot_id=0, header_a=b"\xc0" * 3, header_b=b"\xc1")
+        pub.publish(junk)
+        spin_until(lambda: node.evidence_counts["invalid"] == 1)
+        assert not ctrl.revocation_list.is_robot_revoked(address(keys[2]))
+        published_before = len(lists)
+        pub.publish(EquivocationEvidence(robot_id=0, header_a=ev.header_a, header_b=ev.header_b))
+        spin_until(lambda: node.evidence_counts["accepted"] == 1 and len(lists) > published_before)
+        assert ctrl.revocation_list.is_robot_revoked(address(keys[2]))
+        assert not ctrl.revocation_list.is_robot_revoked(address(keys[1]))
+        assert x.apply_revocation_list(lists[-1])  # the robot installs the published list
+        assert x.revocations.is_robot_revoked(address(keys[2]))
+    finally:
+        executor.shutdown()
+        robot.destroy_node()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -30,15 +30,18 @@ def _swarm(engine, n=3, **kw):
 
 
 def _honest_pair(s):
-    """Robot 1 seals b1 then b2 on it; returns their raw blocks."""
-    a = s.chains[1]
+    """Robot 1 seals b1, robot 2 seals b2 on it (signer limits allow no run of two)."""
     raws = []
-    t = 20
-    while len(raws) < 2:
-        t += 1
-        raw = a.mine(t, budget=10**6)
-        if raw is not None:
-            raws.append(raw)
+    for sealer in (s.chains[1], s.chains[2]):
+        for raw in raws:
+            sealer.import_block(raw, NOW)
+        raw = None
+        for t in range(21 + 10 * len(raws), NOW):
+            raw = sealer.mine(t, budget=10**6)
+            if raw is not None:
+                break
+        assert raw is not None, "no honest block within the test's time"
+        raws.append(raw)
     return raws
 
 
@@ -55,6 +58,7 @@ def _junk_orphan(engine, s, x, i):
 
 
 @pytest.mark.parametrize("engine", ["poi", "poa", "pow"])
+@pytest.mark.security(finding="2", attack="64 junk orphans (unknown parent, no valid author or work) against an honest orphan", outcome={'poi': 'rejected before storing: rule `wrong_author`; the honest orphan stays', 'poa': 'rejected before storing: rule `not_a_signer`; the honest orphan stays', 'pow': 'rejected before storing: rule `pow_target`; the honest orphan stays'})
 def test_junk_orphans_are_rejected_and_cannot_evict_an_honest_orphan(engine):
     s = _swarm(engine)
     x = Gossip(s.chains[0])
@@ -72,6 +76,7 @@ def test_junk_orphans_are_rejected_and_cannot_evict_an_honest_orphan(engine):
     assert x.chain.head_hash == block_hash_of(b2) and x.orphan_count == 0
 
 
+@pytest.mark.security(finding="2", attack="orphan with a copied honest header and a junk body", engine="poi", outcome="rejected: rule `bad_tx_root`; the honest block still imports")
 def test_orphan_with_copied_header_and_junk_body_is_refused():
     """Without the body check a copied header with another body squats the honest hash."""
     s = _swarm("poi")
@@ -88,13 +93,14 @@ def test_orphan_with_copied_header_and_junk_body_is_refused():
     assert x.on_packet(KIND_BLOCK, b2, NOW, sender=1) == "new"
 
 
+@pytest.mark.security(finding="2", attack="certified robot floods 200 orphans", engine="poi", outcome="held to `max_orphans_per_author`; the honest orphan stays")
 def test_certified_flood_evicts_only_its_own_orphans():
     """A certified robot may send orphans (its header authenticates), but it gets a share."""
-    s = _swarm("poi")
+    s = _swarm("poi", n=4)
     x = Gossip(s.chains[0])
     b1, b2 = _honest_pair(s)
     x.on_packet(KIND_BLOCK, b2, NOW, sender=1)
-    flooder = s.keys[2]
+    flooder = s.keys[3]
     cert = s.certificates[address(flooder)]
     for i in range(200):
         fake_parent = x.chain.head.copy(block_number=5 + i, timestamp=10 + i % 20)
@@ -119,6 +125,7 @@ def _chain_of(engine, blocks):
     return s, g, t
 
 
+@pytest.mark.security(finding="2", attack="block-request flood (4 radios every tick)", engine="all", outcome="the robot's own transactions still go out every tick")
 def test_request_flood_does_not_starve_own_transactions():
     """4 junk packets a step (requests from 4 radios) used to outrank the robot's own votes."""
     s, g, t = _chain_of("poi", 20)
@@ -137,6 +144,7 @@ def test_request_flood_does_not_starve_own_transactions():
     assert len(sent_own) == 10
 
 
+@pytest.mark.security(finding="2", attack="block-request amplification (10 requests a second from one radio)", engine="all", outcome="replies per sender bounded to burst + 8 KB/s (`get_blocks_throttled` / `get_blocks_trimmed`); other radios served in full")
 def test_block_request_amplification_is_bounded():
     s, g, t = _chain_of("poi", 20)
     request_bytes = reply_bytes = 0

@@ -146,6 +146,25 @@ def test_a_broken_mark_writes_nothing(suite):
     assert "engine 'pos' is not one of" in proc.stderr and "test_typo.py::test_typo" in proc.stderr
 
 
+def test_a_hanging_test_is_failed_not_waited_for(tmp_path):
+    tests = tmp_path / "tests"
+    tests.mkdir()
+    (tests / "test_hang.py").write_text(textwrap.dedent(f"""\
+        import pytest
+
+        {MARK}(finding="2", attack="request flood", engine="all", outcome="served")
+        def test_loops_for_ever():
+            t = 0
+            while t >= 0:
+                t += 1
+        """))
+    out = tmp_path / "security.md"
+    proc = run_tool("--tests", tests, "--doc", out, "--measured", tmp_path / "none.yaml",
+                    "--test-timeout", 2)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert row(out.read_text(), "request flood")[5] == "**FAILED** (claimed: served)"
+
+
 def test_measured_rows_are_rendered_and_tracked(suite):
     tests, out, measured = suite
     measured.write_text(textwrap.dedent("""\

@@ -18,6 +18,7 @@ import argparse
 import datetime
 import pathlib
 import shlex
+import signal
 import subprocess
 import sys
 
@@ -29,10 +30,15 @@ import security_doc as doc  # noqa: E402
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+class TimeLimitExceeded(Exception):
+    """A marked test ran past --test-timeout (a hang must not stop the table)."""
+
+
 class SecurityCollector:
     """pytest plugin: the claims of the selected tests and how each test ended."""
 
-    def __init__(self):
+    def __init__(self, test_timeout_s: int = 0):
+        self.test_timeout_s = test_timeout_s
         self.claims: list[doc.Claim] = []
         self.mark_errors: list[str] = []
         self.collect_errors: list[str] = []
@@ -55,6 +61,23 @@ class SecurityCollector:
                 except doc.SecurityMarkError as exc:
                     self.mark_errors.append(str(exc))
 
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_call(self, item):
+        if not self.test_timeout_s:
+            yield
+            return
+
+        def expire(_signum, _frame):
+            raise TimeLimitExceeded(f"{item.nodeid} ran longer than {self.test_timeout_s} s")
+
+        old = signal.signal(signal.SIGALRM, expire)
+        signal.alarm(self.test_timeout_s)
+        try:
+            yield
+        finally:
+            signal.alarm(0)
+            signal.signal(signal.SIGALRM, old)
+
     def pytest_runtest_logreport(self, report):
         # a test is passed only if setup, call and teardown all were; the worst phase wins
         if report.failed:
@@ -71,8 +94,9 @@ class SecurityCollector:
             self.results[report.nodeid] = status
 
 
-def run_pytest(tests: pathlib.Path, files: list[str], collect_only: bool) -> SecurityCollector:
-    collector = SecurityCollector()
+def run_pytest(tests: pathlib.Path, files: list[str], collect_only: bool,
+               test_timeout_s: int = 0) -> SecurityCollector:
+    collector = SecurityCollector(test_timeout_s)
     # node ids relative to the repository (test/test_x.py::...), or to the directory above
     # a test directory elsewhere
     rootdir = ROOT if tests.resolve().is_relative_to(ROOT) else tests.resolve().parent
@@ -104,6 +128,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tests", type=pathlib.Path, default=ROOT / "test", help="test directory")
     ap.add_argument("--doc", type=pathlib.Path, default=ROOT / "docs" / "security.md")
     ap.add_argument("--measured", type=pathlib.Path, default=ROOT / "docs" / "security-measured.yaml")
+    ap.add_argument("--test-timeout", type=int, default=900, metavar="S",
+                    help="fail a marked test that runs longer than S seconds (0: no limit)")
     args = ap.parse_args(argv)
 
     try:
@@ -116,7 +142,7 @@ def main(argv=None) -> int:
     if not files:
         print(f"security_table: no test under {args.tests} carries a security mark", file=sys.stderr)
         return 2
-    collector = run_pytest(args.tests, files, collect_only=args.check)
+    collector = run_pytest(args.tests, files, collect_only=args.check, test_timeout_s=args.test_timeout)
     broken = collector.mark_errors + [f"collection error: {e}" for e in collector.collect_errors]
     if broken:
         print("security_table: " + "\n  ".join(["nothing written:"] + broken), file=sys.stderr)

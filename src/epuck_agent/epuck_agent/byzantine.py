@@ -74,17 +74,23 @@ def assign_byzantine(initial_opinions: Mapping[Hashable, int], count: int, style
 
 
 def _attackers(initial_opinions: Mapping[Hashable, int], count: int, seed) -> Set[Hashable]:
-    """Attackers (styles 6-9) are drawn among the initially-black robots first, then among
-    the white ones (a coalition of k > n/2 needs some); the plan makes each start black."""
+    """Attackers (styles 6-9): ``count // 2`` drawn among the initially-white robots and the
+    rest among the black ones, as style 3 does, so the honest robots keep their even split
+    whatever the coalition size (with k > n/2 all-black draws would leave an honest swarm
+    that agrees at tick 0); the plan then makes each attacker start black."""
     if count > len(initial_opinions):
         raise ByzantineAssignmentError("not_enough", f"{count} attackers requested, only {len(initial_opinions)} "
                                        "robots", needed=count, available=len(initial_opinions))
     rng = random.Random(f"{seed}/swarm/byzantine")
     chosen: Set[Hashable] = set()
-    for colour in (BLACK, WHITE):
+    for colour, n in ((WHITE, count // 2), (BLACK, count - count // 2)):
         candidates = sorted((rid for rid, op in initial_opinions.items() if op == colour), key=_sort_key)
-        n = min(count - len(chosen), len(candidates))
-        chosen.update(rng.sample(candidates, n))
+        if n > len(candidates):
+            name = "white" if colour == WHITE else "black"
+            raise ByzantineAssignmentError("not_enough", f"{count} attackers need {n} initially {name} robots, "
+                                           f"only {len(candidates)}", needed=n, available=len(candidates))
+        if n:
+            chosen.update(rng.sample(candidates, n))
     return chosen
 
 

@@ -197,8 +197,10 @@ def attack_sections(rows: Sequence[Mapping[str, Any]], out: str) -> Tuple[List[s
                             ((SYBIL_STYLE,), _sybil_section)):
         mine = [r for r in rows if _style(r) in styles]
         if mine:
-            chunk, figs = section(mine, baselines if section is _selfish_section else
-                                  [r for r in baselines if _style(r) == 0], out)
+            approaches = {r["approach"] for r in mine}  # baselines of the engines this experiment ran
+            base = [r for r in baselines if r["approach"] in approaches
+                    and (section is _selfish_section or _style(r) == 0)]
+            chunk, figs = section(mine, base, out)
             md += chunk
             figures += figs
     if md:

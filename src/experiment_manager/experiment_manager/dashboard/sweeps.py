@@ -53,6 +53,8 @@ def form_fields() -> List[Dict[str, Any]]:
         default = DEFAULTS[key]
         if isinstance(default, list):
             default = ",".join(str(v) for v in default)
+        elif isinstance(default, bool):
+            default = "true" if default else "false"  # as YAML and the flags spell it
         out.append({"key": key, "default": "" if default is None else str(default),
                     "help": _FLAG_HELP.get(key, key)})
     return out
