@@ -125,15 +125,20 @@ def enrolled(tmp_path):
     ctrl = SwarmController(tmp_path / "state", tmp_path / "controller.key", CHAIN, 10**6,
                            open_enrollment=True, fsync=False)
     keys = [key_from_seed("equiv-ctrl", "robot", i) for i in range(3)]
+    certs, chain = _enrol_with_chain(ctrl, keys, "n")
+    return ctrl, keys, certs, chain
+
+
+def _enrol_with_chain(ctrl, keys, nonce_tag):
+    """Certificates from ``ctrl`` for ``keys`` and robot 0's chain over its genesis."""
     certs = {}
     for i, k in enumerate(keys):
-        res = ctrl.sign(make_sign_request(k, CHAIN, 0, f"n-{i}"), now_s=0)
+        res = ctrl.sign(make_sign_request(k, CHAIN, 0, f"{nonce_tag}-{i}"), now_s=0)
         assert res.ok, res.error
         certs[address(k)] = res.certificate
     genesis = build_genesis(GenesisConfig(chain_id=CHAIN, accounts=tuple(address(k) for k in keys),
                                           signers=(), controller=ctrl.address))
-    chain = RobotChain(genesis, make_engine("poi", key=keys[0], certificate=certs[address(keys[0])]))
-    return ctrl, keys, certs, chain
+    return certs, RobotChain(genesis, make_engine("poi", key=keys[0], certificate=certs[address(keys[0])]))
 
 
 def _equivocate(chain, key, cert, count=2):
@@ -222,6 +227,7 @@ def test_evidence_over_ros_ends_in_a_published_revocation(tmp_path):
     from poi_interfaces.msg import RevocationList as RevocationListMsg
     from rclpy.executors import SingleThreadedExecutor
 
+    from poi_chain.revocation import RevocationList
     from swarm_controller.controller_node import REVOCATIONS_QOS, build_node
 
     keys = [key_from_seed("equiv-ros", "robot", i) for i in range(3)]
@@ -236,14 +242,7 @@ def test_evidence_over_ros_ends_in_a_published_revocation(tmp_path):
     executor.add_node(robot)
     try:
         ctrl = node.controller
-        certs = {}
-        for i, k in enumerate(keys):
-            res = ctrl.sign(make_sign_request(k, CHAIN, 0, f"ros-{i}"), now_s=0)
-            assert res.ok, res.error
-            certs[address(k)] = res.certificate
-        genesis = build_genesis(GenesisConfig(chain_id=CHAIN, accounts=tuple(address(k) for k in keys),
-                                              signers=(), controller=ctrl.address))
-        x = RobotChain(genesis, make_engine("poi", key=keys[0], certificate=certs[address(keys[0])]))
+        certs, x = _enrol_with_chain(ctrl, keys, "ros")
         raws = _equivocate(x, keys[2], certs[address(keys[2])])
         x.import_block(raws[0], NOW)
         rejects(x, raws[1], NOW, "equivocation")
@@ -265,12 +264,14 @@ def test_evidence_over_ros_ends_in_a_published_revocation(tmp_path):
         pub.publish(junk)
         spin_until(lambda: node.evidence_counts["invalid"] == 1)
         assert not ctrl.revocation_list.is_robot_revoked(address(keys[2]))
-        published_before = len(lists)
         pub.publish(EquivocationEvidence(robot_id=0, header_a=ev.header_a, header_b=ev.header_b))
-        spin_until(lambda: node.evidence_counts["accepted"] == 1 and len(lists) > published_before)
-        assert ctrl.revocation_list.is_robot_revoked(address(keys[2]))
+
+        def published_revocation():
+            return [d for d in lists if RevocationList.from_bytes(d, ctrl.address, CHAIN)
+                    .is_robot_revoked(address(keys[2]))]
+        spin_until(lambda: node.evidence_counts["accepted"] == 1 and published_revocation())
         assert not ctrl.revocation_list.is_robot_revoked(address(keys[1]))
-        assert x.apply_revocation_list(lists[-1])  # the robot installs the published list
+        assert x.apply_revocation_list(published_revocation()[0])  # the robot installs the published list
         assert x.revocations.is_robot_revoked(address(keys[2]))
     finally:
         executor.shutdown()
