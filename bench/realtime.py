@@ -48,7 +48,7 @@ def main(argv=None) -> int:
 
     from experiment_manager.dask_executor import DomainLease
     from experiment_manager.run_plan import plan_run
-    from experiment_manager.runner import run_composed, run_isolated
+    from experiment_manager.runner import RunFailed, run_composed, run_isolated
     from experiment_manager.sweep_config import expand_grid, load_sweep
 
     print(f"realtime bench: {args.rule}, difficulty {args.difficulty}, {args.sim_time:.0f} simulated s per run, "
@@ -71,7 +71,12 @@ def main(argv=None) -> int:
                 with tempfile.TemporaryDirectory() as tmp, DomainLease(base) as domain:
                     (Path(tmp) / "logs").mkdir()
                     t0 = time.monotonic()
-                    outcome = runner(plan, domain, Path(tmp), log_dir=Path(tmp) / "logs", echo=False)
+                    try:
+                        outcome = runner(plan, domain, Path(tmp), log_dir=Path(tmp) / "logs", echo=False)
+                    except RunFailed as exc:  # e.g. slower than the runner's wall-clock limit: a figure too
+                        print(f"{robots:6d} {approach:9} {isolation:9} | failed after {time.monotonic() - t0:.0f} s: "
+                              f"{exc} | " + "%.1f %.1f %.1f" % os.getloadavg(), flush=True)
+                        continue
                     total = time.monotonic() - t0
                 load = "%.1f %.1f %.1f" % os.getloadavg()
                 print(f"{robots:6d} {approach:9} {isolation:9} | {outcome.time_s:6.0f} {outcome.wall_s:9.2f} "
