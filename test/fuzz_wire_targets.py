@@ -462,7 +462,51 @@ def target_issue_packet(n: int) -> dict:
     return t.summary("issue_packet")
 
 
+def target_arena_command(n: int) -> dict:
+    """The arena's answer path (``/arena/commands``, what any robot process may publish):
+    a real ``RobotCommand`` with hostile fields through the node's own conversion
+    (``arena_node._command_from_msg``) into ``World.apply``. Only typed arena errors; a refused
+    command changes nothing (wheels, lease, radio); the world always steps on; inboxes stay
+    within ``max_inbox``."""
+    from arena_sim.arena_node import _command_from_msg
+    from arena_sim.config import ArenaConfig
+    from arena_sim.errors import ArenaError
+    from arena_sim.world import World as ArenaWorld
+    from poi_interfaces.msg import RadioPacket, RobotCommand
+
+    cfg = ArenaConfig(robot_count=3, black_share=0.34, seed=5, comm_range_m=3.0, max_inbox=64)
+    world, t = ArenaWorld(cfg), Tally()
+    floats = st.one_of(st.floats(width=32, allow_nan=True, allow_infinity=True),
+                       st.sampled_from([0.0, 0.16, -0.16, 1e30, float("nan"), float("inf")]))
+    packets = st.lists(st.builds(RadioPacket, sender=st.integers(0, 2**32 - 1), kind=st.integers(0, 255),
+                                 payload=st.binary(max_size=64), stamp_tick=st.integers(0, 2**64 - 1)),
+                       max_size=400)
+
+    @fuzz(n)
+    @given(st.integers(0, 2), floats, floats, packets, st.integers(0, 2**64 - 1), st.booleans(), floats)
+    def prop(rid, left, right, outbox, sleep, radio, prox):
+        tick = world.tick
+        msg = RobotCommand(tick=tick, robot_id=rid, left=left, right=right, outbox=outbox,
+                           sleep_until_tick=sleep, wake_on_radio=radio, wake_on_proximity=prox)
+        for other in world.due_robots():  # everybody due is observed, as the node does
+            world.observation(other)
+        world.observation(rid)
+        before = (world.arena.wheels(rid), world.scheduler.lease(rid))
+        _out, exc = t.call(lambda: world.apply(rid, _command_from_msg(msg)))
+        tag = _typed(exc, ArenaError, "World.apply")
+        if exc is not None:
+            assert (world.arena.wheels(rid), world.scheduler.lease(rid)) == before
+        t.outcomes[tag] += 1
+        world.step_tick()  # the arena always steps on, whatever a robot answered
+        for robot in world.robot_ids:
+            assert len(world.radio.take_inbox(robot)) <= cfg.max_inbox
+
+    prop()
+    return t.summary("arena_command")
+
+
 TARGETS = {
+    "arena_command": target_arena_command,
     "issue_packet": target_issue_packet,
     "gossip": target_gossip,
     "chain": target_chain,

@@ -22,6 +22,7 @@ EXAMPLES = {
     "opinion": 300,
     "evidence": 300,
     "controller": 300,
+    "arena_command": 200,
     "attack": 200,
 }
 #: the typed rejections each target may report (anything else failed inside the subprocess)
@@ -31,6 +32,7 @@ TYPED = {
     "gossip_codecs": ("GossipError",),
     "opinion": ("MalformedPacket",),
     "evidence": ("InvalidEvidence",),
+    "arena_command": ("CommandError",),  # World.apply wraps lease and radio errors in it
 }
 
 
