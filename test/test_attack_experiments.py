@@ -4,6 +4,7 @@
 columns of the result row (experiment_manager.attack_metrics) come out of the normal
 pipeline. Each test has its own ROS domain (75..77 here).
 """
+import hashlib
 import os
 from pathlib import Path
 
@@ -27,7 +28,9 @@ def run_from_config(name, domain, tmp_path, **overrides):
     settings = {"repetitions": 1, "record": False, "max_time": 60}
     settings.update(overrides)
     run = expand_grid(load_sweep(str(SWEEPS / f"{name}.yaml"), settings))[-1]
-    plan = plan_run(run)
+    # a fixed key secret: keys (so block hashes and PoI slots) and hence the run are the same
+    # on every machine; with the per-process random secret these short runs differ each time
+    plan = plan_run(run, secret=hashlib.sha256(f"test-attack-experiments/{name}".encode()).digest())
     outcome = run_composed(plan, domain, tmp_path / name)
     return run, row_from_run(run, **outcome_columns(outcome), **attack_columns(run, plan, outcome))
 

@@ -3,6 +3,7 @@
 Each test uses its own ROS domain; runs are small so the suite stays quick on 2 cores.
 """
 import csv
+import hashlib
 import os
 import subprocess
 import sys
@@ -32,8 +33,13 @@ def deterministic(row):
     return {k: v for k, v in row.items() if k not in WALL_COLUMNS}
 
 
+#: a fixed key secret, so that a chain run is the same on every machine (the per-process random
+#: secret of plan_run would give other keys, block hashes and PoI slots on each CI run)
+SECRET = hashlib.sha256(b"test-swarm-integration").digest()
+
+
 def run_row(run, domain, tmp_path, isolation="composed"):
-    plan = plan_run(run)
+    plan = plan_run(run, secret=SECRET)
     runner = run_isolated if isolation == "process" else run_composed
     outcome = runner(plan, domain, tmp_path / f"{isolation}-{domain}")
     return row_from_run(run, **outcome_columns(outcome)), outcome
