@@ -70,5 +70,6 @@ chain:                          # epuck_agent.chain_adapter.CHAIN_PARAMETERS
   mine_window_s: 30.0            # seal in the last N s of dissemination and while awaiting the decision (0 = all of it)
   gossip_while_exploring: true   # false: explorers drop chain traffic (the thesis's code)
   quality_steps: 10000           # on-chain quality truncated to 1/N (the thesis's code: 100)
+  poi_offset_rule: exact         # PoI slot: exact (thesis text Eq. 6.1/6.2) | thesis_code (its Go code: only the parent counts)
   certificate_validity_s: 1000000  # PoI certificate lifetime (sim s), fixed: runs do not depend on max_time
   sybil_identities: 5             # fresh identities a style-8 (Sybil) attacker funds and votes with (<= 32)

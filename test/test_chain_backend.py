@@ -182,6 +182,7 @@ def test_a_dropped_own_transaction_is_put_back_so_no_nonce_gap_stalls_the_robot(
     assert len(mine) == 1  # the first vote, not mined yet (outside the sealing window)
     b0.chain.mempool.remove(mine[0][1])  # evicted, or lost in a re-org
     for _ in range(5):  # the next vote must not get a nonce behind a gap
+        net.inbox[0] = []  # robot 1 would relay it back: the journal alone must close the gap
         net.step([state(0, net.tick, DISSEMINATION, WHITE, 0.6, start, end), exploring(1, net.tick)])
     nonces = sorted(p.nonce for p in b0.chain.mempool if p.sender == b0.address)
     state_nonce = b0.chain.nonce_of(b0.address)
@@ -229,3 +230,32 @@ def test_a_restarted_robot_catches_up_before_it_seals_or_sends():
     assert names.count("register") == 1 and "vote" in names
     for b in net.backends:
         assert b.chain.status().equivocations == 0
+
+
+def test_a_deep_re_org_that_takes_back_more_than_a_nonce_window_of_my_votes_leaves_no_gap():
+    """Robot 0 votes on its own solo fork (over 64 votes mined there); robot 1's longer solo fork
+    then wins. My chain's pool re-admits only a nonce window of the un-mined votes; the journal
+    must put back the rest, or every later transaction, the rule call too, waits for ever."""
+    net = Net(2)  # seal through the whole dissemination
+    net.run(80, exploring)
+    assert all(b._registration_done for b in net.backends)
+    start, end = net.tick, net.tick + 2000
+    b0, b1 = net.backends
+    b1.on_dissemination_start(state(1, start, DISSEMINATION, BLACK, 0.6, start, end), start)
+    apart = lambda: {0: [], 1: []}
+    for k in range(1600):  # out of range of each other: robot 1 seals alone from the start ...
+        tick = net.tick
+        if k == 900:  # ... robot 0 only from here: its fork ends up shorter
+            b0.on_dissemination_start(state(0, tick, DISSEMINATION, WHITE, 0.6, tick, end), tick)
+        s0 = state(0, tick, DISSEMINATION, WHITE, 0.6, start + 900, end) if k >= 900 else exploring(0, tick)
+        net.step([s0, state(1, tick, DISSEMINATION, BLACK, 0.6, start, end)])
+        net.inbox = apart()
+    mined_solo = b0.chain.nonce_of(b0.address)
+    assert mined_solo > 64 + 1 and b1.chain.height > b0.chain.height
+    for _ in range(1000):  # back in range; robot 0 explores (no more votes), robot 1 seals
+        net.step([exploring(0, net.tick), state(1, net.tick, DISSEMINATION, BLACK, 0.6, start, end)])
+    assert b0.chain.reorgs >= 1
+    assert b0.own_txs_restored > 0
+    sent = max(b0._own) + 1
+    assert b0.chain.nonce_of(b0.address) == sent >= mined_solo  # every vote mined again, no gap
+    assert b1.chain.nonce_of(b0.address) == sent

@@ -204,3 +204,26 @@ def test_pow_pending_block_survives_unexecutable_mempool_entries():
     mh = a._pending.block.header.mining_hash
     assert a.mine(1) is None
     assert a._pending.block.header.mining_hash == mh  # search resumed, not restarted
+
+
+def test_a_seen_transaction_the_pool_dropped_is_taken_again_a_bad_one_is_not():
+    """A nonce gap refuses a transaction (its predecessor is still on the way); once the gap
+    is filled the same bytes, sent again, must get in. Bytes refused for good (another
+    chain's) stay refused without a second signature check."""
+    s = make_swarm("poi", 2, seed="dedup-again")
+    g = Gossip(s.chains[1])
+    first = sign_tx(s.keys[0], nonce=0, to=s.addresses[1], value=1)
+    far = sign_tx(s.keys[0], nonce=64, to=s.addresses[1], value=1)  # beyond the nonce window
+    assert g.on_packet(KIND_TX, far, 0) == "rejected:nonce_gap"
+    assert g.on_packet(KIND_TX, first, 0) == "new"
+    for n in range(1, 64):
+        assert g.on_packet(KIND_TX, sign_tx(s.keys[0], nonce=n, to=s.addresses[1], value=1), 0) == "new"
+    s.chains[1].mine(20)  # nonces 0..63 mined: 64 fits now
+    assert s.chains[1].nonce_of(s.addresses[0]) == 64
+    assert g.on_packet(KIND_TX, far, 21) == "new"
+    assert g.on_packet(KIND_TX, far, 21) == "known"  # pooled now
+    assert g.on_packet(KIND_TX, first, 21) == "rejected:stale_nonce"  # mined: one check ...
+    assert g.on_packet(KIND_TX, first, 21) == "known"  # ... then known until a re-org
+    bad = sign_tx(s.keys[0], nonce=65, to=s.addresses[1], value=1, chain_id=999)  # another chain's
+    assert g.on_packet(KIND_TX, bad, 22) == "rejected:bad_chain_id_tx"
+    assert g.on_packet(KIND_TX, bad, 22) == "known"

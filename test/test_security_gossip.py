@@ -144,19 +144,21 @@ def test_request_flood_does_not_starve_own_transactions():
     assert len(sent_own) == 10
 
 
-@pytest.mark.security(finding="2", attack="block-request amplification (10 requests a second from one radio)", engine="all", outcome="replies per sender bounded to burst + 8 KB/s (`get_blocks_throttled` / `get_blocks_trimmed`); other radios served in full")
+@pytest.mark.security(finding="2", attack="block-request amplification (40 requests a second from one radio)", engine="all", outcome="replies per sender bounded to burst + 64 KB/s (`get_blocks_throttled` / `get_blocks_trimmed`); other radios served in full")
 def test_block_request_amplification_is_bounded():
     s, g, t = _chain_of("poi", 20)
     request_bytes = reply_bytes = 0
     seconds = 10
-    for step in range(seconds * 10):  # 10 distinct requests a second from one radio
+    rate = g._reply_budget.rate
+    for step in range(seconds * 10):  # 40 distinct requests a second from one radio
         now = t + step / 10
-        req = encode_get_blocks(g.chain.head_hash, 1 + step % 16)
-        request_bytes += len(req)
-        g.on_packet(KIND_GET_BLOCKS, req, now, sender=ATTACKER)
+        for j in range(4):
+            req = encode_get_blocks(g.chain.head_hash, 1 + (4 * step + j) % 16)
+            request_bytes += len(req)
+            g.on_packet(KIND_GET_BLOCKS, req, now, sender=ATTACKER)
         reply_bytes += sum(len(p) for k, p in g.outgoing(now) if k == KIND_BLOCKS)
     # one sender draws at most its burst plus its rate over the time, not ~500 B per byte asked
-    assert reply_bytes <= g.max_payload_bytes + 8192 * seconds
+    assert reply_bytes <= g.max_payload_bytes + rate * seconds
     assert g.counters.get("get_blocks_throttled", 0) + g.counters.get("get_blocks_trimmed", 0) > 0
     # another radio is still answered in full meanwhile
     now = t + seconds

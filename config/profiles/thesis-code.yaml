@@ -15,3 +15,5 @@ chain:
   mine_window_s: 3.0          # mining in the last 30 ticks of dissemination and while awaiting the decision
   gossip_while_exploring: false  # explorers drop their peers
   quality_steps: 100          # (uint)(quality * 100) on chain
+  poi_offset_rule: thesis_code  # calculateTime: (1 / i) * n in integers (only the parent counts), slot truncated
+signer_limit: [false]         # the thesis's PoI (calculateTime) has no signer limit; ours is an addition

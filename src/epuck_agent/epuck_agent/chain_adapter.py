@@ -47,6 +47,7 @@ CHAIN_PARAMETERS = {
     "chain_gossip_while_exploring": True,
     "chain_quality_steps": 10_000,
     "chain_signer_limit": True,  # PoI: a signer seals at most one of floor(N/2)+1 blocks
+    "chain_poi_offset_rule": "exact",  # PoI slot: exact | thesis_code (poi_chain.engines.poi.OFFSET_RULES)
     "chain_sybil_identities": 5,  # style-8 attackers: fresh identities voting with them
 }
 
@@ -219,7 +220,8 @@ class ChainAdapter:
         params = {}
         if self.engine_name == "poi":
             params = {"key": self.key, "certificate": certificate, "n": robots,
-                      "min_gap_s": int(p["chain_block_period_s"]), "signer_limit": bool(p["chain_signer_limit"])}
+                      "min_gap_s": int(p["chain_block_period_s"]), "signer_limit": bool(p["chain_signer_limit"]),
+                      "offset_rule": str(p["chain_poi_offset_rule"])}
         elif self.engine_name == "poa":
             params = {"key": self.key, "period_s": int(p["chain_block_period_s"]),
                       "wiggle_seed": f"{self.agent_config.seed}/{self.agent_config.robot_id}".encode()}

@@ -45,7 +45,7 @@ from typing import List, Optional
 
 from poi_chain.chain import RobotChain
 from poi_chain.contract.client import DecisionContract
-from poi_chain.errors import TransactionRejected
+from poi_chain.errors import NonceGap, TransactionRejected
 from poi_chain.gossip import Gossip
 
 from .command import OutPacket
@@ -57,6 +57,15 @@ AGENT_COLOUR = {1: 0, 2: 1}
 CONTRACT_RULE = {"dmvd": 1, "dc": 2, "dmmd": 3}
 QUALITY_SCALE = 10_000
 MAX_OWN_PENDING = 64  # my unmined transactions; beyond this a robot stops sending (bounded store)
+#: my mined transactions kept for a re-org that un-mines them: a merge of two long solo forks
+#: can take back dozens of my votes at once, and my chain's pool re-admits only a nonce window
+#: of them; the rest would leave a gap that blocks my rule call for ever (bounded store)
+OWN_KEPT_MINED = 256
+#: my pooled transactions are announced again this often (geth announces its pool to every new
+#: peer): a neighbour met after a partition has never seen them, and only its blocks can mine
+#: them; the lowest nonces first, in the relayed-transaction turn
+OWN_RESEND_S = 10.0
+OWN_RESEND_MAX = MAX_OWN_PENDING
 
 
 @dataclass(frozen=True)
@@ -111,7 +120,9 @@ class ChainBackend:
         self.own_txs_restored = 0  # my dropped transactions put back into my mempool
         self.own_txs_unrestorable = 0
         self.txs_held_back = 0  # transactions not sent: MAX_OWN_PENDING of mine unmined
-        self._own: dict = {}  # nonce -> signed bytes of my transactions not yet mined on my chain
+        self._own: dict = {}  # nonce -> signed bytes of my unmined and recently mined transactions
+        self._last_resend_s: Optional[float] = None
+        self.own_txs_reannounced = 0
         self.sealed: List[bytes] = []  # raw blocks sealed since the adapter last looked
         self._register_sent = False
         self._registration_done = config.contract_mode != "strobel"
@@ -143,28 +154,45 @@ class ChainBackend:
         """Keep my own unmined transactions in my mempool (geth's local-transaction journal).
 
         A re-org or an eviction can drop one of them; every later one then waits behind the
-        gap for ever and the robot's rule call is never mined. Re-adding the signed bytes
-        closes the gap."""
+        gap for ever and the robot's rule call is never mined. Re-adding the signed bytes,
+        in nonce order, closes the gap; mined ones are kept a while (``OWN_KEPT_MINED``) in
+        case a re-org takes them back."""
         if not self._own:
             return
         state = self.chain.nonce_of(self.address)
-        for nonce in [n for n in self._own if n < state]:
+        for nonce in [n for n in self._own if n < state - OWN_KEPT_MINED]:
             del self._own[nonce]
         pooled = {ptx.nonce for ptx in self.chain.mempool if ptx.sender == self.address}
-        for nonce in sorted(self._own):
+        for nonce in sorted(n for n in self._own if n >= state):
             if nonce not in pooled:
                 try:
                     self.gossip.publish_tx(self._own[nonce], now_s)
                     self.own_txs_restored += 1
+                except NonceGap:
+                    break  # beyond my chain's nonce window: the rest follow as these are mined
                 except TransactionRejected:
                     self.own_txs_unrestorable += 1
+
+    def _reannounce_own(self, now_s: float) -> None:
+        if self._last_resend_s is not None and now_s - self._last_resend_s < OWN_RESEND_S:
+            return
+        self._last_resend_s = now_s
+        pooled = sorted((ptx.nonce, ptx.tx_hash) for ptx in self.chain.mempool if ptx.sender == self.address)
+        for nonce, _ in pooled[:OWN_RESEND_MAX]:
+            raw = self._own.get(nonce)
+            if raw is not None and self.gossip.reannounce_tx(raw):
+                self.own_txs_reannounced += 1
+
+    def _unmined_own(self) -> int:
+        state = self.chain.nonce_of(self.address)
+        return sum(1 for n in self._own if n >= state)
 
     def _send(self, data: bytes, tick: int, to="self", value: int = 0, gas: int = 250_000) -> Optional[int]:
         """Sign and publish a contract call (or, with ``to``, a transfer); returns its nonce
         (None if my chain refused it)."""
         if self.awaiting_sync:
             return None  # my nonce is not known before my chain has caught up
-        if len(self._own) >= MAX_OWN_PENDING:
+        if self._unmined_own() >= MAX_OWN_PENDING:
             self.txs_held_back += 1  # my chain is not mining my transactions: do not pile up more
             return None
         nonce = self._nonce()
@@ -289,6 +317,7 @@ class ChainBackend:
                 self.sealed.append(raw)
         if not connected:
             return []  # my own transactions and blocks wait in my chain until I listen again
+        self._reannounce_own(now)
         return [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
 
     def on_dissemination_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]:

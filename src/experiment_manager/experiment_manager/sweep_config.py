@@ -106,6 +106,8 @@ SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
         "gossip_while_exploring": ("bool", True, "relay chain traffic while exploring (false: only while "
                                    "disseminating, as the thesis's code)"),
         "sybil_identities": ("int>=0", 5, "fresh identities a style-8 (Sybil) attacker funds and votes with (at most 32)"),
+        "poi_offset_rule": ("str:exact|thesis_code", "exact", "PoI slot: exact (the thesis text's Eq. 6.1/6.2) "
+                            "or thesis_code (its Go code: only the parent counts, slot truncated)"),
         "quality_steps": ("int>=1", 10000, "on-chain quality resolution: quality truncated to 1/N "
                           "(the thesis's code: 100); must divide 10000"),
     },
@@ -661,7 +663,7 @@ _HASHED_KEYS = ("robots", "seed", "max_time", "contract", "comm_range", "max_spe
 
 #: section keys added after sweeps existed: hashed only when set away from this default, so
 #: the run ids (and resume) of sweeps made before the key existed stay valid
-_HASHED_ONLY_WHEN_SET = {("arena", "stop_rule"): "honest"}
+_HASHED_ONLY_WHEN_SET = {("arena", "stop_rule"): "honest", ("chain", "poi_offset_rule"): "exact"}
 
 
 def config_hash(spec: SweepSpec) -> str:

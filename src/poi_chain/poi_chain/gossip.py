@@ -87,6 +87,11 @@ class GossipError(ChainError):
         super().__init__(f"gossip packet rejected [rule={rule}]: {detail}")
 
 
+#: transaction rules that hold whatever the chain does next (the bytes themselves are bad)
+INVALID_TX_RULES = frozenset({"malformed_tx", "tx_too_large", "bad_tx_signature", "bad_chain_id_tx",
+                              "tx_gas_too_high"})
+
+
 def encode_get_blocks(block_hash: bytes, count: int) -> bytes:
     return rlp.encode([bytes(block_hash), int(count)])
 
@@ -186,14 +191,14 @@ class Gossip:
         max_payload_bytes: int = 32 * 1024,
         max_msgs_per_step: int = 4,
         max_bytes_per_step: Optional[int] = None,
-        max_orphans: int = 64,
+        max_orphans: int = 512,  # a partition of a few minutes: pairs seal ~1 block/s (thesis_code slots)
         seen_capacity: int = 4096,
         request_batch: int = 16,
         request_retry_s: float = 2.0,
         head_announce_s: Optional[float] = 10.0,
         max_queue: int = 256,
         max_orphans_per_author: Optional[int] = None,
-        reply_bytes_per_s: float = 8192.0,
+        reply_bytes_per_s: float = 65536.0,  # two full replies a second: a deep fork syncs within a brief contact
         reply_burst_bytes: Optional[int] = None,
     ) -> None:
         self.chain = chain
@@ -212,6 +217,9 @@ class Gossip:
         self._reply_budget = _ByteBudget(reply_bytes_per_s, burst)
 
         self._seen_tx = _Seen(seen_capacity)
+        self._invalid_tx = _Seen(seen_capacity)  # seen and refused for a rule no head change lifts
+        self._stale_tx = _Seen(seen_capacity)  # seen with a nonce my chain has already used
+        self._stale_epoch = chain.reorgs
         self._seen_block = _Seen(seen_capacity)
         self._orphans: "OrderedDict[bytes, _Orphan]" = OrderedDict()
         self._orphan_children: Dict[bytes, set] = {}
@@ -276,6 +284,12 @@ class Gossip:
             self._enqueue(self._q_own, KIND_TX, bytes(raw))
         return h
 
+    def reannounce_tx(self, raw: bytes) -> bool:
+        """Send one of my pooled transactions again (geth announces its pool to new peers):
+        a neighbour met after a partition, or one whose pool dropped it, has not got it.
+        It shares the relayed-transaction turn, so it never delays blocks."""
+        return self._enqueue(self._q_txs, KIND_TX, bytes(raw))
+
     def publish_block(self, raw: bytes) -> None:
         """Queue a block this robot sealed (already in its chain)."""
         try:
@@ -323,14 +337,22 @@ class Gossip:
             h = keccak(payload)  # == tx hash for typed and legacy encodings
         except Exception:
             return self._rejected("malformed_tx")
-        if h in self._seen_tx:
+        if self._stale_epoch != self.chain.reorgs:  # a re-org can make a mined one pending again
+            self._stale_epoch = self.chain.reorgs
+            self._stale_tx = _Seen(self._stale_tx.capacity)
+        if h in self._seen_tx and (h in self._invalid_tx or h in self._stale_tx or self.chain.has_transaction(h)):
             self._inc("tx_dup")
             return "known"
+        # seen but not pooled: a re-org, an eviction or a nonce gap dropped it; take it again
         self._seen_tx.add(h)
         try:
             self.chain.add_transaction(payload)
         except TransactionRejected as exc:
             self._inc("tx_rejected")
+            if exc.rule in INVALID_TX_RULES:
+                self._invalid_tx.add(h)  # refused for good: a repeat costs no signature check
+            elif exc.rule == "stale_nonce":
+                self._stale_tx.add(h)  # mined here (or superseded) until the next re-org
             return self._rejected(exc.rule)
         self._inc("tx_new")
         self._enqueue(self._q_txs, KIND_TX, payload)

@@ -70,7 +70,7 @@ from .base import (
     floor_s,
 )
 
-__all__ = ["PoIEngine", "priority_offset", "PRIORITY_BASE", "POI_VANITY"]
+__all__ = ["PoIEngine", "priority_offset", "thesis_code_offset", "OFFSET_RULES", "PRIORITY_BASE", "POI_VANITY"]
 
 PRIORITY_BASE = 2**20
 POI_VANITY = b"POI-SWARM/poi/v1".ljust(VANITY_BYTES, b"\x00")
@@ -88,6 +88,21 @@ def priority_offset(miner: bytes, recent_authors: Sequence[bytes], n: int) -> Fr
         if author == miner:
             total += Fraction(n, i)
     return total
+
+
+#: how the slot is computed: "exact" (the thesis text's Eq. 6.1 / 6.2, exact sum, slot rounded
+#: up) or "thesis_code" (its Go code, ``calculateTime``: ``(1 / i) * n`` in integer arithmetic,
+#: so only the parent counts (o = n if the miner sealed it, else 0); noise r in [0, n - 1];
+#: the slot truncated, at least ``min_gap_s``). The code's slots are much shorter: a robot
+#: that did not seal the parent may seal 1 s after it, where the exact sum keeps a pair of
+#: alternating sealers ~9 s apart.
+OFFSET_RULES = ("exact", "thesis_code")
+
+
+def thesis_code_offset(miner: bytes, recent_authors: Sequence[bytes], n: int) -> Fraction:
+    """The thesis code's Eq. 6.1: ``sum (1 / i) * n`` in integers, i.e. n if the miner sealed
+    the parent (i = 1), else 0."""
+    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner else Fraction(0)
 
 
 def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:
@@ -111,8 +126,12 @@ class PoIEngine(ConsensusEngine):
         noise_seed: bytes = b"",
         cert_verifier: Optional[Callable] = None,
         signer_limit: bool = True,
+        offset_rule: str = "exact",
     ) -> None:
         super().__init__(allowed_drift_s=allowed_drift_s, max_block_age_s=max_block_age_s)
+        if offset_rule not in OFFSET_RULES:
+            raise ValueError(f"offset_rule must be one of {', '.join(OFFSET_RULES)}, got {offset_rule!r}")
+        self.offset_rule = offset_rule
         if n < 1:
             raise ValueError("n must be >= 1")
         alpha = Fraction(alpha)
@@ -154,20 +173,31 @@ class PoIEngine(ConsensusEngine):
     def _authors_of(self, parent, view: ChainView) -> list:
         return [h.coinbase for h in view.recent_headers(parent, self.n)]
 
+    def _offset_of(self, miner: bytes, recent_authors: Sequence[bytes]) -> Fraction:
+        if self.offset_rule == "thesis_code":
+            return thesis_code_offset(miner, recent_authors, self.n)
+        return priority_offset(miner, recent_authors, self.n)
+
     def offset(self, miner: bytes, parent, view: ChainView) -> Fraction:
-        return priority_offset(miner, self._authors_of(parent, view), self.n)
+        return self._offset_of(miner, self._authors_of(parent, view))
+
+    def _slot(self, value: Fraction) -> int:
+        rounded = math.floor(value) if self.offset_rule == "thesis_code" else math.ceil(value)
+        return max(self.min_gap_s, rounded)
 
     def min_gap(self, offset: Fraction) -> int:
         """The offset's part without noise (``alpha * o``), at least ``min_gap_s``."""
-        return max(self.min_gap_s, math.ceil(self.alpha * offset))
+        return self._slot(self.alpha * offset)
 
     def noise(self, miner: bytes, parent_hash: bytes) -> int:
         """r in [1, n], deterministic in (swarm seed, miner, parent): checkable by everyone."""
         return 1 + det_int(b"poi-noise", self.noise_seed, miner, parent_hash) % self.n
 
     def target_gap(self, miner: bytes, offset: Fraction, parent_hash: bytes) -> int:
-        o_f = self.alpha * offset + (1 - self.alpha) * self.noise(miner, parent_hash)
-        return max(self.min_gap_s, math.ceil(o_f))
+        r = self.noise(miner, parent_hash)
+        if self.offset_rule == "thesis_code":
+            r -= 1  # Go's rand.Int63n(n): [0, n - 1]
+        return self._slot(self.alpha * offset + (1 - self.alpha) * r)
 
     def signer_limit_violation(self, miner: bytes, timestamp: int, recent) -> Optional[str]:
         if not self.signer_limit:
@@ -208,7 +238,7 @@ class PoIEngine(ConsensusEngine):
             return None
         ts = floor_s(now_s)
         recent = view.recent_headers(parent, self.n)
-        o = priority_offset(self._miner, [h.coinbase for h in recent], self.n)
+        o = self._offset_of(self._miner, [h.coinbase for h in recent])
         if ts < parent.timestamp + self.target_gap(self._miner, o, parent.hash):
             return None
         if self.signer_limit_violation(self._miner, ts, recent) is not None:
@@ -291,7 +321,7 @@ class PoIEngine(ConsensusEngine):
             )
         author = self._check_identity(header, view)
         recent = view.recent_headers(parent, self.n)
-        o = priority_offset(author, [x.coinbase for x in recent], self.n)
+        o = self._offset_of(author, [x.coinbase for x in recent])
         # The whole Eq. 6.2 slot, noise included: r follows from (swarm seed, author, parent),
         # none of which the author can pick, so stamping earlier than the slot (and winning
         # "earlier timestamp" forks for it) is refused, not just trusted away.
@@ -331,6 +361,7 @@ class PoIEngine(ConsensusEngine):
             min_gap_s=self.min_gap_s,
             active_window_s=self.active_window_s,
             priority_base=PRIORITY_BASE,
+            offset_rule=self.offset_rule,
         )
         return d
 
