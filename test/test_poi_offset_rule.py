@@ -58,3 +58,26 @@ def test_a_pair_in_radio_contact_seals_far_faster_under_the_code_rule():
     exact = _blocks_sealed_by_an_alternating_pair("exact")
     assert code >= 100  # ~1 block a second for 120 s
     assert exact * 3 <= code
+
+
+def test_mining_every_tick_before_the_slot_asks_the_engine_once_and_seals_the_same_blocks():
+    """The chain remembers the slot of its head: ticks before it cost no prepare() call, and
+    the blocks are those a chain asked only at whole seconds seals."""
+    def run(dt):
+        s = make_swarm("poi", 1, seed="slot-cache")
+        chain = s.chains[0]
+        calls = []
+        prepare = chain.engine.prepare
+        chain.engine.prepare = lambda *a, **k: calls.append(1) or prepare(*a, **k)
+        t, sealed = 0.0, []
+        while t < 60:
+            raw = chain.mine(t)
+            if raw is not None:
+                sealed.append(raw)
+            t = round(t + dt, 3)
+        return sealed, len(calls)
+
+    every_tick, calls_tick = run(0.1)
+    every_second, _ = run(1.0)
+    assert every_tick == every_second and len(every_tick) >= 3
+    assert calls_tick <= 3 * len(every_tick) + 3  # ~once per head (600 ticks in all)

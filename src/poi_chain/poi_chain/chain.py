@@ -434,6 +434,7 @@ class RobotChain:
         self._head_state = None  # (head hash, state)
         self._children: Dict[bytes, int] = {}
         self._pending: Optional[PendingBlock] = None
+        self._idle_until: Optional[Tuple[bytes, int]] = None  # (head, first second of my slot on it)
         # equivocation / side-block bookkeeping over every stored block
         self._signed_at: Dict[Tuple[int, bytes], bytes] = {}  # (number, author) -> block hash
         self._blocks_at: Dict[int, int] = {}  # number -> stored blocks at that height
@@ -921,8 +922,17 @@ class RobotChain:
         ):
             p = self._pending = None
         if p is None:
+            head = self.head_hash
+            idle = self._idle_until
+            if idle is not None and idle[0] == head and now_s < idle[1]:
+                return None  # before my slot on this head: building would be refused anyway
             p = self._pending = self.build_block(now_s)
             if p is None:
+                self._idle_until = None
+                if self.engine.slot_is_exact:
+                    slot = self.engine.earliest_time(self.head, self._view)
+                    if slot is not None and now_s < slot:
+                        self._idle_until = (head, slot)
                 return None
         raw = self.seal(p, budget)
         if raw is not None:

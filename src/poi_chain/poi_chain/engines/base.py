@@ -144,6 +144,10 @@ class ConsensusEngine(ABC):
     def seal(self, header, budget: Optional[int] = None):
         """Return the sealed header, or None if more work is needed (call again)."""
 
+    #: True when :meth:`prepare` returns None whenever ``floor(now) < earliest_time(parent)``:
+    #: the chain then skips building on that parent until then (no per-tick prepare)
+    slot_is_exact: bool = False
+
     def earliest_time(self, parent, view: ChainView) -> Optional[int]:
         """Earliest simulated second at which :meth:`prepare` could succeed (None: never/unknown)."""
         return None

@@ -93,6 +93,8 @@ class PoAEngine(ConsensusEngine):
             delay = self.wiggle(me, parent.hash, len(view.signers))
         return parent.timestamp + self.period_s + delay
 
+    slot_is_exact = True  # prepare() refuses every second before the slot
+
     def earliest_time(self, parent, view: ChainView) -> Optional[int]:
         return self._ready_at(parent, view)
 

@@ -227,6 +227,8 @@ class PoIEngine(ConsensusEngine):
         rl = view.revocations
         return not (rl is not None and rl.is_revoked(c.robot_address, c.serial, at_s=timestamp))
 
+    slot_is_exact = True  # prepare() refuses every second before the slot
+
     def earliest_time(self, parent, view: ChainView) -> Optional[int]:
         if self._miner is None:
             return None
