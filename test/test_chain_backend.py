@@ -232,30 +232,48 @@ def test_a_restarted_robot_catches_up_before_it_seals_or_sends():
         assert b.chain.status().equivocations == 0
 
 
-def test_a_deep_re_org_that_takes_back_more_than_a_nonce_window_of_my_votes_leaves_no_gap():
-    """Robot 0 votes on its own solo fork (over 64 votes mined there); robot 1's longer solo fork
-    then wins. My chain's pool re-admits only a nonce window of the un-mined votes; the journal
-    must put back the rest, or every later transaction, the rule call too, waits for ever."""
+def _partition_then_merge(apart_ticks: int, robot0_from: int, merged_ticks: int):
+    """Robot 0 votes on its own solo fork; robot 1's solo fork, started earlier, is longer and
+    wins when they meet again. Returns (net, votes robot 0 had mined on its own fork)."""
     net = Net(2)  # seal through the whole dissemination
     net.run(80, exploring)
     assert all(b._registration_done for b in net.backends)
-    start, end = net.tick, net.tick + 2000
+    start, end = net.tick, net.tick + 10 * (apart_ticks + merged_ticks)
     b0, b1 = net.backends
     b1.on_dissemination_start(state(1, start, DISSEMINATION, BLACK, 0.6, start, end), start)
-    apart = lambda: {0: [], 1: []}
-    for k in range(1600):  # out of range of each other: robot 1 seals alone from the start ...
+    for k in range(apart_ticks):  # out of range of each other
         tick = net.tick
-        if k == 900:  # ... robot 0 only from here: its fork ends up shorter
+        if k == robot0_from:
             b0.on_dissemination_start(state(0, tick, DISSEMINATION, WHITE, 0.6, tick, end), tick)
-        s0 = state(0, tick, DISSEMINATION, WHITE, 0.6, start + 900, end) if k >= 900 else exploring(0, tick)
+        s0 = (state(0, tick, DISSEMINATION, WHITE, 0.6, start + robot0_from, end) if k >= robot0_from
+              else exploring(0, tick))
         net.step([s0, state(1, tick, DISSEMINATION, BLACK, 0.6, start, end)])
-        net.inbox = apart()
+        net.inbox = {0: [], 1: []}
     mined_solo = b0.chain.nonce_of(b0.address)
-    assert mined_solo > 64 + 1 and b1.chain.height > b0.chain.height
-    for _ in range(1000):  # back in range; robot 0 explores (no more votes), robot 1 seals
+    assert b1.chain.height > b0.chain.height
+    for _ in range(merged_ticks):  # back in range; robot 0 explores (no more votes), robot 1 seals
         net.step([exploring(0, net.tick), state(1, net.tick, DISSEMINATION, BLACK, 0.6, start, end)])
-    assert b0.chain.reorgs >= 1
-    assert b0.own_txs_restored > 0
+    return net, mined_solo
+
+
+def test_a_deep_re_org_that_takes_back_more_than_a_nonce_window_of_my_votes_leaves_no_gap():
+    """My chain's pool re-admits only a nonce window (64) of the votes a re-org un-mines; the
+    journal must put back the rest, or every later transaction, the rule call too, waits for ever."""
+    net, mined_solo = _partition_then_merge(1600, 900, 1000)
+    b0, b1 = net.backends
+    assert mined_solo > 64 + 1
+    assert b0.chain.reorgs >= 1 and b0.own_txs_restored > 0
     sent = max(b0._own) + 1
     assert b0.chain.nonce_of(b0.address) == sent >= mined_solo  # every vote mined again, no gap
+    assert b1.chain.nonce_of(b0.address) == sent
+
+
+def test_a_merge_after_minutes_apart_takes_back_hundreds_of_votes_and_still_leaves_no_gap():
+    """Seen in a 10-robot run: a merge un-mined 420 of one robot's transactions, more than the
+    256 its journal then kept, and the robot waited for its rule call until max_time."""
+    net, mined_solo = _partition_then_merge(5200, 2000, 2600)
+    b0, b1 = net.backends
+    assert mined_solo > 300
+    sent = max(b0._own) + 1
+    assert b0.chain.nonce_of(b0.address) == sent >= mined_solo
     assert b1.chain.nonce_of(b0.address) == sent

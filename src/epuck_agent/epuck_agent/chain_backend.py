@@ -57,10 +57,11 @@ AGENT_COLOUR = {1: 0, 2: 1}
 CONTRACT_RULE = {"dmvd": 1, "dc": 2, "dmmd": 3}
 QUALITY_SCALE = 10_000
 MAX_OWN_PENDING = 64  # my unmined transactions; beyond this a robot stops sending (bounded store)
-#: my mined transactions kept for a re-org that un-mines them: a merge of two long solo forks
-#: can take back dozens of my votes at once, and my chain's pool re-admits only a nonce window
-#: of them; the rest would leave a gap that blocks my rule call for ever (bounded store)
-OWN_KEPT_MINED = 256
+#: my mined transactions kept for a re-org that un-mines them: two parts of a sparse swarm can
+#: grow forks for minutes, and the merge takes back hundreds of my transactions at once (seen:
+#: 420 in a 10-robot run); my chain's pool re-admits only a nonce window of them, and one lost
+#: nonce blocks every later transaction, the rule call too, for ever. ~200 B each: <= ~1 MB.
+OWN_KEPT_MINED = 4096
 #: my pooled transactions are announced again this often (geth announces its pool to every new
 #: peer): a neighbour met after a partition has never seen them, and only its blocks can mine
 #: them; the lowest nonces first, in the relayed-transaction turn
@@ -121,6 +122,7 @@ class ChainBackend:
         self.own_txs_unrestorable = 0
         self.txs_held_back = 0  # transactions not sent: MAX_OWN_PENDING of mine unmined
         self._own: dict = {}  # nonce -> signed bytes of my unmined and recently mined transactions
+        self._own_next = 0  # one past the highest nonce I signed
         self._last_resend_s: Optional[float] = None
         self.own_txs_reannounced = 0
         self.sealed: List[bytes] = []  # raw blocks sealed since the adapter last looked
@@ -147,24 +149,25 @@ class ChainBackend:
     def _nonce(self) -> int:
         """Next nonce: after my own unmined transactions, never below my state nonce."""
         state = self.chain.nonce_of(self.address)
-        ahead = [n for n in self._own if n >= state]
-        return max(ahead) + 1 if ahead else state
+        return max(state, self._own_next)
 
     def _restore_own(self, now_s: float) -> None:
         """Keep my own unmined transactions in my mempool (geth's local-transaction journal).
 
         A re-org or an eviction can drop one of them; every later one then waits behind the
         gap for ever and the robot's rule call is never mined. Re-adding the signed bytes,
-        in nonce order, closes the gap; mined ones are kept a while (``OWN_KEPT_MINED``) in
-        case a re-org takes them back."""
+        in nonce order, closes the gap; mined ones are kept (``OWN_KEPT_MINED``) in case a
+        re-org takes them back. ``_own`` is keyed by nonce in increasing insertion order."""
         if not self._own:
             return
         state = self.chain.nonce_of(self.address)
-        for nonce in [n for n in self._own if n < state - OWN_KEPT_MINED]:
-            del self._own[nonce]
+        while self._own and next(iter(self._own)) < state - OWN_KEPT_MINED:
+            del self._own[next(iter(self._own))]
+        if state >= self._own_next:
+            return  # all mined
         pooled = {ptx.nonce for ptx in self.chain.mempool if ptx.sender == self.address}
-        for nonce in sorted(n for n in self._own if n >= state):
-            if nonce not in pooled:
+        for nonce in range(state, self._own_next):
+            if nonce not in pooled and nonce in self._own:
                 try:
                     self.gossip.publish_tx(self._own[nonce], now_s)
                     self.own_txs_restored += 1
@@ -184,8 +187,7 @@ class ChainBackend:
                 self.own_txs_reannounced += 1
 
     def _unmined_own(self) -> int:
-        state = self.chain.nonce_of(self.address)
-        return sum(1 for n in self._own if n >= state)
+        return max(0, self._own_next - self.chain.nonce_of(self.address))
 
     def _send(self, data: bytes, tick: int, to="self", value: int = 0, gas: int = 250_000) -> Optional[int]:
         """Sign and publish a contract call (or, with ``to``, a transfer); returns its nonce
@@ -207,6 +209,7 @@ class ChainBackend:
             return None
         self.txs_sent += 1
         self._own[nonce] = raw
+        self._own_next = nonce + 1
         return nonce
 
     send_call = _send  # for the attacker strategies
