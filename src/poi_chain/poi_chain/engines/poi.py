@@ -331,8 +331,7 @@ class PoIEngine(ConsensusEngine):
         if header.timestamp < lower:
             raise TimestampTooEarly(
                 f"timestamp {header.timestamp} < parent {parent.timestamp} + "
-                f"max(min_gap, ceil(alpha*o + (1-alpha)*r)) (o={o}, r={self.noise(author, parent.hash)}) "
-                f"= {lower}",
+                f"the {self.offset_rule} slot of o={o}, r={self.noise(author, parent.hash)} = {lower}",
                 block_hash=h,
             )
         why = self.signer_limit_violation(author, header.timestamp, recent)
