@@ -5,6 +5,7 @@ Killing is real (SIGKILL of the node's OS process, found by pid); the runner sta
 node again (``run_isolated(restarts=...)``) and the run must end normally.
 """
 import csv
+import hashlib
 import os
 import signal
 import sqlite3
@@ -34,6 +35,11 @@ def tree_on_pythonpath(monkeypatch):
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join(paths + [os.environ.get("PYTHONPATH", "")]))
 
 
+#: a fixed key secret: keys, block hashes and PoI slots (so the run) are the same on every
+#: machine; with plan_run's per-process random secret a run's length differs from CI run to run
+SECRET = hashlib.sha256(b"test-faults").digest()
+
+
 def one_run(**overrides):
     settings = {"repetitions": 1, "record": False, "seed": 11, "robots": 4, "rule": "dc",
                 "comm_range": 0.8, "max_time": 400}
@@ -61,15 +67,17 @@ class KillAt:
 
 
 def test_killed_robot_restarts_rejoins_and_syncs(tmp_path):
-    run = one_run(approach="poi")
-    plan = plan_run(run)
+    # not stopped by consensus: a swarm that decides before the kill would leave nothing to test
+    run = one_run(approach="poi", max_time=150)
+    plan = plan_run(run, secret=SECRET)
+    plan.arena["stop_on_consensus"] = False
     killer = KillAt("epuck_1", 60.0)
     outcome = run_isolated(plan, 85, tmp_path / "run", log_dir=tmp_path / "logs", echo=False,
                            restarts=1, on_progress=killer.on_progress, on_processes=killer.on_processes)
     assert killer.killed_pid is not None
     assert killer.history[-1]["epuck_1"] != killer.killed_pid  # started again
     row = row_from_run(run, **outcome_columns(outcome))
-    assert row["end_reason"] in ("consensus", "max_time") and outcome.time_s > 60.0
+    assert row["end_reason"] == "max_time" and outcome.time_s > 60.0
     # the arena admitted it again: it is counted at the end, and it answered the final tick
     assert row["final_white"] + row["final_black"] == 4
     assert sorted(outcome.chains) == [0, 1, 2, 3]
@@ -100,7 +108,7 @@ def test_controller_restarted_keeps_key_and_ledger(tmp_path):
     # paced at 5x real time for 150 s and not stopped by consensus: the run outlasts the
     # controller's restart and the enrollments after it
     run = one_run(approach="poi", max_time=150, **{"arena.pace": 5.0})
-    plan = plan_run(run)
+    plan = plan_run(run, secret=SECRET)
     plan.arena["stop_on_consensus"] = False
     robot0 = keys.PrivateKey(bytes.fromhex(plan.key_material["epuck_0"][2:]))
     killer = KillAt("swarm_controller", 20.0)
@@ -162,7 +170,7 @@ def test_controller_restarted_keeps_key_and_ledger(tmp_path):
 
 def _poi_row(tmp_path, domain, **overrides):
     run = one_run(approach="poi", max_time=1000, **overrides)
-    return row_from_run(run, **outcome_columns(run_composed(plan_run(run), domain, tmp_path)))
+    return row_from_run(run, **outcome_columns(run_composed(plan_run(run, secret=SECRET), domain, tmp_path)))
 
 
 @pytest.fixture(scope="module")
