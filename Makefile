@@ -34,6 +34,7 @@ bench: setup
 	@$(ACTIVATE) && python bench/chain.py \
 	  && python bench/realtime.py --robots $(BENCH_ROBOTS) --sim-time $(BENCH_SIM_TIME) \
 	  && python bench/bags.py \
+	  && python bench/clock_cost.py \
 	  && python bench/sweep_time.py --cells $(BENCH_CELLS)
 
 lock:

@@ -93,6 +93,31 @@ def test_orphan_with_copied_header_and_junk_body_is_refused():
     assert x.on_packet(KIND_BLOCK, b2, NOW, sender=1) == "new"
 
 
+@pytest.mark.parametrize("junk", ["typed tx of an unknown type", "tx list nested 6000 deep"])
+@pytest.mark.security(finding="2", attack="block with a copied honest header and a body that does not decode, sent first", engine="poi", outcome="rejected: rule `malformed_rlp`, not remembered; the honest block still imports")
+def test_copied_header_with_an_undecodable_body_does_not_bar_the_honest_block(junk):
+    """The block hash is read from the header bytes alone, so junk after a copied header
+    carries the honest hash: refusing it must not mark that hash as a bad block."""
+    s = _swarm("poi")
+    x = Gossip(s.chains[0])
+    b1, b2 = _honest_pair(s)
+    import rlp
+
+    header = rlp.encode(rlp.decode(b2)[0])
+    if junk.startswith("typed"):
+        body = rlp.encode([b"\x05" + rlp.encode([b"\x01"] * 8)]) + rlp.encode([])
+    else:
+        body = b"\xf8" * 6000 + rlp.encode([])  # unclosed list prefixes, then uncles
+    payload = header + body
+    squat = (bytes([0xf9]) + len(payload).to_bytes(2, "big") + payload if len(payload) < 65536
+             else bytes([0xfa]) + len(payload).to_bytes(3, "big") + payload)
+    assert block_hash_of(squat) == block_hash_of(b2)
+    assert x.on_packet(KIND_BLOCK, squat, NOW, sender=ATTACKER) == "rejected:malformed_rlp"
+    assert x.on_packet(KIND_BLOCK, b1, NOW, sender=1) == "new"
+    assert x.on_packet(KIND_BLOCK, b2, NOW, sender=1) == "new"
+    assert x.chain.head_hash == block_hash_of(b2)
+
+
 @pytest.mark.security(finding="2", attack="certified robot floods 200 orphans", engine="poi", outcome="held to `max_orphans_per_author`; the honest orphan stays")
 def test_certified_flood_evicts_only_its_own_orphans():
     """A certified robot may send orphans (its header authenticates), but it gets a share."""

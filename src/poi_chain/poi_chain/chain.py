@@ -101,6 +101,13 @@ from .genesis import Genesis, GenesisConfig, build_genesis, decode_genesis_extra
 from .mempool import Mempool, PooledTx, fair_order
 from . import wire
 
+#: Clock of the per-stage seconds (seal, build, verify, execute). Elapsed time of the calling
+#: thread, not a CPU clock: on these VMs a CPU-clock read (``time.thread_time``) costs time in
+#: proportion to the work since the last read -- 0.2-0.5 ms after a millisecond of work,
+#: 15 % of a 20-robot PoI run (bench/clock_cost.py). A stage runs on one thread without
+#: blocking, so the two differ only by preemption.
+_stage_clock = time.perf_counter
+
 __all__ = [
     "RobotChain",
     "ImportResult",
@@ -262,9 +269,9 @@ class ChainStatus:
     blocks_sealed_by_me: int
     seal_cpu_s: float
     verify_cpu_s: float
-    #: CPU s executing transactions of blocks this robot built (seal_cpu_s: engine seal only)
+    #: seconds executing transactions of blocks this robot built (seal_cpu_s: engine seal only)
     build_cpu_s: float = 0.0
-    #: CPU s executing received blocks (verify_cpu_s: every check before execution)
+    #: seconds executing received blocks (verify_cpu_s: every check before execution)
     exec_cpu_s: float = 0.0
     blocks_imported: int = 0
     exec_cache_hits: int = 0
@@ -337,13 +344,15 @@ def _check_block_shape(raw: bytes, max_bytes: int) -> None:
 
 
 def block_hash_of(raw: bytes) -> bytes:
-    """Block hash from raw block RLP without building py-evm objects (keccak of header RLP)."""
+    """Block hash from raw block RLP: keccak of the header's bytes, found without decoding
+    the transactions (most blocks a robot hears it already has; this is all it does then).
+    A non-canonical header encoding hashes to no real block's hash; ``decode_block`` refuses it."""
     raw = bytes(raw)
-    _check_block_shape(raw, len(raw))
-    items = rlp.decode(raw, strict=True)
-    if not isinstance(items, list) or not items or not isinstance(items[0], list):
-        raise MalformedRLP("block RLP is not [header, ...]")
-    return keccak(rlp.encode(items[0]))
+    try:
+        start, end = wire.block_header_span(raw)
+    except MalformedPayload as exc:
+        raise MalformedRLP(str(exc)) from None
+    return keccak(raw[start:end])
 
 
 # ---------------------------------------------------------------------------------------
@@ -836,7 +845,7 @@ class RobotChain:
             candidates = [ptx for ptx in candidates if self.tx_filter(ptx.sender)]
         if not candidates and not allow_empty:
             return None
-        t0 = time.thread_time()
+        t0 = _stage_clock()
         header = self._child_header(parent, tpl, gas_limit=parent.gas_limit)
         vm = self._chain.get_vm(header)
         applied, receipts, drop = [], [], []
@@ -869,7 +878,7 @@ class RobotChain:
                 block = vm.mine_block(block).block
         finally:
             writes = self._kv.stop()
-            self.build_cpu_s += time.thread_time() - t0
+            self.build_cpu_s += _stage_clock() - t0
         for h in drop:
             self.mempool.remove(h)
         if block is None:
@@ -894,11 +903,11 @@ class RobotChain:
 
     def seal(self, pending: PendingBlock, budget: Optional[int] = None) -> Optional[bytes]:
         """Seal ``pending`` with the engine; on success persist it and return its raw RLP."""
-        t0 = time.thread_time()
+        t0 = _stage_clock()
         try:
             sealed = self.engine.seal(pending.block.header, budget)
         finally:
-            self.seal_cpu_s += time.thread_time() - t0
+            self.seal_cpu_s += _stage_clock() - t0
         if sealed is None:
             return None
         block = pending.block.copy(header=sealed)
@@ -1090,7 +1099,7 @@ class RobotChain:
         bh = h.hash
         cache = self.exec_cache
         hit = outcome is not None
-        t0 = time.thread_time()
+        t0 = _stage_clock()
         try:
             if hit:
                 if outcome.error is None:
@@ -1100,7 +1109,7 @@ class RobotChain:
                 if cache is not None:
                     cache.put(parent.state_root, bh, outcome)
         finally:
-            self.exec_cpu_s += time.thread_time() - t0
+            self.exec_cpu_s += _stage_clock() - t0
         if outcome.error is not None:
             raise InvalidExecution(outcome.error, block_hash=bh)
         if outcome.state_root != h.state_root:
@@ -1121,7 +1130,7 @@ class RobotChain:
 
     def import_block(self, raw: bytes, now_s) -> ImportResult:
         """Validate, execute and persist a block received as raw RLP (see module doc)."""
-        t0 = time.thread_time()
+        t0 = _stage_clock()
         try:
             block = decode_block(raw, self.max_block_bytes)
             header = block.header
@@ -1159,7 +1168,7 @@ class RobotChain:
             self._reject(exc)
             raise
         finally:
-            self.verify_cpu_s += time.thread_time() - t0
+            self.verify_cpu_s += _stage_clock() - t0
         try:
             hit = self._execute(block, parent, cached)
         except BlockRejected as exc:

@@ -71,10 +71,10 @@ GOSSIP_KINDS = (KIND_TX, KIND_BLOCK, KIND_GET_BLOCKS, KIND_BLOCKS)
 
 #: rejections that may succeed later: the block is not remembered as bad
 TRANSIENT_RULES = DEFERRED_RULES
-#: the body does not match the header: the block hash (a header hash) names the honest block
-#: too, so it must not be remembered as bad (else a copied header with a junk body, sent
-#: first, would bar the real block)
-BODY_MISMATCH_RULES = frozenset({"bad_tx_root", "uncles_not_allowed"})
+#: the body does not match the header, or does not decode at all: the block hash (a header
+#: hash) names the honest block too, so it must not be remembered as bad (else a copied header
+#: with a junk body, sent first, would bar the real block)
+BODY_MISMATCH_RULES = frozenset({"bad_tx_root", "uncles_not_allowed", "malformed_rlp", "too_large"})
 
 
 class GossipError(ChainError):

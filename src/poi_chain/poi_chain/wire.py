@@ -47,6 +47,7 @@ __all__ = [
     "check_shape",
     "check_transaction",
     "check_block",
+    "block_header_span",
 ]
 
 #: Deeper than any message of this project (the deepest, an access list inside a typed
@@ -363,6 +364,29 @@ BLOCKS_SHAPE = ListOf("blocks reply", BYTES, max_len=MAX_BLOCKS_PER_REPLY)
 def check_block(data: bytes, *, max_bytes: int) -> bytes:
     """Shape of a raw London block ``[header, transactions, uncles]``."""
     return check_shape(data, BLOCK_SHAPE, what="block", max_bytes=max_bytes)
+
+
+def block_header_span(data: bytes) -> Tuple[int, int]:
+    """``(start, end)`` of the header item of a raw block, prefix included, without walking
+    the transactions: the block hash is the keccak of these bytes.  Checks the outer list
+    (no trailing bytes) and the header's own shape; the body is checked when the block is
+    decoded (``check_block``).  Raises :class:`MalformedPayload`."""
+    data = _as_bytes(data, "block")
+    if not data:
+        raise MalformedPayload("block", "empty payload", offset=0)
+    try:
+        is_list, body_start, body_end = _prefix(data, 0, len(data))
+        if not is_list:
+            raise _ShapeError("block must be a list, got a byte string", 0)
+        if body_end != len(data):
+            raise _ShapeError(f"{len(data) - body_end} bytes after the block", body_end)
+        is_list, _start, header_end = _prefix(data, body_start, body_end)
+        if not is_list:
+            raise _ShapeError("block item 0 must be a list, got a byte string", body_start)
+        _walk(data, body_start, header_end, HEADER_SHAPE, _Budget(DEFAULT_MAX_ITEMS, DEFAULT_MAX_DEPTH))
+    except _ShapeError as exc:
+        raise MalformedPayload("block", exc.reason, offset=exc.offset) from None
+    return body_start, header_end
 
 
 def check_transaction(data: bytes, *, max_bytes: int) -> bytes:
