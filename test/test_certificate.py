@@ -196,3 +196,27 @@ def test_certificate_signature_not_valid_as_revocation_list():
     # domain separation: a certificate's bytes never parse as a revocation list
     with pytest.raises(RevocationError):
         RevocationList.from_bytes(_cert(), CTRL_ADDR, CHAIN)
+
+
+def test_a_certificate_verified_once_is_still_checked_for_expiry_chain_and_controller():
+    """verify_certificate memoises the signature check; every other input is still applied."""
+    import poi_chain.certificate as certificate
+
+    cert = _cert(expiry_s=500)
+    calls = []
+    real = certificate.recover_signer
+    certificate.recover_signer = lambda *a: calls.append(a) or real(*a)
+    try:
+        certificate._VERIFIED.clear()
+        assert verify_certificate(cert, CTRL_ADDR, CHAIN, now_s=10).robot_address == ROBOT_ADDR
+        assert verify_certificate(cert, CTRL_ADDR, CHAIN, now_s=499).serial == 1
+        assert len(calls) == 1  # the second verification reused the first's signature check
+        with pytest.raises(CertificateExpired):
+            verify_certificate(cert, CTRL_ADDR, CHAIN, now_s=500)
+        with pytest.raises(CertificateWrongChain):
+            verify_certificate(cert, CTRL_ADDR, CHAIN + 1, now_s=10)
+        other_addr = OTHER.public_key.to_canonical_address()
+        with pytest.raises(CertificateBadSignature):
+            verify_certificate(cert, other_addr, CHAIN, now_s=10)
+    finally:
+        certificate.recover_signer = real

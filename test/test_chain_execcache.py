@@ -107,3 +107,28 @@ def test_poisoned_cache_entry_is_detected():
         b.import_block(raw, 10)
     cache.clear()
     b.import_block(raw, 10)
+
+
+def test_shared_state_reads_follow_each_chains_head():
+    """Nonces and view calls are memoised per (state root / header) across the chains that
+    share a cache: a chain whose head moved reads the new state, one left behind the old."""
+    cache = ExecutionCache()
+    s = make_swarm("poi", 2, seed="reads", contract_code=COUNTER_RUNTIME, exec_cache=cache)
+    a, b = s.chains
+    sender = s.addresses[0]
+    assert a.nonce_of(sender) == b.nonce_of(sender) == 0
+    before = a.view_call(DECISION_CONTRACT_ADDRESS, b"")
+    tx = sign_tx(s.keys[0], nonce=0, to=DECISION_CONTRACT_ADDRESS, data=(7).to_bytes(32, "big"), gas=100_000)
+    a.add_transaction(tx)
+    raw, t = None, 0
+    while raw is None:
+        t += 1
+        raw = a.mine(t)
+    assert a.nonce_of(sender) == 1 and b.nonce_of(sender) == 0  # b has not seen the block
+    after = a.view_call(DECISION_CONTRACT_ADDRESS, b"")
+    assert after != before and b.view_call(DECISION_CONTRACT_ADDRESS, b"") == before
+    b.import_block(raw, t)
+    assert b.nonce_of(sender) == 1 and b.view_call(DECISION_CONTRACT_ADDRESS, b"") == after
+    plain = make_swarm("poi", 2, seed="reads", contract_code=COUNTER_RUNTIME).chains[1]
+    plain.import_block(raw, t)
+    assert plain.nonce_of(sender) == 1 and plain.view_call(DECISION_CONTRACT_ADDRESS, b"") == after

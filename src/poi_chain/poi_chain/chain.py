@@ -323,6 +323,9 @@ def decode_block(raw: bytes, max_bytes: int = DEFAULT_MAX_BLOCK_BYTES):
     raw = bytes(raw)
     if len(raw) > max_bytes:
         raise BlockTooLarge(f"{len(raw)} bytes > limit {max_bytes}")
+    block = _DECODED.get(raw)
+    if block is not None:
+        return block
     _check_block_shape(raw, max_bytes)
     try:
         block = rlp.decode(raw, sedes=LondonBlock)
@@ -332,7 +335,16 @@ def decode_block(raw: bytes, max_bytes: int = DEFAULT_MAX_BLOCK_BYTES):
         raise MalformedRLP("pre-London header (15 fields)", block_hash=block.header.hash)
     # pyrlp's strict decoder already refuses trailing bytes, long-form prefixes for short
     # items and integers with leading zeros, so one block has one accepted encoding.
+    _DECODED[raw] = block
+    if len(_DECODED) > _DECODED_CAPACITY:
+        _DECODED.popitem(last=False)
     return block
+
+
+#: blocks decoded in this process, by their exact bytes (py-evm blocks are immutable): in a
+#: composed run every robot decodes every block; only bytes that decoded are kept
+_DECODED: "OrderedDict[bytes, LondonBlock]" = OrderedDict()
+_DECODED_CAPACITY = 512
 
 
 def _check_block_shape(raw: bytes, max_bytes: int) -> None:
@@ -560,7 +572,18 @@ class RobotChain:
         return cached[1]
 
     def nonce_of(self, address: bytes) -> int:
-        return self._state().get_nonce(bytes(address))
+        address = bytes(address)
+        cache = self.exec_cache
+        if cache is None:
+            return self._state().get_nonce(address)
+        # a pure function of (state root, address): robots sharing the cache and the head
+        # read each account once (a trie walk each otherwise)
+        key = (b"nonce", self.head.state_root, address)
+        nonce = cache.get_read(key)
+        if nonce is None:
+            nonce = self._state().get_nonce(address)
+            cache.put_read(key, nonce)
+        return nonce
 
     def balance_of(self, address: bytes) -> int:
         return self._state().get_balance(bytes(address))
@@ -580,6 +603,18 @@ class RobotChain:
         header = self.head if at_hash is None else self.get_header(at_hash)
         if header is None:
             raise ChainError("unknown block for view call")
+        cache = self.exec_cache
+        if cache is None:
+            return self._view_call(header, bytes(to), bytes(data), bytes(sender), gas)
+        # the header pins state and block context: robots sharing the cache share the answer
+        key = (b"view", self._chain_context.chain_id, header.hash, bytes(to), bytes(data), bytes(sender), gas)
+        out = cache.get_read(key)
+        if out is None:
+            out = self._view_call(header, bytes(to), bytes(data), bytes(sender), gas)
+            cache.put_read(key, out)
+        return out
+
+    def _view_call(self, header, to: bytes, data: bytes, sender: bytes, gas: int) -> bytes:
         state = self._vm_class.build_state(self._db, header, self._chain_context, ())
         nonce = state.get_nonce(bytes(sender))
         unsigned = self._vm_class.create_unsigned_transaction(

@@ -48,9 +48,11 @@ class ExecOutcome:
 
 
 class ExecutionCache:
-    def __init__(self, max_entries: int = 1024) -> None:
+    def __init__(self, max_entries: int = 1024, max_reads: int = 65536) -> None:
         self.max_entries = int(max_entries)
+        self.max_reads = int(max_reads)
         self._entries: "OrderedDict[Tuple[bytes, bytes], ExecOutcome]" = OrderedDict()
+        self._reads: "OrderedDict[tuple, object]" = OrderedDict()
         self._lock = threading.Lock()
         self.hits = 0
         self.misses = 0
@@ -82,9 +84,22 @@ class ExecutionCache:
                 self._entries.popitem(last=False)
                 self.evictions += 1
 
+    # -- reads of a state (pure functions of a state root or a header) -----------------
+    def get_read(self, key: tuple):
+        """A memoised state read (an account nonce at a state root, a view call at a header)
+        made by any chain sharing this cache, or None."""
+        return self._reads.get(key)
+
+    def put_read(self, key: tuple, value) -> None:
+        with self._lock:
+            self._reads[key] = value
+            while len(self._reads) > self.max_reads:
+                self._reads.popitem(last=False)
+
     def clear(self) -> None:
         with self._lock:
             self._entries.clear()
+            self._reads.clear()
 
     def stats(self) -> Dict[str, int]:
         return {

@@ -30,7 +30,7 @@ import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from collections import OrderedDict
-from typing import Callable, Optional, Protocol, Sequence, Tuple
+from typing import Callable, Dict, Optional, Protocol, Sequence, Tuple
 
 from eth.constants import ZERO_HASH32
 from eth_utils import keccak
@@ -212,11 +212,24 @@ class ConsensusEngine(ABC):
 
 class SealAuthors:
     """A block's author recovered from its trailing 65-byte seal (Clique-style, PoI and PoA),
-    cached by block hash: every robot sees the same header several times (relays, re-orgs)."""
+    cached by block hash: every robot sees the same header several times (relays, re-orgs).
+    Engines share one cache per seal layout (:meth:`shared`): in a composed run every robot
+    imports the same blocks, and the author is a pure function of the header."""
+
+    _shared: Dict[Callable, "SealAuthors"] = {}
 
     def __init__(self, capacity: int = 4096) -> None:
         self.capacity = capacity
         self._cache: "OrderedDict[bytes, bytes]" = OrderedDict()
+
+    @classmethod
+    def shared(cls, check_extra: Callable[[bytes, bytes], None]) -> "SealAuthors":
+        """The process's cache for headers whose layout ``check_extra`` checks (a hit skips
+        the check, so each layout has its own)."""
+        cache = cls._shared.get(check_extra)
+        if cache is None:
+            cache = cls._shared[check_extra] = cls(capacity=16384)
+        return cache
 
     def recover(self, header, check_extra: Callable[[bytes, bytes], None]) -> bytes:
         """``check_extra(extra_data, block_hash)`` raises when the engine's layout is wrong."""

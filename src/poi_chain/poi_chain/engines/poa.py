@@ -58,7 +58,7 @@ class PoAEngine(ConsensusEngine):
         self._miner = address_of(key) if key is not None else None
         self.period_s = int(period_s)
         self.wiggle_seed = bytes(wiggle_seed)
-        self._seal_authors = SealAuthors()
+        self._seal_authors = SealAuthors.shared(_check_poa_extra)
 
     @property
     def miner(self) -> Optional[bytes]:

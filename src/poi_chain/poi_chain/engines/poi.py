@@ -159,7 +159,7 @@ class PoIEngine(ConsensusEngine):
         except ImportError:  # pragma: no cover - test doubles
             _expired = ()
         self._expired_cls = _expired
-        self._seal_authors = SealAuthors()
+        self._seal_authors = SealAuthors.shared(_check_poi_extra)
 
     # -- identity ------------------------------------------------------------------------
     @property
