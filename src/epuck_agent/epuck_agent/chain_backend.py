@@ -43,6 +43,7 @@ import random
 from dataclasses import dataclass
 from typing import List, Optional
 
+from eth.constants import ZERO_ADDRESS
 from poi_chain.chain import RobotChain
 from poi_chain.contract.client import DecisionContract
 from poi_chain.errors import NonceGap, TransactionRejected
@@ -229,8 +230,11 @@ class ChainBackend:
             self._register_sent = assignment is not None and assignment.opinion != 0
         return True
 
-    def _view(self, data: bytes) -> bytes:
-        return self.chain.view_call(self.contract.address_bytes, data, sender=self.address)
+    def _view(self, data: bytes, *, as_me: bool = True) -> bytes:
+        """A read of the contract at my head; ``as_me=False`` for getters that do not look at
+        the caller (robots in one process then share one answer per head)."""
+        sender = self.address if as_me else ZERO_ADDRESS
+        return self.chain.view_call(self.contract.address_bytes, data, sender=sender)
 
     def on_chain_quality(self, quality: float) -> int:
         """Quality in the contract's fixed point, truncated to ``1/quality_steps``."""
@@ -254,7 +258,7 @@ class ChainBackend:
         if self._registration_checked_at == head:
             return
         self._registration_checked_at = head
-        count = self.contract.decode_one("robot_count", self._view(self.contract.calldata("robot_count")))
+        count = self.contract.decode_one("robot_count", self._view(self.contract.calldata("robot_count"), as_me=False))
         self._registration_done = count >= self.config.robots
 
     def _vote(self, state: AgentState, tick: int) -> None:

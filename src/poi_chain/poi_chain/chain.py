@@ -188,6 +188,33 @@ def _configure_header(vm, **header_params):
     return header
 
 
+def _decode_tx(raw: bytes, max_bytes: int):
+    """Strict decode of a raw transaction (shape, py-evm, canonical re-encoding)."""
+    try:
+        wire.check_transaction(raw, max_bytes=max_bytes)
+    except MalformedPayload as exc:
+        raise MalformedTransaction(str(exc)) from None
+    try:
+        tx = _TX_BUILDER.decode(raw)
+    except Exception as exc:
+        raise MalformedTransaction(f"{type(exc).__name__}: {exc}") from None
+    try:
+        if tx.encode() != raw:
+            raise MalformedTransaction("non-canonical transaction encoding", tx_hash=tx.hash)
+    except TransactionRejected:
+        raise
+    except Exception as exc:
+        raise MalformedTransaction(f"{type(exc).__name__}: {exc}") from None
+    return tx
+
+
+#: transactions decoded in this process, by their exact bytes (py-evm transactions are
+#: immutable and cache their hash and sender): every robot hears every vote, and without
+#: this each recovers its signer again; only bytes that decoded are kept
+_DECODED_TXS: "OrderedDict[bytes, object]" = OrderedDict()
+_DECODED_TXS_CAPACITY = 8192
+
+
 def tx_chain_id(tx) -> Optional[int]:
     return getattr(tx, "chain_id", None)
 
@@ -360,11 +387,24 @@ def block_hash_of(raw: bytes) -> bytes:
     the transactions (most blocks a robot hears it already has; this is all it does then).
     A non-canonical header encoding hashes to no real block's hash; ``decode_block`` refuses it."""
     raw = bytes(raw)
+    h = _HASH_OF_RAW.get(raw)
+    if h is not None:
+        return h
     try:
         start, end = wire.block_header_span(raw)
     except MalformedPayload as exc:
         raise MalformedRLP(str(exc)) from None
-    return keccak(raw[start:end])
+    h = _HASH_OF_RAW[raw] = keccak(raw[start:end])
+    if len(_HASH_OF_RAW) > _HASH_OF_RAW_CAPACITY:
+        _HASH_OF_RAW.popitem(last=False)
+    return h
+
+
+#: block hashes by the exact bytes they were read from: a robot hears each block from every
+#: neighbour that relays it (about 20 times at 100 robots), and in a composed run every robot
+#: hears the same bytes; only bytes with a well-formed header are kept
+_HASH_OF_RAW: "OrderedDict[bytes, bytes]" = OrderedDict()
+_HASH_OF_RAW_CAPACITY = 1024
 
 
 # ---------------------------------------------------------------------------------------
@@ -747,21 +787,12 @@ class RobotChain:
         raw = bytes(raw)
         if len(raw) > self.max_tx_bytes:
             raise TransactionTooLarge(f"{len(raw)} bytes > limit {self.max_tx_bytes}")
-        try:
-            wire.check_transaction(raw, max_bytes=self.max_tx_bytes)
-        except MalformedPayload as exc:
-            raise MalformedTransaction(str(exc)) from None
-        try:
-            tx = _TX_BUILDER.decode(raw)
-        except Exception as exc:
-            raise MalformedTransaction(f"{type(exc).__name__}: {exc}") from None
-        try:
-            if tx.encode() != raw:
-                raise MalformedTransaction("non-canonical transaction encoding", tx_hash=tx.hash)
-        except TransactionRejected:
-            raise
-        except Exception as exc:
-            raise MalformedTransaction(f"{type(exc).__name__}: {exc}") from None
+        tx = _DECODED_TXS.get(raw)
+        if tx is None:
+            tx = _decode_tx(raw, self.max_tx_bytes)
+            _DECODED_TXS[raw] = tx
+            if len(_DECODED_TXS) > _DECODED_TXS_CAPACITY:
+                _DECODED_TXS.popitem(last=False)
         return tx
 
     def _check_tx(self, tx) -> bytes:
@@ -1303,6 +1334,9 @@ class RobotChain:
     def _block_txs(self, block_hash: bytes, known_block=None):
         if known_block is not None and known_block.hash == block_hash:
             return known_block.transactions
+        raw = self._raw.get(block_hash)
+        if raw is not None:  # decoded already in this process, most likely (decode_block)
+            return decode_block(raw, len(raw)).transactions
         return self._chain.get_block_by_hash(block_hash).transactions
 
     def _on_head_change(self, block, new_hashes, old_hashes) -> Tuple[TransactionRejected, ...]:
