@@ -1,0 +1,122 @@
+"""The domain code of a run without ROS: arena World, Agents and ChainBackends in one loop.
+
+What a run costs before DDS, executors and messages: the same World, Agent and ChainBackend
+classes the nodes wrap, stepped tick by tick in one process; robots hear each other through
+the World's radio.  The chains come from ``poi_chain.testkit.make_swarm`` (keys from a fixed
+seed, engine defaults, one shared execution cache as in a composed run), not from the run
+plan's keys, so a run here is not the ROS run of the same seed: use it to profile and to
+compare code versions (the trajectory it prints must not change when only speed does).
+
+    python bench/inprocess.py [--robots 20] [--approach poi] [--rule dc] [--sim-time 60]
+                              [--profile thesis-code] [--seed 7] [--cprofile out.prof]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _tree  # noqa: E402,F401  (the source tree's packages)
+
+
+def build(args):
+    from arena_sim.config import ArenaConfig
+    from arena_sim.world import World
+    from epuck_agent.behaviour import Agent
+    from epuck_agent.chain_backend import ChainBackend, ChainBackendConfig
+    from epuck_agent.config import AgentConfig
+    from experiment_manager.run_plan import ROBOT_NODE_KEYS, arena_config_kwargs, plan_run
+    from experiment_manager.sweep_config import expand_grid, load_sweep
+    from poi_chain.contract import DecisionContract, load_artifact
+    from poi_chain.execcache import ExecutionCache
+    from poi_chain.gossip import Gossip
+    from poi_chain.testkit import make_swarm
+
+    settings = {"approach": args.approach, "rule": args.rule, "robots": args.robots, "repetitions": 1,
+                "seed": args.seed, "max_time": args.sim_time, "difficulty": args.difficulty}
+    if args.profile:
+        settings["profile"] = args.profile
+    plan = plan_run(expand_grid(load_sweep(None, settings))[0])
+    world = World(ArenaConfig(**arena_config_kwargs(plan)))
+    agents, backends = [], []
+    swarm = contract = None
+    if args.approach != "classical":
+        artifact = load_artifact("strobel")
+        contract = DecisionContract(artifact)
+        swarm = make_swarm(args.approach, args.robots, seed="bench-inprocess", contract_code=artifact.runtime_bytecode,
+                           exec_cache=ExecutionCache())
+    for r in plan.robots:
+        cfg = AgentConfig.from_mapping({k: v for k, v in r.items() if k not in ROBOT_NODE_KEYS
+                                        and not k.startswith("chain_") and k in AgentConfig.__dataclass_fields__})
+        backend = None
+        if swarm is not None:
+            i = r["robot_id"]
+            backend = ChainBackend(
+                ChainBackendConfig(robots=args.robots, mine_window_s=r["chain_mine_window_s"],
+                                   gossip_while_exploring=r["chain_gossip_while_exploring"],
+                                   quality_steps=r["chain_quality_steps"], hash_budget=r["chain_hash_budget"]),
+                args.rule, swarm.chains[i], Gossip(swarm.chains[i]), contract, swarm.keys[i].to_bytes(),
+                swarm.addresses[i], cfg.initial_opinion)
+            backends.append(backend)
+        agents.append(Agent(cfg, backend) if backend is not None else Agent(cfg))
+    return world, agents, backends
+
+
+def run(world, agents, backends, ticks: int):
+    from arena_sim.world import Command
+    from epuck_agent.observation import Observation, RadioPacket
+
+    for tick in range(ticks):
+        for rid in world.due_robots():
+            o = world.observation(rid)
+            obs = Observation(o.tick, rid, o.ground, o.ground_white_ticks, o.ground_black_ticks, o.proximity, o.radio)
+            c = agents[rid].step(obs)
+            # stamped with the true sender and tick, as the arena node does
+            outbox = tuple(RadioPacket(rid, p.kind, p.payload, tick) for p in c.outbox)
+            world.apply(rid, Command(c.left, c.right, outbox, c.sleep_until_tick, c.wake_on_radio,
+                                     c.wake_on_proximity))
+        world.step_tick()
+    opinions = [a.opinion for a in agents]
+    heights = [b.chain.height for b in backends]
+    return opinions, heights
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--robots", type=int, default=20)
+    parser.add_argument("--approach", default="poi", choices=("classical", "pow", "poi", "poa"))
+    parser.add_argument("--rule", default="dc")
+    parser.add_argument("--difficulty", type=float, default=0.52)
+    parser.add_argument("--sim-time", type=float, default=60.0)
+    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--profile", default=None, help="parameter profile (config/profiles/NAME.yaml)")
+    parser.add_argument("--cprofile", default=None, help="write a cProfile of the stepping loop here")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    world, agents, backends = build(args)
+    setup_s = time.perf_counter() - t0
+    ticks = int(round(args.sim_time * 10))
+    r0, t1 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
+    if args.cprofile:
+        import cProfile
+
+        prof = cProfile.Profile()
+        opinions, heights = prof.runcall(run, world, agents, backends, ticks)
+        prof.dump_stats(args.cprofile)
+    else:
+        opinions, heights = run(world, agents, backends, ticks)
+    wall = time.perf_counter() - t1
+    r1 = resource.getrusage(resource.RUSAGE_SELF)
+    cpu = r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime
+    print(f"in-process {args.approach} {args.rule}, {args.robots} robots, {args.sim_time:.0f} simulated s: "
+          f"stepping {wall:.2f} s wall, {cpu:.2f} s CPU, x{args.sim_time / wall:.1f} real time; set-up {setup_s:.2f} s; "
+          f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    print(f"end state: white {opinions.count(0)} of {len(opinions)}, chain heights {heights}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
