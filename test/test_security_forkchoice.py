@@ -314,3 +314,51 @@ def test_unknown_parent_and_invalid_late_blocks_still_fail_as_before():
     with pytest.raises(BlockRejected):
         x.import_block(forge_poi_block(x, x.head, key=s.keys[0], certificate=s.certificates[s.addresses[0]],
                                        timestamp=10, difficulty=3), LATE)
+
+
+def _mine_one(chain, t0):
+    for t in range(t0, t0 + 400):
+        raw = chain.mine(t)
+        if raw is not None:
+            return raw, t
+    raise AssertionError("no block within 400 s")
+
+
+def _give(chain, raws, now):
+    from poi_chain.chain import block_hash_of
+
+    for raw in raws:
+        if not chain.has_block(block_hash_of(raw)):
+            chain.import_block(raw, now)
+
+
+@pytest.mark.security(finding="3", attack="a longer side chain of less total difficulty (3 out-of-turn PoA blocks against 2 in-turn ones), then a block at the side chain's height", engine="poa", outcome="the side blocks are stored beside the head; the robot seals and imports at that height (py-evm's gap records stay consistent; before: HeaderNotFound killed the robot)")
+def test_a_side_block_above_the_head_does_not_break_the_next_block_at_its_height():
+    """Three robots sign; chain A is three out-of-turn blocks (total difficulty 1+3), chain B
+    two in-turn ones (1+4). A robot holding B that hears A keeps B and stores A's #3 above its
+    head; its own next block is #3 too."""
+    sa, sb, sc = (make_swarm("poa", 3, seed="side-above-head") for _ in range(3))
+    eng, view = sa.chains[0].engine, sa.chains[0]._view
+    turn = {n: sa.addresses.index(eng.in_turn_signer(n, view)) for n in (1, 2, 3)}
+    chain_a, t, prev = [], 0, None
+    for n in (1, 2, 3):
+        who = next(i for i in range(3) if i != turn[n] and i != prev)
+        _give(sa.chains[who], chain_a, t + 1)
+        raw, t = _mine_one(sa.chains[who], t + 1)
+        chain_a.append(raw)
+        prev = who
+    chain_b, tb = [], 0
+    for n in (1, 2):
+        _give(sb.chains[turn[n]], chain_b, tb)
+        raw, tb = _mine_one(sb.chains[turn[n]], tb + 1)
+        chain_b.append(raw)
+    robot, now = sc.chains[turn[3]], max(t, tb) + 1
+    _give(robot, chain_b, now)
+    head_b = robot.head_hash
+    _give(robot, chain_a, now)
+    assert robot.head_hash == head_b and robot.height == 2  # A is longer but lighter
+    raw, t = _mine_one(robot, now)
+    assert robot.height == 3 and robot.get_header(robot.head_hash).parent_hash == head_b
+    other = sb.chains[turn[2]]  # holds B only: takes the new #3 as well
+    other.import_block(raw, t)
+    assert other.head_hash == robot.head_hash

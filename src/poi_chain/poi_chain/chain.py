@@ -52,7 +52,9 @@ from eth.chains.base import Chain
 from eth.constants import BLANK_ROOT_HASH, EMPTY_UNCLE_HASH, GENESIS_PARENT_HASH, ZERO_ADDRESS
 from eth.db.atomic import AtomicDB
 from eth.db.chain import ChainDB
+from eth.db.chain_gaps import reopen_gap
 from eth.db.schema import SchemaV1
+from eth.rlp.sedes import chain_gaps
 from eth.db.trie import make_trie_root_and_nodes
 from eth.exceptions import HeaderNotFound
 from eth.validation import validate_header_params_for_configuration
@@ -1274,6 +1276,25 @@ class RobotChain:
         protected = prev_head.hash not in self._late
         return True, timely or not protected or header.block_number > prev_head.block_number
 
+    def _reopen_gaps_above_head(self, number: int) -> None:
+        """py-evm marks the number of every block it persists as held in its chain gaps, head
+        or not; a side block above the head (a longer chain of less total difficulty: PoA's
+        out-of-turn blocks, PoI's priorities) leaves numbers marked held with no canonical
+        block, and the next block persisted at such a number fails in py-evm's gap check
+        (HeaderNotFound: one valid side block crashed the robot). Mark them missing again."""
+        head_number = self._chaindb.get_canonical_head().block_number
+        if number <= head_number:
+            return
+        cls = type(self._chaindb)
+        with self._db.atomic_batch() as db:
+            for key, read in ((SchemaV1.make_chain_gaps_lookup_key(), cls._get_chain_gaps),
+                              (SchemaV1.make_header_chain_gaps_lookup_key(), cls._get_header_chain_gaps)):
+                gaps = before = read(db)
+                for n in range(head_number + 1, number + 1):
+                    gaps = reopen_gap(n, gaps)
+                if gaps != before:
+                    db.set(key, rlp.encode(gaps, sedes=chain_gaps))
+
     def _store_beside_head(self, block) -> None:
         """Persist a block without making it canonical: header and score, as py-evm stores
         any side block (its state and transactions were written by execution)."""
@@ -1308,6 +1329,8 @@ class RobotChain:
             new_hashes, old_hashes = tuple(new_hashes), tuple(old_hashes)
             if takes and not new_hashes:  # equal score: py-evm keeps the old head
                 new_hashes, old_hashes = self._force_head(header)
+            if not new_hashes:
+                self._reopen_gaps_above_head(header.block_number)
         if not timely:
             self.late_blocks += 1
             self._remember_late(bh)
