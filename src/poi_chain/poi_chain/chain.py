@@ -104,10 +104,10 @@ from .mempool import Mempool, PooledTx, fair_order
 from . import wire
 
 #: Clock of the per-stage seconds (seal, build, verify, execute). Elapsed time of the calling
-#: thread, not a CPU clock: on these VMs a CPU-clock read (``time.thread_time``) costs time in
-#: proportion to the work since the last read -- 0.2-0.5 ms after a millisecond of work,
-#: 15 % of a 20-robot PoI run (bench/clock_cost.py). A stage runs on one thread without
-#: blocking, so the two differ only by preemption.
+#: thread, not a CPU clock: on these VMs a CPU-clock read (``time.thread_time``) costs wall
+#: time that grows with the work since the last read -- 0.1-0.5 ms after a millisecond of work
+#: (bench/clock_cost.py), against 0.1-0.4 us for ``perf_counter``. A stage runs on one thread
+#: without blocking, so the two differ only by preemption.
 _stage_clock = time.perf_counter
 
 __all__ = [
