@@ -80,3 +80,8 @@ measured:
     measured: "DMVD correct 3/3, 3/3, 3/3 (classical 1/3, 0/3, 0/3); DC 3/3 at every count for both"
     command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc,dmvd --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 2 --repetitions 3 --max-time 2500 --out results/byzantine"
     finding: "10"
+  - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots"
+    engine: poa
+    measured: "DMVD correct 3/3, 2/3, 1/3 (no Byzantine robot: 3/3); DC 3/3, 1/3, 0/3"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc,dmvd --approach poa --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 3 --max-time 2500 --out results/byzantine"
+    finding: "10"
