@@ -28,7 +28,7 @@ def build(args):
     from epuck_agent.behaviour import Agent
     from epuck_agent.chain_backend import ChainBackend, ChainBackendConfig
     from epuck_agent.config import AgentConfig
-    from experiment_manager.run_plan import ROBOT_NODE_KEYS, arena_config_kwargs, plan_run
+    from experiment_manager.run_plan import agent_settings, arena_config_kwargs, plan_run
     from experiment_manager.sweep_config import expand_grid, load_sweep
     from poi_chain.contract import DecisionContract, load_artifact
     from poi_chain.execcache import ExecutionCache
@@ -49,17 +49,15 @@ def build(args):
         swarm = make_swarm(args.approach, args.robots, seed="bench-inprocess", contract_code=artifact.runtime_bytecode,
                            exec_cache=ExecutionCache())
     for r in plan.robots:
-        cfg = AgentConfig.from_mapping({k: v for k, v in r.items() if k not in ROBOT_NODE_KEYS
-                                        and not k.startswith("chain_") and k in AgentConfig.__dataclass_fields__})
+        cfg = AgentConfig.from_mapping(agent_settings(r))
         backend = None
         if swarm is not None:
             i = r["robot_id"]
+            chain = swarm.chains[i]
             backend = ChainBackend(
-                ChainBackendConfig(robots=args.robots, mine_window_s=r["chain_mine_window_s"],
-                                   gossip_while_exploring=r["chain_gossip_while_exploring"],
-                                   quality_steps=r["chain_quality_steps"], hash_budget=r["chain_hash_budget"]),
-                args.rule, swarm.chains[i], Gossip(swarm.chains[i]), contract, swarm.keys[i].to_bytes(),
-                swarm.addresses[i], cfg.initial_opinion)
+                ChainBackendConfig.from_parameters(r, ticks_per_second=cfg.ticks_per_second, chain_id=chain.chain_id),
+                args.rule, chain, Gossip(chain), contract, swarm.keys[i].to_bytes(), swarm.addresses[i],
+                cfg.initial_opinion)
             backends.append(backend)
         agents.append(Agent(cfg, backend) if backend is not None else Agent(cfg))
     return world, agents, backends

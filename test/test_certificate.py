@@ -207,7 +207,7 @@ def test_a_certificate_verified_once_is_still_checked_for_expiry_chain_and_contr
     real = certificate.recover_signer
     certificate.recover_signer = lambda *a: calls.append(a) or real(*a)
     try:
-        certificate._VERIFIED.clear()
+        certificate._verify_signed_memo.cache_clear()
         assert verify_certificate(cert, CTRL_ADDR, CHAIN, now_s=10).robot_address == ROBOT_ADDR
         assert verify_certificate(cert, CTRL_ADDR, CHAIN, now_s=499).serial == 1
         assert len(calls) == 1  # the second verification reused the first's signature check

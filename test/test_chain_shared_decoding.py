@@ -21,7 +21,9 @@ def test_a_transaction_another_robot_decoded_is_still_held_to_my_size_limit_and_
                                          chain_params={"max_tx_bytes": 60}).chains[0]
     raw = _vote(s)
     assert big.add_transaction(raw)
-    assert bytes(raw) in chain_module._DECODED_TXS  # the decoding is shared from here on
+    hits = chain_module._decode_tx.cache_info().hits
+    assert s.chains[1].decode_transaction(raw) is big.decode_transaction(raw)  # one decoding, shared
+    assert chain_module._decode_tx.cache_info().hits == hits + 2
     with pytest.raises(E.TransactionTooLarge):
         small.add_transaction(raw)
     other = make_swarm("poi", 1, seed="shared-tx-other", chain_id=s.chains[0].chain_id + 1,
@@ -32,18 +34,19 @@ def test_a_transaction_another_robot_decoded_is_still_held_to_my_size_limit_and_
 
 def test_bytes_that_do_not_decode_are_never_remembered():
     s = make_swarm("poi", 1, seed="shared-junk", contract_code=COUNTER_RUNTIME)
+    memos = (chain_module._decode_tx, chain_module._block_hash_of_bytes, chain_module._decode_block_bytes)
+    sizes = [m.cache_info().currsize for m in memos]
     junk_tx = b"\x05" + bytes(40)
     for _ in range(2):
         with pytest.raises(E.MalformedTransaction):
             s.chains[0].add_transaction(junk_tx)
-    assert junk_tx not in chain_module._DECODED_TXS
     junk_block = b"\xc3\xc1\x80\x80"  # a list whose header has one field
     for _ in range(2):
         with pytest.raises(E.MalformedRLP):
             block_hash_of(junk_block)
         with pytest.raises(E.MalformedRLP):
             decode_block(junk_block)
-    assert junk_block not in chain_module._HASH_OF_RAW and junk_block not in chain_module._DECODED
+    assert [m.cache_info().currsize for m in memos] == sizes
 
 
 def test_a_block_another_robot_decoded_is_still_held_to_my_size_limit():

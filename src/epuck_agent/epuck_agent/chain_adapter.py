@@ -233,13 +233,7 @@ class ChainAdapter:
         else:
             engine = make_engine(self.engine_name, **params)
         self.chain = RobotChain(genesis, engine, name=f"epuck_{self.agent_config.robot_id}", exec_cache=self.exec_cache)
-        config = ChainBackendConfig(
-            contract_mode=p["contract"], chain_id=int(p["chain_id"]), robots=robots,
-            ticks_per_second=self.agent_config.ticks_per_second,
-            vote_period_ticks=int(p["chain_vote_period_ticks"]), mine_always=bool(p["chain_mine_always"]),
-            mine_window_s=float(p["chain_mine_window_s"]),
-            gossip_while_exploring=bool(p["chain_gossip_while_exploring"]),
-            quality_steps=int(p["chain_quality_steps"]), hash_budget=int(p["chain_hash_budget"]))
+        config = ChainBackendConfig.from_parameters(p, ticks_per_second=self.agent_config.ticks_per_second)
         withholds = self.attack_name in ("selfish", "selfish_uncertified")
         gossip = WithholdingGossip(self.chain) if withholds else Gossip(self.chain)
         coalition = {self.address} | {addresses[i] for i in self.coalition_ids if 0 <= i < len(addresses)}

@@ -85,6 +85,18 @@ class ChainBackendConfig:
     max_fee_per_gas: int = 100 * 10**9
     max_priority_fee_per_gas: int = 10**9
 
+    @classmethod
+    def from_parameters(cls, p, *, ticks_per_second: int, chain_id: Optional[int] = None) -> "ChainBackendConfig":
+        """From a robot's node parameters (a run plan's robot entry); ``chain_id`` overrides
+        ``p["chain_id"]``."""
+        return cls(
+            contract_mode=p["contract"], chain_id=int(p["chain_id"] if chain_id is None else chain_id),
+            robots=int(p["robots"]), ticks_per_second=int(ticks_per_second),
+            vote_period_ticks=int(p["chain_vote_period_ticks"]), mine_always=bool(p["chain_mine_always"]),
+            mine_window_s=float(p["chain_mine_window_s"]),
+            gossip_while_exploring=bool(p["chain_gossip_while_exploring"]),
+            quality_steps=int(p["chain_quality_steps"]), hash_budget=int(p["chain_hash_budget"]))
+
     def __post_init__(self) -> None:
         if self.contract_mode not in ("strobel", "native"):
             raise ValueError(f"contract_mode must be strobel or native, got {self.contract_mode!r}")

@@ -149,6 +149,11 @@ def arena_config_kwargs(plan: RunPlan) -> Dict[str, Any]:
     return {_ARENA_SHORT.get(k, k): v for k, v in plan.arena.items() if k not in ARENA_NODE_KEYS}
 
 
+def agent_settings(robot: dict) -> dict:
+    """The part of a plan's robot entry that configures its Agent (``AgentConfig.from_mapping``)."""
+    return {k: v for k, v in robot.items() if k not in ROBOT_NODE_KEYS and not k.startswith("chain_")}
+
+
 def check_plan(plan: RunPlan) -> None:
     """Build every component's config from the plan, so a bad value stops the sweep before
     any run starts, with the component's own error naming the key and value."""
@@ -159,8 +164,7 @@ def check_plan(plan: RunPlan) -> None:
     from epuck_agent.chain_backend import ChainBackendConfig
 
     for robot in plan.robots:
-        AgentConfig.from_mapping({k: v for k, v in robot.items()
-                                  if k not in ROBOT_NODE_KEYS and not k.startswith("chain_")})
+        AgentConfig.from_mapping(agent_settings(robot))
         if "chain_sybil_identities" in robot:
             from epuck_agent.attacks import AttackConfigError, sybil_keys
 

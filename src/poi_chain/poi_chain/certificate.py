@@ -42,7 +42,6 @@ Usage::
 """
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -249,13 +248,6 @@ def recover_signer(digest: bytes, signature: bytes) -> bytes | None:
     return _recover_signer(bytes(digest), bytes(signature))
 
 
-#: certificates that passed every check but the clock, by (bytes, controller, chain id): a
-#: robot checks the sealer's certificate in every block it imports, and in one process every
-#: robot imports the same blocks (a pure function of its key, so a hit changes no outcome)
-_VERIFIED: "OrderedDict[tuple, Certificate]" = OrderedDict()
-_VERIFIED_CAPACITY = 1024
-
-
 def verify_certificate(
     cert: bytes, controller_address: bytes, chain_id: int, now_s: int
 ) -> Certificate:
@@ -267,19 +259,20 @@ def verify_certificate(
     Revocation is a separate check (:meth:`poi_chain.revocation.RevocationList.is_revoked`).
     """
     _check_address("controller_address", controller_address)
-    key = None
     if isinstance(cert, (bytes, bytearray, memoryview)) and isinstance(chain_id, int):
-        key = (bytes(cert), bytes(controller_address), chain_id)
-    verified = _VERIFIED.get(key) if key is not None else None
-    if verified is None:
-        verified = _verify_signed(cert, controller_address, chain_id)
-        if key is not None:
-            _VERIFIED[key] = verified
-            if len(_VERIFIED) > _VERIFIED_CAPACITY:
-                _VERIFIED.popitem(last=False)
+        verified = _verify_signed_memo(bytes(cert), bytes(controller_address), chain_id)
+    else:
+        verified = _verify_signed(cert, controller_address, chain_id)  # raises the typed error
     if now_s >= verified.expiry_s:
         raise CertificateExpired(f"certificate expired at {verified.expiry_s} (now {now_s})")
     return verified
+
+
+# A robot checks the sealer's certificate in every block it imports, and in one process every
+# robot imports the same blocks: memoised (a pure function of its arguments; no failure kept).
+@lru_cache(maxsize=1024)
+def _verify_signed_memo(cert: bytes, controller_address: bytes, chain_id: int) -> Certificate:
+    return _verify_signed(cert, controller_address, chain_id)
 
 
 def _verify_signed(cert, controller_address: bytes, chain_id: int) -> Certificate:

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import time
 from collections import OrderedDict, deque
+from functools import lru_cache
 from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Tuple, Union
 
@@ -190,10 +191,14 @@ def _configure_header(vm, **header_params):
     return header
 
 
-def _decode_tx(raw: bytes, max_bytes: int):
-    """Strict decode of a raw transaction (shape, py-evm, canonical re-encoding)."""
+# Memoised by the exact bytes (py-evm transactions are immutable and cache their hash and
+# sender): every robot hears every vote, and without this each recovers its signer again.
+@lru_cache(maxsize=8192)
+def _decode_tx(raw: bytes):
+    """Strict decode of a raw transaction (shape, py-evm, canonical re-encoding); the caller
+    has checked its size."""
     try:
-        wire.check_transaction(raw, max_bytes=max_bytes)
+        wire.check_transaction(raw, max_bytes=len(raw))
     except MalformedPayload as exc:
         raise MalformedTransaction(str(exc)) from None
     try:
@@ -208,13 +213,6 @@ def _decode_tx(raw: bytes, max_bytes: int):
     except Exception as exc:
         raise MalformedTransaction(f"{type(exc).__name__}: {exc}") from None
     return tx
-
-
-#: transactions decoded in this process, by their exact bytes (py-evm transactions are
-#: immutable and cache their hash and sender): every robot hears every vote, and without
-#: this each recovers its signer again; only bytes that decoded are kept
-_DECODED_TXS: "OrderedDict[bytes, object]" = OrderedDict()
-_DECODED_TXS_CAPACITY = 8192
 
 
 def tx_chain_id(tx) -> Optional[int]:
@@ -352,10 +350,14 @@ def decode_block(raw: bytes, max_bytes: int = DEFAULT_MAX_BLOCK_BYTES):
     raw = bytes(raw)
     if len(raw) > max_bytes:
         raise BlockTooLarge(f"{len(raw)} bytes > limit {max_bytes}")
-    block = _DECODED.get(raw)
-    if block is not None:
-        return block
-    _check_block_shape(raw, max_bytes)
+    return _decode_block_bytes(raw)
+
+
+# Memoised by the exact bytes (py-evm blocks are immutable; lru_cache keeps no failure): in a
+# composed run every robot decodes every block.
+@lru_cache(maxsize=512)
+def _decode_block_bytes(raw: bytes):
+    _check_block_shape(raw, len(raw))
     try:
         block = rlp.decode(raw, sedes=LondonBlock)
     except Exception as exc:
@@ -364,16 +366,7 @@ def decode_block(raw: bytes, max_bytes: int = DEFAULT_MAX_BLOCK_BYTES):
         raise MalformedRLP("pre-London header (15 fields)", block_hash=block.header.hash)
     # pyrlp's strict decoder already refuses trailing bytes, long-form prefixes for short
     # items and integers with leading zeros, so one block has one accepted encoding.
-    _DECODED[raw] = block
-    if len(_DECODED) > _DECODED_CAPACITY:
-        _DECODED.popitem(last=False)
     return block
-
-
-#: blocks decoded in this process, by their exact bytes (py-evm blocks are immutable): in a
-#: composed run every robot decodes every block; only bytes that decoded are kept
-_DECODED: "OrderedDict[bytes, LondonBlock]" = OrderedDict()
-_DECODED_CAPACITY = 512
 
 
 def _check_block_shape(raw: bytes, max_bytes: int) -> None:
@@ -388,25 +381,18 @@ def block_hash_of(raw: bytes) -> bytes:
     """Block hash from raw block RLP: keccak of the header's bytes, found without decoding
     the transactions (most blocks a robot hears it already has; this is all it does then).
     A non-canonical header encoding hashes to no real block's hash; ``decode_block`` refuses it."""
-    raw = bytes(raw)
-    h = _HASH_OF_RAW.get(raw)
-    if h is not None:
-        return h
+    return _block_hash_of_bytes(bytes(raw))
+
+
+# Memoised by the exact bytes: a robot hears each block from every neighbour that relays it
+# (about 20 times at 100 robots), and in a composed run every robot hears the same bytes.
+@lru_cache(maxsize=1024)
+def _block_hash_of_bytes(raw: bytes) -> bytes:
     try:
         start, end = wire.block_header_span(raw)
     except MalformedPayload as exc:
         raise MalformedRLP(str(exc)) from None
-    h = _HASH_OF_RAW[raw] = keccak(raw[start:end])
-    if len(_HASH_OF_RAW) > _HASH_OF_RAW_CAPACITY:
-        _HASH_OF_RAW.popitem(last=False)
-    return h
-
-
-#: block hashes by the exact bytes they were read from: a robot hears each block from every
-#: neighbour that relays it (about 20 times at 100 robots), and in a composed run every robot
-#: hears the same bytes; only bytes with a well-formed header are kept
-_HASH_OF_RAW: "OrderedDict[bytes, bytes]" = OrderedDict()
-_HASH_OF_RAW_CAPACITY = 1024
+    return keccak(raw[start:end])
 
 
 # ---------------------------------------------------------------------------------------
@@ -789,13 +775,7 @@ class RobotChain:
         raw = bytes(raw)
         if len(raw) > self.max_tx_bytes:
             raise TransactionTooLarge(f"{len(raw)} bytes > limit {self.max_tx_bytes}")
-        tx = _DECODED_TXS.get(raw)
-        if tx is None:
-            tx = _decode_tx(raw, self.max_tx_bytes)
-            _DECODED_TXS[raw] = tx
-            if len(_DECODED_TXS) > _DECODED_TXS_CAPACITY:
-                _DECODED_TXS.popitem(last=False)
-        return tx
+        return _decode_tx(raw)
 
     def _check_tx(self, tx) -> bytes:
         """Chain id, signature, intrinsic validity; returns the sender."""

@@ -375,18 +375,18 @@ def block_header_span(data: bytes) -> Tuple[int, int]:
     if not data:
         raise MalformedPayload("block", "empty payload", offset=0)
     try:
-        is_list, body_start, body_end = _prefix(data, 0, len(data))
+        is_list, header_start, block_end = _prefix(data, 0, len(data))  # the header is item 0
         if not is_list:
             raise _ShapeError("block must be a list, got a byte string", 0)
-        if body_end != len(data):
-            raise _ShapeError(f"{len(data) - body_end} bytes after the block", body_end)
-        is_list, _start, header_end = _prefix(data, body_start, body_end)
+        if block_end != len(data):
+            raise _ShapeError(f"{len(data) - block_end} bytes after the block", block_end)
+        is_list, _fields_start, header_end = _prefix(data, header_start, block_end)
         if not is_list:
-            raise _ShapeError("block item 0 must be a list, got a byte string", body_start)
-        _walk(data, body_start, header_end, HEADER_SHAPE, _Budget(DEFAULT_MAX_ITEMS, DEFAULT_MAX_DEPTH))
+            raise _ShapeError("block item 0 must be a list, got a byte string", header_start)
+        _walk(data, header_start, header_end, HEADER_SHAPE, _Budget(DEFAULT_MAX_ITEMS, DEFAULT_MAX_DEPTH))
     except _ShapeError as exc:
         raise MalformedPayload("block", exc.reason, offset=exc.offset) from None
-    return body_start, header_end
+    return header_start, header_end
 
 
 def check_transaction(data: bytes, *, max_bytes: int) -> bytes:
