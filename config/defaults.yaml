@@ -44,6 +44,8 @@ agent:                          # epuck_agent.config.AgentConfig (see its docstr
   ticks_per_second: 10
   heard_window: 2
   broadcast_period_ticks: 10
+  heard_keep: latest             # which packet of a sender counts: latest | first (the thesis's code)
+  dmmd_overflow: window          # DMMD with more senders than heard_window: window | keep (the thesis's code: no change)
 
 arena:                          # arena_sim.config.ArenaConfig
   arena_size_m: 2.0

@@ -27,6 +27,8 @@ OPINIONS = (WHITE, BLACK)
 
 RULES = ("dmmd", "dmvd", "dc")
 DC_DURATIONS = ("g", "g_majority")
+HEARD_KEEP = ("latest", "first")
+DMMD_OVERFLOW = ("window", "keep")
 
 #: How a robot decides: over the radio (classical) or through its own chain and the contract.
 CHAIN_APPROACHES = ("pow", "poi", "poa")
@@ -114,6 +116,12 @@ class AgentConfig:
     ticks_per_second: int = 10
     heard_window: int = 2  # 0 = every sender heard this period; N = the N most recent senders (see decision.py)
     broadcast_period_ticks: int = 10  # one opinion broadcast every N ticks while disseminating
+    # which packet of a sender counts: "latest" (most up to date) or "first" (the thesis's code:
+    # receivedOpinions skips a sender already saved); see decision.py
+    heard_keep: str = "latest"
+    # DMMD when more senders than heard_window were heard: "window" = majority over the window,
+    # "keep" = keep the own opinion (the thesis's MajorityRule acts only on <= num_pack_saved opinions)
+    dmmd_overflow: str = "window"
 
     def __post_init__(self) -> None:
         if not _is_int(self.robot_id) or self.robot_id < 0:
@@ -162,6 +170,10 @@ class AgentConfig:
             raise AgentConfigError("heard_window", self.heard_window, "must be an int >= 0 (0 = whole period)")
         if not _is_int(self.broadcast_period_ticks) or self.broadcast_period_ticks < 1:
             raise AgentConfigError("broadcast_period_ticks", self.broadcast_period_ticks, "must be an int >= 1")
+        if self.heard_keep not in HEARD_KEEP:
+            raise AgentConfigError("heard_keep", self.heard_keep, f"expected one of {HEARD_KEEP}")
+        if self.dmmd_overflow not in DMMD_OVERFLOW:
+            raise AgentConfigError("dmmd_overflow", self.dmmd_overflow, f"expected one of {DMMD_OVERFLOW}")
 
     # ------------------------------------------------------------------ helpers
     def seconds_to_ticks(self, seconds: float) -> int:

@@ -33,8 +33,18 @@ de-duplication for the classical approach's better exit probability.
   benchmark runs that controller with ``useClassicalApproach`` for its "Classical"
   approach (thesis appendix, backend of the benchmarking tool; 8.4.1), so ``2`` is the
   default that reproduces the results this project compares against.  Note that with
-  ``N = 1`` DMMD can never change an opinion (own + one heard: agree or tie).  (Strobel's ``MajorityRule`` silently does nothing when
-  more than ``num_pack_saved`` opinions were received -- a bug not reproduced here.)
+  ``N = 1`` DMMD can never change an opinion (own + one heard: agree or tie).
+
+Two switches reproduce the thesis's code (``--profile thesis-code``):
+
+- ``heard_keep = "first"``: the sender's *first* packet in the window counts (its
+  ``receivedOpinions`` skips a sender already saved), so ``heard_window`` then takes the
+  senders first heard most recently -- its ``receivedOpinions[size - 1 - j]``.  Default
+  ``"latest"``: the sender's most recent packet.
+- ``dmmd_overflow = "keep"``: DMMD keeps the own opinion when more than ``heard_window``
+  senders were heard (its ``MajorityRule`` only counts when at most ``num_pack_saved``
+  opinions were received, and silently does nothing otherwise).  Default ``"window"``: the
+  majority over the window.
 
 If nothing counts, :meth:`ClassicalBackend.decide` returns ``None`` and the robot keeps
 its opinion.  Malformed opinion payloads are dropped and counted in ``malformed``;
@@ -48,7 +58,7 @@ from typing import Dict, List, Optional, Protocol, runtime_checkable
 
 from . import rules
 from .command import OutPacket
-from .config import AgentConfig, RULES
+from .config import DMMD_OVERFLOW, HEARD_KEEP, AgentConfig, RULES
 from .messages import KIND_OPINION, MalformedPacket, decode_opinion
 
 EXPLORATION = 0
@@ -142,21 +152,29 @@ class HeardOpinion:
 class ClassicalBackend:
     """Valentini's DMMD / DMVD / DC over the radio opinions (see module docstring)."""
 
-    def __init__(self, rule: str, heard_window: int = 2):
+    def __init__(self, rule: str, heard_window: int = 2, heard_keep: str = "latest",
+                 dmmd_overflow: str = "window"):
         if rule not in RULES:
             raise ValueError(f"unknown rule {rule!r}; expected one of {RULES}")
         if isinstance(heard_window, bool) or not isinstance(heard_window, int) or heard_window < 0:
             raise ValueError(f"heard_window must be an int >= 0, got {heard_window!r}")
+        if heard_keep not in HEARD_KEEP:
+            raise ValueError(f"heard_keep must be one of {HEARD_KEEP}, got {heard_keep!r}")
+        if dmmd_overflow not in DMMD_OVERFLOW:
+            raise ValueError(f"dmmd_overflow must be one of {DMMD_OVERFLOW}, got {dmmd_overflow!r}")
         self.rule = rule
         self.heard_window = heard_window
+        self._keep_first = heard_keep == "first"
+        self._dmmd_keeps_on_overflow = dmmd_overflow == "keep"
+        self.heard_count = 0  # distinct senders that counted for the last decision, before the window
         self.malformed = 0
         self.last_heard: List[HeardOpinion] = []
-        self._latest: Dict[int, tuple] = {}  # sender -> ((stamp, seq), HeardOpinion)
+        self._by_sender: Dict[int, tuple] = {}  # sender -> ((stamp, seq), HeardOpinion): the packet that counts (heard_keep)
         self._seq = 0
 
     @classmethod
     def from_config(cls, config: AgentConfig) -> "ClassicalBackend":
-        return cls(config.rule, config.heard_window)
+        return cls(config.rule, config.heard_window, config.heard_keep, config.dmmd_overflow)
 
     # ------------------------------------------------------------------ protocol
     def on_step(self, obs, agent_state: AgentState) -> List[OutPacket]:
@@ -176,14 +194,15 @@ class ClassicalBackend:
                 continue
             self._seq += 1
             key = (pkt.stamp_tick, self._seq)
-            old = self._latest.get(pkt.sender)
-            if old is None or key > old[0]:
-                self._latest[pkt.sender] = (key, HeardOpinion(pkt.sender, msg.opinion, msg.quality, pkt.stamp_tick))
+            old = self._by_sender.get(pkt.sender)
+            # by send stamp, not arrival, so late hand-overs change nothing (a sender sends once a tick)
+            if old is None or (key < old[0] if self._keep_first else key > old[0]):
+                self._by_sender[pkt.sender] = (key, HeardOpinion(pkt.sender, msg.opinion, msg.quality, pkt.stamp_tick))
         return []
 
     def on_dissemination_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]:
         start = agent_state.listen_start_tick
-        self._latest = {s: v for s, v in self._latest.items() if v[1].stamp_tick >= start}
+        self._by_sender = {s: v for s, v in self._by_sender.items() if v[1].stamp_tick >= start}
         return []
 
     def heard(self, agent_state: AgentState, tick: int, rng: random.Random) -> List[HeardOpinion]:
@@ -191,7 +210,8 @@ class ClassicalBackend:
         lo = agent_state.listen_start_tick
         if lo is None:
             return []
-        cands = [v[1] for _s, v in sorted(self._latest.items()) if lo <= v[1].stamp_tick <= tick]
+        cands = [v[1] for _s, v in sorted(self._by_sender.items()) if lo <= v[1].stamp_tick <= tick]
+        self.heard_count = len(cands)
         n = self.heard_window
         if n and len(cands) > n:
             rng.shuffle(cands)
@@ -202,10 +222,12 @@ class ClassicalBackend:
     def decide(self, agent_state: AgentState, tick: int, rng: random.Random) -> Optional[int]:
         heard = self.heard(agent_state, tick, rng)
         self.last_heard = heard
-        self._latest.clear()
+        self._by_sender.clear()
         if not heard:
             return None
         if self.rule == "dmmd":
+            if self._dmmd_keeps_on_overflow and self.heard_window and self.heard_count > self.heard_window:
+                return None
             return rules.dmmd(agent_state.opinion, [h.opinion for h in heard])
         if self.rule == "dmvd":
             return rules.dmvd(agent_state.opinion, [h.opinion for h in heard], rng)
