@@ -13,11 +13,9 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("poi_interfaces")
 
-from experiment_manager.attack_metrics import attack_columns  # noqa: E402
-from experiment_manager.outcome import outcome_columns  # noqa: E402
-from experiment_manager.results import row_from_run  # noqa: E402
 from experiment_manager.run_plan import plan_run  # noqa: E402
 from experiment_manager.runner import run_composed  # noqa: E402
+from experiment_manager.sweep_cli import result_row  # noqa: E402
 from experiment_manager.sweep_config import expand_grid, load_sweep  # noqa: E402
 
 SWEEPS = Path(__file__).resolve().parents[1] / "config" / "sweeps"
@@ -32,7 +30,7 @@ def run_from_config(name, domain, tmp_path, **overrides):
     # on every machine; with the per-process random secret these short runs differ each time
     plan = plan_run(run, secret=hashlib.sha256(f"test-attack-experiments/{name}".encode()).digest())
     outcome = run_composed(plan, domain, tmp_path / name)
-    return run, row_from_run(run, **outcome_columns(outcome), **attack_columns(run, plan, outcome))
+    return run, result_row(run, plan, outcome)
 
 
 def test_attack51_poi_attacker_without_certificate_gets_no_block_accepted(tmp_path):
@@ -51,6 +49,9 @@ def test_collusion_one_certified_colluder_is_held_to_the_signer_limit(tmp_path):
     assert row["blocks"] > 2
     # sealing at every opportunity, a lone signer still gets at most one of two consecutive blocks
     assert 0.0 < row["attacker_canonical_share"] <= 0.5 + 1.0 / row["blocks"]
+    # the contract's flags come back from every robot's final status (the colluder votes black
+    # against a white assignment only if it was assigned white: 0 or 1 of 1 Byzantine robot)
+    assert row["flagged_byzantine"] in (0.0, 1.0) and row["flagged_honest"] is not None
 
 
 def test_sybil_classical_run_fills_the_attack_columns(tmp_path):

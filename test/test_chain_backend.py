@@ -277,3 +277,20 @@ def test_a_merge_after_minutes_apart_takes_back_hundreds_of_votes_and_still_leav
     sent = max(b0._own) + 1
     assert b0.chain.nonce_of(b0.address) == sent >= mined_solo
     assert b1.chain.nonce_of(b0.address) == sent
+
+
+def test_the_contract_flags_a_robot_that_votes_against_its_assignment_and_nobody_else():
+    net = Net(3, mine_window_s=0.0)
+    net.run(80, exploring)  # registered: robot 0 white, 1 black, 2 white
+    start, end = net.tick, net.tick + 40
+
+    def phase_of(i, tick):  # robot 0 turned Byzantine: it votes black, its assignment is white
+        if i == 0:
+            return state(0, tick, DISSEMINATION, BLACK, 0.9, start, end, byzantine=True)
+        return state(i, tick, DISSEMINATION, i % 2, 0.6, start, end)
+    assert not any(b.flagged_byzantine(net.backends[0].address) for b in net.backends)
+    for b in net.backends:
+        b.on_dissemination_start(phase_of(net.backends.index(b), start), start)
+    net.run(end - start, phase_of)
+    for b in net.backends:
+        assert [b.flagged_byzantine(x.address) for x in net.backends] == [True, False, False]

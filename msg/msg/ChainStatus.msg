@@ -20,3 +20,4 @@ float64 verify_cpu_s
 bool final
 uint32 max_reorg_depth     # most canonical blocks one re-org took off this robot's chain
 uint32[] canonical_blocks_by_robot  # final status only: canonical blocks sealed by each robot id
+bool[] flagged_byzantine_by_robot   # final status only: robot id flagged Byzantine by the contract at my head

@@ -291,10 +291,11 @@ class ChainAdapter:
             return
         self._last_status = key
         reasons = sorted(s.rejected_by_rule)
-        by_robot = []
+        by_robot, flagged = [], []
         if final:  # who sealed my canonical chain (robot ids in genesis order); walked once, at the end
             authors = self.chain.canonical_authors()
             by_robot = [int(authors.get(a, 0)) for a in self.swarm_addresses]
+            flagged = [self.inner.flagged_byzantine(a) for a in self.swarm_addresses]
         self.status_pub.publish(ChainStatus(
             robot_id=self.agent_config.robot_id, tick=tick, engine=self.engine_name, height=s.height,
             head_hash=bytes.fromhex(s.head_hash.removeprefix("0x")), forks=s.forks_seen, reorgs=s.reorgs,
@@ -303,7 +304,8 @@ class ChainAdapter:
             deferred_blocks=s.deferred_blocks, equivocations=s.equivocations,
             blocks_sealed=s.blocks_sealed_by_me, txs_sent=self.inner.txs_sent, mempool=s.mempool_size,
             seal_cpu_s=s.seal_cpu_s, verify_cpu_s=s.verify_cpu_s, final=final,
-            max_reorg_depth=s.max_reorg_depth, canonical_blocks_by_robot=by_robot))
+            max_reorg_depth=s.max_reorg_depth, canonical_blocks_by_robot=by_robot,
+            flagged_byzantine_by_robot=flagged))
 
     def _publish_evidence(self) -> None:
         """Hand equivocation evidence the chain gathered to the controller (once each)."""

@@ -248,6 +248,11 @@ class ChainBackend:
         sender = self.address if as_me else ZERO_ADDRESS
         return self.chain.view_call(self.contract.address_bytes, data, sender=sender)
 
+    def flagged_byzantine(self, robot: bytes) -> bool:
+        """Whether the contract at my head flags ``robot`` Byzantine (the native contract never does)."""
+        return bool(self.contract.decode_is_byzantine(
+            self._view(self.contract.is_byzantine_calldata(robot), as_me=False)))
+
     def on_chain_quality(self, quality: float) -> int:
         """Quality in the contract's fixed point, truncated to ``1/quality_steps``."""
         steps = self.config.quality_steps

@@ -22,6 +22,8 @@ class ChainFigures:
     max_reorg_depth: int = 0
     #: canonical blocks of this robot's final chain sealed by each robot id (final status)
     canonical_by_robot: Tuple[int, ...] = ()
+    #: robot ids the contract flags Byzantine at this robot's final head (final status)
+    flagged_by_robot: Tuple[bool, ...] = ()
 
 
 @dataclass

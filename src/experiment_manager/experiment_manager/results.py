@@ -100,6 +100,9 @@ _COLUMNS = (
     ("attacker_canonical_share", "REAL", "share of an honest robot's final canonical blocks sealed by attackers (mean)"),
     ("max_reorg_depth", "INTEGER", "most canonical blocks one re-org took off an honest robot's chain"),
     ("decision_flipped", "INTEGER", "1 when the honest robots reached consensus on black, the attackers' colour"),
+    # Strobel's mechanism (experiment_manager.flag_metrics), empty for classical and native-contract runs
+    ("flagged_byzantine", "REAL", "Byzantine robots the contract flags at the end (median over honest robots' chains)"),
+    ("flagged_honest", "REAL", "honest robots the contract flags at the end: false positives (same median)"),
 )
 
 RESULT_COLUMNS: tuple = tuple(c[0] for c in _COLUMNS)

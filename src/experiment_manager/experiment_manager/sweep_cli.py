@@ -60,8 +60,6 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
 
     The nodes' output goes to DIR/logs/<run_id>/; ``verbose`` also echoes it to the terminal.
     """
-    from experiment_manager.outcome import outcome_columns
-    from experiment_manager.results import row_from_run
     from experiment_manager.run_logs import run_log_dir
     from experiment_manager.run_plan import plan_run
     from experiment_manager.runner import RunFailed, run_composed, run_isolated
@@ -116,9 +114,18 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
     live.finish(outcome)
     _write_trajectory(Path(out_dir) / "trajectories" / f"{run.run_id}.csv", outcome)
     _write_snapshot(Path(out_dir) / "snapshots" / f"{run.run_id}.json", run, plan, outcome)
-    from experiment_manager.attack_metrics import attack_columns
+    return result_row(run, plan, outcome)
 
-    return row_from_run(run, **outcome_columns(outcome), **attack_columns(run, plan, outcome))
+
+def result_row(run, plan, outcome) -> dict:
+    """The result row of a finished run: its settings, what it measured, attacks and flags."""
+    from experiment_manager.attack_metrics import attack_columns
+    from experiment_manager.flag_metrics import flag_columns
+    from experiment_manager.outcome import outcome_columns
+    from experiment_manager.results import row_from_run
+
+    return row_from_run(run, **outcome_columns(outcome), **attack_columns(run, plan, outcome),
+                        **flag_columns(run, plan, outcome))
 
 
 def _write_trajectory(path: Path, outcome) -> None:

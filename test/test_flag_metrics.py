@@ -1,0 +1,44 @@
+"""flagged_byzantine / flagged_honest from the robots' final views (worked by hand)."""
+from types import SimpleNamespace
+
+from experiment_manager.flag_metrics import flag_columns
+from experiment_manager.outcome import ChainFigures, RunOutcome
+from experiment_manager.results import COLUMN_DOCS
+
+
+def outcome(views):
+    chains = {rid: ChainFigures(height=5, flagged_by_robot=tuple(v)) for rid, v in views.items()}
+    return RunOutcome(end_tick=10, time_s=1.0, consensus=True, opinion=0, reason="consensus", final_white=3,
+                      final_black=0, wall_s=1.0, chains=chains)
+
+
+RUN = SimpleNamespace(contract="strobel")
+PLAN = SimpleNamespace(byzantine_ids=(3, 4))
+T, F = True, False
+
+
+def test_median_over_the_honest_robots_views_byzantine_views_ignored():
+    views = {
+        0: [F, F, F, T, T],  # sees both Byzantine robots flagged
+        1: [F, F, F, T, F],  # sees one
+        2: [T, F, F, T, T],  # sees both, and robot 0 flagged by mistake
+        3: [T, T, T, F, F],  # a Byzantine robot's own chain: not counted
+        4: [T, T, T, F, F],
+    }
+    cols = flag_columns(RUN, PLAN, outcome(views))
+    assert cols == {"flagged_byzantine": 2.0, "flagged_honest": 0.0}
+
+
+def test_empty_for_classical_and_native_runs():
+    assert flag_columns(RUN, PLAN, outcome({})) == {"flagged_byzantine": None, "flagged_honest": None}
+    native = SimpleNamespace(contract="native")
+    assert flag_columns(native, PLAN, outcome({0: [F] * 5})) == {"flagged_byzantine": None, "flagged_honest": None}
+
+
+def test_an_honest_swarm_counts_zero_byzantine_and_its_false_positives():
+    cols = flag_columns(RUN, SimpleNamespace(byzantine_ids=()), outcome({0: [F, T], 1: [F, T]}))
+    assert cols == {"flagged_byzantine": 0.0, "flagged_honest": 1.0}
+
+
+def test_both_columns_are_documented_result_columns():
+    assert "median" in COLUMN_DOCS["flagged_byzantine"] and "false positives" in COLUMN_DOCS["flagged_honest"]
