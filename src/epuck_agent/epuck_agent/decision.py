@@ -166,7 +166,6 @@ class ClassicalBackend:
         self.heard_window = heard_window
         self._keep_first = heard_keep == "first"
         self._dmmd_keeps_on_overflow = dmmd_overflow == "keep"
-        self.heard_count = 0  # distinct senders that counted for the last decision, before the window
         self.malformed = 0
         self.last_heard: List[HeardOpinion] = []
         self._by_sender: Dict[int, tuple] = {}  # sender -> ((stamp, seq), HeardOpinion): the packet that counts (heard_keep)
@@ -205,28 +204,35 @@ class ClassicalBackend:
         self._by_sender = {s: v for s, v in self._by_sender.items() if v[1].stamp_tick >= start}
         return []
 
-    def heard(self, agent_state: AgentState, tick: int, rng: random.Random) -> List[HeardOpinion]:
-        """The opinions that count for a decision at ``tick``, sorted by sender."""
+    def _in_window(self, agent_state: AgentState, tick: int) -> List[HeardOpinion]:
+        """Every sender's counted packet sent in the listening window, sorted by sender."""
         lo = agent_state.listen_start_tick
         if lo is None:
             return []
-        cands = [v[1] for _s, v in sorted(self._by_sender.items()) if lo <= v[1].stamp_tick <= tick]
-        self.heard_count = len(cands)
+        return [v[1] for _s, v in sorted(self._by_sender.items()) if lo <= v[1].stamp_tick <= tick]
+
+    def _windowed(self, cands: List[HeardOpinion], rng: random.Random) -> List[HeardOpinion]:
         n = self.heard_window
         if n and len(cands) > n:
+            cands = list(cands)
             rng.shuffle(cands)
             cands.sort(key=lambda h: -h.stamp_tick)
             cands = sorted(cands[:n], key=lambda h: h.sender)
         return cands
 
+    def heard(self, agent_state: AgentState, tick: int, rng: random.Random) -> List[HeardOpinion]:
+        """The opinions that count for a decision at ``tick``, sorted by sender."""
+        return self._windowed(self._in_window(agent_state, tick), rng)
+
     def decide(self, agent_state: AgentState, tick: int, rng: random.Random) -> Optional[int]:
-        heard = self.heard(agent_state, tick, rng)
+        everyone = self._in_window(agent_state, tick)
+        heard = self._windowed(everyone, rng)
         self.last_heard = heard
         self._by_sender.clear()
         if not heard:
             return None
         if self.rule == "dmmd":
-            if self._dmmd_keeps_on_overflow and self.heard_window and self.heard_count > self.heard_window:
+            if self._dmmd_keeps_on_overflow and self.heard_window and len(everyone) > self.heard_window:
                 return None
             return rules.dmmd(agent_state.opinion, [h.opinion for h in heard])
         if self.rule == "dmvd":
