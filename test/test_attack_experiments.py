@@ -15,7 +15,7 @@ pytest.importorskip("poi_interfaces")
 
 from experiment_manager.run_plan import plan_run  # noqa: E402
 from experiment_manager.runner import run_composed  # noqa: E402
-from experiment_manager.sweep_cli import result_row  # noqa: E402
+from experiment_manager.result_row import result_row  # noqa: E402
 from experiment_manager.sweep_config import expand_grid, load_sweep  # noqa: E402
 
 SWEEPS = Path(__file__).resolve().parents[1] / "config" / "sweeps"

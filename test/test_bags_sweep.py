@@ -103,3 +103,24 @@ def test_recording_is_deterministic(sweep, tmp_path):
                     if c.topic not in ("/arena/run_end", bagio.OUTCOME_TOPIC)]
 
     assert content(first) == content(bag)
+
+
+def test_analyze_gives_the_attack_and_flag_columns_of_a_chain_run(tmp_path):
+    """A recorded PoI run with a withholding attacker: the bag gives the sweep's attack and flag columns."""
+    from experiment_manager.analyze import analyze_path, compare_with_results
+    from experiment_manager.attack_metrics import ATTACK_COLUMNS
+    from experiment_manager.flag_metrics import FLAG_COLUMNS
+    from experiment_manager.results import read_results
+
+    out = tmp_path / "attack"
+    proc = _sweep(out, 171, "--approach", "poi", "--byzantine", "1", "--byzantine-style", "6",
+                  "--repetitions", "1", "--max-time", "120")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    (row,) = read_results(out)
+    analyses, errors = analyze_path(out / "bags")
+    assert not errors and len(analyses) == 1
+    ours = analyses[0].row
+    for col in ATTACK_COLUMNS[1:] + FLAG_COLUMNS:  # the hash share is None under PoI (nobody hashes)
+        assert ours[col] is not None, col
+    check = compare_with_results(analyses, out)
+    assert check["compared"] == 1 and check["mismatches"] == [], check

@@ -197,3 +197,35 @@ def test_report_byzantine_two_styles_panel_and_table(tmp_path):
     four = [r for r in rows if r["byzantine"] == "4" and r["byzantine_style"] == "5"]
     assert {(r["approach"], r["rule"], r["correct"], r["runs"]) for r in four} == {
         (a, ru, "0", "3") for a in ("classical", "poi") for ru in ("dmvd", "dc")}
+
+
+def test_report_counts_the_robots_the_contract_flags(tmp_path):
+    """The Byzantine section gains the flag table: per setting the mean of flagged Byzantine
+    robots, the runs where all were flagged and the honest robots flagged; classical runs
+    (no flag columns) and runs without Byzantine robots stay out of it."""
+    from experiment_manager.report import flag_table
+
+    spec = load_sweep(None, {"approach": "classical,poi", "rule": "dmvd,dc", "difficulty": "0.52",
+                             "byzantine": "0,3", "byzantine_style": "5", "repetitions": 2, "robots": 20,
+                             "out": str(tmp_path)})
+    flags = {("dmvd", 0): 3.0, ("dmvd", 1): 2.0, ("dc", 0): 0.0, ("dc", 1): 0.0}
+    with ResultStore(tmp_path) as store:
+        for run in expand_grid(spec):
+            extra = {}
+            if run.approach == "poi":
+                extra = dict(flagged_byzantine=flags[(run.rule, run.repetition)] if run.byzantine else 0.0,
+                             flagged_honest=1.0 if (run.rule, run.repetition) == ("dmvd", 1) else 0.0)
+            store.append(row_from_run(run, consensus=True, consensus_opinion="white", consensus_time_s=100.0,
+                                      sim_time_s=100.0, wall_s=2.0, end_reason="consensus",
+                                      final_white=run.robots - run.byzantine, final_black=0, **extra))
+    from experiment_manager.results import read_results
+
+    headers, rows = flag_table(read_results(tmp_path))
+    table = [dict(zip(headers, r)) for r in rows]
+    assert [(t["approach"], t["rule"], t["byzantine"]) for t in table] == [("poi", "dmvd", "3"), ("poi", "dc", "3")]
+    assert table[0]["flagged Byzantine (mean)"] == "2.5 of 3" and table[0]["all flagged (runs)"] == "1/2"
+    assert table[0]["flagged honest (mean)"] == "0.5" and table[0]["correct"] == "2/2"
+    assert table[1]["flagged Byzantine (mean)"] == "0.0 of 3" and table[1]["all flagged (runs)"] == "0/2"
+    result = generate_report(str(tmp_path))
+    md = open(os.path.join(result.out_dir, "report.md")).read()
+    assert "| poi | dmvd | 5 | 20 | 3 | 2 | 2.5 of 3 | 1/2 | 0.5 | 2/2 |" in md

@@ -16,9 +16,9 @@ Per bag (see :mod:`experiment_manager.recorder` for what a bag holds):
   height, sums of re-orgs, orphaned and rejected blocks and transactions);
 * ``/run/outcome`` (the runner's outcome, written when the recorder closed), cross-checked.
 
-The row is built with :func:`experiment_manager.outcome.outcome_columns` and
-:func:`experiment_manager.results.row_from_run`, the sweep's own functions, so a sweep's bags
-give exactly its results.csv rows (:func:`compare_with_results`).
+The row is built with :func:`experiment_manager.result_row.result_row`, the sweep's own
+builder (attack and flag columns included), so a sweep's bags give exactly its results.csv
+rows (:func:`compare_with_results`).
 """
 from __future__ import annotations
 
@@ -42,8 +42,9 @@ from experiment_manager.bagio import (
     msg_type,
     robot_of_topic,
 )
-from experiment_manager.outcome import ChainFigures, RunOutcome, outcome_columns
-from experiment_manager.results import RESULT_COLUMNS, normalise_row, row_from_run
+from experiment_manager.outcome import ChainFigures, RunOutcome
+from experiment_manager.result_row import result_row
+from experiment_manager.results import RESULT_COLUMNS, normalise_row
 
 __all__ = [
     "RunAnalysis",
@@ -420,7 +421,11 @@ def _analyse(bag, files, config, states, chain_last, chain_final, run_ends, text
                     "verify_cpu_s": float(s.verify_cpu_s), "head_hash": bytes(s.head_hash).hex(),
                     "engine": str(s.engine), "tick": int(s.tick),
                     "reject_reasons": dict(zip(list(s.reject_reasons),
-                                               [int(x) for x in s.reject_counts]))}
+                                               [int(x) for x in s.reject_counts])),
+                    # attack and flag figures of the final status (absent in older bags)
+                    "max_reorg_depth": int(getattr(s, "max_reorg_depth", 0)),
+                    "canonical_by_robot": tuple(int(v) for v in getattr(s, "canonical_blocks_by_robot", ())),
+                    "flagged_by_robot": tuple(bool(v) for v in getattr(s, "flagged_byzantine_by_robot", ()))}
             chains[rid] = data
             figures[rid] = ChainFigures(**{k: v for k, v in data.items() if k in fig_fields})
         if chains:
@@ -432,7 +437,9 @@ def _analyse(bag, files, config, states, chain_last, chain_final, run_ends, text
         final_white=int(base["final_white"]), final_black=int(base["final_black"]),
         wall_s=float(base["wall_s"]) if base["wall_s"] is not None else 0.0,
         chains=figures, trajectory=trajectory)
-    row = row_from_run(SimpleNamespace(**run_dict), **outcome_columns(outcome))
+    plan_view = SimpleNamespace(byzantine_ids=[int(b) for b in plan.get("byzantine_ids") or []],
+                                robots=list(plan.get("robots") or []))
+    row = result_row(SimpleNamespace(**run_dict), plan_view, outcome)
     if base["wall_s"] is None:
         row["wall_s"] = None
         row["realtime_factor"] = None

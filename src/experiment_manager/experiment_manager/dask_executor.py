@@ -29,13 +29,13 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, Iterator, List, Optional
+from typing import Dict, List, Optional
+
+from experiment_manager.domain_lease import DomainLease
 
 __all__ = ["DaskExecutorError", "RunOnWorkerFailed", "DomainLease", "SweepWorkerSetup", "run_on_worker",
            "run_sweep_on_dask", "sweep_key"]
 
-DOMAIN_SPAN = 100  # like the local executor: ROS domain ids wrap inside 1..DOMAIN_SPAN
-LOCK_DIR_NAME = "poi-swarm-ros-domains"  # per host, under the temp directory: one lock file per domain
 POLL_S = 0.5
 TASK_RETRIES = 1  # a run that raised on a worker is tried once more (execute_run already retried start-up)
 ARTIFACT_DIRS = ("trajectories", "snapshots", "bags")  # what a scratch-directory worker sends back
@@ -55,55 +55,6 @@ def sweep_key(out_dir: Path, secret: bytes) -> str:
 
 
 # -- worker side ---------------------------------------------------------------------------------
-class DomainLease:
-    """Hold one ROS domain id on this host for the duration of a run (an flock'ed lock file).
-
-    Candidates are ``(base + j) % DOMAIN_SPAN + 1`` for j = 0, 1, ...; the first one no other
-    process of this host holds is taken. The kernel drops the lock when the holder dies, so a
-    killed worker frees its domain without clean-up.
-    """
-
-    def __init__(self, base: int, lock_dir: Optional[Path] = None, wait_s: float = 1.0) -> None:
-        import tempfile
-
-        self.base = int(base)
-        self.lock_dir = Path(lock_dir) if lock_dir is not None else Path(tempfile.gettempdir()) / LOCK_DIR_NAME
-        self.wait_s = wait_s
-        self.domain: Optional[int] = None
-        self._fd: Optional[int] = None
-
-    def candidates(self) -> Iterator[int]:
-        for j in range(DOMAIN_SPAN):
-            yield (self.base + j) % DOMAIN_SPAN + 1
-
-    def acquire(self) -> int:
-        import fcntl
-
-        self.lock_dir.mkdir(parents=True, exist_ok=True)
-        while True:
-            for domain in self.candidates():
-                fd = os.open(str(self.lock_dir / f"{domain}.lock"), os.O_RDWR | os.O_CREAT, 0o600)
-                try:
-                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                except BlockingIOError:
-                    os.close(fd)
-                    continue
-                self._fd, self.domain = fd, domain
-                return domain
-            time.sleep(self.wait_s)  # every domain of the span busy on this host: wait for one
-
-    def release(self) -> None:
-        if self._fd is not None:
-            os.close(self._fd)  # closing the descriptor drops the flock
-        self._fd = self.domain = None
-
-    def __enter__(self) -> int:
-        return self.acquire()
-
-    def __exit__(self, *exc) -> None:
-        self.release()
-
-
 def _install_secret(directory: Path, secret: bytes) -> None:
     """``directory/secret.key`` holds ``secret`` (0600): written if absent, checked if present."""
     from experiment_manager.secret import SECRET_FILE, SecretFileError, load_or_create_secret

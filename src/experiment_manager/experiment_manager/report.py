@@ -356,6 +356,35 @@ def byzantine_table(summaries: Sequence[SettingSummary]) -> Tuple[List[str], Lis
     return headers, rows
 
 
+def flag_table(rows: Sequence[Mapping[str, Any]]) -> Tuple[List[str], List[List[str]]]:
+    """Strobel's mechanism per setting: how many Byzantine robots the decision contract flags
+    by the end of a run, and how many honest ones (false positives), over the chain runs with
+    Byzantine robots that carry the flag columns (``flagged_byzantine``, ``flagged_honest``:
+    each already the median over the honest robots' final chains)."""
+    groups: Dict[Tuple[Any, ...], List[Mapping[str, Any]]] = {}
+    for r in rows:
+        if r.get("flagged_byzantine") in (None, "") or not int(r.get("byzantine") or 0):
+            continue
+        key = (str(r["approach"]), str(r["rule"]), int(r.get("byzantine_style") or 0), int(r["byzantine"]),
+               int(r.get("robots") or 0))
+        groups.setdefault(key, []).append(r)
+    headers = ["approach", "rule", "style", "robots", "byzantine", "runs", "flagged Byzantine (mean)",
+               "all flagged (runs)", "flagged honest (mean)", "correct"]
+    order = sorted(groups, key=lambda k: (k[2], RULES.index(k[1]) if k[1] in RULES else 9,
+                                          APPROACHES.index(k[0]) if k[0] in APPROACHES else 9, k[3]))
+    out = []
+    for key in order:
+        g = groups[key]
+        flagged = [float(r["flagged_byzantine"]) for r in g]
+        honest = [float(r["flagged_honest"]) for r in g if r.get("flagged_honest") not in (None, "")]
+        correct = sum(1 for r in g if str(r.get("correct")) in ("1", "True", "true"))
+        out.append([key[0], key[1], str(key[2]), str(key[4]), str(key[3]), str(len(g)),
+                    f"{sum(flagged) / len(flagged):.1f} of {key[3]}",
+                    f"{sum(1 for f in flagged if f >= key[3])}/{len(g)}",
+                    f"{sum(honest) / len(honest):.1f}" if honest else "-", f"{correct}/{len(g)}"])
+    return headers, out
+
+
 def write_byzantine_csv(summaries: Sequence[SettingSummary], path: str) -> str:
     """Long form of :func:`byzantine_table` (one line per curve point), for other tools."""
     curves = _byzantine_curves(summaries)
@@ -719,6 +748,12 @@ def generate_report(results_dir: "os.PathLike[str] | str",
         table_csv = write_byzantine_csv(summaries, os.path.join(out, "byzantine.csv"))
         result.tables.append(table_csv)
         md.append("Table as CSV: `byzantine.csv`.\n")
+        flag_headers, flag_rows = flag_table(rows)
+        if flag_rows:
+            md.append("Robots the decision contract flags Byzantine at the end of a run (Strobel's "
+                      "mechanism: a vote against the voter's assignment flags it); per run the "
+                      "median over the honest robots' final chains.\n")
+            md.append(format_markdown_table(flag_headers, flag_rows, left=5))
     else:
         md.append("No runs with Byzantine robots in these results.\n")
 

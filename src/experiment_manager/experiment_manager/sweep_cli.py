@@ -31,20 +31,24 @@ from experiment_manager.sweep_config import (
     overrides_from_args,
 )
 
-DOMAIN_SPAN = 100  # worker domain ids: base+1 .. base+jobs, wrapped inside 1..DOMAIN_SPAN
 POLL_S = 0.5  # how often the sweep refreshes the running runs' bars
 _worker_domain: Optional[int] = None
+_worker_lease = None  # the worker's DomainLease, held (its lock file locked) for the worker's life
 _worker_progress = None  # queue of (run_id, simulated seconds) to the sweep process
 
 
-def _init_worker(domains, progress_queue=None) -> None:
-    global _worker_domain, _worker_progress
-    # A killed sweep must leave no worker behind: an orphan would finish its run in a ROS
-    # domain the restarted sweep hands to a new worker, and the two runs would hear each other.
+def _init_worker(domain_base: int, progress_queue=None) -> None:
+    global _worker_domain, _worker_lease, _worker_progress
+    # A killed sweep must leave no worker behind: an orphan would finish its run in its ROS
+    # domain and keep the domain's lease while it does.
+    from experiment_manager.domain_lease import DomainLease
     from experiment_manager.runner import _die_with_parent
 
     _die_with_parent()
-    _worker_domain = domains.get()
+    # Leased, not counted: a second sweep on this host (or a dask worker) must not get the
+    # same domain, or its arena's /clock reaches this run's robots.
+    _worker_lease = DomainLease(domain_base)
+    _worker_domain = _worker_lease.acquire()
     _worker_progress = progress_queue
 
 
@@ -114,18 +118,9 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
     live.finish(outcome)
     _write_trajectory(Path(out_dir) / "trajectories" / f"{run.run_id}.csv", outcome)
     _write_snapshot(Path(out_dir) / "snapshots" / f"{run.run_id}.json", run, plan, outcome)
+    from experiment_manager.result_row import result_row
+
     return result_row(run, plan, outcome)
-
-
-def result_row(run, plan, outcome) -> dict:
-    """The result row of a finished run: its settings, what it measured, attacks and flags."""
-    from experiment_manager.attack_metrics import attack_columns
-    from experiment_manager.flag_metrics import flag_columns
-    from experiment_manager.outcome import outcome_columns
-    from experiment_manager.results import row_from_run
-
-    return row_from_run(run, **outcome_columns(outcome), **attack_columns(run, plan, outcome),
-                        **flag_columns(run, plan, outcome))
 
 
 def _write_trajectory(path: Path, outcome) -> None:
@@ -259,13 +254,10 @@ def _run_all(spec, runs, verbose: bool = False, foxglove_port: Optional[int] = N
         jobs = max(1, min(spec.jobs, len(todo) or 1))
         base = int(os.environ.get("ROS_DOMAIN_ID", "0"))
         ctx = multiprocessing.get_context("spawn")
-        domains = ctx.Queue()
-        for j in range(jobs):
-            domains.put((base + 1 + j - 1) % DOMAIN_SPAN + 1)
         sim_times = ctx.Queue()
         with Progress(total=len(runs), done_already=len(runs) - len(todo)) as progress, \
                 ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
-                                    initargs=(domains, sim_times)) as pool:
+                                    initargs=(base, sim_times)) as pool:
             status = SweepStatus(out_dir, runs, done)  # DIR/sweep-status.json, for the dashboard
             progress = ProgressWithStatus(progress, status)
             sweep_control = SweepControl(control) if control else None
