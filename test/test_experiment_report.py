@@ -229,3 +229,18 @@ def test_report_counts_the_robots_the_contract_flags(tmp_path):
     result = generate_report(str(tmp_path))
     md = open(os.path.join(result.out_dir, "report.md")).read()
     assert "| poi | dmvd | 5 | 20 | 3 | 2 | 2.5 of 3 | 1/2 | 0.5 | 2/2 |" in md
+
+
+def test_report_of_several_directories_is_one_data_set(tmp_path, capsys):
+    """A sweep run in pieces is reported as one: rows of every directory, figures into the
+    first's report/; the same run id in two directories is refused, naming both."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    fill(a, approach="classical", difficulty="0.52", rule="dc", reps=3)
+    fill(b, approach="poi", difficulty="0.52", rule="dc", reps=2)
+    assert report_cli.main([str(a), str(b), "-q"]) == 0
+    md = (a / "report" / "report.md").read_text()
+    assert "Runs: 5 in 2 settings" in md
+    capsys.readouterr()
+    assert report_cli.main([str(a), str(a), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "is in both" in err and str(a) in err

@@ -107,6 +107,26 @@ def load_results_dir(results_dir: "os.PathLike[str] | str") -> Tuple[List[Dict[s
     return rows, source
 
 
+def load_results_dirs(results_dirs: Sequence["os.PathLike[str] | str"]) -> Tuple[List[Dict[str, Any]], str]:
+    """Rows of several results directories as one data set (a sweep run in pieces: other
+    axes, other machines). A run id found in two of them is an error naming both: the same
+    run counted twice would bias every exit probability."""
+    rows: List[Dict[str, Any]] = []
+    sources: List[str] = []
+    where: Dict[str, str] = {}
+    for d in results_dirs:
+        part, source = load_results_dir(d)
+        for r in part:
+            rid = str(r.get("run_id"))
+            if rid in where:
+                raise ReportError(f"run {rid} is in both {where[rid]} and {os.fspath(d)}: "
+                                  "report each directory alone, or remove the copy")
+            where[rid] = os.fspath(d)
+        rows.extend(part)
+        sources.append(source)
+    return rows, ", ".join(sources)
+
+
 def load_compare(path: "os.PathLike[str] | str") -> Tuple[List[Dict[str, Any]], str]:
     """Rows of a comparison CSV: thesis format, or one of our results CSVs / directories."""
     path = os.fspath(path)
@@ -667,15 +687,21 @@ def _pick_artifact(folder: str, ext: str, run_ids: Sequence[str],
 # --------------------------------------------------------------------------------------------
 # Entry point
 # --------------------------------------------------------------------------------------------
-def generate_report(results_dir: "os.PathLike[str] | str",
+def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[str] | str]",
                     out_dir: "os.PathLike[str] | str | None" = None,
                     compare: "os.PathLike[str] | str | None" = None,
                     trajectory_run: Optional[str] = None) -> ReportOutput:
     """Write the PNG figures and ``report.md`` for ``results_dir`` into ``out_dir``
-    (default: ``results_dir/report``). Raises :class:`ReportError` for a missing or empty
-    results directory or comparison file."""
-    results_dir = os.fspath(results_dir)
-    rows, source = load_results_dir(results_dir)
+    (default: ``results_dir/report``). ``results_dir`` may be a list of directories: their
+    rows are reported as one data set (output and trajectory/snapshot from the first).
+    Raises :class:`ReportError` for a missing or empty results directory or comparison file."""
+    if isinstance(results_dir, (list, tuple)):
+        dirs = [os.fspath(d) for d in results_dir]
+        rows, source = load_results_dirs(dirs) if len(dirs) > 1 else load_results_dir(dirs[0])
+        results_dir = dirs[0]
+    else:
+        results_dir = os.fspath(results_dir)
+        rows, source = load_results_dir(results_dir)
     out = os.fspath(out_dir) if out_dir is not None else os.path.join(results_dir, "report")
     os.makedirs(out, exist_ok=True)
 

@@ -1,4 +1,4 @@
-"""``ros2 run experiment_manager report <results dir> [--compare file.csv] [--out DIR]``.
+"""``ros2 run experiment_manager report <results dir> [<results dir> ...] [--compare file.csv] [--out DIR]``.
 
 Writes the figures and ``report.md`` (default ``<results dir>/report/``) and prints the
 per-setting summary table. With ``--compare`` it also prints the agreement table (per cell and
@@ -23,7 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="report",
         description="Plots (exit probability, consensus time, Byzantine curves, trajectory, "
                     "arena) and a Markdown report of a sweep's results directory.")
-    parser.add_argument("results_dir", help="directory holding results.sqlite / results.csv")
+    parser.add_argument("results_dir", nargs="+",
+                        help="directory holding results.sqlite / results.csv; several are reported "
+                             "as one data set (output into the first's report/ unless --out)")
     parser.add_argument("--compare", metavar="FILE.csv", default=None,
                         help="compare with another data set (thesis-format CSV, or one of our "
                              "results CSVs/directories): agreement table, overlay figures")
@@ -55,10 +57,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     if result.agreement is not None:  # printed even with -q: it is what --compare asks for
         sys.stdout.write("\n" + format_agreement_text(result.agreement))
     if args.export_thesis:
-        from .report import load_results_dir
+        from .report import load_results_dirs
         from .thesis_format import export_thesis_csv
 
-        rows, _ = load_results_dir(args.results_dir)
+        rows, _ = load_results_dirs(args.results_dir)
         n = export_thesis_csv(rows, args.export_thesis)
         print(f"wrote {args.export_thesis} ({n} runs, thesis format)")
     for note in result.notes:
