@@ -85,19 +85,16 @@ def measure(runs, out: Path, jobs: int):
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     from experiment_manager.secret import load_or_create_secret
-    from experiment_manager.sweep_cli import DOMAIN_SPAN, _init_worker
+    from experiment_manager.sweep_cli import _init_worker
 
     out.mkdir(parents=True, exist_ok=True)
     load_or_create_secret(out)
     ctx = multiprocessing.get_context("spawn")
-    domains = ctx.Queue()
-    base = int(os.environ.get("ROS_DOMAIN_ID", "0"))
-    for j in range(jobs):
-        domains.put((base + j) % DOMAIN_SPAN + 1)
+    base = int(os.environ.get("ROS_DOMAIN_ID", "0"))  # each worker leases a free domain from here
     results = {}
     t0 = time.monotonic()
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
-                             initargs=(domains, None)) as pool:
+                             initargs=(base, None)) as pool:
         futures = {pool.submit(_timed_execute, run, str(out)): run for run in runs}
         for fut in as_completed(futures):
             run = futures[fut]
