@@ -8,7 +8,7 @@ plan's keys, so a run here is not the ROS run of the same seed: use it to profil
 compare code versions (the trajectory it prints must not change when only speed does).
 
     python bench/inprocess.py [--robots 20] [--approach poi] [--rule dc] [--sim-time 60]
-                              [--profile thesis-code] [--seed 7] [--cprofile out.prof]
+                              [--profile thesis-code] [--seed 7] [--cprofile out.prof] [--build-stats]
 """
 from __future__ import annotations
 
@@ -63,6 +63,26 @@ def build(args):
     return world, agents, backends
 
 
+def _count_builds():
+    """Wrap RobotChain.build_block (bench only) to count what the robots build."""
+    from poi_chain.chain import RobotChain
+
+    stats = {"hashes": [], "keys": set(), "txs": 0}
+    build = RobotChain.build_block
+
+    def counted(self, now_s, **kw):
+        pending = build(self, now_s, **kw)
+        if pending is not None:
+            h = pending.block.header  # unsealed: identify it by height, parent and builder
+            stats["hashes"].append((h.block_number, bytes(h.parent_hash), bytes(h.coinbase)))
+            stats["keys"].add((pending.parent_hash, pending.tx_hashes))
+            stats["txs"] += len(pending.tx_hashes)
+        return pending
+
+    RobotChain.build_block = counted
+    return stats
+
+
 def run(world, agents, backends, ticks: int):
     from arena_sim.world import Command
     from epuck_agent.observation import Observation, RadioPacket
@@ -92,7 +112,12 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--profile", default=None, help="parameter profile (config/profiles/NAME.yaml)")
     parser.add_argument("--cprofile", default=None, help="write a cProfile of the stepping loop here")
+    parser.add_argument("--build-stats", action="store_true",
+                        help="count candidate blocks built, how many share a parent and transaction list "
+                             "with another robot's (what sharing their execution could save), and how many "
+                             "end on the canonical chain")
     args = parser.parse_args(argv)
+    builds = _count_builds() if args.build_stats else None
     t0 = time.perf_counter()
     world, agents, backends = build(args)
     setup_s = time.perf_counter() - t0
@@ -113,6 +138,16 @@ def main(argv=None) -> int:
           f"stepping {wall:.2f} s wall, {cpu:.2f} s CPU, x{args.sim_time / wall:.1f} real time; set-up {setup_s:.2f} s; "
           f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"end state: white {opinions.count(0)} of {len(opinions)}, chain heights {heights}")
+    if builds is not None and backends:
+        chain0 = backends[0].chain
+        canonical = set()
+        for n in range(1, chain0.height + 1):
+            h = chain0.get_header(chain0.canonical_hash(n))
+            canonical.add((h.block_number, bytes(h.parent_hash), bytes(h.coinbase)))
+        built = builds["hashes"]
+        print(f"candidate blocks built: {len(built)}; distinct (parent, transaction list): {len(builds['keys'])}; "
+              f"transactions executed in them: {builds['txs']}; on robot 0's final canonical chain: "
+              f"{sum(1 for h in built if h in canonical)}")
     return 0
 
 
