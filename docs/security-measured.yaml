@@ -85,3 +85,13 @@ measured:
     measured: "DMVD correct 3/3, 2/3, 1/3 (no Byzantine robot: 3/3); DC 3/3, 1/3, 0/3"
     command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc,dmvd --approach poa --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 3 --max-time 2500 --out results/byzantine"
     finding: "10"
+  - attack: "Byzantine voters, style 5 (always black, quality 1.0), 3 / 6 / 9 of 20 robots: what the decision contract flags (this stop's sweep, all three rules)"
+    engine: poi
+    measured: "3 runs per cell (other seeds than the rows above). Correct runs at 0 / 3 / 6 / 9: DMVD 3/3, 3/3, 2/3, 2/3 (classical 3/3, 0/3, 0/3, 0/3); DC 3/3, 3/3, 0/3, 0/3 (classical 3/3, 2/3, 0/3, 1/3); DMMD 3/3, 0/3, 3/3, 3/3 (classical 3/3, 1/3, 0/3, 1/3). Byzantine robots flagged by the contract at the end (mean per run of the median over honest chains): DMVD 3.0 of 3, 4.0 of 6, 6.7 of 9; DMMD 1.7, 4.0, 6.0; **DC 0 of 3, 6 and 9 in every run** (a style-5 robot wins DC's quality comparison, is assigned black, never votes against its assignment, so Strobel's mechanism never fires); honest robots flagged: 0 in every run"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd,dc,dmmd --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 3 --max-time 2500 --out results/byzantine && ros2 run experiment_manager report results/byzantine"
+    finding: "10"
+  - attack: "Byzantine voters, style 2 (always black, measured quality), 3 / 6 / 9 of 20 robots: what the decision contract flags (this stop's sweep, all three rules)"
+    engine: poi
+    measured: "3 runs per cell: PoI correct 3/3 in all 9 cells (DMVD, DC, DMMD at 3 / 6 / 9); classical DMVD 1/3, 0/3, 0/3, DC 3/3, 3/3, 3/3, DMMD 1/3, 0/3, 1/3. Flagged (mean per run): DMVD 3.0 of 3, 5.7 of 6, 9.0 of 9; DC 2.3, 3.3, 3.3; DMMD 2.3, 6.0, 5.7; honest robots flagged: 0 in every run"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd,dc,dmmd --approach classical,poi --byzantine 3,6,9 --byzantine-style 2 --repetitions 3 --max-time 2500 --out results/byzantine-style2 && ros2 run experiment_manager report results/byzantine results/byzantine-style2"
+    finding: "10"

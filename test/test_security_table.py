@@ -214,3 +214,29 @@ def test_marks_fill_parameters_and_split_engines():
         outcome={"pow": "costs {tries} solutions", "all": "n/a"}), {"engine": "pow", "tries": 7})
     assert claims == [doc.Claim("3", "grind 7 tries", "pow", "costs 7 solutions", "t.py::test_x[pow-7]"),
                       doc.Claim("3", "grind 7 tries", "all", "n/a", "t.py::test_x[pow-7]")]
+
+
+def test_measured_only_keeps_the_recorded_results_and_refuses_stale_marks(generated):
+    """New measured rows without rerunning the tests: the recorded outcomes (a FAILED cell
+    too) and their date stay; once a mark changed, the tests must run again."""
+    suite, _proc = generated
+    tests, out, measured = suite
+    before = doc.embedded_data(out.read_text())
+    measured.write_text(textwrap.dedent("""\
+        measured:
+          - attack: junk orphan flood
+            engine: poi
+            measured: 0 own transactions delayed over 300 s
+            command: ros2 run experiment_manager sweep --config attack.yaml --out results/a
+        """))
+    proc = run_tool("--measured-only", "--tests", tests, "--doc", out, "--measured", measured)
+    assert proc.returncode == 0, proc.stderr
+    after = doc.embedded_data(out.read_text())
+    assert after["results"] == before["results"] and after["meta"] == before["meta"]
+    assert "FAILED" in out.read_text() and row(out.read_text(), "junk orphan flood")[3].startswith("0 own")
+    assert check(suite).returncode == 0
+    src = tests / "test_attacks.py"
+    src.write_text(src.read_text().replace("rule `pow_target`", "rule `bad_vanity`"))
+    kept = out.read_text()
+    proc = run_tool("--measured-only", "--tests", tests, "--doc", out, "--measured", measured)
+    assert proc.returncode == 2 and "new claim" in proc.stderr and out.read_text() == kept

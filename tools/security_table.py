@@ -4,6 +4,7 @@
     source .venv/bin/activate
     python tools/security_table.py           # run the marked tests (-m security), write the doc
     python tools/security_table.py --check   # collect only: does the doc match the marks?
+    python tools/security_table.py --measured-only   # new measured rows, the recorded test results kept
 
 Every ``@pytest.mark.security(finding=..., attack=..., engine=..., outcome=...)`` on a test
 claims cells (see tools/security_doc.py); a cell shows its outcome only when every test claiming
@@ -125,6 +126,10 @@ def rel(path: pathlib.Path) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="collect only and compare with the doc")
+    ap.add_argument("--measured-only", action="store_true",
+                    help="collect only; rewrite the doc with the measured rows of --measured, keeping "
+                         "its recorded test results and their date and commit (refused when the marks "
+                         "changed since: then the tests must run)")
     ap.add_argument("--tests", type=pathlib.Path, default=ROOT / "test", help="test directory")
     ap.add_argument("--doc", type=pathlib.Path, default=ROOT / "docs" / "security.md")
     ap.add_argument("--measured", type=pathlib.Path, default=ROOT / "docs" / "security-measured.yaml")
@@ -142,7 +147,8 @@ def main(argv=None) -> int:
     if not files:
         print(f"security_table: no test under {args.tests} carries a security mark", file=sys.stderr)
         return 2
-    collector = run_pytest(args.tests, files, collect_only=args.check, test_timeout_s=args.test_timeout)
+    collector = run_pytest(args.tests, files, collect_only=args.check or args.measured_only,
+                           test_timeout_s=args.test_timeout)
     broken = collector.mark_errors + [f"collection error: {e}" for e in collector.collect_errors]
     if broken:
         print("security_table: " + "\n  ".join(["nothing written:"] + broken), file=sys.stderr)
@@ -157,6 +163,19 @@ def main(argv=None) -> int:
             print("security_table --check: run `python tools/security_table.py` to regenerate",
                   file=sys.stderr)
         return 1 if problems else 0
+
+    if args.measured_only:
+        data = doc.embedded_data(args.doc.read_text() if args.doc.exists() else "")
+        stale = [p for p in doc.check(doc.render(data), collector.claims, data["measured"])] if data else ["no data"]
+        if stale:
+            print("security_table --measured-only: " + "; ".join(stale) + ": run `python tools/security_table.py`",
+                  file=sys.stderr)
+            return 2
+        data["measured"] = list(measured)
+        args.doc.write_text(doc.render(data))
+        print(f"security_table: wrote {rel(args.doc)}: {len(measured)} measured rows; test results of "
+              f"{data['meta'].get('date')} ({data['meta'].get('commit')}) kept")
+        return 0
 
     command = "python tools/security_table.py"
     extra = [f"--{k} {shlex.quote(rel(getattr(args, k)))}" for k, default in
