@@ -165,16 +165,19 @@ def test_a_hanging_test_is_failed_not_waited_for(tmp_path):
     assert row(out.read_text(), "request flood")[5] == "**FAILED** (claimed: served)"
 
 
+ONE_MEASURED_ROW = textwrap.dedent("""\
+    measured:
+      - attack: junk orphan flood
+        engine: poi
+        measured: 0 own transactions delayed over 300 s
+        command: ros2 run experiment_manager sweep --config attack.yaml --out results/a
+        finding: 2
+    """)
+
+
 def test_measured_rows_are_rendered_and_tracked(suite):
     tests, out, measured = suite
-    measured.write_text(textwrap.dedent("""\
-        measured:
-          - attack: junk orphan flood
-            engine: poi
-            measured: 0 own transactions delayed over 300 s
-            command: ros2 run experiment_manager sweep --config attack.yaml --out results/a
-            finding: 2
-        """))
+    measured.write_text(ONE_MEASURED_ROW)
     generate(suite)
     text = out.read_text()
     section = text[text.index("## Measured"):]
@@ -222,13 +225,7 @@ def test_measured_only_keeps_the_recorded_results_and_refuses_stale_marks(genera
     suite, _proc = generated
     tests, out, measured = suite
     before = doc.embedded_data(out.read_text())
-    measured.write_text(textwrap.dedent("""\
-        measured:
-          - attack: junk orphan flood
-            engine: poi
-            measured: 0 own transactions delayed over 300 s
-            command: ros2 run experiment_manager sweep --config attack.yaml --out results/a
-        """))
+    measured.write_text(ONE_MEASURED_ROW)
     proc = run_tool("--measured-only", "--tests", tests, "--doc", out, "--measured", measured)
     assert proc.returncode == 0, proc.stderr
     after = doc.embedded_data(out.read_text())
