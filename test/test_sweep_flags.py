@@ -73,9 +73,9 @@ def test_bare_flag_does_not_swallow_a_positional():
         return cli.build_parser().parse_args(normalise_bool_argv(cli.build_parser(), argv))
 
     args = parse(report_cli, ["-q", "results/x"])
-    assert args.quiet is True and args.results_dir == "results/x"
-    args = parse(report_cli, ["--quiet", "false", "results/x"])
-    assert args.quiet is False and args.results_dir == "results/x"
+    assert args.quiet is True and args.results_dir == ["results/x"]
+    args = parse(report_cli, ["--quiet", "false", "results/x", "results/y"])
+    assert args.quiet is False and args.results_dir == ["results/x", "results/y"]
     assert parse(report_cli, ["results/x", "--no-quiet"]).quiet is False
     args = parse(analyze_cli, ["--quiet", "bags/a", "bags/b"])
     assert args.quiet is True and args.paths == ["bags/a", "bags/b"]
