@@ -97,6 +97,6 @@ measured:
     finding: "10"
   - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots: what the decision contract flags (this stop, 1 run per cell)"
     engine: poa
-    measured: "1 run per cell, correct at 0 / 3 / 6 / 9: DMVD 1/1 at every count (flagged 3 of 3, 1 of 6, 9 of 9); DC 1/1, 1/1, 0/1, 0/1 (flagged 0 of 3, 0 of 9; the 6-robot run ended in 3.1 s on the honest robots' initial colours, no chain figures); DMMD 1/1 at every count (flagged 3 of 3, 6 of 6, 0 of 9 in a run that ended in 24 s); honest robots flagged: 0"
+    measured: "1 run per cell, correct at 0 / 3 / 6 / 9: DMVD 1/1 at every count (flagged 3 of 3, 1 of 6, 9 of 9); DC 1/1, 1/1, 0/1, 0/1 (flagged 0 of 3, 0 of 6, 0 of 9; the 6-robot run wrong after 1267 s); DMMD 1/1 at every count (flagged 3 of 3, 6 of 6, 0 of 9 in a run that ended in 24 s); honest robots flagged: 0"
     command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd,dc,dmmd --approach poa --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 1 --max-time 2500 --out results/byzantine-poa"
     finding: "10"
