@@ -67,14 +67,14 @@ def _count_builds():
     """Wrap RobotChain.build_block (bench only) to count what the robots build."""
     from poi_chain.chain import RobotChain
 
-    stats = {"hashes": [], "keys": set(), "txs": 0}
+    stats = {"built": [], "keys": set(), "txs": 0}
     build = RobotChain.build_block
 
     def counted(self, now_s, **kw):
         pending = build(self, now_s, **kw)
         if pending is not None:
             h = pending.block.header  # unsealed: identify it by height, parent and builder
-            stats["hashes"].append((h.block_number, bytes(h.parent_hash), bytes(h.coinbase)))
+            stats["built"].append((h.block_number, bytes(h.parent_hash), bytes(h.coinbase)))
             stats["keys"].add((pending.parent_hash, pending.tx_hashes))
             stats["txs"] += len(pending.tx_hashes)
         return pending
@@ -144,7 +144,7 @@ def main(argv=None) -> int:
         for n in range(1, chain0.height + 1):
             h = chain0.get_header(chain0.canonical_hash(n))
             canonical.add((h.block_number, bytes(h.parent_hash), bytes(h.coinbase)))
-        built = builds["hashes"]
+        built = builds["built"]
         print(f"candidate blocks built: {len(built)}; distinct (parent, transaction list): {len(builds['keys'])}; "
               f"transactions executed in them: {builds['txs']}; on robot 0's final canonical chain: "
               f"{sum(1 for h in built if h in canonical)}")

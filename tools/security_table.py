@@ -166,7 +166,7 @@ def main(argv=None) -> int:
 
     if args.measured_only:
         data = doc.embedded_data(args.doc.read_text() if args.doc.exists() else "")
-        stale = [p for p in doc.check(doc.render(data), collector.claims, data["measured"])] if data else ["no data"]
+        stale = doc.check(doc.render(data), collector.claims, data["measured"]) if data else ["no data"]
         if stale:
             print("security_table --measured-only: " + "; ".join(stale) + ": run `python tools/security_table.py`",
                   file=sys.stderr)

@@ -54,7 +54,7 @@ from matplotlib.patches import Circle, Patch  # noqa: E402
 from .agreement import (Agreement, CellAgreement, compare_summaries,  # noqa: E402
                         format_agreement_markdown, write_agreement_csv)
 from .results import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
-from .stats import SettingSummary, format_markdown_table, format_summary_markdown, summarize  # noqa: E402
+from .stats import SettingSummary, _truthy, format_markdown_table, format_summary_markdown, summarize  # noqa: E402
 from .sweep_config import APPROACHES, RULES  # noqa: E402
 from .thesis_format import THESIS_COLUMNS, ThesisFormatError, import_thesis_csv  # noqa: E402
 
@@ -397,7 +397,7 @@ def flag_table(rows: Sequence[Mapping[str, Any]]) -> Tuple[List[str], List[List[
         g = groups[key]
         flagged = [float(r["flagged_byzantine"]) for r in g]
         honest = [float(r["flagged_honest"]) for r in g if r.get("flagged_honest") not in (None, "")]
-        correct = sum(1 for r in g if str(r.get("correct")) in ("1", "True", "true"))
+        correct = sum(1 for r in g if _truthy(r.get("correct")))
         out.append([key[0], key[1], str(key[2]), str(key[4]), str(key[3]), str(len(g)),
                     f"{sum(flagged) / len(flagged):.1f} of {key[3]}",
                     f"{sum(1 for f in flagged if f >= key[3])}/{len(g)}",
@@ -695,13 +695,9 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
     (default: ``results_dir/report``). ``results_dir`` may be a list of directories: their
     rows are reported as one data set (output and trajectory/snapshot from the first).
     Raises :class:`ReportError` for a missing or empty results directory or comparison file."""
-    if isinstance(results_dir, (list, tuple)):
-        dirs = [os.fspath(d) for d in results_dir]
-        rows, source = load_results_dirs(dirs) if len(dirs) > 1 else load_results_dir(dirs[0])
-        results_dir = dirs[0]
-    else:
-        results_dir = os.fspath(results_dir)
-        rows, source = load_results_dir(results_dir)
+    dirs = [os.fspath(d) for d in results_dir] if isinstance(results_dir, (list, tuple)) else [os.fspath(results_dir)]
+    rows, source = load_results_dirs(dirs)
+    results_dir = dirs[0]
     out = os.fspath(out_dir) if out_dir is not None else os.path.join(results_dir, "report")
     os.makedirs(out, exist_ok=True)
 
