@@ -33,7 +33,8 @@ def build(args):
     from poi_chain.contract import DecisionContract, load_artifact
     from poi_chain.execcache import ExecutionCache
     from poi_chain.gossip import Gossip
-    from poi_chain.testkit import make_swarm
+    from poi_chain.contract.client import certified_runtime
+    from poi_chain.testkit import controller_address, make_swarm
 
     settings = {"approach": args.approach, "rule": args.rule, "robots": args.robots, "repetitions": 1,
                 "seed": args.seed, "max_time": args.sim_time, "difficulty": args.difficulty}
@@ -46,7 +47,10 @@ def build(args):
     if args.approach != "classical":
         artifact = load_artifact("strobel")
         contract = DecisionContract(artifact)
-        swarm = make_swarm(args.approach, args.robots, seed="bench-inprocess", contract_code=artifact.runtime_bytecode,
+        code = artifact.runtime_bytecode
+        if args.approach == "poi":  # as a PoI robot's genesis: voters need the controller's certificate
+            code = certified_runtime(controller_address("bench-inprocess"))
+        swarm = make_swarm(args.approach, args.robots, seed="bench-inprocess", contract_code=code,
                            exec_cache=ExecutionCache())
     for r in plan.robots:
         cfg = AgentConfig.from_mapping(agent_settings(r))

@@ -22,6 +22,10 @@ from eth_keys import keys
 from eth_utils import keccak
 
 from poi_chain.contract import DecisionContract, genesis_state, load_artifact
+from poi_chain.contract.client import certified_runtime
+from poi_chain.contract.constants import DECISION_CONTRACT_ADDRESS
+
+DECISION_CONTRACT_ADDRESS_BYTES = bytes.fromhex(DECISION_CONTRACT_ADDRESS[2:])
 
 CHAIN_ID = 4242
 VM = LondonVM.configure(consensus_class=NoProofConsensus)
@@ -47,7 +51,8 @@ class Mined:
 
 class ContractChain:
     def __init__(self, mode: str, n_robots: int = 8, deploy_in_genesis: bool = True,
-                 genesis_timestamp: int = 1_700_000_000, block_period: int = 1):
+                 genesis_timestamp: int = 1_700_000_000, block_period: int = 1,
+                 controller: Optional[bytes] = None):
         self.mode = mode
         self.artifact = load_artifact(mode)
         self.contract = DecisionContract(self.artifact)
@@ -58,6 +63,8 @@ class ContractChain:
         state = {a: {"balance": 10**24, "nonce": 0, "code": b"", "storage": {}} for a in self.addresses}
         if deploy_in_genesis:
             state.update(genesis_state(self.artifact))
+        if controller is not None:  # strobel with its constructor run: voters need certificates
+            state[DECISION_CONTRACT_ADDRESS_BYTES]["code"] = certified_runtime(controller, mode)
         params = {
             "coinbase": ec.ZERO_ADDRESS, "difficulty": 1, "gas_limit": GAS_LIMIT,
             "timestamp": genesis_timestamp, "extra_data": b"", "nonce": b"\x00" * 8,

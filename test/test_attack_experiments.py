@@ -2,7 +2,7 @@
 
 6 robots, 60 simulated seconds: the strategies run in real robot nodes, and the attack
 columns of the result row (experiment_manager.attack_metrics) come out of the normal
-pipeline. Each test has its own ROS domain (75..77 here).
+pipeline. Each test has its own ROS domain (75..79 here).
 """
 import hashlib
 import os
@@ -59,3 +59,13 @@ def test_sybil_classical_run_fills_the_attack_columns(tmp_path):
     assert run.byzantine_style == 8
     assert row["attacker_hash_share"] is None and row["attacker_canonical_share"] is None  # no chain
     assert row["decision_flipped"] == (bool(row["consensus"]) and row["consensus_opinion"] == "black")
+
+
+def test_sybil_identities_are_refused_by_a_poi_swarm_and_admitted_by_a_pow_swarm(tmp_path):
+    """Robot 0 funds 5 fresh identities (style 8). Under PoI the strobel contract admits only
+    certified senders: 6 voters on the honest chains. Under PoW keys are free: the identities
+    register on the honest chains too."""
+    _, poi = run_from_config("sybil", 78, tmp_path / "poi", approach="poi", byzantine=1, max_time=120)
+    assert poi["registered_voters"] == 6.0
+    _, pow_ = run_from_config("sybil", 79, tmp_path / "pow", approach="pow", byzantine=1, max_time=400)
+    assert pow_["registered_voters"] == 11.0, {k: pow_[k] for k in ("registered_voters", "consensus_time_s", "end_reason", "blocks", "txs", "sim_time_s")}

@@ -17,9 +17,10 @@ from epuck_agent.chain_backend import ChainBackend, ChainBackendConfig
 from epuck_agent.decision import EXPLORATION, AgentState
 from poi_chain.chain import RobotChain, block_hash_of
 from poi_chain.contract import DecisionContract, load_artifact
+from poi_chain.contract.client import certified_runtime
 from poi_chain.errors import BlockRejected
 from poi_chain.gossip import KIND_BLOCK, KIND_BLOCKS, Gossip, decode_blocks
-from poi_chain.testkit import make_swarm, sign_tx
+from poi_chain.testkit import controller_address, make_swarm, sign_tx
 
 
 def _carried_blocks(packets):
@@ -188,12 +189,8 @@ ARTIFACT = load_artifact("strobel")
 CONTRACT = DecisionContract(ARTIFACT)
 
 
-@pytest.mark.security(finding="10", attack="Sybil: one robot funds fresh keys that register and vote", engine="poi", outcome="**not prevented**: PoI certifies sealers, not senders; each fresh identity registers in the contract")
-def test_sybil_identities_funded_by_one_robot_register_on_the_honest_chains_under_poi():
-    """PoI certifies who seals blocks, not who sends transactions: fresh identities the
-    attacker funds register in the contract (the measured result of the sybil experiment)."""
-    n, m = 3, 2
-    swarm = make_swarm("poi", n, seed="sybil", contract_code=ARTIFACT.runtime_bytecode)
+def _run_sybil_swarm(swarm, n: int, m: int):
+    """n robots of ``swarm`` step 400 ticks over a full radio; robot 0 funds ``m`` Sybil identities."""
     config = ChainBackendConfig(robots=n, mine_always=True)
     backends = []
     for i, (chain, key, addr) in enumerate(zip(swarm.chains, swarm.keys, swarm.addresses)):
@@ -210,13 +207,46 @@ def test_sybil_identities_funded_by_one_robot_register_on_the_honest_chains_unde
             out[i] = b.on_step(SimpleNamespace(tick=tick, radio=inbox[i]), st)
         inbox = {i: [SimpleNamespace(kind=p.kind, payload=p.payload, sender=j, stamp_tick=tick)
                      for j in out if j != i for p in out[j]] for i in out}
+    return backends
+
+
+def _registered(backend, addr) -> bool:
+    return CONTRACT.decode_one("registered", backend._view(CONTRACT.calldata("registered", addr)))
+
+
+@pytest.mark.security(finding="10", attack="Sybil: one robot funds fresh keys that register and vote", engine="pow", outcome="**not prevented**: keys are free; each fresh identity registers in the contract")
+def test_sybil_identities_funded_by_one_robot_register_on_the_honest_chains_under_pow():
+    """Without certificates (PoW, PoA: the contract's registration is open) fresh identities
+    the attacker funds register and vote (the measured result of the sybil experiment)."""
+    n, m = 3, 2
+    swarm = make_swarm("pow", n, seed="sybil", contract_code=ARTIFACT.runtime_bytecode,
+                       engine_params={"difficulty": 2})
+    backends = _run_sybil_swarm(swarm, n, m)
     honest = backends[1]
     count = CONTRACT.decode_one("robot_count", honest._view(CONTRACT.calldata("robot_count")))
     assert count == n + m
     for key in backends[0].attack.identities:
-        addr = key.public_key.to_canonical_address()
-        registered = CONTRACT.decode_one("registered", honest._view(CONTRACT.calldata("registered", addr)))
-        assert registered
+        assert _registered(honest, key.public_key.to_canonical_address())
+
+
+@pytest.mark.security(finding="10", attack="Sybil: one robot funds fresh keys that register and vote", engine="poi", outcome="prevented: the contract admits a voter only with the controller's certificate for its own address; the identities' registrations carry the attacker's certificate and are refused (code 18)")
+def test_sybil_identities_cannot_register_under_poi_without_their_own_certificate():
+    """Under PoI the contract's constructor holds the controller: each identity's
+    register_certified carries the attacker's certificate, which names the attacker's address,
+    so the signature does not recover to the controller for the identity and it never votes."""
+    n, m = 3, 2
+    swarm = make_swarm("poi", n, seed="sybil", contract_code=certified_runtime(controller_address("sybil")))
+    backends = _run_sybil_swarm(swarm, n, m)
+    attack = backends[0].attack
+    assert attack.sybil_txs_sent == m  # one registration each; no vote: none got an assignment
+    for honest in backends[1:]:
+        assert CONTRACT.decode_one("robot_count", honest._view(CONTRACT.calldata("robot_count"))) == n
+        for addr in swarm.addresses:
+            assert _registered(honest, addr)  # the certified robots, the attacker included
+        for key in attack.identities:
+            addr = key.public_key.to_canonical_address()
+            assert not _registered(honest, addr)
+            assert honest.chain.balance_of(addr) > 0  # funded, so the refusal is the contract's
 
 
 def test_a_coalition_larger_than_half_leaves_the_honest_robots_split_evenly():

@@ -48,7 +48,9 @@ def test_deploy_gas_and_deployed_code(mode):
     assert not comp.is_error
     created = comp.msg.storage_address
     vm = ch.chain.get_vm(ch.head)
-    assert vm.state.get_code(created) == ch.artifact.runtime_bytecode    # same code as genesis placement
+    code = vm.state.get_code(created)
+    # genesis placement's code; strobel's constructor appends its immutable (the zero controller)
+    assert code == ch.artifact.runtime_bytecode + (bytes(32) if mode == "strobel" else b"")
     _record(f"{mode}: deploy tx gas", m.gas_used[0], "gas")
     _record(f"{mode}: init / runtime code size", f"{len(ch.artifact.bytecode)}/{len(ch.artifact.runtime_bytecode)}", "B")
     assert m.gas_used[0] < 1_500_000

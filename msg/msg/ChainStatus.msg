@@ -21,3 +21,4 @@ bool final
 uint32 max_reorg_depth     # most canonical blocks one re-org took off this robot's chain
 uint32[] canonical_blocks_by_robot  # final status only: canonical blocks sealed by each robot id
 bool[] flagged_byzantine_by_robot   # final status only: robot id flagged Byzantine by the contract at my head
+uint32 registered_voters   # final status only: identities registered in the strobel contract at my head (robot_count)

@@ -15,7 +15,10 @@ style attack                 what the robot does on its chain
                              only the colluders' transactions (a censoring cartel)
 8     ``sybil``              one robot votes as many: it funds ``sybil_identities`` fresh
                              keys from its own account, registers each as black and votes
-                             black with each (classical: forged sender ids, see below)
+                             black with each (classical: forged sender ids, see below).
+                             Under PoI with the strobel contract only a key holding its own
+                             controller certificate can register: an identity presenting the
+                             attacker's certificate is refused (code 18) and never votes
 9     ``selfish_uncertified`` style 6 under PoI without a controller certificate: the robot
                              skips enrollment and seals with a certificate it issued
                              itself (PoW and PoA have no certificate: same as style 6)
@@ -227,7 +230,8 @@ class SybilVoting:
             if backend.chain.balance_of(addr) == 0:
                 continue  # funding not on my chain yet
             if addr not in self._registered:
-                if self._send(backend, key, backend.contract.register_calldata(self.colour), tick):
+                # on a PoI chain the best it has is its own certificate, which names its own address
+                if self._send(backend, key, backend.registration_calldata(self.colour), tick):
                     self._registered.add(addr)
                 continue
             if not due:

@@ -16,7 +16,7 @@ from typing import Optional
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from poi_chain.contract.build import load_artifact
-from poi_chain.contract.client import DecisionContract
+from poi_chain.contract.client import DecisionContract, certified_runtime
 from poi_chain.chain import RobotChain
 from poi_chain.engines import make_engine
 from poi_chain.genesis import DEFAULT_CHAIN_ID, GenesisConfig, build_genesis
@@ -214,9 +214,12 @@ class ChainAdapter:
         if len(addresses) != robots:
             raise IdentityConfigError(f"robot_addresses lists {len(addresses)} robots, robots={robots}")
         artifact = load_artifact(p["contract"])
+        code = artifact.runtime_bytecode
+        if self.engine_name == "poi" and p["contract"] == "strobel" and controller is not None:
+            code = certified_runtime(controller)  # one identity, one vote: voters need the controller's certificate
         genesis = build_genesis(GenesisConfig(
             chain_id=int(p["chain_id"]), accounts=addresses, signers=addresses, controller=controller,
-            contract_code=artifact.runtime_bytecode))
+            contract_code=code))
         params = {}
         if self.engine_name == "poi":
             params = {"key": self.key, "certificate": certificate, "n": robots,
@@ -291,11 +294,12 @@ class ChainAdapter:
             return
         self._last_status = key
         reasons = sorted(s.rejected_by_rule)
-        by_robot, flagged = [], []
+        by_robot, flagged, voters = [], [], 0
         if final:  # who sealed my canonical chain (robot ids in genesis order); walked once, at the end
             authors = self.chain.canonical_authors()
             by_robot = [int(authors.get(a, 0)) for a in self.swarm_addresses]
             flagged = [self.inner.flagged_byzantine(a) for a in self.swarm_addresses]
+            voters = self.inner.registered_voters()
         self.status_pub.publish(ChainStatus(
             robot_id=self.agent_config.robot_id, tick=tick, engine=self.engine_name, height=s.height,
             head_hash=bytes.fromhex(s.head_hash.removeprefix("0x")), forks=s.forks_seen, reorgs=s.reorgs,
@@ -305,7 +309,7 @@ class ChainAdapter:
             blocks_sealed=s.blocks_sealed_by_me, txs_sent=self.inner.txs_sent, mempool=s.mempool_size,
             seal_cpu_s=s.seal_cpu_s, verify_cpu_s=s.verify_cpu_s, final=final,
             max_reorg_depth=s.max_reorg_depth, canonical_blocks_by_robot=by_robot,
-            flagged_byzantine_by_robot=flagged))
+            flagged_byzantine_by_robot=flagged, registered_voters=voters))
 
     def _publish_evidence(self) -> None:
         """Hand equivocation evidence the chain gathered to the controller (once each)."""

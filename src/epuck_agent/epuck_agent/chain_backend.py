@@ -6,7 +6,8 @@ glue (certificate request, status topics) lives in :mod:`epuck_agent.chain_adapt
 
 Contract ``strobel`` -- the loop of Strobel et al. (2018) and of the thesis (6, appendix):
 
-1. Registration: the robot registers its initial opinion at its first step. Until every
+1. Registration: the robot registers its initial opinion at its first step (on a PoI chain
+   with its certificate: ``registration_calldata``). Until every
    robot of the swarm is registered on its own chain (``robot_count == robots``), every robot
    seals and relays in every phase -- the thesis's auxiliary miner that mines "until all
    the robots are registered", played by the swarm itself (deterministic, radio only).
@@ -140,6 +141,7 @@ class ChainBackend:
         self.own_txs_reannounced = 0
         self.sealed: List[bytes] = []  # raw blocks sealed since the adapter last looked
         self._register_sent = False
+        self._voters_certified: Optional[bool] = None  # the contract's controller is set (read once)
         self._registration_done = config.contract_mode != "strobel"
         self._next_vote_tick: Optional[int] = None
         self._rule_nonce: Optional[int] = None  # nonce of my apply_rule tx while waiting for it
@@ -268,6 +270,25 @@ class ChainBackend:
             self._assignment_at = head
         return self._assignment
 
+    def registration_calldata(self, colour: int) -> bytes:
+        """register(colour), or register_certified(colour, my certificate) when the contract on
+        my chain admits voters by the controller's certificate (Proof of Identity). A sender
+        other than me presenting my certificate (a Sybil identity) is refused by the contract."""
+        if self._voters_certified is None:
+            self._voters_certified = self.contract.decode_controller(
+                self._view(self.contract.controller_calldata(), as_me=False)) is not None
+        certificate = getattr(self.chain.engine, "certificate", None)
+        if self._voters_certified and certificate is not None:
+            return self.contract.register_certified_calldata(colour, certificate)
+        return self.contract.register_calldata(colour)  # refused (18) on a certified chain
+
+    def registered_voters(self) -> int:
+        """Identities registered in the contract at my head (a Sybil's too, where it can);
+        0 with the native contract, which has no registration."""
+        if self.config.contract_mode != "strobel":
+            return 0
+        return int(self.contract.decode_one("robot_count", self._view(self.contract.calldata("robot_count"), as_me=False)))
+
     def _check_registration(self) -> None:
         if self._registration_done:
             return
@@ -275,8 +296,7 @@ class ChainBackend:
         if self._registration_checked_at == head:
             return
         self._registration_checked_at = head
-        count = self.contract.decode_one("robot_count", self._view(self.contract.calldata("robot_count"), as_me=False))
-        self._registration_done = count >= self.config.robots
+        self._registration_done = self.registered_voters() >= self.config.robots
 
     def _vote(self, state: AgentState, tick: int) -> None:
         assignment = self._assigned()
@@ -324,7 +344,7 @@ class ChainBackend:
         if self.config.contract_mode == "strobel":
             if not self._register_sent:
                 self._register_sent = True
-                self._send(self.contract.register_calldata(CONTRACT_COLOUR[self.initial_opinion]), tick)
+                self._send(self.registration_calldata(CONTRACT_COLOUR[self.initial_opinion]), tick)
             self._check_registration()
             if (agent_state.phase == DISSEMINATION and not agent_state.awaiting_decision
                     and self._next_vote_tick is not None and tick >= self._next_vote_tick):

@@ -8,7 +8,9 @@ that robot's final head):
 
 * ``flagged_byzantine``: Byzantine robots flagged, the median over the honest robots'
   final chains (0 in a run without Byzantine robots);
-* ``flagged_honest``: honest robots flagged (false positives), the same median.
+* ``flagged_honest``: honest robots flagged (false positives), the same median;
+* ``registered_voters``: identities registered in the contract (``robot_count``), the same
+  median: the swarm size, or more when a Sybil's fresh identities got in.
 
 Empty for classical runs and with ``--contract native``, whose rules flag nobody.
 """
@@ -17,7 +19,7 @@ from __future__ import annotations
 from statistics import median
 from typing import Dict
 
-FLAG_COLUMNS = ("flagged_byzantine", "flagged_honest")
+FLAG_COLUMNS = ("flagged_byzantine", "flagged_honest", "registered_voters")
 
 
 def flag_columns(run, plan, outcome) -> Dict[str, object]:
@@ -32,6 +34,8 @@ def flag_columns(run, plan, outcome) -> Dict[str, object]:
                                              for view in views))
     cols["flagged_honest"] = float(median(sum(1 for rid, v in enumerate(view) if v and rid not in byzantine)
                                           for view in views))
+    cols["registered_voters"] = float(median(f.registered_voters for rid, f in outcome.chains.items()
+                                             if rid not in byzantine and f.flagged_by_robot))
     return cols
 
 

@@ -103,6 +103,7 @@ _COLUMNS = (
     # Strobel's mechanism (experiment_manager.flag_metrics), empty for classical and native-contract runs
     ("flagged_byzantine", "REAL", "Byzantine robots the contract flags at the end (median over honest robots' chains)"),
     ("flagged_honest", "REAL", "honest robots the contract flags at the end: false positives (same median)"),
+    ("registered_voters", "REAL", "identities registered in the strobel contract at the end (median over honest robots' chains; > robots: Sybil identities got in)"),
 )
 
 RESULT_COLUMNS: tuple = tuple(c[0] for c in _COLUMNS)

@@ -79,6 +79,7 @@ class SupervisorNode(Node):
             seal_cpu_s=float(s.seal_cpu_s), verify_cpu_s=float(s.verify_cpu_s), head_hash=bytes(s.head_hash).hex(),
             max_reorg_depth=int(s.max_reorg_depth), canonical_by_robot=tuple(int(v) for v in s.canonical_blocks_by_robot),
             flagged_by_robot=tuple(bool(v) for v in s.flagged_byzantine_by_robot),
+            registered_voters=int(s.registered_voters),
         ) for rid, s in sorted(self.final_chain.items())}
         return RunOutcome(
             end_tick=int(end.tick), time_s=float(end.time_s), consensus=bool(end.consensus), opinion=int(end.opinion),

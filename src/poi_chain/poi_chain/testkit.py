@@ -28,6 +28,12 @@ def address(key: keys.PrivateKey) -> bytes:
     return key.public_key.to_canonical_address()
 
 
+def controller_address(seed: str) -> bytes:
+    """Address of the controller :func:`make_swarm` builds for ``seed`` (e.g. for
+    ``contract.client.certified_runtime``, which must be known before the swarm is made)."""
+    return address(key_from_seed(seed, "controller"))
+
+
 def sign_tx(
     key: keys.PrivateKey,
     *,

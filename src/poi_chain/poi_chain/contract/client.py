@@ -10,6 +10,7 @@
 """
 from __future__ import annotations
 
+import functools
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import eth_abi
@@ -202,6 +203,22 @@ class DecisionContract:
     def register_calldata(self, opinion: int) -> bytes:
         return self.calldata("register", opinion)
 
+    def register_certified_calldata(self, opinion: int, certificate: bytes) -> bytes:
+        """strobel on a chain with a controller: register with the sender's own certificate
+        (``poi_chain.certificate`` bytes; decoded here, checked by the contract)."""
+        from ..certificate import decode_certificate
+
+        _version, _chain_id, _robot, serial, expiry_s, sig = decode_certificate(certificate)
+        return self.calldata("register_certified", opinion, serial, expiry_s, sig[64], sig[0:32], sig[32:64])
+
+    def controller_calldata(self) -> bytes:
+        return self.calldata("controller")
+
+    def decode_controller(self, data: bytes) -> Optional[bytes]:
+        """The controller whose certificates admit voters; None when registration is open."""
+        addr = to_canonical_address(self.decode_one("controller", data))
+        return None if addr == bytes(20) else addr
+
     def apply_rule_calldata(self, rule: int, quality: int) -> bytes:
         """strobel: apply ``rule`` with the caller's CURRENT quality (fixed point, 0..10000;
         DC adopts a sampled vote only if its quality is strictly greater; > 10000 is
@@ -243,6 +260,9 @@ class DecisionContract:
     def register_tx(self, opinion: int, *, gas: int = 250_000, **tx: Any) -> bytes:
         return self.signed_tx(self.register_calldata(opinion), gas=gas, **tx)
 
+    def register_certified_tx(self, opinion: int, certificate: bytes, *, gas: int = 250_000, **tx: Any) -> bytes:
+        return self.signed_tx(self.register_certified_calldata(opinion, certificate), gas=gas, **tx)
+
     def apply_rule_tx(self, rule: int, quality: int, *, gas: int = 250_000, **tx: Any) -> bytes:
         return self.signed_tx(self.apply_rule_calldata(rule, quality), gas=gas, **tx)
 
@@ -256,9 +276,13 @@ class DecisionContract:
         return self.signed_tx(self.publish_calldata(opinion, quality),
                               nonce=nonce, chain_id=chain_id, private_key=private_key, gas=gas, **fees)
 
-    def deploy_tx(self, *, gas: int = 1_500_000, **tx: Any) -> bytes:
-        """Contract-creation transaction (alternative to genesis placement)."""
-        return self.signed_tx(self.artifact.bytecode, to=None, gas=gas, **tx)
+    def deploy_tx(self, *, gas: int = 1_500_000, controller: Optional[bytes] = None, **tx: Any) -> bytes:
+        """Contract-creation transaction (alternative to genesis placement); strobel's
+        constructor gets ``controller`` (None: the zero address, open registration)."""
+        code = self.artifact.bytecode
+        if self.artifact.mode == "strobel":
+            code += eth_abi.encode(["address"], [_addr(controller or bytes(20))])
+        return self.signed_tx(code, to=None, gas=gas, **tx)
 
     # ------------------------------------------------------------------ events
     def decode_log(self, topics: Sequence[Union[int, bytes]], data: bytes) -> Optional[DecodedEvent]:
@@ -290,11 +314,31 @@ def genesis_account(artifact: Union[Artifact, str],
                     address: AddressLike = C.DECISION_CONTRACT_ADDRESS) -> Tuple[bytes, bytes, Dict[int, int]]:
     """(20-byte address, runtime code, storage) for placing the contract in genesis state.
 
-    Neither contract has a constructor: all storage starts at zero, so the storage is empty.
+    The runtime code as compiled, constructor not run: all storage starts at zero and
+    strobel's ``controller`` is empty (open registration, as on PoW and PoA chains).
     """
     if isinstance(artifact, str):
         artifact = load_artifact(artifact)
     return to_canonical_address(address), artifact.runtime_bytecode, {}
+
+
+def certified_runtime(controller: bytes, mode: str = "strobel") -> bytes:
+    """strobel's runtime code with its constructor run for ``controller`` (a Proof of Identity
+    chain: only robots holding that controller's certificate can register and vote)."""
+    return _certified_runtime(bytes(to_canonical_address(controller)), mode)
+
+
+@functools.lru_cache(maxsize=16)
+def _certified_runtime(controller: bytes, mode: str) -> bytes:
+    from ..genesis import run_constructor
+
+    if mode != "strobel":
+        raise ValueError(f"only the strobel contract admits voters by certificate, not {mode!r}")
+    artifact = load_artifact(mode)
+    runtime, storage = run_constructor(artifact.bytecode + eth_abi.encode(["address"], [_addr(controller)]))
+    if storage:  # the constructor only sets an immutable (kept in the code)
+        raise ValueError("strobel's constructor wrote storage; genesis placement would lose it")
+    return runtime
 
 
 def genesis_state(artifact: Union[Artifact, str], address: AddressLike = C.DECISION_CONTRACT_ADDRESS) -> Dict[bytes, Dict[str, Any]]:

@@ -42,6 +42,7 @@ REJECT_BAD_INPUT = 14             # colour not WHITE/BLACK or quality > QUALITY_
 REJECT_ALREADY_REGISTERED = 15    # register() called twice
 REJECT_NOT_REGISTERED = 16        # apply_rule() before register()
 REJECT_BAD_RULE = 17              # apply_rule() with a rule not in 1..3
+REJECT_NOT_CERTIFIED = 18         # strobel with a controller: register without a valid certificate for the sender
 
 CODE_NAMES = {
     OK: "accepted",
@@ -55,6 +56,7 @@ CODE_NAMES = {
     REJECT_ALREADY_REGISTERED: "already_registered",
     REJECT_NOT_REGISTERED: "not_registered",
     REJECT_BAD_RULE: "bad_rule",
+    REJECT_NOT_CERTIFIED: "not_certified",
 }
 
 

@@ -10,8 +10,10 @@ Colours: 0 NONE, 1 WHITE, 2 BLACK.  Rules: 1 DMVD, 2 DC, 3 DMMD (Strobel's numbe
 Quality is fixed point: quality * 10**4, in [0, 10000].
 
 Flow per robot (the robot's schedule, not enforced here):
-  register(initial colour) once -> the contract assigns that colour for the
-  current stable block (block.number - 6);
+  register(initial colour) once -- or, on a chain whose genesis gave the contract a
+  swarm controller (Proof of Identity), register_certified(initial colour, the fields and
+  signature of the robot's controller certificate) -- -> the contract assigns that colour
+  for the current stable block (block.number - 6);
   while disseminating: vote(colour, quality, stable_block, stable_hash) -- DMVD and
   DMMD every 5 ticks, DC once per dissemination phase; the (stable_block,
   stable_hash) pair is the one of the robot's current assignment (see assignment());
@@ -58,6 +60,11 @@ REJECT_BAD_INPUT: constant(uint8) = 14         # colour not 1/2 or quality > 10*
 REJECT_ALREADY_REGISTERED: constant(uint8) = 15
 REJECT_NOT_REGISTERED: constant(uint8) = 16
 REJECT_BAD_RULE: constant(uint8) = 17
+REJECT_NOT_CERTIFIED: constant(uint8) = 18     # registration without a valid certificate for the sender
+
+# RLP of the certificate's first two signed fields (poi_chain.certificate): the 24-byte
+# domain tag (0x80 + 24 = 0x98) and version 1
+CERT_DOMAIN_AND_VERSION_RLP: constant(Bytes[26]) = b"\x98POI-SWARM/certificate/v1\x01"
 
 # ---------------------------------------------------------------- events
 event VoteCast:
@@ -96,11 +103,21 @@ votes_in_block: public(HashMap[uint256, uint256])
 colour_votes: uint256
 robot_count: public(uint256)
 
+# The swarm controller whose certificates admit a voter (Proof of Identity: one identity per
+# certified robot). empty(address) -- the runtime code placed in genesis without running the
+# constructor, as PoW and PoA chains do -- leaves registration open.
+controller: public(immutable(address))
+
 FLAG_BYZANTINE: constant(uint256) = 1 << 8
 FLAG_REGISTERED: constant(uint256) = 1 << 9
 MASK32: constant(uint256) = (1 << 32) - 1
 MASK64: constant(uint256) = (1 << 64) - 1
 MASK128: constant(uint256) = (1 << 128) - 1
+
+
+@deploy
+def __init__(swarm_controller: address):
+    controller = swarm_controller
 
 
 # ---------------------------------------------------------------- internals
@@ -202,29 +219,92 @@ def _outcome(robot: address, rule: uint8, quality: uint256) -> uint8:
     return own
 
 
+@internal
+@pure
+def _rlp_uint(x: uint256) -> Bytes[33]:
+    # RLP of an unsigned integer: minimal big-endian bytes (0 is the empty string)
+    if x == 0:
+        return b"\x80"
+    if x < 128:
+        return slice(convert(x, bytes32), 31, 1)
+    n: uint256 = 0
+    y: uint256 = x
+    for i: uint256 in range(32):
+        if y == 0:
+            break
+        n += 1
+        y = y >> 8
+    return concat(slice(convert(128 + n, bytes32), 31, 1), slice(convert(x, bytes32), 32 - n, n))
+
+
+@internal
+@view
+def _certificate_signer(robot: address, serial: uint64, expiry: uint64, v: uint8,
+                        r: bytes32, s: bytes32) -> address:
+    # The address that signed poi_chain.certificate's digest for (robot, serial, expiry) on
+    # this chain: keccak256(RLP([domain, version, chain id, robot, serial, expiry]))
+    body: Bytes[160] = concat(CERT_DOMAIN_AND_VERSION_RLP, self._rlp_uint(chain.id), b"\x94",
+                              convert(robot, bytes20), self._rlp_uint(convert(serial, uint256)),
+                              self._rlp_uint(convert(expiry, uint256)))
+    n: uint256 = len(body)
+    prefix: Bytes[2] = slice(convert(192 + n, bytes32), 31, 1)
+    if n > 55:
+        prefix = concat(b"\xf8", slice(convert(n, bytes32), 31, 1))
+    return ecrecover(keccak256(concat(prefix, body)), convert(v, uint256) + 27, r, s)
+
+
+@internal
+def _register(robot: address, opinion: uint8) -> uint8:
+    code: uint8 = OK
+    if opinion != WHITE and opinion != BLACK:
+        code = REJECT_BAD_INPUT
+    elif self._registered(robot):
+        code = REJECT_ALREADY_REGISTERED
+    if code != OK:
+        log OpinionAssigned(robot=robot, code=code, rule=0, opinion=NO_COLOUR,
+                            stable_block=0, stable_hash=empty(bytes32))
+        return code
+    self.stats[robot] |= FLAG_REGISTERED
+    self.robot_count += 1
+    s: uint256 = 0
+    h: bytes32 = empty(bytes32)
+    s, h = self._assign(robot, opinion)
+    log OpinionAssigned(robot=robot, code=OK, rule=0, opinion=opinion,
+                        stable_block=s, stable_hash=h)
+    return OK
+
+
 # ---------------------------------------------------------------- transactions
 @external
 def register(opinion: uint8) -> uint8:
     """
-    @notice First assignment of a robot (Strobel's registerRobot); once per address.
+    @notice First assignment of a robot (Strobel's registerRobot); once per address. Refused
+            (18) when the contract has a controller: then only register_certified admits.
     """
-    code: uint8 = OK
-    if opinion != WHITE and opinion != BLACK:
-        code = REJECT_BAD_INPUT
-    elif self._registered(msg.sender):
-        code = REJECT_ALREADY_REGISTERED
-    if code != OK:
-        log OpinionAssigned(robot=msg.sender, code=code, rule=0, opinion=NO_COLOUR,
+    if controller != empty(address):
+        log OpinionAssigned(robot=msg.sender, code=REJECT_NOT_CERTIFIED, rule=0, opinion=NO_COLOUR,
                             stable_block=0, stable_hash=empty(bytes32))
-        return code
-    self.stats[msg.sender] |= FLAG_REGISTERED
-    self.robot_count += 1
-    s: uint256 = 0
-    h: bytes32 = empty(bytes32)
-    s, h = self._assign(msg.sender, opinion)
-    log OpinionAssigned(robot=msg.sender, code=OK, rule=0, opinion=opinion,
-                        stable_block=s, stable_hash=h)
-    return OK
+        return REJECT_NOT_CERTIFIED
+    return self._register(msg.sender, opinion)
+
+
+@external
+def register_certified(opinion: uint8, serial: uint64, expiry: uint64, v: uint8,
+                       r: bytes32, s: bytes32) -> uint8:
+    """
+    @notice register() for a chain with a controller: (serial, expiry, v, r, s) are the
+            fields and signature of the controller's certificate for the SENDER on this
+            chain (poi_chain.certificate). 18 unless the contract has a controller, the
+            signature recovers to it, v is 0 or 1 and the certificate is unexpired at the
+            block's timestamp; then as register(). A key without its own certificate cannot
+            register, so a Sybil's fresh identities never vote.
+    """
+    if (controller == empty(address) or v > 1 or convert(expiry, uint256) <= block.timestamp
+            or self._certificate_signer(msg.sender, serial, expiry, v, r, s) != controller):
+        log OpinionAssigned(robot=msg.sender, code=REJECT_NOT_CERTIFIED, rule=0, opinion=NO_COLOUR,
+                            stable_block=0, stable_hash=empty(bytes32))
+        return REJECT_NOT_CERTIFIED
+    return self._register(msg.sender, opinion)
 
 
 @external
