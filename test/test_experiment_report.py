@@ -1,4 +1,5 @@
 """Report: PNG figures and report.md from a results directory; CLI errors."""
+import csv
 import json
 import os
 import pathlib
@@ -229,6 +230,12 @@ def test_report_counts_the_robots_the_contract_flags(tmp_path):
     result = generate_report(str(tmp_path))
     md = open(os.path.join(result.out_dir, "report.md")).read()
     assert "| poi | dmvd | 5 | 20 | 3 | 2 | 2.5 of 3 | 1/2 | 0.5 | 2/2 |" in md
+    with open(os.path.join(result.out_dir, "byzantine_flags.csv"), newline="") as fh:
+        flag_csv = list(csv.DictReader(fh))
+    assert [(f["approach"], f["rule"], f["byzantine_style"], f["byzantine"], f["runs"], f["flagged_byzantine_mean"],
+             f["all_flagged_runs"], f["flagged_honest_mean"], f["correct"]) for f in flag_csv] == [
+        ("poi", "dmvd", "5", "3", "2", "2.5000", "1", "0.5000", "2"),
+        ("poi", "dc", "5", "3", "2", "0.0000", "0", "0.0000", "2")]
 
 
 def test_report_of_several_directories_is_one_data_set(tmp_path, capsys):

@@ -68,3 +68,15 @@ def test_attack_columns_from_plan_and_outcome():
     assert cols["decision_flipped"] is True
     honest_run = SimpleNamespace(byzantine=0, byzantine_style=6)
     assert set(attack_columns(honest_run, plan, outcome).values()) == {None}
+
+
+def test_the_sybil_table_shows_how_many_identities_registered(tmp_path):
+    rows = [dict(_row("poi", 1, 8, flipped=False), run_id="a", registered_voters=6.0),
+            dict(_row("poi", 1, 8, flipped=True, opinion="black"), run_id="b", registered_voters=6.0),
+            dict(_row("pow", 1, 8, flipped=True, opinion="black"), run_id="c", registered_voters=11.0),
+            dict(_row("pow", 0, 0), run_id="d", registered_voters=6.0),
+            dict(_row("pow", 1, 8, flipped=False), run_id="e", registered_voters=None)]  # a row from before the column
+    text = "\n".join(attack_sections(rows, str(tmp_path))[0])
+    assert "| poi | 1 | 2 | 1/2 | 2/2 | 1/2 | 6.0 |" in text
+    assert "| pow | 0 | 1 | 0/1 | 1/1 | 1/1 | 6.0 |" in text
+    assert "| pow | 1 | 2 | 1/2 | 2/2 | 1/2 | 11.0 |" in text

@@ -9,7 +9,8 @@ Figures (PNG, in the output directory):
   one panel per rule, one box per approach (thesis Figure 16).
 * ``byzantine.png`` — exit probability vs number of Byzantine robots (only when such runs
   exist): one panel per rule and Byzantine style, one line per approach, Wilson intervals;
-  the same numbers as a table in ``report.md`` and ``byzantine.csv``.
+  the same numbers as a table in ``report.md`` and ``byzantine.csv``; the robots the contract
+  flags (Strobel's mechanism) in ``report.md`` and ``byzantine_flags.csv``.
 * ``attack51.png``, ``collusion.png``, ``sybil.png`` — the attack experiments, with tables
   (only when such rows exist; :mod:`experiment_manager.report_attacks`).
 * ``trajectory.png`` — one run's opinions over time, from ``trajectories/<run_id>.csv``
@@ -376,11 +377,16 @@ def byzantine_table(summaries: Sequence[SettingSummary]) -> Tuple[List[str], Lis
     return headers, rows
 
 
-def flag_table(rows: Sequence[Mapping[str, Any]]) -> Tuple[List[str], List[List[str]]]:
+FLAG_CSV_COLUMNS = ("approach", "rule", "byzantine_style", "robots", "byzantine", "runs",
+                    "flagged_byzantine_mean", "all_flagged_runs", "flagged_honest_mean", "correct")
+
+
+def flag_summaries(rows: Sequence[Mapping[str, Any]]) -> List[Dict[str, Any]]:
     """Strobel's mechanism per setting: how many Byzantine robots the decision contract flags
     by the end of a run, and how many honest ones (false positives), over the chain runs with
     Byzantine robots that carry the flag columns (``flagged_byzantine``, ``flagged_honest``:
-    each already the median over the honest robots' final chains)."""
+    each already the median over the honest robots' final chains). One dict per setting,
+    keys :data:`FLAG_CSV_COLUMNS`."""
     groups: Dict[Tuple[Any, ...], List[Mapping[str, Any]]] = {}
     for r in rows:
         if r.get("flagged_byzantine") in (None, "") or not int(r.get("byzantine") or 0):
@@ -388,8 +394,6 @@ def flag_table(rows: Sequence[Mapping[str, Any]]) -> Tuple[List[str], List[List[
         key = (str(r["approach"]), str(r["rule"]), int(r.get("byzantine_style") or 0), int(r["byzantine"]),
                int(r.get("robots") or 0))
         groups.setdefault(key, []).append(r)
-    headers = ["approach", "rule", "style", "robots", "byzantine", "runs", "flagged Byzantine (mean)",
-               "all flagged (runs)", "flagged honest (mean)", "correct"]
     order = sorted(groups, key=lambda k: (k[2], RULES.index(k[1]) if k[1] in RULES else 9,
                                           APPROACHES.index(k[0]) if k[0] in APPROACHES else 9, k[3]))
     out = []
@@ -397,12 +401,37 @@ def flag_table(rows: Sequence[Mapping[str, Any]]) -> Tuple[List[str], List[List[
         g = groups[key]
         flagged = [float(r["flagged_byzantine"]) for r in g]
         honest = [float(r["flagged_honest"]) for r in g if r.get("flagged_honest") not in (None, "")]
-        correct = sum(1 for r in g if _truthy(r.get("correct")))
-        out.append([key[0], key[1], str(key[2]), str(key[4]), str(key[3]), str(len(g)),
-                    f"{sum(flagged) / len(flagged):.1f} of {key[3]}",
-                    f"{sum(1 for f in flagged if f >= key[3])}/{len(g)}",
-                    f"{sum(honest) / len(honest):.1f}" if honest else "-", f"{correct}/{len(g)}"])
+        out.append({"approach": key[0], "rule": key[1], "byzantine_style": key[2], "robots": key[4],
+                    "byzantine": key[3], "runs": len(g), "flagged_byzantine_mean": sum(flagged) / len(flagged),
+                    "all_flagged_runs": sum(1 for f in flagged if f >= key[3]),
+                    "flagged_honest_mean": sum(honest) / len(honest) if honest else None,
+                    "correct": sum(1 for r in g if _truthy(r.get("correct")))})
+    return out
+
+
+def flag_table(rows: Sequence[Mapping[str, Any]]) -> Tuple[List[str], List[List[str]]]:
+    """:func:`flag_summaries` as a Markdown-ready table."""
+    headers = ["approach", "rule", "style", "robots", "byzantine", "runs", "flagged Byzantine (mean)",
+               "all flagged (runs)", "flagged honest (mean)", "correct"]
+    out = []
+    for f in flag_summaries(rows):
+        n = f["runs"]
+        honest = f["flagged_honest_mean"]
+        out.append([f["approach"], f["rule"], str(f["byzantine_style"]), str(f["robots"]), str(f["byzantine"]),
+                    str(n), f"{f['flagged_byzantine_mean']:.1f} of {f['byzantine']}", f"{f['all_flagged_runs']}/{n}",
+                    "-" if honest is None else f"{honest:.1f}", f"{f['correct']}/{n}"])
     return headers, out
+
+
+def write_flag_csv(rows: Sequence[Mapping[str, Any]], path: str) -> str:
+    """:func:`flag_summaries` as CSV (``byzantine_flags.csv``), for other tools."""
+    with open(path, "w", encoding="utf-8", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(FLAG_CSV_COLUMNS)
+        for f in flag_summaries(rows):
+            out.writerow(["" if f[c] is None else (f"{f[c]:.4f}" if isinstance(f[c], float) else f[c])
+                          for c in FLAG_CSV_COLUMNS])
+    return path
 
 
 def write_byzantine_csv(summaries: Sequence[SettingSummary], path: str) -> str:
@@ -776,6 +805,8 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
                       "mechanism: a vote against the voter's assignment flags it); per run the "
                       "median over the honest robots' final chains.\n")
             md.append(format_markdown_table(flag_headers, flag_rows, left=5))
+            result.tables.append(write_flag_csv(rows, os.path.join(out, "byzantine_flags.csv")))
+            md.append("Table as CSV: `byzantine_flags.csv`.\n")
     else:
         md.append("No runs with Byzantine robots in these results.\n")
 

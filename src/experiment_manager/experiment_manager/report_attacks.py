@@ -161,12 +161,13 @@ def _collusion_section(rows, baselines, out: str) -> Tuple[List[str], List[str]]
 def _sybil_section(rows, baselines, out: str) -> Tuple[List[str], List[str]]:
     key = lambda r: (str(r["approach"]), int(float(r["byzantine"])))  # noqa: E731
     groups = _group(list(rows) + list(baselines), key)
-    lines = ["| approach | Sybil attackers | runs | decision_flipped | consensus | correct |",
-             "|---|---:|---:|---:|---:|---:|"]
+    # registered_voters: identities in the contract at the end (robots, or more: the Sybil's got in)
+    lines = ["| approach | Sybil attackers | runs | decision_flipped | consensus | correct | registered_voters (mean) |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
     for k in sorted(groups, key=lambda k: (_approach_key(k[0]), k[1])):
         g = groups[k]
         lines.append(f"| {k[0]} | {k[1]} | {len(g)} | {_flipped(g)} | {_count(g, 'consensus')} "
-                     f"| {_count(g, 'correct')} |")
+                     f"| {_count(g, 'correct')} | {_f(_mean(r.get('registered_voters') for r in g), 1)} |")
     fig, ax = plt.subplots(figsize=(6, 4.2))
     approaches = sorted({k[0] for k in groups}, key=_approach_key)
     for j, b in enumerate(sorted({k[1] for k in groups})):
