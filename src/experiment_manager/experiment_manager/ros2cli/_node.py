@@ -33,8 +33,13 @@ def cli_node(name=None, *, spin_time=0.0, use_sim_time=False):
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=[])
+    # No rclpy signal handlers: with them a Ctrl-C shuts the context down from the handler
+    # while this thread still holds the node and executor, and the process sometimes died of
+    # SIGSEGV on its way out (measured: 3 of 15 Ctrl-Cs). Without them Ctrl-C is Python's
+    # KeyboardInterrupt, raised between spin_once calls, and the clean-up below runs in order.
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
     interrupted = False
     try:
