@@ -42,22 +42,22 @@ measured:
     finding: "10"
   - attack: "Sybil: forged sender ids on the radio (style 8, classical)"
     engine: all
-    measured: "impossible by construction (the arena stamps the true sender, the opinion payload has no id), so the attacker is one black voter: 10 runs, decision_flipped 8/10 (baseline without attacker 2/10, 8/10 correct)"
+    measured: "impossible by construction (the arena stamps the true sender, the opinion payload has no id), so the attacker is one black voter: 10 runs, decision_flipped 8/10 (baseline without attacker 2/10, 8/10 correct); measured again after the certified-voter contract (8bd9dd5, other keys): the same, 8/10 vs 2/10"
     command: "ros2 run experiment_manager sweep --config config/sweeps/sybil.yaml --approach classical --repetitions 10 --out results/sybil"
     finding: "10"
   - attack: "Sybil: one robot funds 5 fresh keys that register and vote black (style 8)"
     engine: poi
-    measured: "**not prevented**: 10 runs, decision_flipped 8/10 (baseline 4/10, 6/10 correct); PoI certifies sealers, not transaction senders"
+    measured: "**prevented** since 8bd9dd5 (a PoI chain's contract admits a voter only with the controller's certificate for its own address): 10 runs, registered_voters 6 or fewer in every run (mean 5.9: never one of the 5 identities; 5 in one run that ended at 38 s, a robot's registration not yet on the honest chains), decision_flipped 3/10 against a baseline of 4/10 (6/10 correct): the attacker is one black voter. Before 8bd9dd5 (open registration): decision_flipped 8/10 (baseline 4/10)"
     command: "ros2 run experiment_manager sweep --config config/sweeps/sybil.yaml --approach poi --repetitions 10 --out results/sybil"
     finding: "10"
   - attack: "Sybil: one robot funds 5 fresh keys that register and vote black (style 8)"
     engine: pow
-    measured: "not prevented (keys are free): 10 runs, decision_flipped 6/10 (baseline 4/10)"
+    measured: "not prevented (keys are free): 10 runs, registered_voters 11 in 9 runs (6 in one), decision_flipped 3/10 (baseline 1/10, 9/10 correct); the earlier 10 runs (other keys): 6/10 (baseline 4/10)"
     command: "ros2 run experiment_manager sweep --config config/sweeps/sybil.yaml --approach pow --repetitions 10 --out results/sybil"
     finding: "10"
   - attack: "Sybil: one robot funds 5 fresh keys that register and vote black (style 8)"
     engine: poa
-    measured: "not prevented: 10 runs, decision_flipped 5/10 (baseline 4/10, 4/10 correct; one attacked run first crashed a robot on the py-evm gap bug fixed in 92ea68c, then completed)"
+    measured: "not prevented: 10 runs, registered_voters mean 10.5 (the identities in), decision_flipped 4/10 (baseline 0/10, 10/10 correct); the earlier 10 runs (other keys): 5/10 (baseline 4/10)"
     command: "ros2 run experiment_manager sweep --config config/sweeps/sybil.yaml --approach poa --repetitions 10 --out results/sybil"
     finding: "10"
   - attack: "Byzantine voters, style 5 (always black, quality 1.0), 3 / 6 / 9 of 20 robots, DMVD"
