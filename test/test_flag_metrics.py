@@ -53,3 +53,9 @@ def test_registered_voters_is_the_median_of_the_honest_robots_counts():
 def test_both_columns_are_documented_result_columns():
     assert "median" in COLUMN_DOCS["flagged_byzantine"] and "false positives" in COLUMN_DOCS["flagged_honest"]
     assert "Sybil" in COLUMN_DOCS["registered_voters"]
+
+
+def test_registered_voters_is_empty_for_statuses_without_the_field():
+    views = {rid: [F] * 5 for rid in range(3)}
+    cols = flag_columns(RUN, SimpleNamespace(byzantine_ids=()), outcome(views, voters={0: None, 1: None, 2: None}))
+    assert cols["registered_voters"] is None and cols["flagged_honest"] == 0.0

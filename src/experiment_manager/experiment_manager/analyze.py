@@ -426,7 +426,7 @@ def _analyse(bag, files, config, states, chain_last, chain_final, run_ends, text
                     "max_reorg_depth": int(getattr(s, "max_reorg_depth", 0)),
                     "canonical_by_robot": tuple(int(v) for v in getattr(s, "canonical_blocks_by_robot", ())),
                     "flagged_by_robot": tuple(bool(v) for v in getattr(s, "flagged_byzantine_by_robot", ())),
-                    "registered_voters": int(getattr(s, "registered_voters", 0))}
+                    "registered_voters": int(s.registered_voters) if hasattr(s, "registered_voters") else None}
             chains[rid] = data
             figures[rid] = ChainFigures(**{k: v for k, v in data.items() if k in fig_fields})
         if chains:

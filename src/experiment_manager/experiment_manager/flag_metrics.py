@@ -34,8 +34,9 @@ def flag_columns(run, plan, outcome) -> Dict[str, object]:
                                              for view in views))
     cols["flagged_honest"] = float(median(sum(1 for rid, v in enumerate(view) if v and rid not in byzantine)
                                           for view in views))
-    cols["registered_voters"] = float(median(f.registered_voters for rid, f in outcome.chains.items()
-                                             if rid not in byzantine and f.flagged_by_robot))
+    voters = [f.registered_voters for rid, f in outcome.chains.items()
+              if rid not in byzantine and f.flagged_by_robot and f.registered_voters is not None]
+    cols["registered_voters"] = float(median(voters)) if voters else None  # None: a bag from before the field
     return cols
 
 

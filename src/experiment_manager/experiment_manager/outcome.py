@@ -24,8 +24,9 @@ class ChainFigures:
     canonical_by_robot: Tuple[int, ...] = ()
     #: robot ids the contract flags Byzantine at this robot's final head (final status)
     flagged_by_robot: Tuple[bool, ...] = ()
-    #: identities registered in the strobel contract at this robot's final head (final status)
-    registered_voters: int = 0
+    #: identities registered in the strobel contract at this robot's final head (final status;
+    #: None from a bag recorded before the field existed)
+    registered_voters: Optional[int] = None
 
 
 @dataclass
