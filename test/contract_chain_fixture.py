@@ -23,9 +23,7 @@ from eth_utils import keccak
 
 from poi_chain.contract import DecisionContract, genesis_state, load_artifact
 from poi_chain.contract.client import certified_runtime
-from poi_chain.contract.constants import DECISION_CONTRACT_ADDRESS
-
-DECISION_CONTRACT_ADDRESS_BYTES = bytes.fromhex(DECISION_CONTRACT_ADDRESS[2:])
+from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
 
 CHAIN_ID = 4242
 VM = LondonVM.configure(consensus_class=NoProofConsensus)
@@ -64,7 +62,8 @@ class ContractChain:
         if deploy_in_genesis:
             state.update(genesis_state(self.artifact))
         if controller is not None:  # strobel with its constructor run: voters need certificates
-            state[DECISION_CONTRACT_ADDRESS_BYTES]["code"] = certified_runtime(controller, mode)
+            assert mode == "strobel", "only strobel admits voters by certificate"
+            state[DECISION_CONTRACT_ADDRESS]["code"] = certified_runtime(controller)
         params = {
             "coinbase": ec.ZERO_ADDRESS, "difficulty": 1, "gas_limit": GAS_LIMIT,
             "timestamp": genesis_timestamp, "extra_data": b"", "nonce": b"\x00" * 8,

@@ -279,9 +279,7 @@ class DecisionContract:
     def deploy_tx(self, *, gas: int = 1_500_000, controller: Optional[bytes] = None, **tx: Any) -> bytes:
         """Contract-creation transaction (alternative to genesis placement); strobel's
         constructor gets ``controller`` (None: the zero address, open registration)."""
-        code = self.artifact.bytecode
-        if self.artifact.mode == "strobel":
-            code += eth_abi.encode(["address"], [_addr(controller or bytes(20))])
+        code = strobel_init_code(controller) if self.artifact.mode == "strobel" else self.artifact.bytecode
         return self.signed_tx(code, to=None, gas=gas, **tx)
 
     # ------------------------------------------------------------------ events
@@ -322,20 +320,22 @@ def genesis_account(artifact: Union[Artifact, str],
     return to_canonical_address(address), artifact.runtime_bytecode, {}
 
 
-def certified_runtime(controller: bytes, mode: str = "strobel") -> bytes:
+def strobel_init_code(controller: Optional[AddressLike]) -> bytes:
+    """strobel's init code with its constructor argument (None: the zero address, open registration)."""
+    return load_artifact("strobel").bytecode + eth_abi.encode(["address"], [_addr(controller or bytes(20))])
+
+
+def certified_runtime(controller: AddressLike) -> bytes:
     """strobel's runtime code with its constructor run for ``controller`` (a Proof of Identity
     chain: only robots holding that controller's certificate can register and vote)."""
-    return _certified_runtime(bytes(to_canonical_address(controller)), mode)
+    return _certified_runtime(bytes(to_canonical_address(controller)))
 
 
 @functools.lru_cache(maxsize=16)
-def _certified_runtime(controller: bytes, mode: str) -> bytes:
+def _certified_runtime(controller: bytes) -> bytes:
     from ..genesis import run_constructor
 
-    if mode != "strobel":
-        raise ValueError(f"only the strobel contract admits voters by certificate, not {mode!r}")
-    artifact = load_artifact(mode)
-    runtime, storage = run_constructor(artifact.bytecode + eth_abi.encode(["address"], [_addr(controller)]))
+    runtime, storage = run_constructor(strobel_init_code(controller))
     if storage:  # the constructor only sets an immutable (kept in the code)
         raise ValueError("strobel's constructor wrote storage; genesis placement would lose it")
     return runtime
