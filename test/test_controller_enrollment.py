@@ -88,6 +88,24 @@ def test_address_mismatch_when_fields_tampered(make):
     _refused(c.sign(dataclasses.replace(req, timestamp=101), 100), "address_mismatch", "address mismatch")
 
 
+@pytest.mark.security(finding="identity", attack="request stamped ahead of a restarted controller whose clock is not set yet", engine="controller", outcome="refused: `clock_not_ready` (retryable, nothing kept)")
+def test_a_controller_without_a_clock_asks_a_later_robot_to_retry(make):
+    # restarted mid-run, no /clock heard yet: its clock reads 0 while the run is at 37 s
+    c = make(allow_list=["0x" + ROBOT_ADDR.hex()])
+    r = c.sign(_req(t=37, nonce="early"), 0, clock_ready=False)
+    _refused(r, "clock_not_ready", "clock not ready")
+    assert "ask again" in r.error
+    assert (ROBOT_ADDR, "early") not in c.nonces and len(c.nonces) == 0
+    # nothing was kept: the same nonce is accepted once the clock is set
+    ok = c.sign(_req(t=37, nonce="early"), 38)
+    assert ok.ok and ok.serial == 1 and ok.expiry == 38 + 600
+    # a request at (or before) the unset clock is judged as usual: a run's first enrollments
+    assert c.sign(_req(t=0, nonce="start"), 0, clock_ready=False).ok
+    _refused(c.sign(_req(t=0, nonce="start"), 0, clock_ready=False), "replayed_nonce", "replayed nonce")
+    # once set, a request ahead of the clock is stale again, not "not ready"
+    _refused(c.sign(_req(t=37, nonce="late"), 0), "stale_timestamp", "stale timestamp")
+
+
 @pytest.mark.security(finding="identity", attack="stale or future-dated enrollment request", engine="controller", outcome="refused: `stale_timestamp`")
 def test_stale_timestamp_both_directions(make):
     c = make(open_enrollment=True)

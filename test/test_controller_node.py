@@ -106,3 +106,21 @@ def test_services_and_revocation_topic(graph):
 
     refused = call(ex, client, Sign, "/swarm_controller/sign", sign_request(nonce="n3"))
     assert not refused.ok and refused.error.startswith("revoked robot")
+
+
+def test_a_sim_time_controller_without_clock_says_not_ready_until_clock_arrives(graph):
+    # a controller restarted mid-run answers before /clock reaches it: its clock still reads 0
+    from builtin_interfaces.msg import Time as TimeMsg
+    from rosgraph_msgs.msg import Clock
+
+    node, client, ex = graph
+    early = call(ex, client, Sign, "/swarm_controller/sign", sign_request(t=37, nonce="early"))
+    assert not early.ok and early.error.startswith("clock not ready"), early.error
+    clock_pub = client.create_publisher(Clock, "/clock", 10)
+    deadline = time.monotonic() + 10
+    while node.now_s() < 37:
+        clock_pub.publish(Clock(clock=TimeMsg(sec=37)))
+        ex.spin_once(timeout_sec=0.05)
+        assert time.monotonic() < deadline, "the controller never heard /clock"
+    ok = call(ex, client, Sign, "/swarm_controller/sign", sign_request(t=37, nonce="early"))
+    assert ok.ok and ok.serial == 1 and ok.expiry == 37 + 50, ok.error

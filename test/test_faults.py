@@ -134,7 +134,9 @@ def test_controller_restarted_keeps_key_and_ledger(tmp_path):
                 return  # not restarted yet
             if self.pending is not None:
                 if self.pending[1].done():
-                    answers[self.pending[0]] = self.pending[1].result()
+                    result = self.pending[1].result()
+                    if not result.error.startswith("clock not ready"):  # else: no /clock yet, ask again
+                        answers[self.pending[0]] = result
                     self.pending = None
                 elif time.monotonic() - self.pending[2] > 3.0:
                     self.pending = None  # a response lost before the client matched: ask again

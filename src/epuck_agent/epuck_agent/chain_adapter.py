@@ -60,6 +60,7 @@ EVIDENCE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability
 MAX_ENROLL_ATTEMPTS = 64  # nonces robot-<id>-1 .. -64: bounded, whatever the controller answers
 ENROLL_RETRY_S = 3.0  # wall seconds before an unanswered enrollment request is sent again
 SIGN_GRACE_S = 0.5  # wall seconds between the sign service showing up and the first request
+CLOCK_NOT_READY_RETRY_S = 0.5  # wall seconds before asking a controller that has no clock yet again
 
 
 class IdentityConfigError(ValueError):
@@ -145,6 +146,7 @@ class ChainAdapter:
             self._sign_ready_at = None
             self._future = None
             self._sent_at = 0.0
+            self._retry_at = 0.0
             self._attempt = 0
         else:
             self._build(controller=None, certificate=None)
@@ -179,7 +181,7 @@ class ChainAdapter:
                 return
             if self._sign_ready_at is None:
                 self._sign_ready_at = now
-            if now - self._sign_ready_at < SIGN_GRACE_S:
+            if now - self._sign_ready_at < SIGN_GRACE_S or now < self._retry_at:
                 return
             self._attempt += 1
             req = make_sign_request(self.key, int(self.p["chain_id"]), timestamp=self._clock_s,
@@ -193,6 +195,12 @@ class ChainAdapter:
                 # an earlier life of this robot (restarted mid-run) used this nonce: count on
                 self._future = None
                 self._enroll_state = "want_sign"
+                return
+            if not res.ok and res.error.startswith("clock not ready") and self._attempt < MAX_ENROLL_ATTEMPTS:
+                # a controller restarted mid-run that has not heard /clock yet: ask again soon
+                self._future = None
+                self._enroll_state = "want_sign"
+                self._retry_at = now + CLOCK_NOT_READY_RETRY_S
                 return
             self._timer.cancel()
             if not res.ok:

@@ -126,11 +126,12 @@ class SwarmController:
         return format_address(self.address)
 
     # -- enrollment ------------------------------------------------------------------------
-    def sign(self, request: SignRequestData, now_s: int) -> SignResult:
+    def sign(self, request: SignRequestData, now_s: int, *, clock_ready: bool = True) -> SignResult:
         """Enroll: check ``request`` and issue a certificate, or explain the refusal.
 
         Never raises for a bad request: refusals come back as ``ok=False`` with ``error``
-        ("<reason>: <detail>") and ``code``.
+        ("<reason>: <detail>") and ``code``.  ``clock_ready=False`` when ``now_s`` comes from a
+        simulated clock not set since start (a request stamped later is then ``clock_not_ready``).
         """
         now_s = int(now_s)
         try:
@@ -138,6 +139,7 @@ class SwarmController:
                 request, now_s, self.policy, self.nonces, self.tokens,
                 self.ledger.revocations.is_robot_revoked,
                 self.ledger.revocations.has_revocation_for,
+                clock_ready=clock_ready,
             )
             expiry = now_s + self.validity_s
             if not 0 <= expiry < UINT64_LIMIT:

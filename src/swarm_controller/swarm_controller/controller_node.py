@@ -17,7 +17,10 @@ Parameters: ``key_file`` (default ``<state_dir>/controller.key``), ``state_dir``
 ``admin_token`` (empty = revoke service refuses everything), ``key_seed`` (simulation only:
 derive the key deterministically when the key file does not exist yet), ``fsync`` (bool).
 
-"now" is the node clock in whole seconds (simulated time when ``use_sim_time`` is set).
+"now" is the node clock in whole seconds (simulated time when ``use_sim_time`` is set).  A
+simulated clock that has never read above 0 may be one not yet fed by ``/clock`` (a controller
+restarted mid-run): until it moves, requests stamped after it are refused as ``clock not
+ready``, which clients retry (a run's first enrollments are stamped 0 and pass).
 Bad requests are answered ``ok=false`` with the reason; a callback never raises.
 """
 from __future__ import annotations
@@ -85,6 +88,7 @@ class SwarmControllerNode(Node):
         self.evidence_counts = {"accepted": 0, "invalid": 0, "internal_error": 0}
         self.create_subscription(EquivocationEvidence, "~/evidence", self._on_evidence, 50)
         self._published_version: int | None = None
+        self._clock_set = not self.get_parameter("use_sim_time").value
         self.publish_revocations()
 
         c = self.controller
@@ -124,6 +128,12 @@ class SwarmControllerNode(Node):
     def now_s(self) -> int:
         return self.get_clock().now().nanoseconds // 1_000_000_000
 
+    def clock_set(self) -> bool:
+        """False until a simulated clock has moved off 0 (then latched)."""
+        if not self._clock_set and self.get_clock().now().nanoseconds > 0:
+            self._clock_set = True
+        return self._clock_set
+
     def publish_revocations(self, force: bool = False) -> None:
         rl = self.controller.revocation_list
         if not force and self._published_version == rl.version:
@@ -145,7 +155,7 @@ class SwarmControllerNode(Node):
                 signature=bytes(request.signature),
                 enrollment_token=str(request.enrollment_token),
             )
-            result = self.controller.sign(req, self.now_s())
+            result = self.controller.sign(req, self.now_s(), clock_ready=self.clock_set())
         except Exception as exc:  # never let a request crash the node
             self.get_logger().error(f"sign: internal error: {exc!r}")
             response.ok = False

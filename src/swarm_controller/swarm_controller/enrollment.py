@@ -11,6 +11,9 @@ A request (:class:`swarm_controller.request.SignRequestData`) is accepted only i
    address (``address mismatch``) — the robot proves it holds the key the certificate will
    name, and the token id is covered by that signature;
 4. ``|timestamp - now| <= max_clock_skew_s`` on the controller's clock (``stale timestamp``);
+   a controller whose simulated clock has not been set yet (restarted mid-run, no ``/clock``
+   heard) cannot tell a robot ahead of it from itself behind the run, so it refuses a request
+   stamped after its clock as ``clock not ready`` — retryable, and no state is kept;
 5. the (address, nonce) pair was not used by an approved request (``replayed nonce``);
 6. the robot is not revoked as a whole (``revoked robot``);
 7. it carries a credential: a token must exist (``unknown token``), have uses left
@@ -65,6 +68,7 @@ __all__ = [
     "BadSignature",
     "AddressMismatch",
     "StaleTimestamp",
+    "ClockNotReady",
     "ReplayedNonce",
     "RevokedRobot",
     "UnknownToken",
@@ -117,6 +121,11 @@ class AddressMismatch(EnrollmentError):
 
 class StaleTimestamp(EnrollmentError):
     code, reason = "stale_timestamp", "stale timestamp"
+
+
+class ClockNotReady(EnrollmentError):
+    """Retryable: the controller has not heard the simulated clock since it started."""
+    code, reason = "clock_not_ready", "clock not ready"
 
 
 class ReplayedNonce(EnrollmentError):
@@ -375,9 +384,11 @@ def check_request(
     tokens: TokenStore,
     is_robot_revoked,
     has_revoked_certificate=lambda address: False,
+    clock_ready: bool = True,
 ) -> Approval:
     """Run checks 1-7 (see module docstring).  Burns the nonce only when the request is
-    approved; does NOT consume the token (the controller does, right before issuing)."""
+    approved; does NOT consume the token (the controller does, right before issuing).
+    ``clock_ready=False``: ``now_s`` is a clock that has not been set yet (see check 4)."""
     claimed, signature, token_id, proof = parse_request(request)
     if request.chain_id != policy.chain_id:
         raise WrongChain(f"request is for chain {request.chain_id}, controller serves {policy.chain_id}")
@@ -390,6 +401,10 @@ def check_request(
             f"signature is by {format_address(recovered)}, request claims {format_address(claimed)}"
         )
     skew = request.timestamp - int(now_s)
+    if not clock_ready and skew > 0:
+        raise ClockNotReady(
+            f"timestamp {request.timestamp} is after the controller clock {int(now_s)}, which "
+            "has not been set since the controller started; ask again")
     if abs(skew) > policy.max_clock_skew_s:
         raise StaleTimestamp(
             f"timestamp {request.timestamp} is {abs(skew)} s {'ahead of' if skew > 0 else 'behind'} "
