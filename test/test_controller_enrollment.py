@@ -14,6 +14,7 @@ ROBOT = keys.PrivateKey(b"\x42" * 32)
 ROBOT_ADDR = ROBOT.public_key.to_canonical_address()
 OTHER = keys.PrivateKey(b"\x43" * 32)
 OTHER_ADDR = OTHER.public_key.to_canonical_address()
+THIRD = keys.PrivateKey(b"\x44" * 32)
 
 
 @pytest.fixture
@@ -86,6 +87,22 @@ def test_address_mismatch_when_fields_tampered(make):
     # signature by ROBOT over other fields: recovers some other address
     _refused(c.sign(dataclasses.replace(req, nonce="changed"), 100), "address_mismatch", "address mismatch")
     _refused(c.sign(dataclasses.replace(req, timestamp=101), 100), "address_mismatch", "address mismatch")
+
+
+def test_asking_again_gets_the_same_certificate_until_half_its_validity_is_gone(make):
+    # an answer lost on the way (or a robot restarted): the robot asks with a fresh nonce
+    c = make(allow_list=["0x" + ROBOT_ADDR.hex()])  # validity 600 s
+    first = c.sign(_req(t=100, nonce="n-1"), 100)
+    again = c.sign(_req(t=398, nonce="n-2"), 398)  # 302 s of 600 left
+    assert first.ok and again.ok
+    assert (again.serial, again.expiry, again.certificate) == (1, 700, first.certificate)
+    assert len(c.ledger.certificates_of(ROBOT_ADDR)) == 1 and len(c.nonces) == 2
+    renewed = c.sign(_req(t=401, nonce="n-3"), 401)  # 299 s left: a new certificate
+    assert renewed.ok and (renewed.serial, renewed.expiry) == (2, 1001)
+    assert renewed.certificate != first.certificate
+    # a revoked certificate is never handed out again; the robot needs a bound token
+    c.revoke(ROBOT_ADDR, 2, "test", now_s=402)
+    _refused(c.sign(_req(t=402, nonce="n-4"), 402), "revoked_certificate", "revoked certificate")
 
 
 @pytest.mark.security(finding="identity", attack="request stamped ahead of a restarted controller whose clock is not set yet", engine="controller", outcome="refused: `clock_not_ready` (retryable, nothing kept)")
@@ -164,16 +181,19 @@ def test_token_lifecycle(make, tmp_path):
     r2 = c.sign(_req(key=OTHER, token=token, nonce="b"), 100)
     assert r1.ok and r2.ok
     assert c.ledger.certificates_of(ROBOT.public_key.to_canonical_address())[0].credential.startswith("token:")
-    _refused(c.sign(_req(token=token, nonce="c"), 100), "token_used", "token used")
-    _refused(c.sign(_req(token="poi-never-issued", nonce="d"), 100), "unknown_token", "unknown token")
+    _refused(c.sign(_req(key=THIRD, token=token, nonce="c"), 100), "token_used", "token used")
+    _refused(c.sign(_req(key=THIRD, token="poi-never-issued", nonce="d"), 100), "unknown_token", "unknown token")
     assert c.tokens.tokens()[hash_token(token)].uses_left == 0
+    # a holder asking again gets its certificate back whatever it presents; no use is taken
+    again = c.sign(_req(token=token, nonce="e"), 100)
+    assert again.ok and (again.serial, again.certificate) == (r1.serial, r1.certificate)
 
 
 def test_single_use_token_survives_restart(make):
     c = make()
     token = c.issue_token()
     assert c.sign(_req(token=token, nonce="a"), 100).ok
-    _refused(make().sign(_req(token=token, nonce="b"), 100), "token_used", "token used")
+    _refused(make().sign(_req(key=OTHER, token=token, nonce="b"), 100), "token_used", "token used")
 
 
 @pytest.mark.security(finding="identity", attack="enrollment token bound to another robot", engine="controller", outcome="refused: `token_address_mismatch`")

@@ -88,7 +88,8 @@ def test_restart_keeps_key_certificates_and_serials(tmp_path):
     c = _controller(tmp_path)
     assert _mode(c.state_dir) == 0o700
     r1 = c.sign(make_sign_request(ROBOT, CHAIN, 10, "n1"), now_s=10)
-    r2 = c.sign(make_sign_request(ROBOT, CHAIN, 11, "n2"), now_s=11)
+    # a renewal (less than half of serial 1's 100 s left) gets the next serial
+    r2 = c.sign(make_sign_request(ROBOT, CHAIN, 61, "n2"), now_s=61)
     assert r1.ok and r2.ok and (r1.serial, r2.serial) == (1, 2)
     address = c.address
     del c
@@ -97,10 +98,12 @@ def test_restart_keeps_key_certificates_and_serials(tmp_path):
     assert c2.address == address and not c2.key_created
     cert = verify_certificate(r1.certificate, c2.address, CHAIN, now_s=50)
     assert cert.serial == 1 and cert.expiry_s == 110
-    r3 = c2.sign(make_sign_request(ROBOT, CHAIN, 12, "n3"), now_s=12)
+    kept = c2.sign(make_sign_request(ROBOT, CHAIN, 62, "n3"), now_s=62)
+    assert kept.ok and (kept.serial, kept.certificate) == (2, r2.certificate)
+    r3 = c2.sign(make_sign_request(ROBOT, CHAIN, 112, "n4"), now_s=112)
     assert r3.ok and r3.serial == 3
     # replay cache survives the restart too
-    again = c2.sign(make_sign_request(ROBOT, CHAIN, 10, "n1"), now_s=12)
+    again = c2.sign(make_sign_request(ROBOT, CHAIN, 112, "n1"), now_s=112)
     assert not again.ok and again.code == "replayed_nonce"
 
 
@@ -131,5 +134,5 @@ def test_torn_ledger_tail_is_tolerated(tmp_path):
         fh.write(b'{"type":"issue","ser')  # crash mid-append
     c2 = _controller(tmp_path)
     assert c2.ledger.next_serial_for(ROBOT.public_key.to_canonical_address()) == 2
-    assert c2.sign(make_sign_request(ROBOT, CHAIN, 2, "n2"), now_s=2).serial == 2
+    assert c2.sign(make_sign_request(ROBOT, CHAIN, 52, "n2"), now_s=52).serial == 2  # a renewal
     assert _controller(tmp_path).ledger.next_serial_for(ROBOT.public_key.to_canonical_address()) == 3

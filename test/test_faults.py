@@ -160,12 +160,13 @@ def test_controller_restarted_keeps_key_and_ledger(tmp_path):
     assert killer.killed_pid is not None and row["end_reason"] == "max_time"
     # the robots kept sealing and agreeing with no controller, and after it came back
     assert all(c.height > 5 for c in outcome.chains.values()) and row["rejected_blocks"] == 0
-    # its ledger survived: robot 0's nonce is still burnt, its serial count goes on, same key
+    # its ledger survived: robot 0's nonce is still burnt, it gets back the certificate it
+    # was issued before the crash (serial 1: unrevoked, most of its validity left), same key
     assert set(answers) == {"robot-0-1", "after-restart"}, answers
     assert not answers["robot-0-1"].ok and answers["robot-0-1"].error.startswith("replayed nonce")
     fresh = answers["after-restart"]
     assert fresh.ok, fresh.error
-    assert fresh.serial >= 2  # robot 0's first certificate, from before the crash, was serial 1
+    assert fresh.serial == 1
     ctrl = swarm_keys.address_of(keys.PrivateKey(bytes.fromhex(plan.key_material["swarm_controller"][2:])))
     assert fresh.controller_address.lower() == "0x" + ctrl.hex()
 

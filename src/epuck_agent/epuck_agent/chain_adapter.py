@@ -160,9 +160,10 @@ class ChainAdapter:
         """Poll-driven enrollment: never blocks the executor (call_async + done checks).
 
         A service response sent before the server has matched the client's reader is lost
-        (seen with 20 robots enrolling at once), so an unanswered request is sent again.
-        Sign is first sent a moment after the service shows up, which makes a lost answer,
-        and so a second certificate (serial 2 instead of 1), rare.
+        (seen with 20 robots enrolling at once), so an unanswered request is sent again; the
+        controller answers it with the certificate it already issued (same serial), so a
+        lost answer changes nothing.  Sign is first sent a moment after the service shows up,
+        which makes a lost answer rare.
         """
         from swarm_controller.request import make_sign_request
 

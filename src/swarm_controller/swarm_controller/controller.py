@@ -5,6 +5,11 @@ It enrolls robots (see :mod:`swarm_controller.enrollment`), issues
 ``now + validity_s``, revokes them, and publishes a signed
 :class:`poi_chain.revocation.RevocationList`.
 
+A robot that asks again while its newest certificate is unrevoked and has at least half its
+validity left gets that certificate again (same serial, same bytes), not a new one: a
+service answer lost on the way or a robot restarted mid-run then changes nothing on chain,
+so a simulated run stays a pure function of its configuration and seed.
+
 Everything durable lives in ``state_dir`` (mode 0700)::
 
     ledger.jsonl   issued certificates and revocations (append-only, fsync)
@@ -30,6 +35,7 @@ from .enrollment import (
     EnrollmentError,
     EnrollmentPolicy,
     NonceCache,
+    REISSUE,
     TokenStore,
     check_request,
 )
@@ -140,7 +146,12 @@ class SwarmController:
                 self.ledger.revocations.is_robot_revoked,
                 self.ledger.revocations.has_revocation_for,
                 clock_ready=clock_ready,
+                holds_certificate=lambda robot: self.keepable_certificate(robot, now_s) is not None,
             )
+            if approval.credential == REISSUE:
+                kept = self.keepable_certificate(approval.robot_address, now_s)
+                return SignResult(ok=True, certificate=kept.certificate, controller_address=self.address_hex,
+                                  expiry=kept.expiry, serial=kept.serial)
             expiry = now_s + self.validity_s
             if not 0 <= expiry < UINT64_LIMIT:
                 raise EnrollmentError("expiry out of range")
@@ -158,6 +169,19 @@ class SwarmController:
                               code=exc.code)
         return SignResult(ok=True, certificate=cert, controller_address=self.address_hex,
                           expiry=expiry, serial=serial)
+
+    def keepable_certificate(self, robot_address: bytes, now_s: int) -> IssuedCertificate | None:
+        """The robot's newest certificate if it is unrevoked and at least half its validity is
+        left (what a robot asking again gets back), else None (it needs a new one)."""
+        issued = self.ledger.certificates_of(robot_address)
+        if not issued:
+            return None
+        newest = issued[-1]
+        if self.ledger.revocations.is_revoked(newest.robot_address, newest.serial):
+            return None
+        if 2 * (newest.expiry - int(now_s)) < self.validity_s:
+            return None
+        return newest
 
     def issue_token(self, uses: int = 1, address: bytes | str | None = None,
                     token: str | None = None, label: str = "", now_s: int = 0) -> str:

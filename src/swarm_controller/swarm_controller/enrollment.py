@@ -16,7 +16,8 @@ A request (:class:`swarm_controller.request.SignRequestData`) is accepted only i
    stamped after its clock as ``clock not ready`` — retryable, and no state is kept;
 5. the (address, nonce) pair was not used by an approved request (``replayed nonce``);
 6. the robot is not revoked as a whole (``revoked robot``);
-7. it carries a credential: a token must exist (``unknown token``), have uses left
+7. it carries a credential — unless the robot already holds a certificate it may keep (see
+   ``holds_certificate``; the controller then answers with that certificate again): a token must exist (``unknown token``), have uses left
    (``token used``), when bound to an address be bound to this one (``token bound to another
    address``) and come with a proof computed from the token for *this* request (``bad token
    proof``): an eavesdropper who saw the request cannot use the token with its own key.
@@ -83,6 +84,7 @@ __all__ = [
     "TokenStore",
     "TokenInfo",
     "check_request",
+    "REISSUE",
     "hash_token",
 ]
 
@@ -336,8 +338,12 @@ class EnrollmentPolicy:
 @dataclass(frozen=True)
 class Approval:
     robot_address: bytes
-    credential: str  # "token:<id prefix>", "allow-list" or "open"
+    credential: str  # "token:<id prefix>", "allow-list", "open" or REISSUE
     token: str = ""  # hex token id to consume ("" without a token)
+
+
+#: Approval.credential of a robot that already holds a certificate it may keep (check 7 skipped)
+REISSUE = "reissue"
 
 
 def _is_uint64(value) -> bool:
@@ -385,10 +391,13 @@ def check_request(
     is_robot_revoked,
     has_revoked_certificate=lambda address: False,
     clock_ready: bool = True,
+    holds_certificate=lambda address: False,
 ) -> Approval:
     """Run checks 1-7 (see module docstring).  Burns the nonce only when the request is
     approved; does NOT consume the token (the controller does, right before issuing).
-    ``clock_ready=False``: ``now_s`` is a clock that has not been set yet (see check 4)."""
+    ``clock_ready=False``: ``now_s`` is a clock that has not been set yet (see check 4).
+    ``holds_certificate(address)``: True when the controller would answer with the robot's
+    current certificate again (no new authority is granted, so no credential is needed)."""
     claimed, signature, token_id, proof = parse_request(request)
     if request.chain_id != policy.chain_id:
         raise WrongChain(f"request is for chain {request.chain_id}, controller serves {policy.chain_id}")
@@ -414,7 +423,10 @@ def check_request(
         raise ReplayedNonce(f"nonce {request.nonce!r} was already used by {format_address(claimed)}")
     if is_robot_revoked(claimed):
         raise RevokedRobot(f"{format_address(claimed)} has been revoked by the controller")
-    approval = _credential(claimed, token_id, proof, digest, policy, tokens, has_revoked_certificate)
+    if holds_certificate(claimed):
+        approval = Approval(claimed, REISSUE)
+    else:
+        approval = _credential(claimed, token_id, proof, digest, policy, tokens, has_revoked_certificate)
     nonces.add(claimed, request.nonce, request.timestamp)
     return approval
 
