@@ -132,3 +132,34 @@ def test_shared_state_reads_follow_each_chains_head():
     plain = make_swarm("poi", 2, seed="reads", contract_code=COUNTER_RUNTIME).chains[1]
     plain.import_block(raw, t)
     assert plain.nonce_of(sender) == 1 and plain.view_call(DECISION_CONTRACT_ADDRESS, b"") == after
+
+
+def test_chains_of_one_genesis_share_its_database_and_start_identical():
+    # make_swarm gives every chain the same genesis: the first builds it, the others copy it
+    cache = ExecutionCache()
+    shared = make_swarm("poi", 4, seed="genesis", contract_code=COUNTER_RUNTIME, exec_cache=cache)
+    plain = make_swarm("poi", 4, seed="genesis", contract_code=COUNTER_RUNTIME)
+    assert cache.genesis_hits == 3
+    for a, b in zip(plain.chains, shared.chains):
+        assert a.genesis_hash == b.genesis_hash
+        assert a._kv.kv_store == b._kv.kv_store  # byte for byte the database from_genesis writes
+    assert walk_state(shared.chains[3]) == walk_state(plain.chains[3]) > 4
+    # the copies are the chains' own: a block sealed on one leaves the others' databases alone
+    before = dict(shared.chains[2]._kv.kv_store)
+    raw = None
+    t = 0
+    while raw is None and t < 600:
+        t += 1
+        raw = shared.chains[0].mine(t)
+    assert raw is not None and shared.chains[0].height == 1 and shared.chains[2]._kv.kv_store == before
+    shared.chains[2].import_block(raw, t)
+    assert shared.chains[2].head_hash == shared.chains[0].head_hash
+
+
+def test_another_genesis_is_built_not_copied():
+    cache = ExecutionCache()
+    first = make_swarm("poi", 2, seed="genesis-a", contract_code=COUNTER_RUNTIME, exec_cache=cache)
+    other = make_swarm("poi", 2, seed="genesis-b", contract_code=COUNTER_RUNTIME, exec_cache=cache)
+    assert cache.genesis_hits == 2  # one per swarm: its second chain
+    assert first.chains[0].genesis_hash != other.chains[0].genesis_hash
+    assert other.chains[1].genesis_hash == other.chains[0].genesis_hash

@@ -100,7 +100,7 @@ from .errors import (
 )
 from .evidence import EquivocationEvidence
 from .execcache import ExecOutcome, ExecutionCache, RecordingMemoryDB
-from .genesis import Genesis, GenesisConfig, build_genesis, decode_genesis_extra, genesis_chain_id
+from .genesis import Genesis, GenesisConfig, build_genesis, decode_genesis_extra, genesis_chain_id, genesis_digest
 from .mempool import Mempool, PooledTx, fair_order
 from . import wire
 
@@ -467,7 +467,7 @@ class RobotChain:
         )
         self._kv = RecordingMemoryDB()
         self._db = AtomicDB(self._kv)
-        self._chain = chain_class.from_genesis(self._db, dict(genesis.params), genesis.state)
+        self._chain = self._chain_from_genesis(chain_class, genesis)
         self._chaindb: ChainDB = self._chain.chaindb
         self.genesis_hash: bytes = self._chaindb.get_canonical_head().hash
         self._chain_context = ChainContext(self.chain_id)
@@ -671,6 +671,21 @@ class RobotChain:
         return self._chaindb.get_receipt_by_index(
             number, index, self._vm_class.get_receipt_builder()
         ) if header is not None else None
+
+    def _chain_from_genesis(self, chain_class, genesis: Genesis):
+        """``Chain.from_genesis`` into this chain's (empty) database, or a copy of the database
+        another chain sharing ``exec_cache`` built from the same genesis and VM."""
+        cache = self.exec_cache
+        key = None if cache is None else (
+            self._vm_class.fork, self._vm_class.extra_data_max_bytes, genesis_digest(genesis))
+        built = None if key is None else cache.get_genesis(key)
+        if built is not None:
+            self._kv.kv_store.update(built)
+            return chain_class(self._db)
+        chain = chain_class.from_genesis(self._db, dict(genesis.params), genesis.state)
+        if key is not None:
+            cache.put_genesis(key, self._kv.kv_store)
+        return chain
 
     # -- revocation ----------------------------------------------------------------------
     def apply_revocation_list(self, data: bytes) -> bool:

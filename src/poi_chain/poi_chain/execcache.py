@@ -16,6 +16,11 @@ execution (never from a header's claims), so a hit gives the same verdict as exe
 Python ``bytes`` are immutable and shared, so the copied nodes cost a dict entry per robot,
 not a second copy of the data.
 
+It also keeps the database a genesis produced (``get_genesis`` / ``put_genesis``): every robot
+of a run starts from the same genesis, and building its state trie is most of a chain robot's
+start-up (0.28 s a robot here, 28 s for 100).  A later chain copies the first one's database
+(the same bytes ``Chain.from_genesis`` would write: keys and values are immutable ``bytes``).
+
 Switch it on by passing the same ``ExecutionCache`` (e.g. :func:`shared_cache`) to every
 ``RobotChain``; ``None`` (the default) executes everything.
 """
@@ -48,9 +53,12 @@ class ExecOutcome:
 
 
 class ExecutionCache:
-    def __init__(self, max_entries: int = 1024, max_reads: int = 65536) -> None:
+    def __init__(self, max_entries: int = 1024, max_reads: int = 65536, max_geneses: int = 4) -> None:
         self.max_entries = int(max_entries)
         self.max_reads = int(max_reads)
+        self.max_geneses = int(max_geneses)
+        self._geneses: "OrderedDict[tuple, Dict[bytes, bytes]]" = OrderedDict()
+        self.genesis_hits = 0
         self._entries: "OrderedDict[Tuple[bytes, bytes], ExecOutcome]" = OrderedDict()
         self._reads: "OrderedDict[tuple, object]" = OrderedDict()
         self._lock = threading.Lock()
@@ -96,10 +104,30 @@ class ExecutionCache:
             while len(self._reads) > self.max_reads:
                 self._reads.popitem(last=False)
 
+    # -- genesis databases ------------------------------------------------------------
+    def get_genesis(self, key: tuple) -> Optional[Dict[bytes, bytes]]:
+        """The database (key -> value) a chain built from the genesis ``key`` names, or None.
+        The caller copies it; it must not change the returned dict."""
+        with self._lock:
+            db = self._geneses.get(key)
+            if db is not None:
+                self.genesis_hits += 1
+                self._geneses.move_to_end(key)
+            return db
+
+    def put_genesis(self, key: tuple, database: Dict[bytes, bytes]) -> None:
+        with self._lock:
+            if key in self._geneses:
+                return
+            self._geneses[key] = dict(database)
+            while len(self._geneses) > self.max_geneses:
+                self._geneses.popitem(last=False)
+
     def clear(self) -> None:
         with self._lock:
             self._entries.clear()
             self._reads.clear()
+            self._geneses.clear()
 
     def stats(self) -> Dict[str, int]:
         return {

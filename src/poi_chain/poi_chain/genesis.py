@@ -243,3 +243,21 @@ def run_constructor(
 
 def genesis_accounts(addresses: Iterable[bytes]) -> Tuple[bytes, ...]:
     return tuple(sorted({_addr(a, "account") for a in addresses}))
+
+
+def _canonical(value):
+    """A repr-able form of a genesis value whose text does not depend on dict order."""
+    if isinstance(value, dict):
+        return tuple(sorted(((_canonical(k), _canonical(v)) for k, v in value.items()), key=repr))
+    if isinstance(value, (list, tuple)):
+        return tuple(_canonical(v) for v in value)
+    return value
+
+
+def genesis_digest(genesis: Genesis) -> bytes:
+    """keccak of the header params and state ``Chain.from_genesis`` is given: equal digests,
+    equal genesis databases (what :class:`poi_chain.execcache.ExecutionCache` keys them by)."""
+    from eth_utils import keccak
+
+    return keccak(text=repr((_canonical(genesis.params), _canonical(genesis.state))))
+
