@@ -131,8 +131,11 @@ def _run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: O
         for robot in plan.robots:
             params = {k: v for k, v in robot.items() if k != "robot_id"}
             params.update(_robot_key_params(plan, state_dir, robot["robot_id"]))
+            # no parameter services: nobody asks a composed robot for its parameters, and 6
+            # services a robot are most of 100 robots' DDS entities (created and destroyed)
             nodes.append(EpuckNode(robot_id=robot["robot_id"], backend_factory=backend_factory,
-                                   context=context, parameter_overrides=_overrides(params)))
+                                   context=context, parameter_overrides=_overrides(params),
+                                   start_parameter_services=False))
         for node in nodes:
             executor.add_node(node)
         deadline = time.monotonic() + _wall_limit(plan)
