@@ -62,8 +62,8 @@ measured:
     finding: "10"
   - attack: "Byzantine voters, style 5 (always black, quality 1.0), 3 / 6 / 9 of 20 robots, DMVD"
     engine: poi
-    measured: "correct 5/5, 5/5, 2/5 (classical DMVD 0/5, 0/5, 0/5; no Byzantine robot: both 8/8): the contract flags votes against the assignment"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 5 --max-time 2500 --out results/byzantine"
+    measured: "**tolerated where classical fails** (Strobel's result): 10 runs per cell, 80 runs (3 a cell from earlier stops on the contract before `register_certified`, 7 this stop): correct at 3 / 6 / 9 PoI 10/10, 8/10, 4/10 (Wilson 0.72-1.00, 0.49-0.94, 0.17-0.69), classical 0/10, 0/10, 1/10 (0.00-0.28, 0.00-0.28, 0.02-0.40); no Byzantine robot 10/10 both; the contract flags 2.9 of 3, 5.0 of 6, 6.2 of 9 (mean a run), honest robots 0. An earlier sweep (other keys, 5 runs a cell): PoI 5/5, 5/5, 2/5, classical 0/5 at every count"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine && ros2 run experiment_manager report results/byzantine"
     finding: "10"
   - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots, DMVD"
     engine: pow
@@ -72,8 +72,8 @@ measured:
     finding: "10"
   - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots, DC"
     engine: poi
-    measured: "**not tolerated**: correct 4/5, 1/5, 0/5, no better than classical DC (5/5, 0/5, 1/5); PoW DC 3/3, 1/3 (1 undecided), 0/3 -- a quality-1.0 liar wins DC's quality comparison, is assigned black and is never flagged"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc --approach classical,poi,pow --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 5 --max-time 2500 --out results/byzantine"
+    measured: "**not tolerated**, 10 runs per cell, 80 runs (3 a cell from earlier stops, 7 this stop): correct at 3 / 6 / 9 PoI 8/10 (2 at max_time), 1/10, 1/10, no better than classical DC 9/10, 1/10, 3/10; no Byzantine robot 10/10 both; the contract flags **0 Byzantine robots in every PoI run** -- a quality-1.0 liar wins DC's quality comparison, is assigned black and never votes against its assignment. An earlier sweep (5 runs a cell): PoI 4/5, 1/5, 0/5, classical 5/5, 0/5, 1/5; PoW DC (3 runs) 3/3, 1/3, 0/3"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine && ros2 run experiment_manager report results/byzantine"
     finding: "10"
   - attack: "Byzantine voters, style 2 (always black, measured quality), 3 / 6 / 9 of 20 robots"
     engine: poi

@@ -100,7 +100,9 @@ from .errors import (
 )
 from .evidence import EquivocationEvidence
 from .execcache import ExecOutcome, ExecutionCache, RecordingMemoryDB
-from .genesis import Genesis, GenesisConfig, build_genesis, decode_genesis_extra, genesis_chain_id, genesis_digest
+from .genesis import (
+    Genesis, GenesisConfig, build_genesis, decode_genesis_extra, genesis_chain_id, genesis_digest,
+)
 from .mempool import Mempool, PooledTx, fair_order
 from . import wire
 

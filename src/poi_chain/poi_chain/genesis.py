@@ -260,4 +260,3 @@ def genesis_digest(genesis: Genesis) -> bytes:
     from eth_utils import keccak
 
     return keccak(text=repr((_canonical(genesis.params), _canonical(genesis.state))))
-

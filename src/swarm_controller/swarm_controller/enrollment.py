@@ -17,11 +17,11 @@ A request (:class:`swarm_controller.request.SignRequestData`) is accepted only i
 5. the (address, nonce) pair was not used by an approved request (``replayed nonce``);
 6. the robot is not revoked as a whole (``revoked robot``);
 7. it carries a credential — unless the robot already holds a certificate it may keep (see
-   ``holds_certificate``; the controller then answers with that certificate again): a token must exist (``unknown token``), have uses left
-   (``token used``), when bound to an address be bound to this one (``token bound to another
-   address``) and come with a proof computed from the token for *this* request (``bad token
-   proof``): an eavesdropper who saw the request cannot use the token with its own key.
-   Without a token the robot must be on the allow-list (``not on allow-list``), unless open
+   ``holds_certificate``; the controller then answers with that certificate again): a token
+   must exist (``unknown token``), have uses left (``token used``), when bound to an address
+   be bound to this one (``token bound to another address``) and come with a proof computed
+   from the token for *this* request (``bad token proof``): an eavesdropper who saw the
+   request cannot use the token with its own key.  Without a token the robot must be on the allow-list (``not on allow-list``), unless open
    enrollment was explicitly configured.  A robot one of whose certificates was revoked is
    not re-admitted by the allow-list or open enrollment (``revoked certificate``): it needs a
    token bound to its address, an explicit decision of the operator.
