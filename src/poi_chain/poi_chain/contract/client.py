@@ -43,8 +43,16 @@ class DecodedEvent(NamedTuple):
     args: Dict[str, Any]
 
 
-def _addr(a: AddressLike) -> str:
+@functools.lru_cache(maxsize=4096)
+def _checksummed(a: AddressLike, _type: type) -> str:
     return to_checksum_address(a)
+
+
+def _addr(a: AddressLike) -> str:
+    try:
+        return _checksummed(a, type(a))  # one keccak per address, not one per call
+    except TypeError:  # unhashable (bytearray)
+        return to_checksum_address(a)
 
 
 def _b32(h: HashLike) -> bytes:
@@ -66,6 +74,14 @@ def _norm_arg(typ: str, value: Any) -> Any:
 
 def _post(typ: str, value: Any) -> Any:
     return to_checksum_address(value) if typ == "address" else value
+
+
+@functools.lru_cache(maxsize=4096)
+def _encode_call(selector: bytes, inputs: Tuple[str, ...], values: Tuple[Any, ...], types: tuple) -> bytes:
+    """ABI call data, memoised: every robot of a composed run asks the same views (each robot's
+    end-of-run flags are n calls of is_byzantine, n^2 encodings for n robots without it).
+    ``types`` keys the memo too: True == 1, but eth_abi may treat them differently."""
+    return selector + eth_abi.encode(list(inputs), list(values))
 
 
 class _Fn(NamedTuple):
@@ -120,7 +136,11 @@ class DecisionContract:
         fn = self._fn(name)
         if len(args) != len(fn.inputs):
             raise TypeError(f"{name} takes {len(fn.inputs)} arguments, got {len(args)}")
-        return fn.selector + eth_abi.encode(list(fn.inputs), [_norm_arg(t, a) for t, a in zip(fn.inputs, args)])
+        values = tuple(_norm_arg(t, a) for t, a in zip(fn.inputs, args))
+        try:
+            return _encode_call(fn.selector, fn.inputs, values, tuple(map(type, values)))
+        except TypeError:  # an unhashable argument (a list): encode without the memo
+            return fn.selector + eth_abi.encode(list(fn.inputs), list(values))
 
     def decode(self, name: str, data: bytes) -> Tuple[Any, ...]:
         """Decode the return data of function ``name`` (always a tuple; addresses checksummed)."""
