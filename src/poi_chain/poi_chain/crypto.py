@@ -4,6 +4,7 @@ from __future__ import annotations
 from typing import Optional
 
 import rlp
+import sha3
 from eth_keys import keys
 from eth_keys.exceptions import BadSignature, ValidationError as KeysValidationError
 from eth_utils import keccak
@@ -61,3 +62,9 @@ def det_int(*parts: bytes) -> int:
     """Deterministic 256-bit integer from the concatenated, length-prefixed parts."""
     material = b"".join(len(p).to_bytes(4, "big") + p for p in parts)
     return int.from_bytes(keccak(material), "big")
+
+
+def keccak_bytes(data: bytes) -> bytes:
+    """keccak-256 of ``bytes`` without eth_utils' argument dispatch (3 us a call instead of 23):
+    gossip hashes every packet it hears, many times each in a dense swarm."""
+    return sha3.keccak_256(data).digest()

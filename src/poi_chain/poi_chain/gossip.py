@@ -43,10 +43,10 @@ from dataclasses import dataclass
 from typing import Deque, Dict, List, Optional, Tuple
 
 import rlp
-from eth_utils import keccak
 
 from . import wire
 from .chain import RobotChain, block_hash_of
+from .crypto import keccak_bytes as keccak
 from .errors import DEFERRED_RULES, BlockRejected, ChainError, TransactionRejected
 
 __all__ = [
