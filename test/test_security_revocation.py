@@ -175,3 +175,26 @@ def test_head_moves_to_a_stored_side_branch():
     assert late.head_hash == early.head_hash
     assert late.head.coinbase == swarm.addresses[3] and late.height == 2  # d, the side branch
     assert late.canonical_hash(3) is None and late.reorgs >= 1
+
+
+@pytest.mark.security(finding="10", attack="robot revoked as a whole keeps sending votes", engine="poi", outcome="honest sealers leave its transactions out (a sealer policy: a colluding certified sealer can still include them)")
+def test_honest_sealers_leave_out_the_transactions_of_a_revoked_robot():
+    from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
+    from poi_chain.testkit import COUNTER_RUNTIME, sign_tx
+
+    swarm = make_swarm("poi", N, seed=SEED + "-txs", engine_params={"n": N}, contract_code=COUNTER_RUNTIME)
+    revoked, honest = swarm.addresses[0], swarm.addresses[1]
+    data = RevocationList().revoke(revoked, 0, effective_s=0).to_bytes(swarm.controller_key, swarm.genesis.chain_id)
+    for c in swarm.chains:
+        assert c.apply_revocation_list(data)
+    txs = {a: sign_tx(swarm.keys[i], nonce=0, to=DECISION_CONTRACT_ADDRESS, data=(i + 1).to_bytes(32, "big"),
+                      gas=100_000) for i, a in ((0, revoked), (1, honest))}
+    for c in swarm.chains:
+        for raw_tx in txs.values():
+            c.add_transaction(raw_tx)  # still accepted into the pool: the list is not a validity rule
+    log = []
+    run_swarm(swarm.chains[1:], 1, 30, log)
+    chain = swarm.chains[1]
+    included = {tx.sender for n in range(1, chain.height + 1)
+                for tx in chain.get_block(chain.canonical_hash(n)).transactions}
+    assert chain.height >= 3 and honest in included and revoked not in included

@@ -906,6 +906,9 @@ class RobotChain:
         if tpl is None:
             return None
         candidates = fair_order(self.mempool.candidates(self.nonce_of), own=tpl.coinbase)
+        rl = self.revocations
+        if rl is not None:  # my policy, not a validity rule: no votes from a robot revoked as a whole
+            candidates = [ptx for ptx in candidates if not rl.is_robot_revoked(ptx.sender)]
         if self.tx_filter is not None:  # a builder's own inclusion policy (e.g. a censoring attacker)
             candidates = [ptx for ptx in candidates if self.tx_filter(ptx.sender)]
         if not candidates and not allow_empty:
