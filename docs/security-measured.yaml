@@ -30,6 +30,26 @@ measured:
     measured: "3 distinct runs (identical at every hash share): attacker_canonical_share 0.11, max_reorg_depth 3, decision_flipped 2/3 (baseline without attacker: 0/3 flipped, 2/3 correct)"
     command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --approach poa --repetitions 3 --out results/attack51"
     finding: "10"
+  - attack: "51 %: selfish miner (style 6), 20 robots"
+    engine: pow
+    measured: "1 run per cell (a picture, not a rate; PoW difficulty 60000 for ~10 s blocks with 19 honest miners): attacker_hash_share 0.30 / 0.50 / 0.80 -> attacker_canonical_share 0.37 / 0.80 / 0.96, max_reorg_depth 5 / 15 / 4, decision_flipped 0 (no consensus by 1200 s) / 1 / 1; without a certificate (style 9, the same attacker: PoW has none) 0.30 / 0.50 -> 0.54 / 0.83, flipped 0 (max_time) / 1; baselines right (no attacker 827 s, black voter without the fork 760 s)"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach pow --set chain.pow_difficulty=60000 --repetitions 1 --out results/attack51-20"
+    finding: "10"
+  - attack: "51 %: selfish miner holding a certificate (style 6), 20 robots"
+    engine: poi
+    measured: "3 runs (one hash share stands for all: PoI has no hash power): attacker_canonical_share 0.058 (about 1 of 20 signers: the signer limit bounds it), max_reorg_depth 5 / 5 / 6, decision_flipped 0/3, correct 3/3 (baselines: no attacker 3/3, the black voter without the fork 3/3)"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach poi --attacker-hash-share 0.5 --repetitions 3 --out results/attack51-20"
+    finding: "10"
+  - attack: "51 %: the same miner without a controller certificate (style 9), 20 robots"
+    engine: poi
+    measured: "3 runs: attacker_canonical_share 0.00 (68-102 of its blocks rejected a run), decision_flipped 0/3, correct 3/3"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach poi --attacker-hash-share 0.5 --repetitions 3 --out results/attack51-20"
+    finding: "10"
+  - attack: "51 %: selfish miner as a PoA signer (style 6 / 9), 20 robots"
+    engine: poa
+    measured: "3 runs each: attacker_canonical_share 0.039 (style 6) / 0.038 (style 9), decision_flipped 1/3 / 0/3 (baselines: no attacker 3/3 correct, black voter without the fork 3/3)"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach poa --attacker-hash-share 0.5 --repetitions 3 --out results/attack51-20"
+    finding: "10"
   - attack: "collusion: k of 6 certified robots censor (style 7), signer limit on / off"
     engine: poi
     measured: "3 runs per cell: k = 1 / 2 / 3 / 4 -> attacker_canonical_share on 0.21 / 0.38 / 0.44 / 0.66, off 0.17 / 0.37 / 0.50 / 0.66 (about k/6 either way: the limit does not bound a cartel below its head count); decision_flipped on 0/3 / 2/3 / 3/3 / 3/3, off 2/3 / 3/3 / 3/3 / 2/3; baseline k = 0 flipped 3/3 (on) and 2/3 (off): the 6-robot PoI DMVD swarm is wrong without attackers too"
