@@ -115,8 +115,8 @@ measured:
     measured: "3 runs per cell: PoI correct 3/3 in all 9 cells (DMVD, DC, DMMD at 3 / 6 / 9); classical DMVD 1/3, 0/3, 0/3, DC 3/3, 3/3, 3/3, DMMD 1/3, 0/3, 1/3. Flagged (mean per run): DMVD 3.0 of 3, 5.7 of 6, 9.0 of 9; DC 2.3, 3.3, 3.3; DMMD 2.3, 6.0, 5.7; honest robots flagged: 0 in every run"
     command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd,dc,dmmd --approach classical,poi --byzantine 3,6,9 --byzantine-style 2 --repetitions 3 --max-time 2500 --out results/byzantine-style2 && ros2 run experiment_manager report results/byzantine results/byzantine-style2"
     finding: "10"
-  - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots: what the decision contract flags (this stop, 1 run per cell)"
+  - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots: what the decision contract flags (DMVD 3 runs per cell, DC and DMMD 1)"
     engine: poa
-    measured: "1 run per cell, correct at 0 / 3 / 6 / 9: DMVD 1/1 at every count (flagged 3 of 3, 1 of 6, 9 of 9); DC 1/1, 1/1, 0/1, 0/1 (flagged 0 of 3, 0 of 6, 0 of 9; the 6-robot run wrong after 1267 s); DMMD 1/1 at every count (flagged 3 of 3, 6 of 6, 0 of 9 in a run that ended in 24 s); honest robots flagged: 0"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd,dc,dmmd --approach poa --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 1 --max-time 2500 --out results/byzantine-poa"
+    measured: "DMVD now 3 runs per cell (2 more this stop): correct at 0 / 3 / 6 / 9 3/3, 3/3, 3/3, 2/3, flagged (per run) 3,3,3 of 3; 1,6,6 of 6; 9,6,9 of 9. The rest 1 run per cell: DC 1/1, 1/1, 0/1, 0/1 (flagged 0 of 3, 0 of 6, 0 of 9; the 6-robot run wrong after 1267 s); DMMD 1/1 at every count (flagged 3 of 3, 6 of 6, 0 of 9 in a run that ended in 24 s); honest robots flagged: 0"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd,dc,dmmd --approach poa --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 1 --max-time 2500 --out results/byzantine-poa && ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach poa --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 3 --max-time 2500 --out results/byzantine-poa"
     finding: "10"
