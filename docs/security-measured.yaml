@@ -87,8 +87,8 @@ measured:
     finding: "10"
   - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots, DMVD"
     engine: pow
-    measured: "correct 3/3, 2/3, 1/3 (no Byzantine robot: 3/3)"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach pow --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 3 --max-time 2500 --out results/byzantine"
+    measured: "two sweeps (other keys): correct at 3 / 6 / 9 3/3, 2/3, 1/3 (no Byzantine robot: 3/3), on the contract before `register_certified`; this stop 2/2, 2/2, 1/2 (no Byzantine robot 2/2), flagged 3 and 3 of 3, 6 and 6 of 6, 6 and 8 of 9 -- 5 runs a cell in all: 5/5, 4/5, 2/5 (classical at 10 runs: 0/10, 0/10, 1/10)"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach pow --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 2 --max-time 2500 --out results/byzantine-pow"
     finding: "10"
   - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots, DC"
     engine: poi
