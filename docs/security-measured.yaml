@@ -60,6 +60,16 @@ measured:
     measured: "3 runs per cell: k = 1 / 2 / 3 / 4 -> attacker_canonical_share 0.12 / 0.34 / 0.49 / 0.65, decision_flipped 1/3 / 1/3 / 3/3 / 2/3 (baseline k = 0: 1/3 flipped, 2/3 correct)"
     command: "ros2 run experiment_manager sweep --config config/sweeps/collusion.yaml --approach poa --repetitions 3 --out results/collusion"
     finding: "10"
+  - attack: "collusion: k of 20 certified robots censor (style 7), signer limit on / off"
+    engine: poi
+    measured: "1 run per cell (a picture, not a rate): k = 1 / 3 / 5 / 7 / 9 / 11 -> attacker_canonical_share on 0.08 / 0.16 / 0.31 / 0.42 / 0.49 / 0.56, off 0.10 / 0.19 / 0.33 / 0.41 / 0.51 / 0.61; decision_flipped from k = 5 on, either way (k = 1, 3 and the baselines correct)"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/collusion.yaml --robots 20 --approach poi --byzantine 0,1,3,5,7,9,11 --repetitions 1 --out results/collusion20"
+    finding: "10"
+  - attack: "collusion: k of 20 PoA signers censor (style 7)"
+    engine: poa
+    measured: "1 run per cell: k = 1 / 3 / 5 / 7 / 9 / 11 -> attacker_canonical_share 0.04 / 0.19 / 0.28 / 0.31 / 0.50 / 0.61; decision_flipped from k = 7 on (k = 1, 3, 5 and the baseline correct)"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/collusion.yaml --robots 20 --approach poa --byzantine 0,1,3,5,7,9,11 --repetitions 1 --out results/collusion20"
+    finding: "10"
   - attack: "Sybil: forged sender ids on the radio (style 8, classical)"
     engine: all
     measured: "impossible by construction (the arena stamps the true sender, the opinion payload has no id), so the attacker is one black voter: 10 runs, decision_flipped 8/10 (baseline without attacker 2/10, 8/10 correct); measured again after the certified-voter contract (8bd9dd5, other keys): the same, 8/10 vs 2/10"
