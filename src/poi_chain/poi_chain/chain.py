@@ -47,7 +47,6 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Tuple, Union
 
 import rlp
-import sha3
 from eth.abc import ConsensusAPI
 from eth.chains.base import Chain
 from eth.constants import BLANK_ROOT_HASH, EMPTY_UNCLE_HASH, GENESIS_PARENT_HASH, ZERO_ADDRESS
@@ -67,6 +66,7 @@ from eth.vm.forks.london.headers import create_london_header_from_parent
 from eth.vm.spoof import SpoofTransaction
 from eth_utils import ValidationError, keccak
 
+from .crypto import keccak_bytes
 from .engines.base import ConsensusEngine, floor_s, fork_choice_key
 from .errors import (
     BadBlockTransaction,
@@ -132,7 +132,6 @@ DEFAULT_MAX_BLOCK_BYTES = 128 * 1024
 DEFAULT_MAX_TX_BYTES = 16 * 1024
 
 _TX_BUILDER = LondonBlock.get_transaction_builder()
-_keccak = sha3.keccak_256
 _HEAD_KEY = SchemaV1.make_canonical_head_hash_lookup_key()
 
 
@@ -1157,7 +1156,7 @@ class RobotChain:
     def _apply_cached(self, outcome: ExecOutcome, bh: bytes) -> None:
         if self.check_cached_nodes:
             for k, v in outcome.writes:
-                if len(k) != 32 or _keccak(v).digest() != k:
+                if len(k) != 32 or keccak_bytes(v) != k:
                     raise InvalidExecution("cached execution write is not content-addressed", block_hash=bh)
         self._kv.kv_store.update(outcome.writes)
 
