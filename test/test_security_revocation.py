@@ -8,7 +8,7 @@ robot that got the list first and syncs afterwards, end on the same head as the 
 """
 import pytest
 
-from poi_chain.errors import BlockRejected, UnknownParent
+from poi_chain.errors import BlockRejected, RevokedSender, UnknownParent
 from poi_chain.revocation import RevocationList
 from poi_chain.testkit import make_swarm
 
@@ -177,7 +177,7 @@ def test_head_moves_to_a_stored_side_branch():
     assert late.canonical_hash(3) is None and late.reorgs >= 1
 
 
-@pytest.mark.security(finding="10", attack="robot revoked as a whole keeps sending votes", engine="poi", outcome="honest sealers leave its transactions out (a sealer policy: a colluding certified sealer can still include them)")
+@pytest.mark.security(finding="10", attack="robot revoked as a whole keeps sending votes", engine="poi", outcome="honest sealers leave its transactions out (the pool still takes them)")
 def test_honest_sealers_leave_out_the_transactions_of_a_revoked_robot():
     from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
     from poi_chain.testkit import COUNTER_RUNTIME, sign_tx
@@ -191,10 +191,60 @@ def test_honest_sealers_leave_out_the_transactions_of_a_revoked_robot():
                       gas=100_000) for i, a in ((0, revoked), (1, honest))}
     for c in swarm.chains:
         for raw_tx in txs.values():
-            c.add_transaction(raw_tx)  # still accepted into the pool: the list is not a validity rule
+            c.add_transaction(raw_tx)  # the pool still takes it: leaving it out is the sealer's job
     log = []
     run_swarm(swarm.chains[1:], 1, 30, log)
     chain = swarm.chains[1]
     included = {tx.sender for n in range(1, chain.height + 1)
                 for tx in chain.get_block(chain.canonical_hash(n)).transactions}
     assert chain.height >= 3 and honest in included and revoked not in included
+
+
+def _tx_swarm():
+    from poi_chain.testkit import COUNTER_RUNTIME
+
+    return make_swarm("poi", N, seed=SEED + "-sender", engine_params={"n": N}, contract_code=COUNTER_RUNTIME)
+
+
+def _vote(swarm, i):
+    from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
+    from poi_chain.testkit import sign_tx
+
+    return sign_tx(swarm.keys[i], nonce=0, to=DECISION_CONTRACT_ADDRESS, data=(i + 1).to_bytes(32, "big"),
+                   gas=100_000)
+
+
+@pytest.mark.security(finding="10", attack="colluding certified sealer includes the votes of a robot revoked as a whole", engine="poi", outcome="rejected: rule `revoked_sender` for blocks stamped from the revocation time (earlier ones kept); a late list drops them and their descendants: same head either way")
+def test_a_block_with_an_ejected_robots_vote_is_invalid_from_its_revocation_time():
+    swarm = _tx_swarm()
+    ejected = swarm.addresses[0]
+    colluder = swarm.chains[1]  # never applies the list: it includes robot 0's vote
+    colluder.add_transaction(_vote(swarm, 0))
+    raw, t = _mine_on(colluder, [])
+    assert ejected in {tx.sender for tx in colluder.get_block(colluder.head_hash).transactions}
+    child, _t2 = _mine_on(_tx_swarm().chains[2], [raw], t + 1)
+
+    def signed(effective_s):
+        return RevocationList().revoke(ejected, 0, effective_s=effective_s).to_bytes(
+            swarm.controller_key, swarm.genesis.chain_id)
+
+    early = _tx_swarm().chains[4]  # the list (effective at the block's stamp) first
+    early.apply_revocation_list(signed(t))
+    with pytest.raises(RevokedSender) as refused:
+        early.import_block(raw, t)
+    assert refused.value.rule == "revoked_sender" and refused.value.field == "transactions[0]"
+    assert early.rejected_by_rule == {"revoked_sender": 1} and early.height == 0
+
+    before = _tx_swarm().chains[4]  # revoked one second after the block: the vote stands
+    before.apply_revocation_list(signed(t + 1))
+    before.import_block(raw, t)
+    before.import_block(child, 10**6)
+    assert before.height == 2 and not before.rejected_by_rule
+
+    late = _tx_swarm().chains[3]  # the blocks first, the list afterwards
+    late.import_block(raw, t)
+    late.import_block(child, 10**6)
+    assert late.height == 2
+    assert late.apply_revocation_list(signed(t))
+    assert late.head_hash == early.head_hash and late.height == 0
+    assert late.rejected_by_rule == {"revoked_sender": 1}  # the child goes as a descendant

@@ -19,7 +19,9 @@ with a typed :class:`~poi_chain.errors.BlockRejected`:
    signer limit); one block per authenticated signer and height (a second one is rule
    ``equivocation`` and both headers are kept as :attr:`RobotChain.evidence`), at most
    ``max_blocks_per_height`` stored blocks per height (``too_many_siblings``); then the
-   transactions' signatures (EIP-2 low s, sender recovery) -- all before any EVM execution;
+   transactions' signatures (EIP-2 low s, sender recovery) and, under an installed
+   revocation list, no transaction of a robot revoked as a whole in a block stamped from
+   its revocation time on (``revoked_sender``) -- all before any EVM execution;
 5. execution (or a hit in the shared :class:`~poi_chain.execcache.ExecutionCache`) and the
    comparison of state root, receipt root, gas used and bloom with the header;
 Deferrals ("not yet": ``unknown_parent``, ``future_timestamp``) are counted in
@@ -88,6 +90,7 @@ from .errors import (
     NonceGap,
     RequeueFailed,
     RevokedCertificate,
+    RevokedSender,
     StaleNonce,
     TransactionRejected,
     TransactionTooLarge,
@@ -727,11 +730,14 @@ class RobotChain:
                 h = self.get_header(h.parent_hash)
             bad = h is not None and (h.hash in self._revoked_out or verdict.get(h.hash, False))
             for hdr in reversed(path):  # oldest first: a bad parent makes every child bad
-                own = not bad and self.engine.violates_revocations(hdr, rl)
-                if own:
-                    self.rejected_by_rule["revoked_certificate"] = (
-                        self.rejected_by_rule.get("revoked_certificate", 0) + 1)
-                bad = bad or own
+                own = None
+                if not bad and self.engine.violates_revocations(hdr, rl):
+                    own = "revoked_certificate"
+                elif not bad and self._carries_ejected_sender(hdr, rl):
+                    own = "revoked_sender"
+                if own is not None:
+                    self.rejected_by_rule[own] = self.rejected_by_rule.get(own, 0) + 1
+                bad = bad or own is not None
                 verdict[hdr.hash] = bad
         self._revoked_out.update(bh for bh, is_bad in verdict.items() if is_bad)
         if self.head_hash in self._revoked_out:
@@ -906,7 +912,7 @@ class RobotChain:
             return None
         candidates = fair_order(self.mempool.candidates(self.nonce_of), own=tpl.coinbase)
         rl = self.revocations
-        if rl is not None:  # my policy, not a validity rule: no votes from a robot revoked as a whole
+        if rl is not None:  # no votes from a robot revoked as a whole, even before its time (policy)
             candidates = [ptx for ptx in candidates if not rl.is_robot_revoked(ptx.sender)]
         if self.tx_filter is not None:  # a builder's own inclusion policy (e.g. a censoring attacker)
             candidates = [ptx for ptx in candidates if self.tx_filter(ptx.sender)]
@@ -1115,6 +1121,40 @@ class RobotChain:
                     block_hash=bh,
                 ) from None
 
+    def _check_no_ejected_sender(self, block) -> None:
+        """Rule ``revoked_sender``: no transaction of a robot revoked as a whole in a block
+        stamped at or after its revocation time (judged by the installed list)."""
+        rl = self.revocations
+        if rl is None or not rl.ejects_anyone:
+            return
+        header = block.header
+        for i, tx in enumerate(block.transactions):
+            try:
+                sender = tx_sender(tx)
+            except Exception as exc:
+                raise BadBlockTransaction(f"transaction {i}: bad signature ({type(exc).__name__})",
+                                          field=f"transactions[{i}].signature",
+                                          block_hash=header.hash) from None
+            point = rl.ejected_from(sender)
+            if point is not None and header.timestamp >= point:
+                raise RevokedSender(
+                    f"transaction {i} (0x{tx.hash.hex()}) is from 0x{sender.hex()}, revoked as a "
+                    f"whole from {point} s (list v{rl.version}); the block is stamped {header.timestamp}",
+                    field=f"transactions[{i}]",
+                    block_hash=header.hash,
+                )
+
+    def _carries_ejected_sender(self, header, rl) -> bool:
+        """Whether a stored block breaks ``revoked_sender`` under a newly installed list
+        (its senders were recovered when it was imported, so recovery cannot fail here)."""
+        if not rl.ejects_anyone:
+            return False
+        for tx in self._block_txs(header.hash):
+            point = rl.ejected_from(tx.sender)
+            if point is not None and header.timestamp >= point:
+                return True
+        return False
+
     def _child_header(self, parent, fields, gas_limit: int):
         """A child of ``parent`` with the engine's fields (from a template or a received header)."""
         return self._vm_class.create_header_from_parent(
@@ -1231,6 +1271,7 @@ class RobotChain:
             # recovered by that execution; chain ids were still checked by this robot.
             if cached is None or cached.error is not None:
                 self._check_tx_signatures(block)
+            self._check_no_ejected_sender(block)
         except BlockRejected as exc:
             self._reject(exc)
             raise

@@ -26,6 +26,7 @@ __all__ = [
     "BadCertificate",
     "ExpiredCertificate",
     "RevokedCertificate",
+    "RevokedSender",
     "NoCertificate",
     "FutureTimestamp",
     "TimestampTooEarly",
@@ -241,6 +242,13 @@ class BadTransactionRoot(BlockRejected):
 class BadBlockTransaction(BlockRejected):
     rule = "bad_block_tx"
     default_field = "transactions"
+
+
+class RevokedSender(BadBlockTransaction):
+    """The block, stamped at or after a robot's ejection (revoked as a whole), carries a
+    transaction of that robot: an ejected robot's votes stop counting from that time on."""
+
+    rule = "revoked_sender"
 
 
 class BadChainIdInBlock(BadBlockTransaction):

@@ -9,7 +9,8 @@ list cannot un-revoke anybody.
 
 ``effective_s`` is the controller's clock (simulated seconds in runs) when it revoked: a
 revoked certificate may not seal a block whose timestamp is ``>= effective_s``; blocks it
-sealed before stay valid.  The point is carried in the signed list, so every robot applies
+sealed before stay valid.  A robot revoked as a whole is also out as a voter: a block
+stamped ``>= effective_s`` may not carry its transactions (chain rule ``revoked_sender``).  The point is carried in the signed list, so every robot applies
 a revocation from the same place whether it received the list before or after the blocks:
 a robot that syncs late ends on the same head as one that had the blocks first
 (:meth:`poi_chain.chain.RobotChain.apply_revocation_list` drops stored blocks the list
@@ -137,6 +138,7 @@ class RevocationList:
     entries: tuple = ()
     _from: dict = field(default_factory=dict, init=False, repr=False, compare=False)
     _robots: frozenset = field(default=frozenset(), init=False, repr=False, compare=False)
+    _ejected: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.version, bool) or not isinstance(self.version, int):
@@ -147,6 +149,7 @@ class RevocationList:
         object.__setattr__(self, "entries", entries)
         object.__setattr__(self, "_from", {(a, s): e for a, s, e in entries})
         object.__setattr__(self, "_robots", frozenset(a for a, _s, _e in entries))
+        object.__setattr__(self, "_ejected", {a: e for a, s, e in entries if s == ALL_SERIALS})
 
     # -- queries -------------------------------------------------------------------------
     def revoked_from(self, robot_address: bytes, serial: int) -> Optional[int]:
@@ -165,6 +168,16 @@ class RevocationList:
     def is_robot_revoked(self, robot_address: bytes) -> bool:
         """True if every certificate of the robot is revoked (serial 0 entry)."""
         return (bytes(robot_address), ALL_SERIALS) in self._from
+
+    def ejected_from(self, robot_address: bytes) -> Optional[int]:
+        """First timestamp from which the robot is out of the swarm as a whole (a serial 0
+        entry): blocks stamped from then on may not carry its transactions.  None: never."""
+        return self._ejected.get(bytes(robot_address))
+
+    @property
+    def ejects_anyone(self) -> bool:
+        """True if some robot is revoked as a whole (so transaction senders need a look)."""
+        return bool(self._ejected)
 
     def has_revocation_for(self, robot_address: bytes) -> bool:
         """True if any certificate of the robot (or all of them) was revoked."""
