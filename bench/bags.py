@@ -84,7 +84,7 @@ def main(argv=None) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
     from experiment_manager import bagio
-    from experiment_manager.dask_executor import DomainLease
+    from experiment_manager.domain_lease import DomainLease
     from experiment_manager.recorder import DEFAULT_COMPRESSION
 
     print(f"bag bench: {args.robots} robots, DC, 0.52, {args.sim_time:.0f} simulated s per run "

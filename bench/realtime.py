@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-    from experiment_manager.dask_executor import DomainLease
+    from experiment_manager.domain_lease import DomainLease
     from experiment_manager.run_plan import plan_run
     from experiment_manager.runner import RunFailed, run_composed, run_isolated
     from experiment_manager.sweep_config import expand_grid, load_sweep

@@ -36,8 +36,8 @@ def run_from_config(name, domain, tmp_path, **overrides):
 def test_attack51_poi_attacker_without_certificate_gets_no_block_accepted(tmp_path):
     run, row = run_from_config("attack51", 75, tmp_path, approach="poi", byzantine=1, byzantine_style=9,
                                attacker_hash_share=0.5)
-    assert run.byzantine_style == 9 and run.attacker_hash_share == 0.5
-    assert row["attacker_hash_share"] == 0.5
+    assert run.byzantine_style == 9 and run.attacker_hash_share is None  # PoI has no hash power
+    assert row["attacker_hash_share"] is None
     assert row["attacker_canonical_share"] == 0.0  # every block it seals is refused
     assert row["rejected_blocks"] > 0
     assert row["max_reorg_depth"] is not None

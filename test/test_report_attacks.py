@@ -27,7 +27,7 @@ def test_no_attack_rows_no_attack_section(tmp_path):
 def test_attack_sections_tabulate_the_measured_rows(tmp_path):
     rows = [_row("pow", 0, 6), _row("pow", 1, 5, opinion="black"),
             _row("pow", 1, 6, 0.8, 0.9, 8, True, opinion="black"), _row("pow", 1, 6, 0.8, 0.7, 3, False),
-            _row("poi", 1, 9, 0.8, 0.0, 0, False),
+            _row("poi", 1, 9, None, 0.0, 0, False),
             _row("poi", 2, 7, canonical=0.25, flipped=False, limit=1), _row("poi", 2, 7, canonical=0.6, flipped=True,
                                                                               limit=0, opinion="black"),
             _row("classical", 1, 8, flipped=False)]
@@ -35,7 +35,7 @@ def test_attack_sections_tabulate_the_measured_rows(tmp_path):
     text = "\n".join(md)
     assert "| pow | 6 | 0.80 | 2 | 0.80 | 8 | 1/2 | 2/2 | 0.0 |" in text  # mean share, deepest re-org
     assert "| pow | 5 (voter only) | - | 1 | - | - | 1/1 |" in text  # the same voter, no chain attack
-    assert "| poi | 9 | 0.80 | 1 | 0.00 | 0 | 0/1 |" in text
+    assert "| poi | 9 | any (no hash power) | 1 | 0.00 | 0 | 0/1 |" in text
     assert "| poi | on | 2 | 1 | 0.25 | 0/1 |" in text and "| poi | off | 2 | 1 | 0.60 | 1/1 |" in text
     assert "| classical | 1 | 1 | 0/1 |" in text
     assert sorted(p.rsplit("/", 1)[-1] for p in figures) == ["attack51.png", "collusion.png", "sybil.png"]
@@ -80,3 +80,17 @@ def test_the_sybil_table_shows_how_many_identities_registered(tmp_path):
     assert "| poi | 1 | 2 | 1/2 | 2/2 | 1/2 | 6.0 |" in text
     assert "| pow | 0 | 1 | 0/1 | 1/1 | 1/1 | 6.0 |" in text
     assert "| pow | 1 | 2 | 1/2 | 2/2 | 1/2 | 11.0 |" in text
+
+
+def test_the_attack51_grid_has_a_hash_share_axis_for_pow_only():
+    spec = load_sweep(None, {"robots": 6, "approach": ["pow", "poi", "poa"], "byzantine": [0, 1],
+                             "byzantine_style": [5, 6, 9], "attacker_hash_share": [0.3, 0.5, 0.8],
+                             "repetitions": 1})
+    grid = expand_grid(spec)
+    shares = {(r.approach, r.byzantine_style): sorted({r.attacker_hash_share for r in grid
+                                                       if r.approach == a and r.byzantine_style == s and r.byzantine})
+              for a in ("pow", "poi", "poa") for s in (6, 9) for r in grid if r.approach == a}
+    assert shares[("pow", 6)] == shares[("pow", 9)] == [0.3, 0.5, 0.8]
+    assert shares[("poi", 6)] == shares[("poi", 9)] == shares[("poa", 6)] == [None]
+    # baseline (0), voter only (5), the two attack styles: 1 + 1 + 3 + 3 runs under PoW, 4 elsewhere
+    assert [sum(r.approach == a for r in grid) for a in ("pow", "poi", "poa")] == [8, 4, 4]

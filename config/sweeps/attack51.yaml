@@ -5,6 +5,8 @@
 # under PoI without one (style 9: it seals with a self-issued certificate), and under PoA
 # (style 9 = style 6 there: PoW and PoA have no certificates). byzantine 0 and style 5 (the same
 # black voter, no chain attack) are the baselines.
+# attacker_hash_share is an axis for PoW only: PoI and PoA blocks cost no hashing, a run there
+# is the same at any share, so each of their attack settings runs once (share left empty).
 # Columns: attacker_hash_share, attacker_canonical_share, max_reorg_depth, decision_flipped.
 robots: 6
 difficulty: [0.52]

@@ -103,17 +103,24 @@ def _selfish_section(rows, baselines, out: str) -> Tuple[List[str], List[str]]:
         for k in sorted((k for k in groups if k[0] == a), key=lambda k: (k[1], k[2] or 0)):
             g = groups[k]
             depth = [int(float(r["max_reorg_depth"])) for r in g if r.get("max_reorg_depth") not in (None, "")]
-            lines.append(f"| {a} | {k[1]} | {_f(k[2])} | {len(g)} | {_f(_mean(r.get('attacker_canonical_share') for r in g))} "
+            share = _f(k[2]) if k[2] is not None else "any (no hash power)"
+            lines.append(f"| {a} | {k[1]} | {share} | {len(g)} | {_f(_mean(r.get('attacker_canonical_share') for r in g))} "
                          f"| {max(depth) if depth else '-'} | {_flipped(g)} | {_count(g, 'consensus')} "
                          f"| {_f(_mean(r.get('rejected_blocks') for r in g), 1)} |")
     fig, ax = plt.subplots(figsize=(6, 4.2))
     ax.plot([0, 1], [0, 1], ":", color="grey", label="share of blocks = share of hashes")
-    for a, style in sorted({(k[0], k[1]) for k in groups}, key=lambda t: (_approach_key(t[0]), t[1])):
+    series = sorted({(k[0], k[1]) for k in groups}, key=lambda t: (_approach_key(t[0]), t[1]))
+    for colour, (a, style) in enumerate(series):
         pts = sorted((k[2], _mean(r.get("attacker_canonical_share") for r in groups[k]))
                      for k in groups if k[0] == a and k[1] == style and k[2] is not None)
         pts = [(x, y) for x, y in pts if y is not None]
         if pts:
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=f"{a} style {style}")
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=f"C{colour % 10}",
+                    label=f"{a} style {style}")
+        flat = groups.get((a, style, None))  # an engine without hash power: one value for every share
+        level = _mean(r.get("attacker_canonical_share") for r in flat) if flat else None
+        if level is not None:
+            ax.hlines(level, 0, 1, linestyles="--", colors=f"C{colour % 10}", label=f"{a} style {style} (any share)")
     ax.set_xlabel("attacker_hash_share (configured)")
     ax.set_ylabel("attacker_canonical_share (honest chains)")
     ax.set_xlim(0, 1)

@@ -693,13 +693,19 @@ def _byzantine_settings(spec: SweepSpec) -> List[Tuple[int, int]]:
     return pairs
 
 
+#: approaches whose blocks cost hash power; under the others a run is the same at any
+#: attacker_hash_share (no engine reads it), so the axis runs once there, with no share
+HASH_POWER_APPROACHES = ("pow",)
+
+
 def _attack_settings(spec: SweepSpec, approach: str) -> List[Tuple[int, int, Optional[float], bool]]:
     """(Byzantine robots, style, attacker hash share, signer limit): shares only for attack
-    styles with attackers, signer-limit values only for PoI (others: the first value)."""
+    styles with attackers under an engine with hash power (elsewhere one run, share None),
+    signer-limit values only for PoI (others: the first value)."""
     out = []
     limits = spec.signer_limit if approach == "poi" else spec.signer_limit[:1]
     for byz, style in _byzantine_settings(spec):
-        attacked = byz > 0 and style in ATTACK_STYLES
+        attacked = byz > 0 and style in ATTACK_STYLES and approach in HASH_POWER_APPROACHES
         shares = (spec.attacker_hash_share or (None,)) if attacked else (None,)
         out.extend((byz, style, share, limit) for share in shares for limit in limits)
     return out
@@ -771,7 +777,8 @@ _FLAG_HELP = {
     "max_speed": "maximum wheel speed (m/s)",
     "radio_loss": "probability that a radio packet is lost",
     "attacker_hash_share": "attackers' share(s) of the PoW hash power, comma-separated, each in [0, 1) "
-                           "(needs byzantine_style 6-9)",
+                           "(needs byzantine_style 6-9; PoI and PoA have no hash power: their attack runs "
+                           "once, with no share)",
     "signer_limit": "PoI signer limit on and/or off: true, false or true,false",
     "profile": "parameter profile under the file and flags: thesis-text (the defaults) or "
                "thesis-code (what produced the thesis's published export); config/profiles/NAME.yaml",
