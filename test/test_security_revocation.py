@@ -200,10 +200,11 @@ def test_honest_sealers_leave_out_the_transactions_of_a_revoked_robot():
     assert chain.height >= 3 and honest in included and revoked not in included
 
 
-def _tx_swarm():
+def _tx_swarm(exec_cache=None):
     from poi_chain.testkit import COUNTER_RUNTIME
 
-    return make_swarm("poi", N, seed=SEED + "-sender", engine_params={"n": N}, contract_code=COUNTER_RUNTIME)
+    return make_swarm("poi", N, seed=SEED + "-sender", engine_params={"n": N}, contract_code=COUNTER_RUNTIME,
+                      exec_cache=exec_cache)
 
 
 def _vote(swarm, i):
@@ -216,7 +217,10 @@ def _vote(swarm, i):
 
 @pytest.mark.security(finding="10", attack="colluding certified sealer includes the votes of a robot revoked as a whole", engine="poi", outcome="rejected: rule `revoked_sender` for blocks stamped from the revocation time (earlier ones kept); a late list drops them and their descendants: same head either way")
 def test_a_block_with_an_ejected_robots_vote_is_invalid_from_its_revocation_time():
-    swarm = _tx_swarm()
+    from poi_chain.execcache import ExecutionCache
+
+    shared = ExecutionCache()
+    swarm = _tx_swarm(shared)
     ejected = swarm.addresses[0]
     colluder = swarm.chains[1]  # never applies the list: it includes robot 0's vote
     colluder.add_transaction(_vote(swarm, 0))
@@ -234,6 +238,12 @@ def test_a_block_with_an_ejected_robots_vote_is_invalid_from_its_revocation_time
         early.import_block(raw, t)
     assert refused.value.rule == "revoked_sender" and refused.value.field == "transactions[0]"
     assert early.rejected_by_rule == {"revoked_sender": 1} and early.height == 0
+    beside = swarm.chains[4]  # shares the colluder's execution cache: the rule holds on a cache hit too
+    beside.apply_revocation_list(signed(t))
+    hits = shared.hits
+    with pytest.raises(RevokedSender):
+        beside.import_block(raw, t)
+    assert shared.hits == hits + 1  # the block's execution was in the cache
 
     before = _tx_swarm().chains[4]  # revoked one second after the block: the vote stands
     before.apply_revocation_list(signed(t + 1))

@@ -1129,12 +1129,7 @@ class RobotChain:
             return
         header = block.header
         for i, tx in enumerate(block.transactions):
-            try:
-                sender = tx_sender(tx)
-            except Exception as exc:
-                raise BadBlockTransaction(f"transaction {i}: bad signature ({type(exc).__name__})",
-                                          field=f"transactions[{i}].signature",
-                                          block_hash=header.hash) from None
+            sender = tx.sender  # recovered by _check_tx_signatures just before
             point = rl.ejected_from(sender)
             if point is not None and header.timestamp >= point:
                 raise RevokedSender(
@@ -1143,6 +1138,9 @@ class RobotChain:
                     field=f"transactions[{i}]",
                     block_hash=header.hash,
                 )
+
+    def _ejects_anyone(self) -> bool:
+        return self.revocations is not None and self.revocations.ejects_anyone
 
     def _carries_ejected_sender(self, header, rl) -> bool:
         """Whether a stored block breaks ``revoked_sender`` under a newly installed list
@@ -1269,7 +1267,7 @@ class RobotChain:
             # With a successful cached execution of exactly this body (the transaction root
             # was just checked, and the block hash commits to it) the senders were already
             # recovered by that execution; chain ids were still checked by this robot.
-            if cached is None or cached.error is not None:
+            if cached is None or cached.error is not None or self._ejects_anyone():
                 self._check_tx_signatures(block)
             self._check_no_ejected_sender(block)
         except BlockRejected as exc:

@@ -10,7 +10,8 @@ list cannot un-revoke anybody.
 ``effective_s`` is the controller's clock (simulated seconds in runs) when it revoked: a
 revoked certificate may not seal a block whose timestamp is ``>= effective_s``; blocks it
 sealed before stay valid.  A robot revoked as a whole is also out as a voter: a block
-stamped ``>= effective_s`` may not carry its transactions (chain rule ``revoked_sender``).  The point is carried in the signed list, so every robot applies
+stamped ``>= effective_s`` may not carry its transactions (chain rule ``revoked_sender``).
+The point is carried in the signed list, so every robot applies
 a revocation from the same place whether it received the list before or after the blocks:
 a robot that syncs late ends on the same head as one that had the blocks first
 (:meth:`poi_chain.chain.RobotChain.apply_revocation_list` drops stored blocks the list
