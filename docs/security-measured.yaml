@@ -38,17 +38,17 @@ measured:
   - attack: "51 %: selfish miner holding a certificate (style 6), 20 robots"
     engine: poi
     measured: "3 runs (one hash share stands for all: PoI has no hash power): attacker_canonical_share 0.058 (about 1 of 20 signers: the signer limit bounds it), max_reorg_depth 5 / 5 / 6, decision_flipped 0/3, correct 3/3 (baselines: no attacker 3/3, the black voter without the fork 3/3)"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach poi --attacker-hash-share 0.5 --repetitions 3 --out results/attack51-20"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach poi --repetitions 3 --out results/attack51-20"
     finding: "10"
   - attack: "51 %: the same miner without a controller certificate (style 9), 20 robots"
     engine: poi
     measured: "3 runs: attacker_canonical_share 0.00 (68-102 of its blocks rejected a run), decision_flipped 0/3, correct 3/3"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach poi --attacker-hash-share 0.5 --repetitions 3 --out results/attack51-20"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach poi --repetitions 3 --out results/attack51-20"
     finding: "10"
   - attack: "51 %: selfish miner as a PoA signer (style 6 / 9), 20 robots"
     engine: poa
     measured: "3 runs each: attacker_canonical_share 0.039 (style 6) / 0.038 (style 9), decision_flipped 1/3 / 0/3 (baselines: no attacker 3/3 correct, black voter without the fork 3/3)"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach poa --attacker-hash-share 0.5 --repetitions 3 --out results/attack51-20"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/attack51.yaml --robots 20 --approach poa --repetitions 3 --out results/attack51-20"
     finding: "10"
   - attack: "collusion: k of 6 certified robots censor (style 7), signer limit on / off"
     engine: poi
@@ -90,30 +90,35 @@ measured:
     measured: "not prevented: 10 runs, registered_voters mean 10.5 (the identities in), decision_flipped 4/10 (baseline 0/10, 10/10 correct); the earlier 10 runs (other keys): 5/10 (baseline 4/10)"
     command: "ros2 run experiment_manager sweep --config config/sweeps/sybil.yaml --approach poa --repetitions 10 --out results/sybil"
     finding: "10"
-  - attack: "Byzantine voters, style 5 (always black, quality 1.0), 3 / 6 / 9 of 20 robots, DMVD"
+  - attack: "Byzantine voters, style 5 (always black, quality 1.0), 0-9 of 20 robots, DMVD"
     engine: poi
-    measured: "**tolerated where classical fails** (Strobel's result): 10 runs per cell, 80 runs (3 a cell from earlier stops on the contract before `register_certified`, 7 this stop): correct at 3 / 6 / 9 PoI 10/10, 8/10, 4/10 (Wilson 0.72-1.00, 0.49-0.94, 0.17-0.69), classical 0/10, 0/10, 1/10 (0.00-0.28, 0.00-0.28, 0.02-0.40); no Byzantine robot 10/10 both; the contract flags 2.9 of 3, 5.0 of 6, 6.2 of 9 (mean a run), honest robots 0. An earlier sweep (other keys, 5 runs a cell): PoI 5/5, 5/5, 2/5, classical 0/5 at every count"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine && ros2 run experiment_manager report results/byzantine"
+    measured: "**tolerated where classical fails** (Strobel's result), 140 runs: correct at 0 / 1 / 2 / 3 / 4 / 5 / 6 / 7 / 8 / 9 Byzantine robots PoI 10/10, 5/5, 5/5, 10/10, 5/5, 5/5, 8/10, 4/5, 2/5, 4/10 (Wilson at 3: 0.72-1.00, at 9: 0.17-0.69), classical 10/10, 9/10, 4/10, 0/10, 0/10, 0/10, 0/10, 0/10, 0/10, 1/10 (classical fails from 2-3 of 20 on); the contract flags 1.0, 1.8, 2.9, 3.8, 4.2, 5.0, 6.6, 4.6, 6.2 of them (mean a run), honest robots 0. Counts 0/3/6/9: 10 runs a cell (3 from earlier stops on the contract before `register_certified`); 1/2/4/5/7/8: 5 PoI and 10 classical runs a cell (other keys). An earlier sweep (5 runs a cell): PoI 5/5, 5/5, 2/5 at 3 / 6 / 9, classical 0/5 at every count"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine && ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach classical --byzantine 1,2,4,5,7,8 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine-b && ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach poi --byzantine 1,2,4,5,7,8 --byzantine-style 5 --repetitions 5 --max-time 2500 --out results/byzantine-b && ros2 run experiment_manager report results/byzantine results/byzantine-b"
     finding: "10"
   - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots, DMVD"
     engine: pow
     measured: "two sweeps (other keys): correct at 3 / 6 / 9 3/3, 2/3, 1/3 (no Byzantine robot: 3/3), on the contract before `register_certified`; this stop 2/2, 2/2, 1/2 (no Byzantine robot 2/2), flagged 3 and 3 of 3, 6 and 6 of 6, 6 and 8 of 9 -- 5 runs a cell in all: 5/5, 4/5, 2/5 (classical at 10 runs: 0/10, 0/10, 1/10)"
     command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach pow --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 2 --max-time 2500 --out results/byzantine-pow"
     finding: "10"
-  - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots, DC"
+  - attack: "Byzantine voters, style 5, 0-9 of 20 robots, DC"
     engine: poi
-    measured: "**not tolerated**, 10 runs per cell, 80 runs (3 a cell from earlier stops, 7 this stop): correct at 3 / 6 / 9 PoI 8/10 (2 at max_time), 1/10, 1/10, no better than classical DC 9/10, 1/10, 3/10; no Byzantine robot 10/10 both; the contract flags **0 Byzantine robots in every PoI run** -- a quality-1.0 liar wins DC's quality comparison, is assigned black and never votes against its assignment. An earlier sweep (5 runs a cell): PoI 4/5, 1/5, 0/5, classical 5/5, 0/5, 1/5; PoW DC (3 runs) 3/3, 1/3, 0/3"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine && ros2 run experiment_manager report results/byzantine"
+    measured: "**not tolerated**: correct at 0 / 1 / 2 / 3 / 4 / 5 / 6 / 9 Byzantine robots PoI 10/10, 5/5, 5/5, 8/10 (2 at max_time), 2/5, 0/2, 1/10, 1/10 (counts 5 and 7-8 cut short by the session: 2 runs at 5, none at 7-8), classical 10/10 at 0, 1, 2 and 4, 9/10 at 3, then 4/10, 1/10, 0/10, 0/10, 3/10 at 5-9 -- no better than classical; the contract flags **0 Byzantine robots in every PoI run** (47 runs with Byzantine robots): a quality-1.0 liar wins DC's quality comparison, is assigned black and never votes against its assignment. Counts 0/3/6/9: 10 runs a cell; classical 1/2/4/5/7/8: 10; PoI 1/2/4: 5. An earlier sweep (5 runs a cell): PoI 4/5, 1/5, 0/5 at 3 / 6 / 9, classical 5/5, 0/5, 1/5; PoW DC (3 runs) 3/3, 1/3, 0/3"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine && ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc --approach classical --byzantine 1,2,4,5,7,8 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine-b && ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc --approach poi --byzantine 1,2,4,5,7,8 --byzantine-style 5 --repetitions 5 --max-time 2500 --out results/byzantine-b && ros2 run experiment_manager report results/byzantine results/byzantine-b"
     finding: "10"
-  - attack: "Byzantine voters, style 2 (always black, measured quality), 3 / 6 / 9 of 20 robots"
+  - attack: "Byzantine voters, style 2 (always black, measured quality), 1-9 of 20 robots"
     engine: poi
-    measured: "DMVD correct 3/3, 3/3, 3/3 (classical 1/3, 0/3, 0/3); DC 3/3 at every count for both"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc,dmvd --approach classical,poi --byzantine 0,3,6,9 --byzantine-style 2 --repetitions 3 --max-time 2500 --out results/byzantine"
+    measured: "DMVD: PoI correct at 3 / 6 / 9 8/8, 8/8, 7/8 (3 runs a cell from an earlier stop, 5 this stop), classical at 1-9 10/10, 8/10, 4/13, 1/10, 1/10, 0/13, 1/10, 0/10, 0/13; flagged by the contract 2.8, 4.9, 6.9 of 3, 6, 9. DC: classical 10/10 at every count 1-9 (13 at 3 / 6 / 9) and PoI 3/3 at 3 / 6 / 9 -- a style-2 robot carries its measured (low) quality, loses DC's quality comparison and cannot pull anyone, unlike style 5 (quality 1.0). 160 runs"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc,dmvd --approach classical --byzantine 1,2,3,4,5,6,7,8,9 --byzantine-style 2 --repetitions 10 --max-time 2500 --out results/byzantine && ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach poi --byzantine 3,6,9 --byzantine-style 2 --repetitions 5 --max-time 2500 --out results/byzantine && ros2 run experiment_manager report results/byzantine"
     finding: "10"
-  - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots"
+  - attack: "Byzantine voters, style 5, 0-9 of 20 robots, DMMD"
+    engine: poi
+    measured: "correct at 0 / 3 / 6 / 9 PoI 8/8, 8/15, 5/8, 4/8 (3 runs a cell from earlier stops, 5 this stop, 7 more at 3), flagged 2.5, 3.8, 5.1 of 3, 6, 9; classical at 0-9 11/13, 7/10, 5/10, 2/13, 1/10, 0/10, 0/13, 0/10, 1/10, 2/13 -- under DMMD PoI keeps about half its runs right where classical keeps almost none"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmmd --approach classical --byzantine 0,1,2,3,4,5,6,7,8,9 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine && ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmmd --approach poi --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 5 --max-time 2500 --out results/byzantine && ros2 run experiment_manager report results/byzantine"
+    finding: "10"
+  - attack: "Byzantine voters, style 5, 3 / 6 / 9 of 20 robots, DMVD"
     engine: poa
-    measured: "DMVD correct 3/3, 2/3, 1/3 (no Byzantine robot: 3/3); DC 3/3, 1/3, 0/3"
-    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dc,dmvd --approach poa --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 3 --max-time 2500 --out results/byzantine"
+    measured: "10 runs a cell (3 from earlier stops, 7 this stop): correct at 0 / 3 / 6 / 9 10/10, 10/10, 10/10, 7/10 (Wilson at 9: 0.40-0.89), flagged 2.9 of 3, 5.1 of 6, 5.8 of 9 -- the contract's mechanism works on any chain whose blocks the Byzantine robots cannot monopolise; DC (1 run a cell) 1/1, 1/1, 0/1, 0/1. An earlier sweep (3 runs a cell, other keys, the contract before `register_certified`): DMVD 3/3, 2/3, 1/3 at 3 / 6 / 9, DC 3/3, 1/3, 0/3"
+    command: "ros2 run experiment_manager sweep --config config/sweeps/byzantine.yaml --rule dmvd --approach poa --byzantine 0,3,6,9 --byzantine-style 5 --repetitions 10 --max-time 2500 --out results/byzantine && ros2 run experiment_manager report results/byzantine"
     finding: "10"
   - attack: "Byzantine voters, style 5 (always black, quality 1.0), 3 / 6 / 9 of 20 robots: what the decision contract flags (this stop's sweep, all three rules)"
     engine: poi
