@@ -4,8 +4,8 @@ Filled only for runs with attackers (Byzantine styles 6-9, :mod:`epuck_agent.att
 empty otherwise.
 
 * ``attacker_hash_share``: the attackers' PoW hashes per tick over everybody's
-  (``chain_hash_budget`` of the plan). It is the configured mining power: under PoI and
-  PoA nobody hashes and the value only labels the setting.
+  (``chain_hash_budget`` of the plan), the configured mining power; empty under PoI and
+  PoA, where nobody hashes (one run stands for every share).
 * ``attacker_canonical_share``: share of the blocks on an honest robot's final canonical
   chain (genesis excluded) sealed by an attacker, averaged over the honest chain robots.
 * ``max_reorg_depth``: the most canonical blocks a single re-org took off any honest
@@ -23,6 +23,9 @@ from epuck_agent.config import ATTACK_STYLES
 
 BLACK = 1
 ATTACK_COLUMNS = ("attacker_hash_share", "attacker_canonical_share", "max_reorg_depth", "decision_flipped")
+#: approaches whose blocks cost hash power; under the others a run is the same at any
+#: attacker_hash_share (no engine reads it), so the sweep's share axis runs once there
+HASH_POWER_APPROACHES = ("pow",)
 
 
 def has_attackers(run) -> bool:
@@ -47,7 +50,8 @@ def attack_columns(run, plan, outcome) -> Dict[str, object]:
     cols["decision_flipped"] = bool(outcome.consensus) and int(outcome.opinion) == BLACK
     if not outcome.chains:
         return cols
-    cols["attacker_hash_share"] = attacker_hash_share(plan)
+    if getattr(run, "approach", None) in HASH_POWER_APPROACHES:
+        cols["attacker_hash_share"] = attacker_hash_share(plan)
     honest = {rid: f for rid, f in outcome.chains.items() if rid not in attackers}
     cols["max_reorg_depth"] = max((f.max_reorg_depth for f in honest.values()), default=0)
     shares = []

@@ -49,6 +49,7 @@ __all__ = [
 RULES: Tuple[str, ...] = ("dmvd", "dc", "dmmd")
 from epuck_agent.config import APPROACHES  # noqa: E402 (one list for the robot and the sweep)
 from epuck_agent.config import ATTACK_STYLES, BYZANTINE_STYLES as _AGENT_STYLES  # noqa: E402
+from experiment_manager.attack_metrics import HASH_POWER_APPROACHES  # noqa: E402
 BYZANTINE_STYLES: Tuple[int, ...] = _AGENT_STYLES[1:]  # 1, 2, 3, 5 and the attack styles 6-9
 ISOLATION_MODES: Tuple[str, ...] = ("composed", "process")
 CONTRACTS: Tuple[str, ...] = ("strobel", "native")
@@ -691,11 +692,6 @@ def _byzantine_settings(spec: SweepSpec) -> List[Tuple[int, int]]:
         styles = spec.byzantine_style[:1] if byz == 0 else spec.byzantine_style
         pairs.extend((byz, style) for style in styles)
     return pairs
-
-
-#: approaches whose blocks cost hash power; under the others a run is the same at any
-#: attacker_hash_share (no engine reads it), so the axis runs once there, with no share
-HASH_POWER_APPROACHES = ("pow",)
 
 
 def _attack_settings(spec: SweepSpec, approach: str) -> List[Tuple[int, int, Optional[float], bool]]:
