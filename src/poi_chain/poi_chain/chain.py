@@ -108,6 +108,7 @@ from .genesis import (
 )
 from .mempool import Mempool, PooledTx, fair_order
 from . import wire
+from .revocation import ALL_SERIALS
 
 #: Clock of the per-stage seconds (seal, build, verify, execute). Elapsed time of the calling
 #: thread, not a CPU clock: on these VMs a CPU-clock read (``time.thread_time``) costs wall
@@ -236,6 +237,15 @@ def tx_sender(tx) -> bytes:
     if y not in (0, 1) or not 0 < r < _SECP256K1_N or not 0 < s <= _SECP256K1_N // 2:
         raise ValueError("signature values out of range (EIP-2)")
     return tx.sender
+
+
+def _ejected_sender_index(transactions, timestamp: int, revocations) -> Optional[int]:
+    """Index of the first transaction whose sender the list revokes as a whole at
+    ``timestamp`` (senders already recovered: by the signature check or at import)."""
+    for i, tx in enumerate(transactions):
+        if revocations.is_revoked(tx.sender, ALL_SERIALS, at_s=timestamp):
+            return i
+    return None
 
 
 def _validate_tx_against_header(vm, base_header, transaction) -> None:
@@ -1124,34 +1134,26 @@ class RobotChain:
     def _check_no_ejected_sender(self, block) -> None:
         """Rule ``revoked_sender``: no transaction of a robot revoked as a whole in a block
         stamped at or after its revocation time (judged by the installed list)."""
-        rl = self.revocations
-        if rl is None or not rl.ejects_anyone:
+        if not self._ejects_anyone():
             return
         header = block.header
-        for i, tx in enumerate(block.transactions):
-            sender = tx.sender  # recovered by _check_tx_signatures just before
-            point = rl.ejected_from(sender)
-            if point is not None and header.timestamp >= point:
-                raise RevokedSender(
-                    f"transaction {i} (0x{tx.hash.hex()}) is from 0x{sender.hex()}, revoked as a "
-                    f"whole from {point} s (list v{rl.version}); the block is stamped {header.timestamp}",
-                    field=f"transactions[{i}]",
-                    block_hash=header.hash,
-                )
+        i = _ejected_sender_index(block.transactions, header.timestamp, self.revocations)
+        if i is not None:
+            tx = block.transactions[i]
+            raise RevokedSender(
+                f"transaction {i} (0x{tx.hash.hex()}) is from 0x{tx.sender.hex()}, revoked as a whole from "
+                f"{self.revocations.revoked_from(tx.sender, ALL_SERIALS)} s (list v{self.revocations.version}); "
+                f"the block is stamped {header.timestamp}",
+                field=f"transactions[{i}]",
+                block_hash=header.hash,
+            )
 
     def _ejects_anyone(self) -> bool:
         return self.revocations is not None and self.revocations.ejects_anyone
 
     def _carries_ejected_sender(self, header, rl) -> bool:
-        """Whether a stored block breaks ``revoked_sender`` under a newly installed list
-        (its senders were recovered when it was imported, so recovery cannot fail here)."""
-        if not rl.ejects_anyone:
-            return False
-        for tx in self._block_txs(header.hash):
-            point = rl.ejected_from(tx.sender)
-            if point is not None and header.timestamp >= point:
-                return True
-        return False
+        """Whether a stored block breaks ``revoked_sender`` under a newly installed list."""
+        return rl.ejects_anyone and _ejected_sender_index(self._block_txs(header.hash), header.timestamp, rl) is not None
 
     def _child_header(self, parent, fields, gas_limit: int):
         """A child of ``parent`` with the engine's fields (from a template or a received header)."""

@@ -139,7 +139,7 @@ class RevocationList:
     entries: tuple = ()
     _from: dict = field(default_factory=dict, init=False, repr=False, compare=False)
     _robots: frozenset = field(default=frozenset(), init=False, repr=False, compare=False)
-    _ejected: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    _ejects: bool = field(default=False, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.version, bool) or not isinstance(self.version, int):
@@ -150,7 +150,7 @@ class RevocationList:
         object.__setattr__(self, "entries", entries)
         object.__setattr__(self, "_from", {(a, s): e for a, s, e in entries})
         object.__setattr__(self, "_robots", frozenset(a for a, _s, _e in entries))
-        object.__setattr__(self, "_ejected", {a: e for a, s, e in entries if s == ALL_SERIALS})
+        object.__setattr__(self, "_ejects", any(s == ALL_SERIALS for _a, s, _e in entries))
 
     # -- queries -------------------------------------------------------------------------
     def revoked_from(self, robot_address: bytes, serial: int) -> Optional[int]:
@@ -170,15 +170,10 @@ class RevocationList:
         """True if every certificate of the robot is revoked (serial 0 entry)."""
         return (bytes(robot_address), ALL_SERIALS) in self._from
 
-    def ejected_from(self, robot_address: bytes) -> Optional[int]:
-        """First timestamp from which the robot is out of the swarm as a whole (a serial 0
-        entry): blocks stamped from then on may not carry its transactions.  None: never."""
-        return self._ejected.get(bytes(robot_address))
-
     @property
     def ejects_anyone(self) -> bool:
         """True if some robot is revoked as a whole (so transaction senders need a look)."""
-        return bool(self._ejected)
+        return self._ejects
 
     def has_revocation_for(self, robot_address: bytes) -> bool:
         """True if any certificate of the robot (or all of them) was revoked."""
