@@ -47,6 +47,23 @@ def test_wall_on_left_turns_right_until_clear():
     assert c.sleep_until_tick > 4
 
 
+def test_a_classical_robot_asks_to_be_woken_by_its_front_sensors_only():
+    a = make_agent(front_sensors=(0, 7))
+    c = step(a, 0, prox())
+    assert c.wake_proximity_sensors == (0, 7)  # what avoidance reads: a reading behind changes nothing
+
+
+def test_a_backend_whose_steps_do_something_keeps_all_eight_sensors():
+    from epuck_agent.decision import ClassicalBackend
+
+    class Busy(ClassicalBackend):
+        idle_steps_are_no_ops = False
+
+    cfg = AgentConfig(robot_id=0, rule="dmmd", seed="avoid", initial_opinion=0)
+    a = Agent(cfg, Busy.from_config(cfg))
+    assert step(a, 0, prox()).wake_proximity_sensors == ()  # () = all eight
+
+
 def test_wall_on_right_turns_left():
     a = make_agent()
     step(a, 0, prox())

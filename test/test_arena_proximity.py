@@ -152,3 +152,35 @@ def test_wall_on_the_right_reaches_the_right_hand_rays_only():
     assert p == pytest.approx(expected, abs=1e-9)
     assert p[PS2] == pytest.approx(1 - 0.01 / RANGE)      # straight down: the bare gap
     assert p[PS3] == pytest.approx(1 - 0.055 / RANGE)     # (0.045 - 0.0175) / 0.5 = 0.055 m
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.floats(R, L - R), y=st.floats(R, L - R), th=st.floats(-math.pi, math.pi),
+       dist=st.floats(2 * R, 2 * R + 0.12), bearing=st.floats(-math.pi, math.pi),
+       threshold=st.floats(0.01, 1.0), mask=st.integers(0, 255))
+def test_a_sensor_mask_counts_only_the_sensors_it_names(x, y, th, dist, bearing, threshold, mask):
+    ox, oy = x + dist * math.cos(bearing), y + dist * math.sin(bearing)
+    poses = [(x, y, th)]
+    if R <= ox <= L - R and R <= oy <= L - R:
+        poses.append((ox, oy, 0.0))
+    readings = arena_with(poses).proximity(0)
+    watched = [i for i in range(8) if mask >> i & 1] or list(range(8))
+    assert arena_with(poses).any_proximity_at_least(0, threshold, mask) == \
+        any(readings[i] >= threshold for i in watched)
+
+
+def test_an_obstacle_behind_wakes_a_robot_watching_all_sensors_but_not_one_watching_its_front():
+    # robot 0 heads +x; robot 1 sits behind-left of it, on the ps4 axis, nearly touching
+    d, b = 2 * R + 0.005, math.radians(150)
+    a = arena_with([(1.0, 1.0, 0.0), (1.0 + d * math.cos(b), 1.0 + d * math.sin(b), 0.0)])
+    front = 0b11000011  # ps0, ps1, ps6, ps7
+    assert a.any_proximity_at_least(0, 0.5)
+    assert not a.any_proximity_at_least(0, 0.5, front)
+    assert a.any_proximity_at_least(0, 0.5, 1 << PS4)
+
+
+def test_a_bad_sensor_mask_is_refused():
+    a = arena_with([(1.0, 1.0, 0.0)])
+    for bad in (-1, 256):
+        with pytest.raises(CommandError, match="mask"):
+            a.any_proximity_at_least(0, 0.5, bad)

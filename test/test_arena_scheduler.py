@@ -7,7 +7,7 @@ from arena_sim import BLACK, WHITE, SchedulerError, UnknownRobotError, WakeSched
 NO_RADIO: dict = {}
 
 
-def never(rid, thr):
+def never(rid, thr, mask):
     return False
 
 
@@ -49,20 +49,20 @@ def test_wake_on_radio():
 def test_wake_on_proximity_passes_threshold_and_skips_disabled():
     calls = []
 
-    def check(rid, thr):
-        calls.append((rid, thr))
+    def check(rid, thr, mask):
+        calls.append((rid, thr, mask))
         return rid == 1
 
     s = WakeScheduler([0, 1, 2])
     s.set_lease(0, 0, sleep_until=50, wake_on_proximity=0.0)
     s.set_lease(1, 0, sleep_until=50, wake_on_proximity=0.4)
-    s.set_lease(2, 0, sleep_until=50, wake_on_proximity=0.7)
+    s.set_lease(2, 0, sleep_until=50, wake_on_proximity=0.7, proximity_mask=0b11000011)
     assert s.due(1, NO_RADIO, check) == [1]
-    assert calls == [(1, 0.4), (2, 0.7)]       # robot 0 never checked
+    assert calls == [(1, 0.4, 0), (2, 0.7, 0b11000011)]   # robot 0 never checked; masks passed on
 
 
 def test_cheaper_rules_short_circuit_the_proximity_check():
-    def boom(rid, thr):
+    def boom(rid, thr, mask):
         raise AssertionError("must not be called")
 
     s = WakeScheduler([0])
@@ -83,7 +83,9 @@ def test_same_tick_is_idempotent_and_past_ticks_rejected():
 
 @pytest.mark.parametrize("kw", [{"wake_on_proximity": 1.5}, {"wake_on_proximity": -0.1},
                                 {"wake_on_proximity": float("nan")},
-                                {"sleep_until": 2.5}, {"sleep_until": True}])
+                                {"sleep_until": 2.5}, {"sleep_until": True},
+                                {"proximity_mask": 256}, {"proximity_mask": -1}, {"proximity_mask": True},
+                                {"proximity_mask": 3.0}])
 def test_invalid_leases(kw):
     with pytest.raises(SchedulerError):
         WakeScheduler([0]).set_lease(0, 0, **kw)

@@ -156,6 +156,35 @@ def test_sleeping_robot_keeps_driving_and_wakes_before_the_wall():
     assert x > 1.8 and 2.0 - R - x > 0.005     # woken near, but before touching, the wall
 
 
+def test_a_robot_watching_its_front_sleeps_through_an_obstacle_behind_it():
+    # robot 1 drives into robot 0 from behind-left, along robot 0's ps4 axis (150 degrees);
+    # robot 0 stands still and watches ps0, ps1, ps6, ps7 only
+    back = (1.0 + 0.2 * math.cos(math.radians(150)), 1.0 + 0.2 * math.sin(math.radians(150)),
+            math.radians(-30))
+    world = World(ArenaConfig(seed=1, robot_count=2), {0: (1.0, 1.0, 0.0), 1: back})
+    for rid in (0, 1):
+        world.observation(rid)
+    world.apply(0, Command(0.0, 0.0, sleep_until_tick=200, wake_on_proximity=0.5,
+                           wake_proximity_mask=0b11000011))
+    world.apply(1, Command(0.16, 0.16, sleep_until_tick=200))
+    rear_woken = World(ArenaConfig(seed=1, robot_count=2), {0: (1.0, 1.0, 0.0), 1: back})
+    for rid in (0, 1):
+        rear_woken.observation(rid)
+    rear_woken.apply(0, Command(0.0, 0.0, sleep_until_tick=200, wake_on_proximity=0.5))
+    rear_woken.apply(1, Command(0.16, 0.16, sleep_until_tick=200))
+    woken_at = None
+    for tick in range(1, 100):  # (later it is pushed into the wall ahead: its front wakes it)
+        world.step_tick()
+        rear_woken.step_tick()
+        assert 0 not in world.due_robots()
+        if woken_at is None and 0 in rear_woken.due_robots():
+            woken_at = tick
+            rear_woken.observation(0)
+            rear_woken.apply(0, Command(0.0, 0.0, sleep_until_tick=200, wake_on_proximity=0.5))
+    assert woken_at is not None  # the all-sensor lease did wake on the robot behind
+    assert world.arena.proximity(0)[4] >= 0.5   # it is right there
+
+
 def test_protocol_errors_leave_no_side_effects():
     world = two_robots()
     with pytest.raises(CommandError, match="without an observation"):
@@ -165,6 +194,8 @@ def test_protocol_errors_leave_no_side_effects():
         world.apply(0, Command(0.1, 0.1, outbox=[Pkt(1, 0)]))
     with pytest.raises(CommandError, match="wake_on_proximity"):
         world.apply(0, Command(0.1, 0.1, wake_on_proximity=3.0))
+    with pytest.raises(CommandError, match="proximity_mask"):
+        world.apply(0, Command(0.1, 0.1, wake_on_proximity=0.5, wake_proximity_mask=300))
     with pytest.raises(CommandError, match="left"):
         world.apply(0, Command(float("inf"), 0.1))
     assert world.arena.wheels(0) == (0.0, 0.0) and world.radio_stats().sent == 0

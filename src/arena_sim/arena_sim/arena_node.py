@@ -358,6 +358,7 @@ def _command_from_msg(msg: RobotCommand) -> Command:
         sleep_until_tick=int(msg.sleep_until_tick) or None,
         wake_on_radio=bool(msg.wake_on_radio),
         wake_on_proximity=float(msg.wake_on_proximity),
+        wake_proximity_mask=int(msg.wake_proximity_mask),
     )
 
 

@@ -361,10 +361,13 @@ class Arena:
         self._prox[i] = reading
         return reading
 
-    def any_proximity_at_least(self, robot_id: int, threshold: float) -> bool:
-        """True iff some reading >= threshold; rejects cheaply when nothing is that close."""
+    def any_proximity_at_least(self, robot_id: int, threshold: float, mask: int = 0) -> bool:
+        """True iff some reading >= threshold -- of the sensors in ``mask`` (bit i = ps_i;
+        0 = all eight); rejects cheaply when nothing is that close."""
         if not (0.0 < threshold <= 1.0):
             raise CommandError(f"proximity threshold {threshold!r} must be in (0, 1]")
+        if not (0 <= mask <= 0xFF):
+            raise CommandError(f"proximity sensor mask {mask!r} must be in 0..255")
         i = self._idx(robot_id)
         cached = self._prox.get(i)
         if cached is None:
@@ -375,4 +378,6 @@ class Arena:
                     self._neighbourhood()[1][i] - 2 * self._radius > reach:
                 return False
             cached = self.proximity(robot_id)
-        return max(cached) >= threshold
+        if mask == 0 or mask == 0xFF:
+            return max(cached) >= threshold
+        return any(v >= threshold for i, v in enumerate(cached) if mask >> i & 1)

@@ -2,8 +2,10 @@
 
 A robot answering tick t may grant the arena a lease: it need not be stepped again before
 ``sleep_until_tick``, unless ``wake_on_radio`` and a packet is waiting for it, or
-``wake_on_proximity`` > 0 and some proximity reading reaches that threshold. While it
-sleeps its wheel command holds and its ground samples are accumulated here.
+``wake_on_proximity`` > 0 and some proximity reading reaches that threshold -- a reading of
+the sensors in ``proximity_mask`` (bit i = ps_i; 0 = all eight: a robot that only reacts to
+its front sensors need not be woken by one behind it). While it sleeps its wheel command
+holds and its ground samples are accumulated here.
 
 A lease is consumed when the robot is reported due: until it answers again with a new
 lease it is due every tick (the safe default, also for robots that never sent one).
@@ -26,9 +28,12 @@ class Lease:
     sleep_until_tick: int        # first tick at which it is due regardless of events
     wake_on_radio: bool
     wake_on_proximity: float     # threshold in (0, 1]; 0 disables
+    proximity_mask: int = 0      # sensors whose readings count (bit i = ps_i); 0 = all
 
 
-ProximityCheck = Callable[[int, float], bool]
+#: (robot id, threshold, sensor mask) -> some reading of a masked sensor >= threshold
+ProximityCheck = Callable[[int, float, int], bool]
+ALL_SENSORS = 0
 
 
 class WakeScheduler:
@@ -52,7 +57,8 @@ class WakeScheduler:
 
     # -- leases -------------------------------------------------------------------------
     def set_lease(self, robot_id: int, tick: int, sleep_until: Optional[int] = None,
-                  wake_on_radio: bool = False, wake_on_proximity: float = 0.0) -> Lease:
+                  wake_on_radio: bool = False, wake_on_proximity: float = 0.0,
+                  proximity_mask: int = ALL_SENSORS) -> Lease:
         """Record the lease of the robot's answer to ``tick``. ``sleep_until`` of None or
         <= tick + 1 means "step me next tick"."""
         self._idx(robot_id)
@@ -67,10 +73,14 @@ class WakeScheduler:
                 not (0.0 <= wake_on_proximity <= 1.0) or math.isnan(wake_on_proximity):
             raise SchedulerError(f"wake_on_proximity={wake_on_proximity!r}: must be 0 "
                                  f"(off) or in (0, 1]")
+        if isinstance(proximity_mask, bool) or not isinstance(proximity_mask, int) or \
+                not (0 <= proximity_mask <= 0xFF):
+            raise SchedulerError(f"proximity_mask={proximity_mask!r}: must be an int in 0..255 "
+                                 f"(bit i = sensor ps_i; 0 = all)")
         if self._last_tick is not None and tick < self._last_tick:
             raise SchedulerError(f"lease for tick {tick} after due({self._last_tick})")
         lease = Lease(tick, max(sleep_until, tick + 1), bool(wake_on_radio),
-                      float(wake_on_proximity))
+                      float(wake_on_proximity), proximity_mask)
         self._leases[robot_id] = lease
         return lease
 
@@ -99,7 +109,7 @@ class WakeScheduler:
             if lease is None or tick >= lease.sleep_until_tick \
                     or (lease.wake_on_radio and has_radio.get(rid, False)) \
                     or (lease.wake_on_proximity > 0.0
-                        and proximity_check(rid, lease.wake_on_proximity)):
+                        and proximity_check(rid, lease.wake_on_proximity, lease.proximity_mask)):
                 out.append(rid)
                 leases.pop(rid, None)
         self._last_tick, self._last_due = tick, out

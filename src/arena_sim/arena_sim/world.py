@@ -54,6 +54,7 @@ class Command:
     sleep_until_tick: Optional[int] = None        # None: step me next tick
     wake_on_radio: bool = False
     wake_on_proximity: float = 0.0                # (0, 1]; 0 disables
+    wake_proximity_mask: int = 0                  # sensors that count (bit i = ps_i); 0 = all
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "outbox", tuple(self.outbox))  # lists are accepted
@@ -144,7 +145,7 @@ class World:
                                    f"{getattr(packet, 'sender', None)!r}")
         try:
             lease_args = (command.sleep_until_tick, command.wake_on_radio,
-                          command.wake_on_proximity)
+                          command.wake_on_proximity, command.wake_proximity_mask)
             self.scheduler.set_lease(robot_id, self._tick, *lease_args)
         except ValueError as exc:
             raise CommandError(f"robot {robot_id!r}: {exc}") from exc

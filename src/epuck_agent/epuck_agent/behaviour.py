@@ -39,7 +39,8 @@ The agent only changes what it does at (a) the end of a walk segment, (b) the en
 phase, (c) a broadcast tick, (d) any tick its front sensors read ``>= avoid_threshold``
 and the tick after the last one, (e) whatever the backend asks for.  ``Command`` therefore
 carries ``sleep_until_tick`` = the earliest of (a)-(c) (next tick while avoiding or if the
-backend ``wants_every_tick``), ``wake_on_proximity = avoid_threshold`` for (d), and
+backend ``wants_every_tick``), ``wake_on_proximity = avoid_threshold`` on the front sensors
+for (d) (on all eight when the backend's ``idle_steps_are_no_ops`` is False), and
 ``wake_on_radio`` from the backend (False for the classical one: received opinions are
 judged by their send stamp, so they may be handed over late).  Steps in between are
 no-ops: stepping the agent every tick or only when it asks gives identical commands,
@@ -96,6 +97,9 @@ class Agent:
         self._awaiting = False  # dissemination over, the backend's decision not in yet
         # a chain backend takes its opinions from the contract: no radio opinion beacons
         self._beacons = bool(getattr(self.backend, "uses_opinion_beacons", True))
+        # (d) reads the front sensors only; a reading behind the robot changes nothing unless
+        # the backend's steps do something of their own
+        self._wake_sensors = config.front_sensors if getattr(self.backend, "idle_steps_are_no_ops", True) else ()
         self._next_broadcast: Optional[int] = None
         self._last_tick: Optional[int] = None
         self._last_public: Optional[tuple] = None
@@ -262,7 +266,7 @@ class Agent:
 
         cmd = Command(left=left, right=right, outbox=outbox, sleep_until_tick=wake,
                       wake_on_radio=bool(self.backend.wake_on_radio(state)),
-                      wake_on_proximity=cfg.avoid_threshold)
+                      wake_on_proximity=cfg.avoid_threshold, wake_proximity_sensors=self._wake_sensors)
         self.last_command = cmd
         return cmd
 

@@ -97,6 +97,7 @@ class ChainAdapter:
     """DecisionBackend for the agent; delegates to :class:`ChainBackend` once the chain exists."""
 
     uses_opinion_beacons = ChainBackend.uses_opinion_beacons
+    idle_steps_are_no_ops = ChainBackend.idle_steps_are_no_ops
 
     def __init__(self, node, agent_config, exec_cache=None) -> None:
         self.node = node

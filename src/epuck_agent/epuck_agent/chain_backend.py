@@ -112,6 +112,10 @@ class ChainBackend:
 
     #: opinions travel as votes on chain, not as radio beacons (they would only wake neighbours)
     uses_opinion_beacons = False
+    #: an idle step is not a no-op: a disconnected explorer drops the packets the step takes,
+    #: so the ticks it is stepped at change what it hears; it keeps being woken by all eight
+    #: proximity sensors, as before, so chain runs stay what they were
+    idle_steps_are_no_ops = False
 
     def __init__(self, config: ChainBackendConfig, rule: str, chain: RobotChain, gossip: Gossip,
                  contract: DecisionContract, private_key: bytes, address: bytes, initial_opinion: int,

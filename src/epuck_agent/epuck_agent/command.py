@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List
+from typing import List, Tuple
 
 
 @dataclass(frozen=True)
@@ -28,6 +28,8 @@ class Command:
       when False the arena buffers the packets and hands them over at the next step.
     - ``wake_on_proximity``: step the agent at any tick at which ``max(proximity)`` is
       ``>=`` this value; 0 disables.
+    - ``wake_proximity_sensors``: the sensor indices (0..7) whose readings count for
+      ``wake_on_proximity``; empty = all eight.
     """
 
     left: float
@@ -36,6 +38,7 @@ class Command:
     sleep_until_tick: int = 0
     wake_on_radio: bool = False
     wake_on_proximity: float = 0.0
+    wake_proximity_sensors: Tuple[int, ...] = ()
 
 
 __all__ = ["OutPacket", "Command"]

@@ -125,6 +125,10 @@ class DecisionBackend(Protocol):
     Optional extra: ``uses_opinion_beacons`` (default True): False stops the agent's radio
     opinion beacons (a chain backend votes on chain instead).
 
+    Optional extra: ``idle_steps_are_no_ops`` (default True): the backend's ``on_step``
+    changes nothing when the agent itself has nothing to do, so the agent asks to be woken
+    by its front sensors only (what its obstacle avoidance reads); False keeps all eight.
+
     Optional extra: ``next_wake_tick(agent_state) -> int | None``, the next tick the
     backend needs a step at (cheaper than ``wants_every_tick`` for e.g. a vote every 5
     ticks); the agent uses it when present.

@@ -10,7 +10,7 @@ stepping disciplines:
 
 - :func:`run_every_tick` steps the agent at every tick (radio delivered tick by tick);
 - :func:`run_event_driven` steps it only when its last :class:`~epuck_agent.command.Command`
-  asks (lease expired, radio with ``wake_on_radio``, ``max(proximity) >= wake_on_proximity``),
+  asks (lease expired, radio with ``wake_on_radio``, a watched reading ``>= wake_on_proximity``),
   accumulating ground ticks and buffering radio in between, and hands buffered packets
   over sorted by (sender, stamp) -- a different order from the tick-by-tick one.
 
@@ -145,7 +145,7 @@ def run_event_driven(agent, world: ScriptedWorld, n_ticks: Optional[int] = None)
         prox = world.proximity(k)
         due = (cmd is None or k >= cmd.sleep_until_tick
                or (cmd.wake_on_radio and bool(arrived))
-               or (cmd.wake_on_proximity > 0 and max(prox) >= cmd.wake_on_proximity))
+               or (cmd.wake_on_proximity > 0 and _reading_reaches(prox, cmd)))
         if due:
             radio = sorted(pending, key=lambda p: (p.sender, p.stamp_tick))
             cmd = agent.step(Observation(k, world.robot_id, g, white, black, prox, radio))
@@ -156,6 +156,12 @@ def run_event_driven(agent, world: ScriptedWorld, n_ticks: Optional[int] = None)
         else:
             _record(trace, agent, k, cmd, ())
     return trace
+
+
+def _reading_reaches(prox, cmd) -> bool:
+    """Whether a sensor the command watches (all when it names none) reads >= its threshold."""
+    watched = cmd.wake_proximity_sensors or range(len(prox))
+    return any(prox[i] >= cmd.wake_on_proximity for i in watched)
 
 
 def run_lease_only(agent, n_ticks: int, ground_at=lambda k: 0) -> Trace:
