@@ -313,6 +313,10 @@ def main(argv=None) -> int:
     ap.add_argument("--micro-pow-difficulty", type=int, default=400_000,
                     help="PoW difficulty in the micro-test (default: the sweeps' chain.pow_difficulty)")
     args = ap.parse_args(argv)
+    import rlp.codec
+
+    # pyrlp's Rust backend (requirements.lock) takes about a fifth off a PoI run; say which ran
+    print(f"rlp codec: {'rusty-rlp (Rust)' if getattr(rlp.codec, 'rusty_rlp', None) else 'pure Python'}")
     sections = set(args.sections.split(","))
     if "rate" in sections:
         run_rate(args)

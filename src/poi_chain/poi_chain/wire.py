@@ -2,7 +2,8 @@
 
 pyrlp decodes and encodes recursively, and py-evm (via py_ecc) raises Python's recursion
 limit to 100000, so a packet of a few thousand nested lists overflows the C stack and kills
-the process (SIGSEGV) when the block hash is computed.  Every decoder that sees radio,
+the process (SIGSEGV) when the block hash is computed; its Rust backend (rusty-rlp, which
+the lock installs) recurses too and segfaults at about 100000 levels.  Every decoder that sees radio,
 topic or service bytes therefore calls :func:`check_shape` (or :func:`check_transaction`)
 first.  The guard walks only the length prefixes, iteratively (an explicit stack, no
 recursion), visits each byte at most twice (once more inside an embedded typed
