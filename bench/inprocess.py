@@ -99,7 +99,8 @@ def run(world, agents, backends, ticks: int):
             # stamped with the true sender and tick, as the arena node does
             outbox = tuple(RadioPacket(rid, p.kind, p.payload, tick) for p in c.outbox)
             world.apply(rid, Command(c.left, c.right, outbox, c.sleep_until_tick, c.wake_on_radio,
-                                     c.wake_on_proximity, sum(1 << i for i in c.wake_proximity_sensors)))
+                                     c.wake_on_proximity, sum(1 << i for i in c.wake_proximity_sensors),
+                                     c.wake_when_clear))
         world.step_tick()
     opinions = [a.opinion for a in agents]
     heights = [b.chain.height for b in backends]

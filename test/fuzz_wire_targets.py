@@ -483,11 +483,13 @@ def target_arena_command(n: int) -> dict:
                        max_size=400)
 
     @fuzz(n)
-    @given(st.integers(0, 2), floats, floats, packets, st.integers(0, 2**64 - 1), st.booleans(), floats)
-    def prop(rid, left, right, outbox, sleep, radio, prox):
+    @given(st.integers(0, 2), floats, floats, packets, st.integers(0, 2**64 - 1), st.booleans(), floats,
+           st.integers(0, 255), st.booleans())
+    def prop(rid, left, right, outbox, sleep, radio, prox, mask, when_clear):
         tick = world.tick
         msg = RobotCommand(tick=tick, robot_id=rid, left=left, right=right, outbox=outbox,
-                           sleep_until_tick=sleep, wake_on_radio=radio, wake_on_proximity=prox)
+                           sleep_until_tick=sleep, wake_on_radio=radio, wake_on_proximity=prox,
+                           wake_proximity_mask=mask, wake_when_clear=when_clear)
         for other in world.due_robots():  # everybody due is observed, as the node does
             world.observation(other)
         world.observation(rid)

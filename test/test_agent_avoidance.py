@@ -38,7 +38,9 @@ def test_wall_on_left_turns_right_until_clear():
     assert c.wake_on_proximity == a.config.avoid_threshold
     c = step(a, 1, prox(s7=0.6, s6=0.3))
     assert (c.left, c.right) == (V, -V)  # clockwise: away from the left
-    assert c.sleep_until_tick == 2  # re-check every tick while avoiding
+    # no need to look every tick while turning: wake me once the front is clear
+    assert c.wake_when_clear and c.sleep_until_tick > 2
+    assert c.sleep_until_tick <= a.state.phase_end_tick
     # obstacle drifts to the right of the front while turning: keep the direction
     c = step(a, 2, prox(s0=0.5))
     assert (c.left, c.right) == (V, -V)
@@ -62,6 +64,9 @@ def test_a_backend_whose_steps_do_something_keeps_all_eight_sensors():
     cfg = AgentConfig(robot_id=0, rule="dmmd", seed="avoid", initial_opinion=0)
     a = Agent(cfg, Busy.from_config(cfg))
     assert step(a, 0, prox()).wake_proximity_sensors == ()  # () = all eight
+    c = step(a, 1, prox(s7=0.6, s6=0.3))
+    assert (c.left, c.right) == (V, -V)
+    assert not c.wake_when_clear and c.sleep_until_tick == 2  # every tick while turning
 
 
 def test_wall_on_right_turns_left():

@@ -61,6 +61,20 @@ def test_wake_on_proximity_passes_threshold_and_skips_disabled():
     assert calls == [(1, 0.4, 0), (2, 0.7, 0b11000011)]   # robot 0 never checked; masks passed on
 
 
+def test_wake_when_clear_wakes_once_the_watched_readings_drop_below_the_threshold():
+    blocked = {0: True}
+
+    def check(rid, thr, mask):
+        return blocked[rid]
+
+    s = WakeScheduler([0])
+    s.set_lease(0, 0, sleep_until=50, wake_on_proximity=0.3, proximity_mask=0b11000011, wake_when_clear=True)
+    assert s.due(1, NO_RADIO, check) == []      # still blocked: keeps turning, asleep
+    assert s.due(2, NO_RADIO, check) == []
+    blocked[0] = False
+    assert s.due(3, NO_RADIO, check) == [0]     # clear: step it
+
+
 def test_cheaper_rules_short_circuit_the_proximity_check():
     def boom(rid, thr, mask):
         raise AssertionError("must not be called")
@@ -85,7 +99,8 @@ def test_same_tick_is_idempotent_and_past_ticks_rejected():
                                 {"wake_on_proximity": float("nan")},
                                 {"sleep_until": 2.5}, {"sleep_until": True},
                                 {"proximity_mask": 256}, {"proximity_mask": -1}, {"proximity_mask": True},
-                                {"proximity_mask": 3.0}])
+                                {"proximity_mask": 3.0}, {"wake_when_clear": 1},
+                                {"wake_when_clear": True}])  # (no threshold to be clear of)
 def test_invalid_leases(kw):
     with pytest.raises(SchedulerError):
         WakeScheduler([0]).set_lease(0, 0, **kw)

@@ -185,6 +185,23 @@ def test_a_robot_watching_its_front_sleeps_through_an_obstacle_behind_it():
     assert world.arena.proximity(0)[4] >= 0.5   # it is right there
 
 
+def test_a_robot_turning_away_from_a_wall_sleeps_until_its_front_is_clear():
+    # facing the east wall from 2 cm, turning in place: due at the first tick its front
+    # sensors all read below the threshold, not before (and not at each tick of the turn)
+    front, threshold = (0, 1, 6, 7), 0.3
+    world = World(ArenaConfig(seed=1, robot_count=1), {0: (2.0 - R - 0.02, 1.0, 0.0)})
+    assert max(world.observation(0).proximity[i] for i in front) >= threshold
+    world.apply(0, Command(0.16, -0.16, sleep_until_tick=10_000, wake_on_proximity=threshold,
+                           wake_proximity_mask=sum(1 << i for i in front), wake_when_clear=True))
+    for tick in range(1, 200):
+        world.step_tick()
+        clear = max(world.arena.proximity(0)[i] for i in front) < threshold
+        assert (0 in world.due_robots()) == clear, tick
+        if clear:
+            break
+    assert clear and tick > 1  # it took a few ticks of turning, slept through them
+
+
 def test_protocol_errors_leave_no_side_effects():
     world = two_robots()
     with pytest.raises(CommandError, match="without an observation"):
@@ -196,6 +213,8 @@ def test_protocol_errors_leave_no_side_effects():
         world.apply(0, Command(0.1, 0.1, wake_on_proximity=3.0))
     with pytest.raises(CommandError, match="proximity_mask"):
         world.apply(0, Command(0.1, 0.1, wake_on_proximity=0.5, wake_proximity_mask=300))
+    with pytest.raises(CommandError, match="wake_when_clear"):
+        world.apply(0, Command(0.1, 0.1, wake_when_clear=True))
     with pytest.raises(CommandError, match="left"):
         world.apply(0, Command(float("inf"), 0.1))
     assert world.arena.wheels(0) == (0.0, 0.0) and world.radio_stats().sent == 0

@@ -8,5 +8,6 @@ uint64 sleep_until_tick    # need not be stepped before this tick (0 = next tick
 bool wake_on_radio         # step me as soon as a packet reaches me
 float32 wake_on_proximity  # step me when any proximity reading >= this (0 = never)
 uint8 wake_proximity_mask  # ... a reading of these sensors: bit i = ps_i (0 = all eight)
+bool wake_when_clear       # reversed: step me once none of those readings is >= wake_on_proximity
 uint8 opinion              # what the robot shows (its LED), read by the arena's stop condition
 bool byzantine

@@ -359,6 +359,7 @@ def _command_from_msg(msg: RobotCommand) -> Command:
         wake_on_radio=bool(msg.wake_on_radio),
         wake_on_proximity=float(msg.wake_on_proximity),
         wake_proximity_mask=int(msg.wake_proximity_mask),
+        wake_when_clear=bool(msg.wake_when_clear),
     )
 
 

@@ -4,8 +4,9 @@ A robot answering tick t may grant the arena a lease: it need not be stepped aga
 ``sleep_until_tick``, unless ``wake_on_radio`` and a packet is waiting for it, or
 ``wake_on_proximity`` > 0 and some proximity reading reaches that threshold -- a reading of
 the sensors in ``proximity_mask`` (bit i = ps_i; 0 = all eight: a robot that only reacts to
-its front sensors need not be woken by one behind it). While it sleeps its wheel command
-holds and its ground samples are accumulated here.
+its front sensors need not be woken by one behind it) -- or, with ``wake_when_clear``, as
+soon as none of them does (a robot turning away from an obstacle until its front is clear).
+While it sleeps its wheel command holds and its ground samples are accumulated here.
 
 A lease is consumed when the robot is reported due: until it answers again with a new
 lease it is due every tick (the safe default, also for robots that never sent one).
@@ -29,6 +30,7 @@ class Lease:
     wake_on_radio: bool
     wake_on_proximity: float     # threshold in (0, 1]; 0 disables
     proximity_mask: int = 0      # sensors whose readings count (bit i = ps_i); 0 = all
+    wake_when_clear: bool = False  # reversed: due once no reading of them reaches the threshold
 
 
 #: (robot id, threshold, sensor mask) -> some reading of a masked sensor >= threshold
@@ -58,7 +60,7 @@ class WakeScheduler:
     # -- leases -------------------------------------------------------------------------
     def set_lease(self, robot_id: int, tick: int, sleep_until: Optional[int] = None,
                   wake_on_radio: bool = False, wake_on_proximity: float = 0.0,
-                  proximity_mask: int = ALL_SENSORS) -> Lease:
+                  proximity_mask: int = ALL_SENSORS, wake_when_clear: bool = False) -> Lease:
         """Record the lease of the robot's answer to ``tick``. ``sleep_until`` of None or
         <= tick + 1 means "step me next tick"."""
         self._idx(robot_id)
@@ -77,10 +79,14 @@ class WakeScheduler:
                 not (0 <= proximity_mask <= 0xFF):
             raise SchedulerError(f"proximity_mask={proximity_mask!r}: must be an int in 0..255 "
                                  f"(bit i = sensor ps_i; 0 = all)")
+        if not isinstance(wake_when_clear, bool):
+            raise SchedulerError(f"wake_when_clear={wake_when_clear!r}: must be a bool")
+        if wake_when_clear and not wake_on_proximity:
+            raise SchedulerError("wake_when_clear needs a wake_on_proximity threshold")
         if self._last_tick is not None and tick < self._last_tick:
             raise SchedulerError(f"lease for tick {tick} after due({self._last_tick})")
         lease = Lease(tick, max(sleep_until, tick + 1), bool(wake_on_radio),
-                      float(wake_on_proximity), proximity_mask)
+                      float(wake_on_proximity), proximity_mask, wake_when_clear)
         self._leases[robot_id] = lease
         return lease
 
@@ -109,7 +115,8 @@ class WakeScheduler:
             if lease is None or tick >= lease.sleep_until_tick \
                     or (lease.wake_on_radio and has_radio.get(rid, False)) \
                     or (lease.wake_on_proximity > 0.0
-                        and proximity_check(rid, lease.wake_on_proximity, lease.proximity_mask)):
+                        and proximity_check(rid, lease.wake_on_proximity, lease.proximity_mask)
+                        != lease.wake_when_clear):  # reached, or (when clear) no longer reached
                 out.append(rid)
                 leases.pop(rid, None)
         self._last_tick, self._last_due = tick, out

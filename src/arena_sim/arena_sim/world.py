@@ -55,6 +55,7 @@ class Command:
     wake_on_radio: bool = False
     wake_on_proximity: float = 0.0                # (0, 1]; 0 disables
     wake_proximity_mask: int = 0                  # sensors that count (bit i = ps_i); 0 = all
+    wake_when_clear: bool = False                 # reversed: due once none of them reaches it
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "outbox", tuple(self.outbox))  # lists are accepted
@@ -145,7 +146,8 @@ class World:
                                    f"{getattr(packet, 'sender', None)!r}")
         try:
             lease_args = (command.sleep_until_tick, command.wake_on_radio,
-                          command.wake_on_proximity, command.wake_proximity_mask)
+                          command.wake_on_proximity, command.wake_proximity_mask,
+                          command.wake_when_clear)
             self.scheduler.set_lease(robot_id, self._tick, *lease_args)
         except ValueError as exc:
             raise CommandError(f"robot {robot_id!r}: {exc}") from exc

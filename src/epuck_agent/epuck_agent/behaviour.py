@@ -38,9 +38,11 @@ Event-driven stepping
 The agent only changes what it does at (a) the end of a walk segment, (b) the end of a
 phase, (c) a broadcast tick, (d) any tick its front sensors read ``>= avoid_threshold``
 and the tick after the last one, (e) whatever the backend asks for.  ``Command`` therefore
-carries ``sleep_until_tick`` = the earliest of (a)-(c) (next tick while avoiding or if the
-backend ``wants_every_tick``), ``wake_on_proximity = avoid_threshold`` on the front sensors
-for (d) (on all eight when the backend's ``idle_steps_are_no_ops`` is False), and
+carries ``sleep_until_tick`` = the earliest of (a)-(c) (next tick if the backend
+``wants_every_tick``), ``wake_on_proximity = avoid_threshold`` on the front sensors for (d)
+-- while turning away, ``wake_when_clear``: wake once they are all below it, and (a) does
+not count, since the turn overrides the walk (when the backend's ``idle_steps_are_no_ops`` is
+False: all eight sensors, and every tick while turning), and
 ``wake_on_radio`` from the backend (False for the classical one: received opinions are
 judged by their send stamp, so they may be handed over late).  Steps in between are
 no-ops: stepping the agent every tick or only when it asks gives identical commands,
@@ -97,9 +99,11 @@ class Agent:
         self._awaiting = False  # dissemination over, the backend's decision not in yet
         # a chain backend takes its opinions from the contract: no radio opinion beacons
         self._beacons = bool(getattr(self.backend, "uses_opinion_beacons", True))
-        # (d) reads the front sensors only; a reading behind the robot changes nothing unless
-        # the backend's steps do something of their own
-        self._wake_sensors = config.front_sensors if getattr(self.backend, "idle_steps_are_no_ops", True) else ()
+        # (d) reads the front sensors only, and a turn away from an obstacle goes on unchanged
+        # until they are clear: unless the backend's steps do something of their own, a
+        # reading behind the robot need not wake it, nor each tick of the turn
+        self._idle_no_ops = bool(getattr(self.backend, "idle_steps_are_no_ops", True))
+        self._wake_sensors = config.front_sensors if self._idle_no_ops else ()
         self._next_broadcast: Optional[int] = None
         self._last_tick: Optional[int] = None
         self._last_public: Optional[tuple] = None
@@ -248,10 +252,12 @@ class Agent:
         left, right = wheels_for(motion, self._speed)
 
         state = self._snapshot(k)
-        wake = min(self._walk.segment_end, self._phase_end)
+        # turning away: the walk's segment ends change nothing until the front is clear
+        until_clear = avoiding is not None and self._idle_no_ops
+        wake = self._phase_end if until_clear else min(self._walk.segment_end, self._phase_end)
         if self._phase == DISSEMINATION and not self._awaiting and self._beacons:
             wake = min(wake, self._next_broadcast)
-        if avoiding is not None or self.backend.wants_every_tick(state):
+        if (avoiding is not None and not until_clear) or self.backend.wants_every_tick(state):
             wake = k + 1
         hint = getattr(self.backend, "next_wake_tick", None)
         if hint is not None:
@@ -266,7 +272,8 @@ class Agent:
 
         cmd = Command(left=left, right=right, outbox=outbox, sleep_until_tick=wake,
                       wake_on_radio=bool(self.backend.wake_on_radio(state)),
-                      wake_on_proximity=cfg.avoid_threshold, wake_proximity_sensors=self._wake_sensors)
+                      wake_on_proximity=cfg.avoid_threshold, wake_proximity_sensors=self._wake_sensors,
+                      wake_when_clear=until_clear)
         self.last_command = cmd
         return cmd
 

@@ -30,6 +30,8 @@ class Command:
       ``>=`` this value; 0 disables.
     - ``wake_proximity_sensors``: the sensor indices (0..7) whose readings count for
       ``wake_on_proximity``; empty = all eight.
+    - ``wake_when_clear``: the proximity condition reversed -- step the agent at the first
+      tick at which none of those readings is ``>= wake_on_proximity``.
     """
 
     left: float
@@ -39,6 +41,7 @@ class Command:
     wake_on_radio: bool = False
     wake_on_proximity: float = 0.0
     wake_proximity_sensors: Tuple[int, ...] = ()
+    wake_when_clear: bool = False
 
 
 __all__ = ["OutPacket", "Command"]

@@ -133,6 +133,7 @@ class EpuckNode(Node):
             msg.wake_on_radio = bool(command.wake_on_radio)
             msg.wake_on_proximity = float(command.wake_on_proximity)
             msg.wake_proximity_mask = sum(1 << i for i in command.wake_proximity_sensors)
+            msg.wake_when_clear = bool(command.wake_when_clear)
         return msg
 
     def _publish_state(self, tick: int, final: bool) -> None:

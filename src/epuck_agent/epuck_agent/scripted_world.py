@@ -10,7 +10,8 @@ stepping disciplines:
 
 - :func:`run_every_tick` steps the agent at every tick (radio delivered tick by tick);
 - :func:`run_event_driven` steps it only when its last :class:`~epuck_agent.command.Command`
-  asks (lease expired, radio with ``wake_on_radio``, a watched reading ``>= wake_on_proximity``),
+  asks (lease expired, radio with ``wake_on_radio``, a watched reading ``>= wake_on_proximity``, or none
+  with ``wake_when_clear``),
   accumulating ground ticks and buffering radio in between, and hands buffered packets
   over sorted by (sender, stamp) -- a different order from the tick-by-tick one.
 
@@ -159,9 +160,11 @@ def run_event_driven(agent, world: ScriptedWorld, n_ticks: Optional[int] = None)
 
 
 def _reading_reaches(prox, cmd) -> bool:
-    """Whether a sensor the command watches (all when it names none) reads >= its threshold."""
+    """Whether the command's proximity condition holds: a sensor it watches (all when it
+    names none) reads >= its threshold -- or, with ``wake_when_clear``, none does."""
     watched = cmd.wake_proximity_sensors or range(len(prox))
-    return any(prox[i] >= cmd.wake_on_proximity for i in watched)
+    reached = any(prox[i] >= cmd.wake_on_proximity for i in watched)
+    return reached != cmd.wake_when_clear
 
 
 def run_lease_only(agent, n_ticks: int, ground_at=lambda k: 0) -> Trace:
