@@ -98,9 +98,11 @@ def run(world, agents, backends, ticks: int):
             c = agents[rid].step(obs)
             # stamped with the true sender and tick, as the arena node does
             outbox = tuple(RadioPacket(rid, p.kind, p.payload, tick) for p in c.outbox)
+            repeat = tuple(RadioPacket(rid, p.kind, p.payload, tick) for p in c.repeat)
             world.apply(rid, Command(c.left, c.right, outbox, c.sleep_until_tick, c.wake_on_radio,
                                      c.wake_on_proximity, sum(1 << i for i in c.wake_proximity_sensors),
-                                     c.wake_when_clear))
+                                     c.wake_when_clear, repeat, c.repeat_from_tick, c.repeat_period_ticks,
+                                     c.repeat_until_tick))
         world.step_tick()
     opinions = [a.opinion for a in agents]
     heights = [b.chain.height for b in backends]

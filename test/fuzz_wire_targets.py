@@ -484,12 +484,14 @@ def target_arena_command(n: int) -> dict:
 
     @fuzz(n)
     @given(st.integers(0, 2), floats, floats, packets, st.integers(0, 2**64 - 1), st.booleans(), floats,
-           st.integers(0, 255), st.booleans())
-    def prop(rid, left, right, outbox, sleep, radio, prox, mask, when_clear):
+           st.integers(0, 255), st.booleans(), packets, st.integers(0, 2**64 - 1),
+           st.integers(0, 2**32 - 1), st.integers(0, 2**64 - 1))
+    def prop(rid, left, right, outbox, sleep, radio, prox, mask, when_clear, repeat, start, period, until):
         tick = world.tick
         msg = RobotCommand(tick=tick, robot_id=rid, left=left, right=right, outbox=outbox,
                            sleep_until_tick=sleep, wake_on_radio=radio, wake_on_proximity=prox,
-                           wake_proximity_mask=mask, wake_when_clear=when_clear)
+                           wake_proximity_mask=mask, wake_when_clear=when_clear, repeat=repeat,
+                           repeat_from_tick=start, repeat_period_ticks=period, repeat_until_tick=until)
         for other in world.due_robots():  # everybody due is observed, as the node does
             world.observation(other)
         world.observation(rid)

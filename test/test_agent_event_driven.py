@@ -62,6 +62,17 @@ def test_equivalent_other_settings(kw):
     assert_same(every, event)
 
 
+def test_a_beacon_every_tick_costs_no_step_per_tick():
+    # Strobel's range-and-bearing repeats the opinion every tick: the arena repeats it for the
+    # sleeping robot, so disseminating costs about as few steps as exploring
+    cfg = AgentConfig(robot_id=2, rule="dmvd", seed="beacon", initial_opinion=0, broadcast_period_ticks=1)
+    every, event = both(cfg, "w4", obstacles=False)
+    assert_same(every, event)
+    sent = sum(1 for row in every.rows if row[3])
+    assert sent > 0.2 * N  # it is disseminating (and so beaconing) a good part of the time
+    assert event.steps < 0.05 * every.steps
+
+
 class RadioWakingBackend(ClassicalBackend):
     def wake_on_radio(self, agent_state):
         return agent_state.phase == 1

@@ -202,6 +202,66 @@ def test_a_robot_turning_away_from_a_wall_sleeps_until_its_front_is_clear():
     assert clear and tick > 1  # it took a few ticks of turning, slept through them
 
 
+def _heard(world, rid):
+    return [(p.sender, p.stamp_tick) for p in world.observation(rid).radio]
+
+
+@dataclass(frozen=True)
+class Beacon:
+    sender: int
+    stamp_tick: int
+    payload: bytes = b"opinion"
+
+
+def _robot_0_repeating(sleep_until, start, period, until, ticks):
+    """Two robots at tick 0: robot 0 answers with a repeat schedule, robot 1 just sleeps."""
+    world = two_robots()
+    for rid in (0, 1):
+        world.observation(rid)
+    world.apply(0, Command(sleep_until_tick=sleep_until, repeat=[Beacon(0, 0)], repeat_from_tick=start,
+                           repeat_period_ticks=period, repeat_until_tick=until))
+    world.apply(1, Command(sleep_until_tick=50))
+    for _ in range(ticks):
+        world.step_tick()
+    return world
+
+
+def test_a_repeat_goes_out_on_its_schedule_while_the_robot_sleeps_as_if_it_had_sent_it():
+    world = _robot_0_repeating(50, 3, 4, 12, ticks=20)
+    # sent at 3, 7, 11 (not 15: before until), stamped with those ticks; robot 0 never stepped
+    assert world.due_robots() == []
+    assert [(s, t) for s, t in _heard(world, 1)] == [(0, 3), (0, 7), (0, 11)]
+    assert world.radio_stats().sent == 3
+    assert world.take_repeated_by_kind() == {None: 3} and world.take_repeated_by_kind() == {}
+
+
+def test_a_repeat_ends_when_the_robot_is_next_due():
+    world = _robot_0_repeating(5, 1, 1, 100, ticks=5)
+    assert world.due_robots() == [0]
+    world.observation(0)
+    world.apply(0, Command(sleep_until_tick=50))  # its new answer has no repeat
+    for _ in range(10):
+        world.step_tick()
+    assert [t for _, t in _heard(world, 1)] == [1, 2, 3, 4]  # tick 5 was its own step
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(repeat=[Beacon(1, 0)], repeat_from_tick=2, repeat_period_ticks=1, repeat_until_tick=9), "sender"),
+    (dict(repeat=[Beacon(0, 0)], repeat_from_tick=0, repeat_period_ticks=1, repeat_until_tick=9), "first tick"),
+    (dict(repeat=[Beacon(0, 0)], repeat_from_tick=2, repeat_period_ticks=0, repeat_until_tick=9), "period"),
+    (dict(repeat=[Beacon(0, 0)], repeat_from_tick=2.0, repeat_period_ticks=1, repeat_until_tick=9), "int"),
+])
+def test_a_bad_repeat_is_refused_and_changes_nothing(kw, match):
+    world = two_robots()
+    world.observation(0)
+    with pytest.raises(CommandError, match=match):
+        world.apply(0, Command(0.1, 0.1, sleep_until_tick=50, **kw))
+    assert world.arena.wheels(0) == (0.0, 0.0) and world.scheduler.lease(0) is None
+    world.step_tick()
+    world.step_tick()
+    assert world.radio_stats().sent == 0
+
+
 def test_protocol_errors_leave_no_side_effects():
     world = two_robots()
     with pytest.raises(CommandError, match="without an observation"):

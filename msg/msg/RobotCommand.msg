@@ -9,5 +9,9 @@ bool wake_on_radio         # step me as soon as a packet reaches me
 float32 wake_on_proximity  # step me when any proximity reading >= this (0 = never)
 uint8 wake_proximity_mask  # ... a reading of these sensors: bit i = ps_i (0 = all eight)
 bool wake_when_clear       # reversed: step me once none of those readings is >= wake_on_proximity
+RadioPacket[] repeat       # broadcast again for me while I sleep (a range-and-bearing board
+uint64 repeat_from_tick    #   keeps sending what it was given): at repeat_from_tick, then
+uint32 repeat_period_ticks #   every repeat_period_ticks, before repeat_until_tick; my next
+uint64 repeat_until_tick   #   step's answer replaces the schedule
 uint8 opinion              # what the robot shows (its LED), read by the arena's stop condition
 bool byzantine

@@ -93,7 +93,7 @@ class ArenaNode(Node):
         extra = {f.name: self.declare_parameter(f.name, f.default).value
                  for f in dataclasses.fields(ArenaConfig) if f.name not in _SHORT_NAMES.values()}
         self.config = ArenaConfig(**{long: p[short] for short, long in _SHORT_NAMES.items()}, **extra)
-        self.world = World(self.config)
+        self.world = World(self.config, restamp=_restamped)
         self.robot_ids: List[int] = list(self.world.robot_ids)
         self.max_ticks = int(round(p["max_time"] * self.config.ticks_per_second))
         self.stop = StopCondition(stop_on_consensus=p["stop_on_consensus"], max_ticks=self.max_ticks,
@@ -335,6 +335,8 @@ class ArenaNode(Node):
         self.poses_pub.publish(Poses(tick=tick, ids=ids, x=xs, y=ys, theta=ths))
         stats, last = self.world.radio_stats(), self._last_radio_stats
         self._last_radio_stats = stats
+        for kind, count in self.world.take_repeated_by_kind().items():  # sent for sleeping robots
+            self._sent_by_kind[kind] = self._sent_by_kind.get(kind, 0) + count
         kinds = sorted(self._sent_by_kind)
         self.radio_pub.publish(
             RadioSummary(
@@ -360,7 +362,16 @@ def _command_from_msg(msg: RobotCommand) -> Command:
         wake_on_proximity=float(msg.wake_on_proximity),
         wake_proximity_mask=int(msg.wake_proximity_mask),
         wake_when_clear=bool(msg.wake_when_clear),
+        repeat=tuple(_stamped(p, msg) for p in msg.repeat),
+        repeat_from_tick=int(msg.repeat_from_tick),
+        repeat_period_ticks=int(msg.repeat_period_ticks),
+        repeat_until_tick=int(msg.repeat_until_tick),
     )
+
+
+def _restamped(packet: RadioPacket, tick: int) -> RadioPacket:
+    # a repeat goes out as a packet of its own: receivers keep what they were handed
+    return RadioPacket(sender=packet.sender, kind=packet.kind, payload=packet.payload, stamp_tick=tick)
 
 
 def _stamped(packet: RadioPacket, msg: RobotCommand) -> RadioPacket:

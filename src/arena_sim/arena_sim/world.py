@@ -16,12 +16,20 @@ Ground samples: one per robot per tick, taken at the end of every physics step (
 at tick 0). An observation returns the samples since the robot's previous observation, so
 a robot stepped every tick always gets exactly one sample (equal to ``ground``) and a robot
 that slept from tick a to tick b gets ``b - a`` samples, each tick counted exactly once.
+
+Repeats: a command may hand over packets to send again while the robot sleeps (``repeat``
+at ``repeat_from_tick``, every ``repeat_period_ticks``, before ``repeat_until_tick``), as an
+e-puck's range-and-bearing board keeps sending what it was last given. They go out at those
+ticks exactly as if the robot had sent them (same send-time positions, stamped with the
+tick by ``restamp``); the schedule is part of the lease: it ends when the robot is next due.
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Optional
+from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
@@ -56,9 +64,32 @@ class Command:
     wake_on_proximity: float = 0.0                # (0, 1]; 0 disables
     wake_proximity_mask: int = 0                  # sensors that count (bit i = ps_i); 0 = all
     wake_when_clear: bool = False                 # reversed: due once none of them reaches it
+    repeat: tuple[Any, ...] = field(default=())   # packets to send again while asleep, at
+    repeat_from_tick: int = 0                     #   from, from + period, ... < until
+    repeat_period_ticks: int = 0
+    repeat_until_tick: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "outbox", tuple(self.outbox))  # lists are accepted
+        object.__setattr__(self, "repeat", tuple(self.repeat))
+
+
+@dataclass
+class _Repeat:
+    packets: tuple[Any, ...]
+    next_tick: int
+    period: int
+    until: int
+
+
+def restamped(packet: Any, tick: int) -> Any:
+    """A copy of ``packet`` with ``stamp_tick = tick`` (dataclasses, or any object with a
+    settable ``stamp_tick``, e.g. a ROS message)."""
+    if dataclasses.is_dataclass(packet):
+        return dataclasses.replace(packet, stamp_tick=tick)
+    clone = copy.copy(packet)
+    clone.stamp_tick = tick
+    return clone
 
 
 @dataclass(frozen=True)
@@ -75,7 +106,8 @@ class WorldSnapshot:
 
 class World:
     def __init__(self, config: ArenaConfig,
-                 initial_poses: Optional[Mapping[int, Pose]] = None) -> None:
+                 initial_poses: Optional[Mapping[int, Pose]] = None,
+                 restamp: Callable[[Any, int], Any] = restamped) -> None:
         self.config = config
         self.tiles = TileMap.from_config(config)
         self.arena = Arena(config, self.tiles, initial_poses)
@@ -85,6 +117,9 @@ class World:
         self._observed: dict[int, Observation] = {}
         self._answered: set[int] = set()
         self._due: Optional[list[int]] = None
+        self._repeats: dict[int, _Repeat] = {}
+        self._repeated_by_kind: dict[Any, int] = {}
+        self._restamp = restamp
         self.radio.set_positions_array(0, self.arena.positions())
         self.scheduler.record_grounds(self.arena.grounds())   # the tick-0 sample
 
@@ -105,6 +140,8 @@ class World:
         if self._due is None:
             mail = dict.fromkeys(self.radio.robots_with_mail(), True)
             self._due = self.scheduler.due(self._tick, mail, self.arena.any_proximity_at_least)
+            for rid in self._due:  # a repeat is part of the lease: consumed when due
+                self._repeats.pop(rid, None)
         return list(self._due)
 
     def observation(self, robot_id: int) -> Observation:
@@ -144,6 +181,7 @@ class World:
             if getattr(packet, "sender", None) != robot_id:
                 raise CommandError(f"robot {robot_id!r}: outbox packet with sender "
                                    f"{getattr(packet, 'sender', None)!r}")
+        repeat = self._checked_repeat(robot_id, command)
         try:
             lease_args = (command.sleep_until_tick, command.wake_on_radio,
                           command.wake_on_proximity, command.wake_proximity_mask,
@@ -154,7 +192,48 @@ class World:
         self.arena.set_wheels(robot_id, command.left, command.right)
         for packet in command.outbox:
             self.radio.send(self._tick, robot_id, packet)
+        if repeat is None:
+            self._repeats.pop(robot_id, None)
+        else:
+            self._repeats[robot_id] = repeat
         self._answered.add(robot_id)
+
+    def _checked_repeat(self, robot_id: int, command: Command) -> Optional[_Repeat]:
+        if not command.repeat:
+            return None
+        for packet in command.repeat:
+            if getattr(packet, "sender", None) != robot_id:
+                raise CommandError(f"robot {robot_id!r}: repeat packet with sender "
+                                   f"{getattr(packet, 'sender', None)!r}")
+        start, period, until = (command.repeat_from_tick, command.repeat_period_ticks,
+                                command.repeat_until_tick)
+        for name, value in (("repeat_from_tick", start), ("repeat_period_ticks", period),
+                            ("repeat_until_tick", until)):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise CommandError(f"robot {robot_id!r}: {name}={value!r} is not an int")
+        if period < 1 or start <= self._tick:
+            raise CommandError(f"robot {robot_id!r}: repeat from tick {start} every {period} "
+                               f"ticks: needs a period >= 1 and a first tick after {self._tick}")
+        return _Repeat(tuple(command.repeat), start, period, until)
+
+    def _send_repeats(self) -> None:
+        """This tick's repeats of the sleeping robots, before physics moves them."""
+        tick = self._tick
+        for rid in sorted(self._repeats):
+            r = self._repeats[rid]
+            if r.next_tick >= r.until:
+                del self._repeats[rid]
+            elif r.next_tick == tick:
+                for packet in r.packets:
+                    self.radio.send(tick, rid, self._restamp(packet, tick))
+                    kind = getattr(packet, "kind", None)
+                    self._repeated_by_kind[kind] = self._repeated_by_kind.get(kind, 0) + 1
+                r.next_tick += r.period
+
+    def take_repeated_by_kind(self) -> dict[Any, int]:
+        """Packets sent as repeats since the last call, by ``packet.kind``; then reset."""
+        out, self._repeated_by_kind = self._repeated_by_kind, {}
+        return out
 
     def pending_answers(self) -> list[int]:
         """Due robots that have not answered this tick yet (what the node waits for)."""
@@ -165,6 +244,8 @@ class World:
 
         Unanswered due robots keep their previous wheels and (their lease having been
         consumed) are due again next tick."""
+        self.due_robots()  # consumes the leases (and repeats) of the robots due now
+        self._send_repeats()
         self.arena.step()
         self._tick += 1
         self.scheduler.record_grounds(self.arena.grounds())

@@ -42,7 +42,9 @@ carries ``sleep_until_tick`` = the earliest of (a)-(c) (next tick if the backend
 ``wants_every_tick``), ``wake_on_proximity = avoid_threshold`` on the front sensors for (d)
 -- while turning away, ``wake_when_clear``: wake once they are all below it, and (a) does
 not count, since the turn overrides the walk (when the backend's ``idle_steps_are_no_ops`` is
-False: all eight sensors, and every tick while turning), and
+False: all eight sensors, and every tick while turning); nor does (c): the command hands
+the arena the opinion beacon to repeat at the broadcast ticks before the phase ends
+(``repeat``; with ``idle_steps_are_no_ops`` False the robot wakes for each); and
 ``wake_on_radio`` from the backend (False for the classical one: received opinions are
 judged by their send stamp, so they may be handed over late).  Steps in between are
 no-ops: stepping the agent every tick or only when it asks gives identical commands,
@@ -51,6 +53,7 @@ The arena must step the agent *at* ``sleep_until_tick`` (not later).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import List, Optional
 
@@ -239,12 +242,18 @@ class Agent:
             else:
                 self._end_dissemination(k)
 
-        if (self._phase == DISSEMINATION and not self._awaiting and self._beacons
-                and k >= self._next_broadcast):
+        beaconing = self._phase == DISSEMINATION and not self._awaiting and self._beacons
+        period = cfg.broadcast_period_ticks
+        if beaconing and self._idle_no_ops:
+            while self._next_broadcast < k:  # the arena repeated those while I slept
+                self._next_broadcast += period
+        if beaconing and k >= self._next_broadcast:
             outbox.append(OutPacket(KIND_OPINION, encode_opinion(self._opinion, self._quality)))
-            period = cfg.broadcast_period_ticks
             while self._next_broadcast <= k:
                 self._next_broadcast += period
+        # the arena repeats my beacon while I sleep, like an e-puck's range-and-bearing board
+        # (it keeps sending what it was given): a broadcast tick alone needs no step
+        repeat = beaconing and self._idle_no_ops and self._next_broadcast < self._phase_end
 
         self._walk.advance(k)
         avoiding = self._avoid.update(proximity)
@@ -255,7 +264,7 @@ class Agent:
         # turning away: the walk's segment ends change nothing until the front is clear
         until_clear = avoiding is not None and self._idle_no_ops
         wake = self._phase_end if until_clear else min(self._walk.segment_end, self._phase_end)
-        if self._phase == DISSEMINATION and not self._awaiting and self._beacons:
+        if beaconing and not repeat:
             wake = min(wake, self._next_broadcast)
         if (avoiding is not None and not until_clear) or self.backend.wants_every_tick(state):
             wake = k + 1
@@ -274,6 +283,11 @@ class Agent:
                       wake_on_radio=bool(self.backend.wake_on_radio(state)),
                       wake_on_proximity=cfg.avoid_threshold, wake_proximity_sensors=self._wake_sensors,
                       wake_when_clear=until_clear)
+        if repeat:
+            cmd = dataclasses.replace(
+                cmd, repeat=(OutPacket(KIND_OPINION, encode_opinion(self._opinion, self._quality)),),
+                repeat_from_tick=self._next_broadcast, repeat_period_ticks=period,
+                repeat_until_tick=self._phase_end)
         self.last_command = cmd
         return cmd
 

@@ -32,6 +32,9 @@ class Command:
       ``wake_on_proximity``; empty = all eight.
     - ``wake_when_clear``: the proximity condition reversed -- step the agent at the first
       tick at which none of those readings is ``>= wake_on_proximity``.
+    - ``repeat``: packets the arena sends for the agent, as if it had, at ticks
+      ``repeat_from_tick``, ``+ repeat_period_ticks``, ... before ``repeat_until_tick``, while
+      it sleeps (the schedule ends at its next step, whose command says what goes on).
     """
 
     left: float
@@ -42,6 +45,10 @@ class Command:
     wake_on_proximity: float = 0.0
     wake_proximity_sensors: Tuple[int, ...] = ()
     wake_when_clear: bool = False
+    repeat: Tuple[OutPacket, ...] = ()
+    repeat_from_tick: int = 0
+    repeat_period_ticks: int = 0
+    repeat_until_tick: int = 0
 
 
 __all__ = ["OutPacket", "Command"]

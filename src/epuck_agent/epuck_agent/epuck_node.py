@@ -134,6 +134,12 @@ class EpuckNode(Node):
             msg.wake_on_proximity = float(command.wake_on_proximity)
             msg.wake_proximity_mask = sum(1 << i for i in command.wake_proximity_sensors)
             msg.wake_when_clear = bool(command.wake_when_clear)
+            if command.repeat:
+                msg.repeat = [RadioPacket(sender=self.robot_id, kind=p.kind, payload=p.payload, stamp_tick=tick)
+                              for p in command.repeat]
+                msg.repeat_from_tick = int(command.repeat_from_tick)
+                msg.repeat_period_ticks = int(command.repeat_period_ticks)
+                msg.repeat_until_tick = int(command.repeat_until_tick)
         return msg
 
     def _publish_state(self, tick: int, final: bool) -> None:

@@ -12,8 +12,9 @@ stepping disciplines:
 - :func:`run_event_driven` steps it only when its last :class:`~epuck_agent.command.Command`
   asks (lease expired, radio with ``wake_on_radio``, a watched reading ``>= wake_on_proximity``, or none
   with ``wake_when_clear``),
-  accumulating ground ticks and buffering radio in between, and hands buffered packets
-  over sorted by (sender, stamp) -- a different order from the tick-by-tick one.
+  accumulating ground ticks and buffering radio in between, sending its ``repeat`` packets
+  on its schedule as the arena does, and hands buffered packets over sorted by (sender,
+  stamp) -- a different order from the tick-by-tick one.
 
 Both return a :class:`Trace` with one row per tick (wheel command in force, packets sent,
 public state after the tick), so the two can be compared directly.  Pure Python, used by
@@ -155,8 +156,16 @@ def run_event_driven(agent, world: ScriptedWorld, n_ticks: Optional[int] = None)
             pending = []
             _record(trace, agent, k, cmd, cmd.outbox)
         else:
-            _record(trace, agent, k, cmd, ())
+            _record(trace, agent, k, cmd, _repeated_at(cmd, k))
     return trace
+
+
+def _repeated_at(cmd, tick: int) -> tuple:
+    """What the arena sends for a sleeping agent at ``tick``: its command's ``repeat`` packets
+    at the ticks of the repeat schedule."""
+    if not cmd.repeat or not cmd.repeat_from_tick <= tick < cmd.repeat_until_tick:
+        return ()
+    return tuple(cmd.repeat) if (tick - cmd.repeat_from_tick) % cmd.repeat_period_ticks == 0 else ()
 
 
 def _reading_reaches(prox, cmd) -> bool:
