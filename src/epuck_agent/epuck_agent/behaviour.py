@@ -53,7 +53,6 @@ The arena must step the agent *at* ``sleep_until_tick`` (not later).
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import List, Optional
 
@@ -279,15 +278,15 @@ class Agent:
         self.state_changed = public != self._last_public
         self._last_public = public
 
+        beacon = {}
+        if repeat:
+            beacon = dict(repeat=(OutPacket(KIND_OPINION, encode_opinion(self._opinion, self._quality)),),
+                          repeat_from_tick=self._next_broadcast, repeat_period_ticks=period,
+                          repeat_until_tick=self._phase_end)
         cmd = Command(left=left, right=right, outbox=outbox, sleep_until_tick=wake,
                       wake_on_radio=bool(self.backend.wake_on_radio(state)),
                       wake_on_proximity=cfg.avoid_threshold, wake_proximity_sensors=self._wake_sensors,
-                      wake_when_clear=until_clear)
-        if repeat:
-            cmd = dataclasses.replace(
-                cmd, repeat=(OutPacket(KIND_OPINION, encode_opinion(self._opinion, self._quality)),),
-                repeat_from_tick=self._next_broadcast, repeat_period_ticks=period,
-                repeat_until_tick=self._phase_end)
+                      wake_when_clear=until_clear, **beacon)
         self.last_command = cmd
         return cmd
 
