@@ -250,6 +250,7 @@ def test_a_repeat_ends_when_the_robot_is_next_due():
     (dict(repeat=[Beacon(0, 0)], repeat_from_tick=0, repeat_period_ticks=1, repeat_until_tick=9), "first tick"),
     (dict(repeat=[Beacon(0, 0)], repeat_from_tick=2, repeat_period_ticks=0, repeat_until_tick=9), "period"),
     (dict(repeat=[Beacon(0, 0)], repeat_from_tick=2.0, repeat_period_ticks=1, repeat_until_tick=9), "int"),
+    (dict(repeat=[Beacon(0, 0)] * 9, repeat_from_tick=2, repeat_period_ticks=1, repeat_until_tick=9), "at most"),
 ])
 def test_a_bad_repeat_is_refused_and_changes_nothing(kw, match):
     world = two_robots()

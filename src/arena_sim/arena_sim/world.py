@@ -74,6 +74,11 @@ class Command:
         object.__setattr__(self, "repeat", tuple(self.repeat))
 
 
+#: what one answer may hand over for repeating (a range-and-bearing board holds one message;
+#: a robot that wants more on the air pays for it with its own steps)
+MAX_REPEAT_PACKETS = 8
+
+
 @dataclass
 class _Repeat:
     packets: tuple[Any, ...]
@@ -201,6 +206,9 @@ class World:
     def _checked_repeat(self, robot_id: int, command: Command) -> Optional[_Repeat]:
         if not command.repeat:
             return None
+        if len(command.repeat) > MAX_REPEAT_PACKETS:
+            raise CommandError(f"robot {robot_id!r}: {len(command.repeat)} packets to repeat, "
+                               f"at most {MAX_REPEAT_PACKETS}")
         for packet in command.repeat:
             if getattr(packet, "sender", None) != robot_id:
                 raise CommandError(f"robot {robot_id!r}: repeat packet with sender "
