@@ -35,6 +35,7 @@ bench: setup
 	  && python bench/realtime.py --robots $(BENCH_ROBOTS) --sim-time $(BENCH_SIM_TIME) \
 	  && python bench/bags.py \
 	  && python bench/clock_cost.py \
+	  && python bench/dds_roundtrip.py \
 	  && python bench/inprocess.py --robots 20 --sim-time $(BENCH_SIM_TIME) \
 	  && python bench/sweep_time.py --cells $(BENCH_CELLS)
 
