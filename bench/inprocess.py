@@ -5,7 +5,7 @@ classes the nodes wrap, stepped tick by tick in one process; robots hear each ot
 the World's radio.  The chains come from ``poi_chain.testkit.make_swarm`` (keys from a fixed
 seed, engine defaults, one shared execution cache as in a composed run), not from the run
 plan's keys, so a run here is not the ROS run of the same seed: use it to profile and to
-compare code versions (the trajectory it prints must not change when only speed does).
+compare code versions (the trajectory digest it prints must not change when only speed does).
 
     python bench/inprocess.py [--robots 20] [--approach poi] [--rule dc] [--sim-time 60]
                               [--profile thesis-code] [--seed 7] [--cprofile out.prof] [--build-stats]
@@ -109,6 +109,16 @@ def run(world, agents, backends, ticks: int):
     return opinions, heights
 
 
+def trajectory_digest(world, agents, backends) -> str:
+    """What must not change when only speed does, in 12 hex digits."""
+    import hashlib
+
+    poses = sorted((rid, round(x, 9), round(y, 9), round(th, 9)) for rid, (x, y, th) in world.arena.poses().items())
+    state = (poses, [a.opinion for a in agents], [a.decision_count for a in agents], world.radio_stats(),
+             [b.chain.head_hash.hex() for b in backends])
+    return hashlib.sha256(repr(state).encode()).hexdigest()[:12]
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--robots", type=int, default=20)
@@ -145,6 +155,8 @@ def main(argv=None) -> int:
           f"stepping {wall:.2f} s wall, {cpu:.2f} s CPU, x{args.sim_time / wall:.1f} real time; set-up {setup_s:.2f} s; "
           f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"end state: white {opinions.count(0)} of {len(opinions)}, chain heights {heights}")
+    print(f"agent steps: {sum(a.steps for a in agents)}; trajectory digest {trajectory_digest(world, agents, backends)} "
+          "(final poses, opinions, decisions, radio counters, chain heads: equal digests, same run)")
     if builds is not None and backends:
         chain0 = backends[0].chain
         canonical = set()
