@@ -232,7 +232,7 @@ def test_a_repeat_goes_out_on_its_schedule_while_the_robot_sleeps_as_if_it_had_s
     assert world.due_robots() == []
     assert [(s, t) for s, t in _heard(world, 1)] == [(0, 3), (0, 7), (0, 11)]
     assert world.radio_stats().sent == 3
-    assert world.take_repeated_by_kind() == {None: 3} and world.take_repeated_by_kind() == {}
+    assert world.take_sent_by_kind() == {None: 3} and world.take_sent_by_kind() == {}
 
 
 def test_a_repeat_ends_when_the_robot_is_next_due():

@@ -93,7 +93,7 @@ class ArenaNode(Node):
         extra = {f.name: self.declare_parameter(f.name, f.default).value
                  for f in dataclasses.fields(ArenaConfig) if f.name not in _SHORT_NAMES.values()}
         self.config = ArenaConfig(**{long: p[short] for short, long in _SHORT_NAMES.items()}, **extra)
-        self.world = World(self.config, restamp=_restamped)
+        self.world = World(self.config)
         self.robot_ids: List[int] = list(self.world.robot_ids)
         self.max_ticks = int(round(p["max_time"] * self.config.ticks_per_second))
         self.stop = StopCondition(stop_on_consensus=p["stop_on_consensus"], max_ticks=self.max_ticks,
@@ -114,7 +114,6 @@ class ArenaNode(Node):
         self.verdict: Optional[StopVerdict] = None
         self._last_progress = time.monotonic()
         self._last_radio_stats = RadioStats()
-        self._sent_by_kind: Dict[int, int] = {}
 
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
         self.poses_pub = self.create_publisher(Poses, "/arena/poses", 10)
@@ -253,8 +252,6 @@ class ArenaNode(Node):
                 # A malformed answer loses nothing else: the robot keeps its previous wheels.
                 self.get_logger().error(f"rejected command of robot {rid} at tick {msg.tick}: {exc}")
                 continue
-            for packet in msg.outbox:
-                self._sent_by_kind[packet.kind] = self._sent_by_kind.get(packet.kind, 0) + 1
         self.world.step_tick()
         self._publish_clock()
         if self.world.tick % self.observer_period == 0:
@@ -335,9 +332,8 @@ class ArenaNode(Node):
         self.poses_pub.publish(Poses(tick=tick, ids=ids, x=xs, y=ys, theta=ths))
         stats, last = self.world.radio_stats(), self._last_radio_stats
         self._last_radio_stats = stats
-        for kind, count in self.world.take_repeated_by_kind().items():  # sent for sleeping robots
-            self._sent_by_kind[kind] = self._sent_by_kind.get(kind, 0) + count
-        kinds = sorted(self._sent_by_kind)
+        sent_by_kind = self.world.take_sent_by_kind()
+        kinds = sorted(sent_by_kind)
         self.radio_pub.publish(
             RadioSummary(
                 tick=tick,
@@ -346,10 +342,9 @@ class ArenaNode(Node):
                 packets_dropped=stats.dropped - last.dropped + stats.inbox_dropped - last.inbox_dropped,
                 bytes_sent=stats.bytes_sent - last.bytes_sent,
                 kinds=kinds,
-                kind_counts=[self._sent_by_kind[k] for k in kinds],
+                kind_counts=[sent_by_kind[k] for k in kinds],
             )
         )
-        self._sent_by_kind = {}
 
 
 def _command_from_msg(msg: RobotCommand) -> Command:
@@ -367,11 +362,6 @@ def _command_from_msg(msg: RobotCommand) -> Command:
         repeat_period_ticks=int(msg.repeat_period_ticks),
         repeat_until_tick=int(msg.repeat_until_tick),
     )
-
-
-def _restamped(packet: RadioPacket, tick: int) -> RadioPacket:
-    # a repeat goes out as a packet of its own: receivers keep what they were handed
-    return RadioPacket(sender=packet.sender, kind=packet.kind, payload=packet.payload, stamp_tick=tick)
 
 
 def _stamped(packet: RadioPacket, msg: RobotCommand) -> RadioPacket:

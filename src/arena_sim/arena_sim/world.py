@@ -20,8 +20,8 @@ that slept from tick a to tick b gets ``b - a`` samples, each tick counted exact
 Repeats: a command may hand over packets to send again while the robot sleeps (``repeat``
 at ``repeat_from_tick``, every ``repeat_period_ticks``, before ``repeat_until_tick``), as an
 e-puck's range-and-bearing board keeps sending what it was last given. They go out at those
-ticks exactly as if the robot had sent them (same send-time positions, stamped with the
-tick by ``restamp``); the schedule is part of the lease: it ends when the robot is next due.
+ticks exactly as if the robot had sent them (same send-time positions, each a copy stamped
+with its tick); the schedule is part of the lease: it ends when the robot is next due.
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ import copy
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Optional
+from typing import Any, Mapping, Optional
 
 import numpy as np
 
@@ -111,8 +111,7 @@ class WorldSnapshot:
 
 class World:
     def __init__(self, config: ArenaConfig,
-                 initial_poses: Optional[Mapping[int, Pose]] = None,
-                 restamp: Callable[[Any, int], Any] = restamped) -> None:
+                 initial_poses: Optional[Mapping[int, Pose]] = None) -> None:
         self.config = config
         self.tiles = TileMap.from_config(config)
         self.arena = Arena(config, self.tiles, initial_poses)
@@ -123,8 +122,7 @@ class World:
         self._answered: set[int] = set()
         self._due: Optional[list[int]] = None
         self._repeats: dict[int, _Repeat] = {}
-        self._repeated_by_kind: dict[Any, int] = {}
-        self._restamp = restamp
+        self._sent_by_kind: dict[Any, int] = {}
         self.radio.set_positions_array(0, self.arena.positions())
         self.scheduler.record_grounds(self.arena.grounds())   # the tick-0 sample
 
@@ -196,7 +194,7 @@ class World:
             raise CommandError(f"robot {robot_id!r}: {exc}") from exc
         self.arena.set_wheels(robot_id, command.left, command.right)
         for packet in command.outbox:
-            self.radio.send(self._tick, robot_id, packet)
+            self._send(robot_id, packet)
         if repeat is None:
             self._repeats.pop(robot_id, None)
         else:
@@ -233,14 +231,17 @@ class World:
                 del self._repeats[rid]
             elif r.next_tick == tick:
                 for packet in r.packets:
-                    self.radio.send(tick, rid, self._restamp(packet, tick))
-                    kind = getattr(packet, "kind", None)
-                    self._repeated_by_kind[kind] = self._repeated_by_kind.get(kind, 0) + 1
+                    self._send(rid, restamped(packet, tick))
                 r.next_tick += r.period
 
-    def take_repeated_by_kind(self) -> dict[Any, int]:
-        """Packets sent as repeats since the last call, by ``packet.kind``; then reset."""
-        out, self._repeated_by_kind = self._repeated_by_kind, {}
+    def _send(self, robot_id: int, packet: Any) -> None:
+        self.radio.send(self._tick, robot_id, packet)
+        kind = getattr(packet, "kind", None)
+        self._sent_by_kind[kind] = self._sent_by_kind.get(kind, 0) + 1
+
+    def take_sent_by_kind(self) -> dict[Any, int]:
+        """Packets sent since the last call (answers and repeats), by ``packet.kind``; then reset."""
+        out, self._sent_by_kind = self._sent_by_kind, {}
         return out
 
     def pending_answers(self) -> list[int]:

@@ -127,20 +127,21 @@ class EpuckNode(Node):
         if command is not None:
             msg.left = float(command.left)
             msg.right = float(command.right)
-            msg.outbox = [RadioPacket(sender=self.robot_id, kind=p.kind, payload=p.payload, stamp_tick=tick)
-                          for p in command.outbox]
+            msg.outbox = self._radio_packets(command.outbox, tick)
             msg.sleep_until_tick = int(command.sleep_until_tick)
             msg.wake_on_radio = bool(command.wake_on_radio)
             msg.wake_on_proximity = float(command.wake_on_proximity)
             msg.wake_proximity_mask = sum(1 << i for i in command.wake_proximity_sensors)
             msg.wake_when_clear = bool(command.wake_when_clear)
             if command.repeat:
-                msg.repeat = [RadioPacket(sender=self.robot_id, kind=p.kind, payload=p.payload, stamp_tick=tick)
-                              for p in command.repeat]
+                msg.repeat = self._radio_packets(command.repeat, tick)
                 msg.repeat_from_tick = int(command.repeat_from_tick)
                 msg.repeat_period_ticks = int(command.repeat_period_ticks)
                 msg.repeat_until_tick = int(command.repeat_until_tick)
         return msg
+
+    def _radio_packets(self, packets, tick: int) -> list:
+        return [RadioPacket(sender=self.robot_id, kind=p.kind, payload=p.payload, stamp_tick=tick) for p in packets]
 
     def _publish_state(self, tick: int, final: bool) -> None:
         s = self.agent.state
