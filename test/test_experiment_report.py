@@ -8,7 +8,7 @@ import random
 import pytest
 
 from experiment_manager import report_cli
-from experiment_manager.report import ReportError, generate_report
+from experiment_manager.report import ReportError, generate_report, load_results_dirs
 from experiment_manager.results import ResultStore, row_from_run
 from experiment_manager.stats import summarize
 from experiment_manager.sweep_config import expand_grid, load_sweep
@@ -251,3 +251,32 @@ def test_report_of_several_directories_is_one_data_set(tmp_path, capsys):
     assert report_cli.main([str(a), str(a), "-q"]) == 2
     err = capsys.readouterr().err
     assert "is in both" in err and str(a) in err
+    assert "--duplicate-runs last" in err
+
+
+def test_report_counts_a_run_in_two_directories_once_with_duplicate_runs_last(tmp_path, capsys):
+    """A cell topped up into another directory repeats the first seeds' run ids: with
+    ``--duplicate-runs last`` each counts once, the copy of the directory listed last wins,
+    and the report says how many were merged."""
+    old, new = tmp_path / "old", tmp_path / "new"
+    runs = fill(old, approach="classical", difficulty="0.52", rule="dc", reps=3)
+    fill(new, approach="classical", difficulty="0.52", rule="dc", reps=5)  # seeds 0-2 again
+    assert report_cli.main([str(old), str(new), "-q", "--duplicate-runs", "last"]) == 0
+    md = (old / "report" / "report.md").read_text()
+    assert "Runs: 5 in 1 settings (3 run ids found in two directories counted once" in md
+    assert "3 run ids were in two directories" in capsys.readouterr().err
+    first_id = runs[0].run_id
+    was = next(r for r in load_results_dirs([old])[0] if r["run_id"] == first_id)["consensus_opinion"]
+    now = "black" if was == "white" else "white"
+    rerun = tmp_path / "rerun"  # run r00 again, ending on the other opinion
+    with ResultStore(rerun) as store:
+        store.append(row_from_run(runs[0], consensus=True, consensus_opinion=now,
+                                  consensus_time_s=300.0, sim_time_s=300.0, wall_s=6.0,
+                                  end_reason="consensus", final_white=0, final_black=10))
+    for order, expected in (([old, rerun], now), ([rerun, old], was)):
+        rows, _, replaced = load_results_dirs(order, "last")
+        kept = [r for r in rows if r["run_id"] == first_id]
+        assert replaced == 1 and len(rows) == 3 and len(kept) == 1
+        assert kept[0]["consensus_opinion"] == expected
+    with pytest.raises(ReportError, match="duplicate_runs must be one of"):
+        load_results_dirs([old], "first")

@@ -108,24 +108,40 @@ def load_results_dir(results_dir: "os.PathLike[str] | str") -> Tuple[List[Dict[s
     return rows, source
 
 
-def load_results_dirs(results_dirs: Sequence["os.PathLike[str] | str"]) -> Tuple[List[Dict[str, Any]], str]:
+DUPLICATE_POLICIES = ("refuse", "last")
+
+
+def load_results_dirs(results_dirs: Sequence["os.PathLike[str] | str"],
+                      duplicate_runs: str = "refuse") -> Tuple[List[Dict[str, Any]], str, int]:
     """Rows of several results directories as one data set (a sweep run in pieces: other
-    axes, other machines). A run id found in two of them is an error naming both: the same
-    run counted twice would bias every exit probability."""
-    rows: List[Dict[str, Any]] = []
+    axes, other machines, a cell topped up later) and how many rows were replaced.
+
+    A run id found in two of them is the same configuration and seed run twice; counted twice
+    it would bias every exit probability. ``duplicate_runs="refuse"`` makes that an error
+    naming both directories; ``"last"`` keeps the copy from the directory listed last (list
+    the directories oldest first to keep each run's newest copy)."""
+    if duplicate_runs not in DUPLICATE_POLICIES:
+        raise ReportError(f"duplicate_runs must be one of {', '.join(DUPLICATE_POLICIES)}, "
+                          f"not {duplicate_runs!r}")
+    by_id: Dict[str, Dict[str, Any]] = {}
     sources: List[str] = []
     where: Dict[str, str] = {}
+    replaced = 0
     for d in results_dirs:
         part, source = load_results_dir(d)
         for r in part:
             rid = str(r.get("run_id"))
             if rid in where:
-                raise ReportError(f"run {rid} is in both {where[rid]} and {os.fspath(d)}: "
-                                  "report each directory alone, or remove the copy")
+                if duplicate_runs == "refuse":
+                    raise ReportError(f"run {rid} is in both {where[rid]} and {os.fspath(d)}: "
+                                      "report each directory alone, remove the copy, or pass "
+                                      "--duplicate-runs last to keep the later directory's copy")
+                replaced += 1
+                del by_id[rid]  # re-inserted below: the row order follows the kept copies
             where[rid] = os.fspath(d)
-        rows.extend(part)
+            by_id[rid] = r
         sources.append(source)
-    return rows, ", ".join(sources)
+    return list(by_id.values()), ", ".join(sources), replaced
 
 
 def load_compare(path: "os.PathLike[str] | str") -> Tuple[List[Dict[str, Any]], str]:
@@ -719,13 +735,15 @@ def _pick_artifact(folder: str, ext: str, run_ids: Sequence[str],
 def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[str] | str]",
                     out_dir: "os.PathLike[str] | str | None" = None,
                     compare: "os.PathLike[str] | str | None" = None,
-                    trajectory_run: Optional[str] = None) -> ReportOutput:
+                    trajectory_run: Optional[str] = None,
+                    duplicate_runs: str = "refuse") -> ReportOutput:
     """Write the PNG figures and ``report.md`` for ``results_dir`` into ``out_dir``
     (default: ``results_dir/report``). ``results_dir`` may be a list of directories: their
-    rows are reported as one data set (output and trajectory/snapshot from the first).
+    rows are reported as one data set (output and trajectory/snapshot from the first; a run
+    id in two of them per ``duplicate_runs``, see :func:`load_results_dirs`).
     Raises :class:`ReportError` for a missing or empty results directory or comparison file."""
     dirs = [os.fspath(d) for d in results_dir] if isinstance(results_dir, (list, tuple)) else [os.fspath(results_dir)]
-    rows, source = load_results_dirs(dirs)
+    rows, source, replaced = load_results_dirs(dirs, duplicate_runs)
     results_dir = dirs[0]
     out = os.fspath(out_dir) if out_dir is not None else os.path.join(results_dir, "report")
     os.makedirs(out, exist_ok=True)
@@ -733,6 +751,9 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
     summaries = summarize(rows)
     result = ReportOutput(out_dir=out, markdown=os.path.join(out, "report.md"),
                           summaries=summaries)
+    if replaced:
+        result.notes.append(f"{replaced} run ids were in two directories: each counted once, "
+                            "the copy from the directory listed last")
     ref_summaries: Optional[List[SettingSummary]] = None
     compare_label = ""
     if compare is not None:
@@ -746,7 +767,9 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
     approaches = _ordered({s.approach for s in summaries}, APPROACHES)
     rules = _ordered({s.rule for s in summaries}, RULES)
     md.append(f"- Results: `{source}`\n"
-              f"- Runs: {len(rows)} in {len(summaries)} settings\n"
+              f"- Runs: {len(rows)} in {len(summaries)} settings"
+              + (f" ({replaced} run ids found in two directories counted once, the copy "
+                 "from the directory listed last)" if replaced else "") + "\n"
               f"- Approaches: {', '.join(approaches)}; rules: {', '.join(rules)}\n"
               f"- Difficulties: {', '.join(f'{d:g}' for d in sorted({s.difficulty for s in summaries}))}\n"
               f"- Robots: {', '.join(str(n) for n in sorted({s.robots for s in summaries}))}; "

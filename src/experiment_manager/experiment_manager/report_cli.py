@@ -31,6 +31,10 @@ def build_parser() -> argparse.ArgumentParser:
                              "results CSVs/directories): agreement table, overlay figures")
     parser.add_argument("--out", metavar="DIR", default=None,
                         help="output directory (default: <results_dir>/report)")
+    parser.add_argument("--duplicate-runs", choices=("refuse", "last"), default="refuse",
+                        help="a run id in two results directories (a cell topped up into "
+                             "another directory): refuse (default, the error names both) or "
+                             "count it once, keeping the copy of the directory listed last")
     parser.add_argument("--trajectory-run", metavar="RUN_ID", default=None,
                         help="which run's trajectory/snapshot to plot (default: the first)")
     parser.add_argument("--export-thesis", metavar="FILE.csv", default=None,
@@ -48,7 +52,8 @@ def main(argv: Optional[List[str]] = None) -> int:
 
     try:
         result = generate_report(args.results_dir, out_dir=args.out, compare=args.compare,
-                                 trajectory_run=args.trajectory_run)
+                                 trajectory_run=args.trajectory_run,
+                                 duplicate_runs=args.duplicate_runs)
     except ReportError as exc:
         print(f"report: error: {exc}", file=sys.stderr)
         return 2
@@ -60,7 +65,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         from .report import load_results_dirs
         from .thesis_format import export_thesis_csv
 
-        rows, _ = load_results_dirs(args.results_dir)
+        rows, _, _ = load_results_dirs(args.results_dir, args.duplicate_runs)
         n = export_thesis_csv(rows, args.export_thesis)
         print(f"wrote {args.export_thesis} ({n} runs, thesis format)")
     for note in result.notes:
