@@ -157,6 +157,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--control", metavar="FILE.json", default=None,
                         help="read pause/resume and cancelled runs from this file between runs "
                              "(the dashboard writes it)")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="start nothing, write nothing: print how many of the grid's runs --out "
+                             "already holds, what is left per approach and rule, and its projected "
+                             "wall time at --jobs (from the recorded runs' wall_s)")
     parser.add_argument("--executor", choices=("local", "dask"), default="local",
                         help="local: --jobs worker processes here (default); dask: the runs on a "
                              "dask.distributed cluster (--scheduler)")
@@ -186,6 +190,8 @@ def main(argv=None) -> int:
     except ValueError as exc:  # every component's config error is a ValueError naming key and value
         print(f"sweep: {exc}", file=sys.stderr)
         return 2
+    if args.dry_run:
+        return _dry_run(spec, runs)
     if args.executor == "dask" or args.scheduler is not None:
         return _run_on_dask(args, spec, runs)
     from experiment_manager.foxglove_bridge import FoxgloveServeError, sweep_port
@@ -199,6 +205,25 @@ def main(argv=None) -> int:
         print(f"sweep: Foxglove WebSocket on ws://127.0.0.1:{foxglove_port} (each run appears there as it starts)")
     return _run_all(spec, runs, verbose=bool(args.verbose), foxglove_port=foxglove_port,
                     control=args.control)
+
+
+def _dry_run(spec, runs) -> int:
+    """--dry-run: the plan against the results directory, read only (nothing is created)."""
+    from experiment_manager.results import read_results
+    from experiment_manager.sweep_estimate import estimate_sweep, format_estimate
+
+    out_dir = Path(spec.out)
+    rows = []
+    if out_dir.is_dir():
+        try:
+            rows = read_results(out_dir)
+        except FileNotFoundError:
+            rows = []  # a directory with no results yet
+        except Exception as exc:  # a corrupt store: say so, as a sweep would on start
+            print(f"sweep: cannot read the results in {out_dir}: {exc}", file=sys.stderr)
+            return 2
+    sys.stdout.write(format_estimate(estimate_sweep(runs, rows, spec.jobs), str(out_dir)))
+    return 0
 
 
 def _run_on_dask(args, spec, runs) -> int:
