@@ -822,6 +822,18 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
         table_csv = write_byzantine_csv(summaries, os.path.join(out, "byzantine.csv"))
         result.tables.append(table_csv)
         md.append("Table as CSV: `byzantine.csv`.\n")
+        from .byzantine_compare import SIGNIFICANCE, versus_classical, versus_table, write_versus_csv
+
+        versus = versus_classical(summaries)
+        if versus:
+            md.append("Each blockchain approach against the classical swarm in the same setting "
+                      "(Strobel et al. 2018: the blockchain swarm keeps deciding correctly where the "
+                      "classical one fails): correct/runs of each, the difference of the exit "
+                      f"probabilities and Fisher's exact test (two-sided; \"better\"/\"worse\" at "
+                      f"p < {SIGNIFICANCE:g} per setting, not corrected for the number of settings).\n")
+            md.append(format_markdown_table(*versus_table(versus), left=6))
+            result.tables.append(write_versus_csv(versus, os.path.join(out, "byzantine_vs_classical.csv")))
+            md.append("Table as CSV: `byzantine_vs_classical.csv`.\n")
         flag_headers, flag_rows = flag_table(rows)
         if flag_rows:
             md.append("Robots the decision contract flags Byzantine at the end of a run (Strobel's "
