@@ -27,7 +27,11 @@ RobotChains tick by tick the way the robots do (``RobotChain.mine(now, hash_budg
 robot every tick, a sealed block imported by every other robot at once):
   rate     CPU per sealed block, whole swarm (every mine/build/seal/import call), PoI and PoA
            at their block period and PoW at the difficulty that gives the same mean block
-           interval with the robots' hash budget (difficulty = robots x budget x ticks/s x period)
+           interval with the robots' hash budget (difficulty = robots x budget x ticks/s x period);
+           also the chain's seal/build/verify/exec counters alone, and seal + every receiver's
+           whole import_block without the sealer's building (issue 11's "seal + verify +
+           import"); --rate-exec-cache off: every receiver executes the block (process
+           isolation) instead of copying the sealer's execution (a composed run)
   micro    the thesis's micro-test (section 8.5, Tables 32 and 34): a counter contract
            incremented by 100 transactions sent one after the other, each sent when the
            previous one is in a block: mean time to inclusion (simulated s) and CPU (per tx,
@@ -171,20 +175,21 @@ class TickedSwarm:
     """Robots mining tick by tick: every robot's mine() each tick, sealed blocks imported by all."""
 
     def __init__(self, engine: str, robots: int, *, period_s: int, hash_budget: int, pow_difficulty: int,
-                 code: bytes, seed: str = "bench") -> None:
+                 code: bytes, seed: str = "bench", exec_cache: bool = True) -> None:
         if engine == "poi":
             params = {"n": robots, "min_gap_s": period_s}
         elif engine == "poa":
             params = {"period_s": period_s}
         else:
             params = {"difficulty": pow_difficulty, "hash_budget": hash_budget}
-        self.swarm = make_swarm(engine, robots, seed=seed, contract_code=code, exec_cache=ExecutionCache(),
+        self.swarm = make_swarm(engine, robots, seed=seed, contract_code=code, exec_cache=ExecutionCache() if exec_cache else None,
                                 engine_params=params)
         self.chains = self.swarm.chains
         self.hash_budget = hash_budget
         self.tick = 0
         self.blocks = 0
         self.cpu_s = 0.0  # thread CPU of every mine/import/add_transaction call
+        self.import_cpu_s = 0.0  # of the import_block calls alone (every receiver of every block)
 
     @property
     def now(self) -> float:
@@ -207,9 +212,11 @@ class TickedSwarm:
             if raw is None:
                 continue
             self.blocks += 1
+            t_import = time.thread_time()
             for k, other in enumerate(self.chains):
                 if k != i:
                     other.import_block(raw, now)
+            self.import_cpu_s += time.thread_time() - t_import
         self.cpu_s += time.thread_time() - t0
 
 
@@ -222,16 +229,17 @@ def run_rate(args) -> None:
     difficulty = equal_rate_difficulty(args)
     print(f"\n== CPU per sealed block at an equal block rate ({loadavg()})")
     print(f"{args.robots_rate} robots, {args.rate_time:.0f} simulated s, one counter tx per simulated s; "
+          f"execution cache {args.rate_exec_cache}; "
           f"PoI/PoA period {args.rate_period_s} s; PoW difficulty {difficulty} = robots x hash budget "
           f"{args.hash_budget} x {TICKS_PER_S} ticks/s x {args.rate_period_s} s")
     hdr = (f"{'engine':6} | {'blocks':>6} {'interval s':>10} | {'CPU ms/block':>12} {'CPU s total':>11} | vs PoW       "
-           f"| {'seal+build+verify+exec ms/block':>31} | vs PoW")
+           f"| {'seal+build+verify+exec ms/block':>31} | vs PoW       | {'seal+import ms/block':>20} | vs PoW")
     print(hdr)
     print("-" * len(hdr))
     figures = {}
     for engine in args.engines.split(","):
         ts = TickedSwarm(engine, args.robots_rate, period_s=args.rate_period_s, hash_budget=args.hash_budget,
-                         pow_difficulty=difficulty, code=COUNTER_RUNTIME)
+                         pow_difficulty=difficulty, code=COUNTER_RUNTIME, exec_cache=args.rate_exec_cache == "on")
         nonces = [0] * args.robots_rate
         sent = 0
         while ts.tick < args.rate_time * TICKS_PER_S:
@@ -247,7 +255,11 @@ def run_rate(args) -> None:
         per_block = ts.cpu_s / max(ts.blocks, 1)
         # the chain's own counters: sealing (PoW: all hashing), building, checks, execution
         work = sum(c.seal_cpu_s + c.build_cpu_s + c.verify_cpu_s + c.exec_cpu_s for c in ts.chains)
-        figures[engine] = (ts.blocks, per_block, ts.cpu_s, work / max(ts.blocks, 1))
+        # the issue's own measure: sealing plus every receiver's whole import (verify, execution
+        # or cache hit, persistence, fork choice), without the sealer's building of the block
+        sealing = sum(c.seal_cpu_s for c in ts.chains) + ts.import_cpu_s
+        blocks = max(ts.blocks, 1)
+        figures[engine] = (ts.blocks, per_block, ts.cpu_s, work / blocks, sealing / blocks)
     pow_figures = figures.get("pow")
 
     def versus(engine: str, value: float, index: int) -> str:
@@ -255,12 +267,14 @@ def run_rate(args) -> None:
             return f"{'-':12}"
         return f"{pow_figures[index] / value:6.1f}x less"
 
-    for engine, (blocks, per_block, total, work) in figures.items():
+    for engine, (blocks, per_block, total, work, sealing) in figures.items():
         interval = args.rate_time / blocks if blocks else float("nan")
         print(f"{engine:6} | {blocks:6d} {interval:10.2f} | {per_block * 1000:12.2f} {total:11.2f} | "
-              f"{versus(engine, per_block, 1)} | {work * 1000:31.2f} | {versus(engine, work, 3)}", flush=True)
+              f"{versus(engine, per_block, 1)} | {work * 1000:31.2f} | {versus(engine, work, 3)} | "
+              f"{sealing * 1000:20.2f} | {versus(engine, sealing, 4)}", flush=True)
     print("(CPU ms/block: every call of the swarm, idle ticks included; the second figure: the chain's "
-          "seal/build/verify/exec counters only)")
+          "seal/build/verify/exec counters only; the third: seal + every receiver's import_block, "
+          "the sealer's building left out, with the execution cache as above)")
 
 
 def run_micro(args) -> None:
@@ -307,6 +321,10 @@ def main(argv=None) -> int:
     ap.add_argument("--robots-rate", type=int, default=10, help="robots in the equal-rate section")
     ap.add_argument("--rate-period-s", type=int, default=10,
                     help="block interval of the equal-rate section (10 s: the sweeps' PoW, difficulty 400000)")
+    ap.add_argument("--rate-exec-cache", choices=("on", "off"), default="on",
+                    help="the process-wide execution cache in the equal-rate section: on (a composed run: "
+                         "a receiver copies the sealer's execution) or off (process isolation: every "
+                         "receiver executes the block)")
     ap.add_argument("--rate-time", type=float, default=200.0, help="simulated seconds in the equal-rate section")
     ap.add_argument("--robots-micro", type=int, default=10, help="robots mining in the micro-test")
     ap.add_argument("--micro-txs", type=int, default=100)
