@@ -94,7 +94,8 @@ def run(world, agents, backends, ticks: int):
     for tick in range(ticks):
         for rid in world.due_robots():
             o = world.observation(rid)
-            obs = Observation(o.tick, rid, o.ground, o.ground_white_ticks, o.ground_black_ticks, o.proximity, o.radio)
+            obs = Observation(o.tick, rid, o.ground, o.ground_white_ticks, o.ground_black_ticks, o.proximity, o.radio,
+                              o.resumed)
             c = agents[rid].step(obs)
             # stamped with the true sender and tick, as the arena node does
             outbox = tuple(RadioPacket(rid, p.kind, p.payload, tick) for p in c.outbox)
@@ -102,7 +103,7 @@ def run(world, agents, backends, ticks: int):
             world.apply(rid, Command(c.left, c.right, outbox, c.sleep_until_tick, c.wake_on_radio,
                                      c.wake_on_proximity, sum(1 << i for i in c.wake_proximity_sensors),
                                      c.wake_when_clear, repeat, c.repeat_from_tick, c.repeat_period_ticks,
-                                     c.repeat_until_tick))
+                                     c.repeat_until_tick, c.resume_before_tick, c.resume_left, c.resume_right))
         world.step_tick()
     opinions = [a.opinion for a in agents]
     heights = [b.chain.height for b in backends]

@@ -485,21 +485,28 @@ def target_arena_command(n: int) -> dict:
     @fuzz(n)
     @given(st.integers(0, 2), floats, floats, packets, st.integers(0, 2**64 - 1), st.booleans(), floats,
            st.integers(0, 255), st.booleans(), packets, st.integers(0, 2**64 - 1),
-           st.integers(0, 2**32 - 1), st.integers(0, 2**64 - 1))
-    def prop(rid, left, right, outbox, sleep, radio, prox, mask, when_clear, repeat, start, period, until):
+           st.integers(0, 2**32 - 1), st.integers(0, 2**64 - 1),
+           st.one_of(st.integers(0, 2**64 - 1), st.integers(0, 40)), floats, floats)
+    def prop(rid, left, right, outbox, sleep, radio, prox, mask, when_clear, repeat, start, period, until,
+             resume_before, resume_left, resume_right):
         tick = world.tick
         msg = RobotCommand(tick=tick, robot_id=rid, left=left, right=right, outbox=outbox,
                            sleep_until_tick=sleep, wake_on_radio=radio, wake_on_proximity=prox,
                            wake_proximity_mask=mask, wake_when_clear=when_clear, repeat=repeat,
-                           repeat_from_tick=start, repeat_period_ticks=period, repeat_until_tick=until)
+                           repeat_from_tick=start, repeat_period_ticks=period, repeat_until_tick=until,
+                           resume_before_tick=resume_before, resume_left=resume_left, resume_right=resume_right)
         for other in world.due_robots():  # everybody due is observed, as the node does
             world.observation(other)
         world.observation(rid)
-        before = (world.arena.wheels(rid), world.scheduler.lease(rid))
+
+        def state():
+            return world.arena.wheels(rid), world.scheduler.lease(rid), world._resume_wheels.get(rid)
+
+        before = state()
         _out, exc = t.call(lambda: world.apply(rid, _command_from_msg(msg)))
         tag = _typed(exc, ArenaError, "World.apply")
         if exc is not None:
-            assert (world.arena.wheels(rid), world.scheduler.lease(rid)) == before
+            assert state() == before
         t.outcomes[tag] += 1
         world.step_tick()  # the arena always steps on, whatever a robot answered
         for robot in world.robot_ids:

@@ -35,6 +35,7 @@ def test_equivalent(rule, heard_window, world_seed):
     assert_same(every, event)
     assert len(every.decisions) >= 25
     assert event.steps < 0.25 * every.steps  # and it is much cheaper
+    assert event.resumes >= 10  # turns ended at a clear without a step, as the arena does
 
 
 def test_decisions_are_not_trivial():

@@ -75,6 +75,52 @@ def test_wake_when_clear_wakes_once_the_watched_readings_drop_below_the_threshol
     assert s.due(3, NO_RADIO, check) == [0]     # clear: step it
 
 
+def test_a_clear_before_resume_before_tick_resumes_the_robot_instead_of_stepping_it():
+    blocked = {0: True, 1: True}
+
+    def check(rid, thr, mask):
+        return blocked[rid]
+
+    s = WakeScheduler([0, 1])
+    for rid in (0, 1):  # robot 0 resumes before tick 5, robot 1 before tick 3
+        s.set_lease(rid, 0, sleep_until=50, wake_on_proximity=0.3, proximity_mask=0b11000011,
+                    wake_when_clear=True, resume_before_tick=5 if rid == 0 else 3)
+    assert s.due(1, NO_RADIO, check) == [] and s.resumed == []
+    blocked[0] = False
+    assert s.due(2, NO_RADIO, check) == [] and s.resumed == [0]  # clear at 2 < 5: resumed, asleep
+    lease = s.lease(0)
+    assert (lease.sleep_until_tick, lease.wake_when_clear, lease.resume_before_tick) == (5, False, 0)
+    assert (lease.wake_on_proximity, lease.proximity_mask) == (0.3, 0b11000011)
+    assert s.due(2, NO_RADIO, check) == [] and s.resumed == [0]  # the same tick: the same answer
+    assert s.due(3, NO_RADIO, check) == [] and s.resumed == []   # clear now: not woken by it any more
+    blocked[0] = True
+    assert s.due(4, NO_RADIO, check) == [0]                      # an obstacle ahead again: due
+    s.set_lease(0, 4, sleep_until=50)
+    blocked[1] = False
+    assert s.due(5, NO_RADIO, check) == [1] and s.resumed == []  # clear at 5 >= 3: stepped, as before
+
+
+def test_a_resumed_lease_still_ends_at_its_sleep_until_tick():
+    s = WakeScheduler([0])
+    s.set_lease(0, 0, sleep_until=4, wake_on_proximity=0.3, wake_when_clear=True, resume_before_tick=10)
+    assert s.due(2, NO_RADIO, never) == [] and s.resumed == [0]  # never blocked: clear at once
+    assert s.due(3, NO_RADIO, never) == []
+    assert s.due(4, NO_RADIO, never) == [0]  # min(sleep_until 4, resume_before 10)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(resume_before_tick=9, wake_on_proximity=0.3), "needs wake_when_clear"),
+    (dict(resume_before_tick=2, wake_on_proximity=0.3, wake_when_clear=True), "not after tick 2"),
+    (dict(resume_before_tick=-1, wake_on_proximity=0.3, wake_when_clear=True), "int >= 0"),
+    (dict(resume_before_tick=9.0, wake_on_proximity=0.3, wake_when_clear=True), "int >= 0"),
+])
+def test_a_bad_resume_is_refused(kw, match):
+    s = WakeScheduler([0])
+    with pytest.raises(SchedulerError, match=match):
+        s.set_lease(0, 2, sleep_until=50, **kw)
+    assert s.lease(0) is None
+
+
 def test_cheaper_rules_short_circuit_the_proximity_check():
     def boom(rid, thr, mask):
         raise AssertionError("must not be called")

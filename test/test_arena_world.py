@@ -202,6 +202,45 @@ def test_a_robot_turning_away_from_a_wall_sleeps_until_its_front_is_clear():
     assert clear and tick > 1  # it took a few ticks of turning, slept through them
 
 
+def test_a_robot_resumed_at_a_clear_drives_its_resume_wheels_asleep_and_is_told_so():
+    # as above, but the answer says what to do at a clear before tick 150: stop there (so that
+    # nothing comes into view again before 150)
+    front, threshold = (0, 1, 6, 7), 0.3
+    world = World(ArenaConfig(seed=1, robot_count=1), {0: (2.0 - R - 0.02, 1.0, 0.0)})
+    world.observation(0)
+    world.apply(0, Command(0.16, -0.16, sleep_until_tick=10_000, wake_on_proximity=threshold,
+                           wake_proximity_mask=sum(1 << i for i in front), wake_when_clear=True,
+                           resume_before_tick=150, resume_left=0.0, resume_right=0.0))
+    resumed_at = None
+    for tick in range(1, 150):
+        world.step_tick()
+        assert world.due_robots() == []  # the clear does not wake it
+        if resumed_at is None and world.arena.wheels(0) == (0.0, 0.0):
+            resumed_at = world.tick
+            assert max(world.arena.proximity(0)[i] for i in front) < threshold  # at its clear
+            lease = world.scheduler.lease(0)
+            assert (lease.sleep_until_tick, lease.wake_when_clear) == (150, False)
+    assert resumed_at is not None and resumed_at > 1
+    world.step_tick()
+    assert world.tick == 150 and world.due_robots() == [0]  # the walk's next change: stepped
+    assert world.observation(0).resumed
+    world.apply(0, Command(0.0, 0.0, sleep_until_tick=155))
+    for _ in range(5):
+        world.step_tick()
+    assert world.due_robots() == [0] and not world.observation(0).resumed  # told once
+
+
+def test_a_bad_resume_is_refused_and_changes_nothing():
+    world = two_robots()
+    world.observation(0)
+    with pytest.raises(CommandError, match="resume_left"):
+        world.apply(0, Command(0.1, 0.1, sleep_until_tick=50, wake_on_proximity=0.3, wake_when_clear=True,
+                               resume_before_tick=9, resume_left=float("nan")))
+    with pytest.raises(CommandError, match="needs wake_when_clear"):
+        world.apply(0, Command(0.1, 0.1, sleep_until_tick=50, resume_before_tick=9))
+    assert world.arena.wheels(0) == (0.0, 0.0) and world.scheduler.lease(0) is None
+
+
 def _heard(world, rid):
     return [(p.sender, p.stamp_tick) for p in world.observation(rid).radio]
 

@@ -9,6 +9,9 @@ bool wake_on_radio         # step me as soon as a packet reaches me
 float32 wake_on_proximity  # step me when any proximity reading >= this (0 = never)
 uint8 wake_proximity_mask  # ... a reading of these sensors: bit i = ps_i (0 = all eight)
 bool wake_when_clear       # reversed: step me once none of those readings is >= wake_on_proximity
+uint64 resume_before_tick  # with wake_when_clear: if clear before this tick, do not step me --
+float32 resume_left        #   drive these wheel speeds (the walk a turn interrupted) and wake me
+float32 resume_right       #   as wake_on_proximity, by sleep_until_tick or this tick (0 = off)
 RadioPacket[] repeat       # broadcast again for me while I sleep (a range-and-bearing board
 uint64 repeat_from_tick    #   keeps sending what it was given): at repeat_from_tick, then
 uint32 repeat_period_ticks #   every repeat_period_ticks, before repeat_until_tick; my next

@@ -311,6 +311,7 @@ class ArenaNode(Node):
             tick=obs.tick,
             robot_id=rid,
             final=final,
+            resumed=obs.resumed,
             ground=GroundColour(colour=obs.ground, white_ticks=obs.ground_white_ticks, black_ticks=obs.ground_black_ticks),
             proximity=Proximity(readings=[float(v) for v in obs.proximity]),
             radio=list(obs.radio),  # the world carries RadioPacket messages untouched
@@ -361,6 +362,9 @@ def _command_from_msg(msg: RobotCommand) -> Command:
         repeat_from_tick=int(msg.repeat_from_tick),
         repeat_period_ticks=int(msg.repeat_period_ticks),
         repeat_until_tick=int(msg.repeat_until_tick),
+        resume_before_tick=int(msg.resume_before_tick),
+        resume_left=float(msg.resume_left),
+        resume_right=float(msg.resume_right),
     )
 
 

@@ -8,11 +8,18 @@ its front sensors need not be woken by one behind it) -- or, with ``wake_when_cl
 soon as none of them does (a robot turning away from an obstacle until its front is clear).
 While it sleeps its wheel command holds and its ground samples are accumulated here.
 
+Resuming: a clear-lease with ``resume_before_tick`` is not due at a clear before that tick;
+it turns into the lease the robot would answer then -- due by ``sleep_until_tick`` or
+``resume_before_tick``, whichever comes first, or by a watched reading reaching the threshold
+(no longer reversed) -- and :meth:`WakeScheduler.due` reports the robot in ``resumed`` so
+that the world can switch its wheels to the ones the robot gave for that case.
+
 A lease is consumed when the robot is reported due: until it answers again with a new
 lease it is due every tick (the safe default, also for robots that never sent one).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Callable, Mapping, Optional, Sequence
@@ -31,6 +38,7 @@ class Lease:
     wake_on_proximity: float     # threshold in (0, 1]; 0 disables
     proximity_mask: int = 0      # sensors whose readings count (bit i = ps_i); 0 = all
     wake_when_clear: bool = False  # reversed: due once no reading of them reaches the threshold
+    resume_before_tick: int = 0  # with wake_when_clear: a clear before this tick resumes (0 = off)
 
 
 #: (robot id, threshold, sensor mask) -> some reading of a masked sensor >= threshold
@@ -48,6 +56,8 @@ class WakeScheduler:
         self._leases: dict[int, Lease] = {}
         self._last_tick: Optional[int] = None
         self._last_due: list[int] = []
+        #: robots the last due() resumed from a clear-lease (not due; see the module docstring)
+        self.resumed: list[int] = []
         # ground[i] = [white ticks, black ticks] since the robot was last observed
         self._ground = [[0, 0] for _ in ids]
 
@@ -60,7 +70,8 @@ class WakeScheduler:
     # -- leases -------------------------------------------------------------------------
     def set_lease(self, robot_id: int, tick: int, sleep_until: Optional[int] = None,
                   wake_on_radio: bool = False, wake_on_proximity: float = 0.0,
-                  proximity_mask: int = ALL_SENSORS, wake_when_clear: bool = False) -> Lease:
+                  proximity_mask: int = ALL_SENSORS, wake_when_clear: bool = False,
+                  resume_before_tick: int = 0) -> Lease:
         """Record the lease of the robot's answer to ``tick``. ``sleep_until`` of None or
         <= tick + 1 means "step me next tick"."""
         self._idx(robot_id)
@@ -83,10 +94,18 @@ class WakeScheduler:
             raise SchedulerError(f"wake_when_clear={wake_when_clear!r}: must be a bool")
         if wake_when_clear and not wake_on_proximity:
             raise SchedulerError("wake_when_clear needs a wake_on_proximity threshold")
+        if isinstance(resume_before_tick, bool) or not isinstance(resume_before_tick, int) or \
+                resume_before_tick < 0:
+            raise SchedulerError(f"resume_before_tick={resume_before_tick!r}: must be an int >= 0 "
+                                 f"(0 = off)")
+        if resume_before_tick and not wake_when_clear:
+            raise SchedulerError("resume_before_tick needs wake_when_clear (it resumes from a turn)")
+        if resume_before_tick and resume_before_tick <= tick:
+            raise SchedulerError(f"resume_before_tick={resume_before_tick} is not after tick {tick}")
         if self._last_tick is not None and tick < self._last_tick:
             raise SchedulerError(f"lease for tick {tick} after due({self._last_tick})")
         lease = Lease(tick, max(sleep_until, tick + 1), bool(wake_on_radio),
-                      float(wake_on_proximity), proximity_mask, wake_when_clear)
+                      float(wake_on_proximity), proximity_mask, wake_when_clear, resume_before_tick)
         self._leases[robot_id] = lease
         return lease
 
@@ -108,18 +127,27 @@ class WakeScheduler:
             if tick < self._last_tick:
                 raise SchedulerError(f"due({tick}) after due({self._last_tick})")
         out = []
+        resumed = []
         leases = self._leases
         for rid in self._ids:
             lease = leases.get(rid)
             # Cheapest tests first; the proximity check is the only costly one.
             if lease is None or tick >= lease.sleep_until_tick \
-                    or (lease.wake_on_radio and has_radio.get(rid, False)) \
-                    or (lease.wake_on_proximity > 0.0
-                        and proximity_check(rid, lease.wake_on_proximity, lease.proximity_mask)
-                        != lease.wake_when_clear):  # reached, or (when clear) no longer reached
+                    or (lease.wake_on_radio and has_radio.get(rid, False)):
                 out.append(rid)
                 leases.pop(rid, None)
-        self._last_tick, self._last_due = tick, out
+            elif lease.wake_on_proximity > 0.0 \
+                    and proximity_check(rid, lease.wake_on_proximity, lease.proximity_mask) \
+                    != lease.wake_when_clear:  # reached, or (when clear) no longer reached
+                if lease.wake_when_clear and tick < lease.resume_before_tick:
+                    leases[rid] = dataclasses.replace(
+                        lease, sleep_until_tick=min(lease.sleep_until_tick, lease.resume_before_tick),
+                        wake_when_clear=False, resume_before_tick=0)
+                    resumed.append(rid)
+                    continue
+                out.append(rid)
+                leases.pop(rid, None)
+        self._last_tick, self._last_due, self.resumed = tick, out, resumed
         return list(out)
 
     # -- ground accumulation ------------------------------------------------------------

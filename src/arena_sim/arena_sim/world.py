@@ -22,6 +22,12 @@ at ``repeat_from_tick``, every ``repeat_period_ticks``, before ``repeat_until_ti
 e-puck's range-and-bearing board keeps sending what it was last given. They go out at those
 ticks exactly as if the robot had sent them (same send-time positions, each a copy stamped
 with its tick); the schedule is part of the lease: it ends when the robot is next due.
+
+Resumes: a robot turning away from an obstacle until its front is clear may say what it
+would answer at that clear -- drive ``resume_left/right`` (its walk) and sleep on -- if it
+comes before ``resume_before_tick`` (its walk's next change). The world then switches its
+wheels at that tick, before physics, exactly as the robot's answer would have, keeps it
+asleep (see :mod:`.scheduler`), and its next observation says ``resumed``.
 """
 from __future__ import annotations
 
@@ -51,6 +57,7 @@ class Observation:
     ground_black_ticks: int
     proximity: tuple[float, ...]      # ps0..ps7 in [0, 1]
     radio: tuple[Any, ...]            # packets received since the previous observation
+    resumed: bool = False             # the world resumed it from a turn since then
 
 
 @dataclass(frozen=True)
@@ -68,6 +75,9 @@ class Command:
     repeat_from_tick: int = 0                     #   from, from + period, ... < until
     repeat_period_ticks: int = 0
     repeat_until_tick: int = 0
+    resume_before_tick: int = 0                   # with wake_when_clear: resume at a clear
+    resume_left: float = 0.0                      #   before this tick, driving these
+    resume_right: float = 0.0                     #   (0 = wake me at the clear)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "outbox", tuple(self.outbox))  # lists are accepted
@@ -122,6 +132,8 @@ class World:
         self._answered: set[int] = set()
         self._due: Optional[list[int]] = None
         self._repeats: dict[int, _Repeat] = {}
+        self._resume_wheels: dict[int, tuple[float, float]] = {}
+        self._resumed: set[int] = set()
         self._sent_by_kind: dict[Any, int] = {}
         self.radio.set_positions_array(0, self.arena.positions())
         self.scheduler.record_grounds(self.arena.grounds())   # the tick-0 sample
@@ -145,6 +157,10 @@ class World:
             self._due = self.scheduler.due(self._tick, mail, self.arena.any_proximity_at_least)
             for rid in self._due:  # a repeat is part of the lease: consumed when due
                 self._repeats.pop(rid, None)
+                self._resume_wheels.pop(rid, None)
+            for rid in self.scheduler.resumed:  # its answer at this clear, given in advance
+                self.arena.set_wheels(rid, *self._resume_wheels.pop(rid))
+                self._resumed.add(rid)
         return list(self._due)
 
     def observation(self, robot_id: int) -> Observation:
@@ -160,7 +176,9 @@ class World:
             tick=self._tick, robot_id=robot_id, ground=self.arena.ground(robot_id),
             ground_white_ticks=white, ground_black_ticks=black,
             proximity=self.arena.proximity(robot_id),
-            radio=tuple(self.radio.take_inbox(robot_id)))
+            radio=tuple(self.radio.take_inbox(robot_id)),
+            resumed=robot_id in self._resumed)
+        self._resumed.discard(robot_id)
         self._observed[robot_id] = obs
         return obs
 
@@ -175,7 +193,7 @@ class World:
             raise CommandError(f"robot {robot_id!r}: expected Command, got "
                                f"{type(command).__name__}")
         # Validate everything before changing anything, so a bad answer has no effect.
-        for name in ("left", "right"):
+        for name in ("left", "right", "resume_left", "resume_right"):
             value = getattr(command, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not math.isfinite(value):
@@ -188,7 +206,7 @@ class World:
         try:
             lease_args = (command.sleep_until_tick, command.wake_on_radio,
                           command.wake_on_proximity, command.wake_proximity_mask,
-                          command.wake_when_clear)
+                          command.wake_when_clear, command.resume_before_tick)
             self.scheduler.set_lease(robot_id, self._tick, *lease_args)
         except ValueError as exc:
             raise CommandError(f"robot {robot_id!r}: {exc}") from exc
@@ -199,6 +217,10 @@ class World:
             self._repeats.pop(robot_id, None)
         else:
             self._repeats[robot_id] = repeat
+        if command.resume_before_tick:
+            self._resume_wheels[robot_id] = (command.resume_left, command.resume_right)
+        else:
+            self._resume_wheels.pop(robot_id, None)
         self._answered.add(robot_id)
 
     def _checked_repeat(self, robot_id: int, command: Command) -> Optional[_Repeat]:

@@ -41,7 +41,10 @@ and the tick after the last one, (e) whatever the backend asks for.  ``Command``
 carries ``sleep_until_tick`` = the earliest of (a)-(c) (next tick if the backend
 ``wants_every_tick``), ``wake_on_proximity = avoid_threshold`` on the front sensors for (d)
 -- while turning away, ``wake_when_clear``: wake once they are all below it, and (a) does
-not count, since the turn overrides the walk (when the backend's ``idle_steps_are_no_ops`` is
+not count, since the turn overrides the walk; a clear before the walk's next change needs no
+step either: the command says what the agent would answer then (``resume_*``: the walk's
+wheels, and the lease it would give) and the arena applies it and tells the agent
+(``obs.resumed``) at its next step (when the backend's ``idle_steps_are_no_ops`` is
 False: all eight sensors, and every tick while turning); nor does (c): the command hands
 the arena the opinion beacon to repeat at the broadcast ticks before the phase ends
 (``repeat``; with ``idle_steps_are_no_ops`` False the robot wakes for each); and
@@ -255,6 +258,8 @@ class Agent:
         repeat = beaconing and self._idle_no_ops and self._next_broadcast < self._phase_end
 
         self._walk.advance(k)
+        if getattr(obs, "resumed", False):  # the arena ended my turn at a clear, as I asked
+            self._avoid.reset()
         avoiding = self._avoid.update(proximity)
         motion = avoiding if avoiding is not None else self._walk.motion
         left, right = wheels_for(motion, self._speed)
@@ -283,10 +288,18 @@ class Agent:
             beacon = dict(repeat=(OutPacket(KIND_OPINION, encode_opinion(self._opinion, self._quality)),),
                           repeat_from_tick=self._next_broadcast, repeat_period_ticks=period,
                           repeat_until_tick=self._phase_end)
+        resume = {}
+        if until_clear:
+            # what I would answer at a clear before my walk's next change: its wheels, woken by
+            # an obstacle ahead, the segment end or what wakes me now -- nothing the arena
+            # cannot do for me (classical backends only: their idle steps are no-ops)
+            resume_left, resume_right = wheels_for(self._walk.motion, self._speed)
+            resume = dict(resume_before_tick=self._walk.segment_end, resume_left=resume_left,
+                          resume_right=resume_right)
         cmd = Command(left=left, right=right, outbox=outbox, sleep_until_tick=wake,
                       wake_on_radio=bool(self.backend.wake_on_radio(state)),
                       wake_on_proximity=cfg.avoid_threshold, wake_proximity_sensors=self._wake_sensors,
-                      wake_when_clear=until_clear, **beacon)
+                      wake_when_clear=until_clear, **beacon, **resume)
         self.last_command = cmd
         return cmd
 

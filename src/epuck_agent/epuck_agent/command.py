@@ -35,6 +35,11 @@ class Command:
     - ``repeat``: packets the arena sends for the agent, as if it had, at ticks
       ``repeat_from_tick``, ``+ repeat_period_ticks``, ... before ``repeat_until_tick``, while
       it sleeps (the schedule ends at its next step, whose command says what goes on).
+    - ``resume_before_tick`` (with ``wake_when_clear``; 0 = off): what the agent would answer
+      at a clear before this tick, given in advance -- the arena does not step it then but
+      switches its wheels to ``resume_left``/``resume_right`` and keeps it asleep, woken as by
+      ``wake_on_proximity`` (no longer reversed), at ``sleep_until_tick`` or at this tick;
+      its next observation has ``resumed`` set.
     """
 
     left: float
@@ -49,6 +54,9 @@ class Command:
     repeat_from_tick: int = 0
     repeat_period_ticks: int = 0
     repeat_until_tick: int = 0
+    resume_before_tick: int = 0
+    resume_left: float = 0.0
+    resume_right: float = 0.0
 
 
 __all__ = ["OutPacket", "Command"]

@@ -133,6 +133,10 @@ class EpuckNode(Node):
             msg.wake_on_proximity = float(command.wake_on_proximity)
             msg.wake_proximity_mask = sum(1 << i for i in command.wake_proximity_sensors)
             msg.wake_when_clear = bool(command.wake_when_clear)
+            if command.resume_before_tick:
+                msg.resume_before_tick = int(command.resume_before_tick)
+                msg.resume_left = float(command.resume_left)
+                msg.resume_right = float(command.resume_right)
             if command.repeat:
                 msg.repeat = self._radio_packets(command.repeat, tick)
                 msg.repeat_from_tick = int(command.repeat_from_tick)
@@ -157,7 +161,8 @@ class EpuckNode(Node):
 class _Observation:
     """The agent reads attributes; this view converts the message lazily and cheaply."""
 
-    __slots__ = ("tick", "robot_id", "ground", "ground_white_ticks", "ground_black_ticks", "proximity", "radio")
+    __slots__ = ("tick", "robot_id", "ground", "ground_white_ticks", "ground_black_ticks", "proximity", "radio",
+                 "resumed")
 
     def __init__(self, msg: SensorTick) -> None:
         self.tick = int(msg.tick)
@@ -167,6 +172,7 @@ class _Observation:
         self.ground_black_ticks = int(msg.ground.black_ticks)
         self.proximity = tuple(float(v) for v in msg.proximity.readings)
         self.radio = [_Packet(p) for p in msg.radio]
+        self.resumed = bool(msg.resumed)
 
 
 class _Packet:

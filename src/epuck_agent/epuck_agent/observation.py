@@ -25,7 +25,8 @@ class Observation:
 
     ``ground_white_ticks``/``ground_black_ticks`` count the ticks spent on each colour
     since the previous step of this agent, including ``tick`` itself.  ``radio`` holds
-    every packet delivered since the previous step, in a deterministic order.
+    every packet delivered since the previous step, in a deterministic order.  ``resumed``:
+    the arena resumed the agent from a turn (its command's ``resume_*``) since its previous step.
     """
 
     tick: int
@@ -35,6 +36,7 @@ class Observation:
     ground_black_ticks: int
     proximity: Sequence[float] = (0.0,) * 8
     radio: List[RadioPacket] = field(default_factory=list)
+    resumed: bool = False
 
 
 __all__ = ["RadioPacket", "Observation"]

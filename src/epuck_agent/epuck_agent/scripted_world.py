@@ -11,7 +11,8 @@ stepping disciplines:
 - :func:`run_every_tick` steps the agent at every tick (radio delivered tick by tick);
 - :func:`run_event_driven` steps it only when its last :class:`~epuck_agent.command.Command`
   asks (lease expired, radio with ``wake_on_radio``, a watched reading ``>= wake_on_proximity``, or none
-  with ``wake_when_clear``),
+  with ``wake_when_clear`` -- then, before ``resume_before_tick``, it resumes the agent as its
+  command says instead of stepping it, as the arena does),
   accumulating ground ticks and buffering radio in between, sending its ``repeat`` packets
   on its schedule as the arena does, and hands buffered packets over sorted by (sender,
   stamp) -- a different order from the tick-by-tick one.
@@ -23,6 +24,7 @@ the sleeping contract.
 """
 from __future__ import annotations
 
+import dataclasses
 import random
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
@@ -36,6 +38,7 @@ class Trace:
     rows: List[tuple] = field(default_factory=list)  # (tick, left, right, outbox, public_state)
     decisions: List[tuple] = field(default_factory=list)  # DecisionRecord fields
     steps: int = 0
+    resumes: int = 0  # turns the driver ended for the agent at a clear (its ``resume_*``)
 
 
 class ScriptedWorld:
@@ -137,6 +140,7 @@ def run_event_driven(agent, world: ScriptedWorld, n_ticks: Optional[int] = None)
     trace = Trace()
     cmd = None
     white = black = 0
+    resumed = False
     pending: List[RadioPacket] = []
     for k in range(n):
         g = world.ground(k)
@@ -148,12 +152,21 @@ def run_event_driven(agent, world: ScriptedWorld, n_ticks: Optional[int] = None)
         due = (cmd is None or k >= cmd.sleep_until_tick
                or (cmd.wake_on_radio and bool(arrived))
                or (cmd.wake_on_proximity > 0 and _reading_reaches(prox, cmd)))
+        if due and cmd is not None and cmd.wake_when_clear and k < cmd.resume_before_tick \
+                and k < cmd.sleep_until_tick and not (cmd.wake_on_radio and arrived):
+            # clear before the walk's next change: the arena answers for the agent as it said
+            cmd = dataclasses.replace(cmd, left=cmd.resume_left, right=cmd.resume_right,
+                                      sleep_until_tick=min(cmd.sleep_until_tick, cmd.resume_before_tick),
+                                      wake_when_clear=False, resume_before_tick=0)
+            resumed, due = True, False
+            trace.resumes += 1
         if due:
             radio = sorted(pending, key=lambda p: (p.sender, p.stamp_tick))
-            cmd = agent.step(Observation(k, world.robot_id, g, white, black, prox, radio))
+            cmd = agent.step(Observation(k, world.robot_id, g, white, black, prox, radio, resumed))
             trace.steps += 1
             white = black = 0
             pending = []
+            resumed = False
             _record(trace, agent, k, cmd, cmd.outbox)
         else:
             _record(trace, agent, k, cmd, _repeated_at(cmd, k))

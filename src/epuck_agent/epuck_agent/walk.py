@@ -102,6 +102,10 @@ class ObstacleAvoidance:
     def active(self) -> bool:
         return self.direction is not None
 
+    def reset(self) -> None:
+        """The turn ended at a clear this object did not see (the arena resumed the walk)."""
+        self.direction = None
+
     def update(self, proximity: Sequence[float]) -> Optional[int]:
         if front_level(proximity, self._front) >= self._threshold:
             if self.direction is None:
