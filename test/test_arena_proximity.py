@@ -169,6 +169,42 @@ def test_a_sensor_mask_counts_only_the_sensors_it_names(x, y, th, dist, bearing,
         any(readings[i] >= threshold for i in watched)
 
 
+FRONT_MASK = (1 << PS0) | (1 << PS1) | (1 << PS6) | (1 << PS7)
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=st.floats(R, L - R), y=st.floats(R, L - R), th=st.floats(-math.pi, math.pi),
+       crowd=st.lists(st.tuples(st.floats(2 * R, 2 * R + 0.12), st.floats(-math.pi, math.pi)), max_size=6),
+       threshold=st.floats(0.01, 1.0),
+       mask=st.one_of(st.just(FRONT_MASK), st.just(1 << PS0), st.integers(1, 254)))
+def test_a_watched_sensor_check_in_a_crowd_agrees_with_the_full_readings(x, y, th, crowd, threshold, mask):
+    # the uncached check traces the watched rays only, against the walls and robots that
+    # could bring a reading up to the threshold (and, for forward rays, none wholly behind)
+    poses = [(x, y, th)]
+    for dist, bearing in crowd:
+        ox, oy = x + dist * math.cos(bearing), y + dist * math.sin(bearing)
+        if R <= ox <= L - R and R <= oy <= L - R and all(
+                math.hypot(ox - px, oy - py) >= 2 * R for px, py, _ in poses):
+            poses.append((ox, oy, 0.0))
+    readings = arena_with(poses).proximity(0)
+    watched = [i for i in range(8) if mask >> i & 1]
+    assert arena_with(poses).any_proximity_at_least(0, threshold, mask) == \
+        any(readings[i] >= threshold for i in watched)
+
+
+@pytest.mark.parametrize("bearing_deg, reached", [(-70.0, True), (70.0, True), (-120.0, False), (150.0, False)])
+def test_a_robot_beside_and_slightly_behind_the_nose_still_reaches_a_front_ray(bearing_deg, reached):
+    # 0.075 m out at -70 deg: its centre is only 0.026 m ahead (less than R), yet the ps1 ray
+    # (-49 deg) meets it after ~0.013 m (reads ~0.82): a check of the front rays must not
+    # drop it; at -120 / 150 deg it is wholly behind the nose and no front ray reaches it
+    me = (1.0, 1.0, 0.0)
+    b = math.radians(bearing_deg)
+    other = (1.0 + 0.075 * math.cos(b), 1.0 + 0.075 * math.sin(b), 0.0)
+    full = arena_with([me, other]).proximity(0)
+    assert (max(full[i] for i in (PS0, PS1, PS6, PS7)) >= 0.5) == reached
+    assert arena_with([me, other]).any_proximity_at_least(0, 0.5, FRONT_MASK) == reached
+
+
 def test_an_obstacle_behind_wakes_a_robot_watching_all_sensors_but_not_one_watching_its_front():
     # robot 0 heads +x; robot 1 sits behind-left of it, on the ps4 axis, nearly touching
     d, b = 2 * R + 0.005, math.radians(150)

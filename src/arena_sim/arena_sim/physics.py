@@ -40,8 +40,13 @@ except ImportError:  # pragma: no cover - other pymunk layouts fall back to Spac
 from .config import ArenaConfig
 from .errors import CommandError, PlacementError, UnknownRobotError
 from .rng import stream_rng
-from .sensors import NO_READING, proximity_readings, wall_clearance
+from .sensors import NO_READING, SENSOR_ANGLES_RAD, SENSOR_COUNT, proximity_readings, wall_clearance
 from .tiles import TileMap
+
+#: mask -> the sensor indices it names (bit i = ps_i), for the 254 partial masks
+_MASK_SENSORS = {m: tuple(i for i in range(SENSOR_COUNT) if m >> i & 1) for m in range(1, 0xFF)}
+#: ... and whether all of those rays point forwards (every point of them ahead of the centre)
+_MASK_FORWARD = {m: all(math.cos(SENSOR_ANGLES_RAD[i]) > 0 for i in s) for m, s in _MASK_SENSORS.items()}
 
 Pose = tuple[float, float, float]
 
@@ -361,6 +366,30 @@ class Arena:
         self._prox[i] = reading
         return reading
 
+    def _watched_reach(self, i: int, x: float, y: float, th: float, threshold: float, mask: int,
+                       reach: float, near_walls: bool) -> bool:
+        """Whether a sensor of ``mask`` reads >= threshold: only those rays, each traced exactly
+        as :meth:`proximity` traces it, and only against what could bring a reading that high --
+        the walls and the robots within ``reach`` of the body, and for rays that all point
+        forwards not a robot wholly behind the centre line (an obstacle farther away can only
+        lower a reading below the threshold, never raise one above it)."""
+        r = self._radius
+        xy = self._poses_as_lists()
+        limit2 = (2 * r + reach) ** 2
+        front = _MASK_FORWARD[mask]
+        hx, hy = math.cos(th), math.sin(th)
+        others = []
+        for j in self._neighbourhood()[0][i]:
+            ox, oy = xy[j][0], xy[j][1]
+            dx, dy = ox - x, oy - y
+            if dx * dx + dy * dy <= limit2 and not (front and dx * hx + dy * hy < -r):
+                others.append((ox, oy))
+        if not others and not near_walls:
+            return False
+        readings = proximity_readings(x, y, th, r, self._range, self._size, near_walls, others, r,
+                                      _MASK_SENSORS[mask])
+        return max(readings) >= threshold
+
     def any_proximity_at_least(self, robot_id: int, threshold: float, mask: int = 0) -> bool:
         """True iff some reading >= threshold -- of the sensors in ``mask`` (bit i = ps_i;
         0 = all eight); rejects cheaply when nothing is that close."""
@@ -373,11 +402,14 @@ class Arena:
         if cached is None:
             # A reading >= t needs an obstacle within (1 - t) * range of the body edge.
             reach = (1.0 - threshold) * self._range
-            x, y, _ = self._poses_as_lists()[i]
-            if wall_clearance(x, y, self._size) - self._radius > reach and \
-                    self._neighbourhood()[1][i] - 2 * self._radius > reach:
+            x, y, th = self._poses_as_lists()[i]
+            near_walls = wall_clearance(x, y, self._size) - self._radius <= reach
+            if not near_walls and self._neighbourhood()[1][i] - 2 * self._radius > reach:
                 return False
-            cached = self.proximity(robot_id)
+            if mask == 0 or mask == 0xFF:
+                cached = self.proximity(robot_id)
+            else:
+                return self._watched_reach(i, x, y, th, threshold, mask, reach, near_walls)
         if mask == 0 or mask == 0xFF:
             return max(cached) >= threshold
         return any(v >= threshold for i, v in enumerate(cached) if mask >> i & 1)

@@ -16,7 +16,7 @@ segment queries, and it does not touch the physics space.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Optional, Sequence
 
 from poi_interfaces.msg import Proximity
 
@@ -37,8 +37,11 @@ def wall_clearance(x: float, y: float, arena_size: float) -> float:
 def proximity_readings(x: float, y: float, theta: float, radius: float,
                        sensor_range: float, arena_size: float, check_walls: bool,
                        others: Sequence[tuple[float, float]],
-                       other_radius: float) -> tuple[float, ...]:
-    """Readings of the 8 sensors of a robot at (x, y, theta).
+                       other_radius: float,
+                       sensors: Optional[Sequence[int]] = None) -> tuple[float, ...]:
+    """Readings of the 8 sensors of a robot at (x, y, theta) -- or of ``sensors`` only, in
+    that order (each computed exactly as among all eight: a wake check that watches four
+    sensors need not trace the other four rays).
 
     ``check_walls`` lets the caller skip the walls when its own pre-check proved them out
     of range; ``others`` are the centres of the robots worth testing (the caller pre-filters).
@@ -46,7 +49,8 @@ def proximity_readings(x: float, y: float, theta: float, radius: float,
     ct, st = math.cos(theta), math.sin(theta)
     r2 = other_radius * other_radius
     out = []
-    for ca, sa in _SENSOR_COS_SIN:
+    rays = _SENSOR_COS_SIN if sensors is None else [_SENSOR_COS_SIN[i] for i in sensors]
+    for ca, sa in rays:
         ux = ct * ca - st * sa
         uy = st * ca + ct * sa
         ox = x + radius * ux
