@@ -103,7 +103,8 @@ def run(world, agents, backends, ticks: int):
             world.apply(rid, Command(c.left, c.right, outbox, c.sleep_until_tick, c.wake_on_radio,
                                      c.wake_on_proximity, sum(1 << i for i in c.wake_proximity_sensors),
                                      c.wake_when_clear, repeat, c.repeat_from_tick, c.repeat_period_ticks,
-                                     c.repeat_until_tick, c.resume_before_tick, c.resume_left, c.resume_right))
+                                     c.repeat_until_tick, c.resume_before_tick, c.resume_left, c.resume_right,
+                                     c.radio_from_tick, c.radio_kinds))
         world.step_tick()
     opinions = [a.opinion for a in agents]
     heights = [b.chain.height for b in backends]

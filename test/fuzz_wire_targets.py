@@ -486,21 +486,24 @@ def target_arena_command(n: int) -> dict:
     @given(st.integers(0, 2), floats, floats, packets, st.integers(0, 2**64 - 1), st.booleans(), floats,
            st.integers(0, 255), st.booleans(), packets, st.integers(0, 2**64 - 1),
            st.integers(0, 2**32 - 1), st.integers(0, 2**64 - 1),
-           st.one_of(st.integers(0, 2**64 - 1), st.integers(0, 40)), floats, floats)
+           st.one_of(st.integers(0, 2**64 - 1), st.integers(0, 40)), floats, floats,
+           st.one_of(st.integers(0, 2**64 - 1), st.integers(0, 40)), st.lists(st.integers(0, 255), max_size=300))
     def prop(rid, left, right, outbox, sleep, radio, prox, mask, when_clear, repeat, start, period, until,
-             resume_before, resume_left, resume_right):
+             resume_before, resume_left, resume_right, radio_from, radio_kinds):
         tick = world.tick
         msg = RobotCommand(tick=tick, robot_id=rid, left=left, right=right, outbox=outbox,
                            sleep_until_tick=sleep, wake_on_radio=radio, wake_on_proximity=prox,
                            wake_proximity_mask=mask, wake_when_clear=when_clear, repeat=repeat,
                            repeat_from_tick=start, repeat_period_ticks=period, repeat_until_tick=until,
-                           resume_before_tick=resume_before, resume_left=resume_left, resume_right=resume_right)
+                           resume_before_tick=resume_before, resume_left=resume_left, resume_right=resume_right,
+                           radio_from_tick=radio_from, radio_kinds=radio_kinds)
         for other in world.due_robots():  # everybody due is observed, as the node does
             world.observation(other)
         world.observation(rid)
 
         def state():
-            return world.arena.wheels(rid), world.scheduler.lease(rid), world._resume_wheels.get(rid)
+            return (world.arena.wheels(rid), world.scheduler.lease(rid), world._resume_wheels.get(rid),
+                    world._radio_filters.get(rid))
 
         before = state()
         _out, exc = t.call(lambda: world.apply(rid, _command_from_msg(msg)))

@@ -241,6 +241,44 @@ def test_a_bad_resume_is_refused_and_changes_nothing():
     assert world.arena.wheels(0) == (0.0, 0.0) and world.scheduler.lease(0) is None
 
 
+@dataclass(frozen=True)
+class Kinded:
+    sender: int
+    stamp_tick: int
+    kind: int
+
+
+def test_a_radio_filter_hands_over_only_what_the_robot_reads_and_does_not_wake_it_for_the_rest():
+    world = two_robots()
+    world.observation(0), world.observation(1)
+    # robot 1 reads kind 1 stamped from tick 4 on, and would wake on radio
+    world.apply(1, Command(sleep_until_tick=9, wake_on_radio=True, radio_from_tick=4, radio_kinds=(1,)))
+    world.apply(0, Command(outbox=[Kinded(0, 0, 1), Kinded(0, 0, 2)]))
+    woken = []
+    for tick in range(1, 9):
+        world.step_tick()  # delivers what robot 0 sent at the tick before
+        due = world.due_robots()
+        if 1 in due:
+            woken.append(tick)
+            break
+        world.observation(0)
+        world.apply(0, Command(outbox=[Kinded(0, tick, 1), Kinded(0, tick, 2)]))
+    # packets stamped 0-3 of either kind and kind 2 never woke it; kind 1 stamped 4 did, at 5
+    assert woken == [5]
+    assert world.radio_stats().delivered == 10  # all of them reached its radio
+    assert [(p.stamp_tick, p.kind) for p in world.observation(1).radio] == [(4, 1)]
+
+
+def test_a_bad_radio_filter_is_refused_and_changes_nothing():
+    world = two_robots()
+    world.observation(0)
+    for kw, match in ((dict(radio_from_tick=-1), "radio_from_tick"), (dict(radio_from_tick=2.5), "radio_from_tick"),
+                      (dict(radio_kinds=(1, 300)), "radio_kinds"), (dict(radio_kinds=tuple(range(257))), "radio_kinds")):
+        with pytest.raises(CommandError, match=match):
+            world.apply(0, Command(0.1, 0.1, sleep_until_tick=50, **kw))
+        assert world.arena.wheels(0) == (0.0, 0.0) and world.scheduler.lease(0) is None
+
+
 def _heard(world, rid):
     return [(p.sender, p.stamp_tick) for p in world.observation(rid).radio]
 

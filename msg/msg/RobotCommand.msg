@@ -12,6 +12,8 @@ bool wake_when_clear       # reversed: step me once none of those readings is >=
 uint64 resume_before_tick  # with wake_when_clear: if clear before this tick, do not step me --
 float32 resume_left        #   drive these wheel speeds (the walk a turn interrupted) and wake me
 float32 resume_right       #   as wake_on_proximity, by sleep_until_tick or this tick (0 = off)
+uint64 radio_from_tick     # hand me only the packets stamped at or after this tick (0 = all)
+uint8[] radio_kinds        #   and of these kinds (empty = all): what I would drop unread
 RadioPacket[] repeat       # broadcast again for me while I sleep (a range-and-bearing board
 uint64 repeat_from_tick    #   keeps sending what it was given): at repeat_from_tick, then
 uint32 repeat_period_ticks #   every repeat_period_ticks, before repeat_until_tick; my next

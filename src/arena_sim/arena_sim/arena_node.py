@@ -365,6 +365,8 @@ def _command_from_msg(msg: RobotCommand) -> Command:
         resume_before_tick=int(msg.resume_before_tick),
         resume_left=float(msg.resume_left),
         resume_right=float(msg.resume_right),
+        radio_from_tick=int(msg.radio_from_tick),
+        radio_kinds=tuple(int(k) for k in msg.radio_kinds),
     )
 
 

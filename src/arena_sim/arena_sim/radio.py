@@ -298,6 +298,10 @@ class RadioMedium:
         box.clear()
         return packets
 
+    def peek_inbox(self, robot_id: int) -> tuple[Any, ...]:
+        """The robot's buffered packets, oldest first, left in place."""
+        return tuple(self._box(robot_id))
+
     def inbox_size(self, robot_id: int) -> int:
         return len(self._box(robot_id))
 

@@ -23,6 +23,10 @@ e-puck's range-and-bearing board keeps sending what it was last given. They go o
 ticks exactly as if the robot had sent them (same send-time positions, each a copy stamped
 with its tick); the schedule is part of the lease: it ends when the robot is next due.
 
+Radio filters: a command may say which packets the robot will read at all (stamped at or
+after ``radio_from_tick``, of ``radio_kinds``); the others stay in its inbox, bounded as
+ever, and are dropped unread at its next observation, and they do not wake it.
+
 Resumes: a robot turning away from an obstacle until its front is clear may say what it
 would answer at that clear -- drive ``resume_left/right`` (its walk) and sleep on -- if it
 comes before ``resume_before_tick`` (its walk's next change). The world then switches its
@@ -78,10 +82,13 @@ class Command:
     resume_before_tick: int = 0                   # with wake_when_clear: resume at a clear
     resume_left: float = 0.0                      #   before this tick, driving these
     resume_right: float = 0.0                     #   (0 = wake me at the clear)
+    radio_from_tick: int = 0                      # hand over only packets stamped >= this
+    radio_kinds: tuple[int, ...] = ()             #   and of these kinds (empty = all)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "outbox", tuple(self.outbox))  # lists are accepted
         object.__setattr__(self, "repeat", tuple(self.repeat))
+        object.__setattr__(self, "radio_kinds", tuple(self.radio_kinds))
 
 
 #: what one answer may hand over for repeating (a range-and-bearing board holds one message;
@@ -95,6 +102,42 @@ class _Repeat:
     next_tick: int
     period: int
     until: int
+
+
+@dataclass(frozen=True)
+class _RadioFilter:
+    """What a robot wants handed over: packets stamped at or after ``from_tick``, of ``kinds``
+    (None: any kind). The rest stays in the inbox (bounded as ever) and is dropped unread at
+    its next observation: a receiver's own filter, like the opinions it would ignore."""
+    from_tick: int
+    kinds: Optional[frozenset]
+
+    def passes(self, packet: Any) -> bool:
+        return getattr(packet, "stamp_tick", 0) >= self.from_tick and (
+            self.kinds is None or getattr(packet, "kind", None) in self.kinds)
+
+
+def _checked_radio_filter(robot_id: int, command: Command) -> Optional[_RadioFilter]:
+    start, kinds = command.radio_from_tick, command.radio_kinds
+    if isinstance(start, bool) or not isinstance(start, int) or start < 0:
+        raise CommandError(f"robot {robot_id!r}: radio_from_tick={start!r} is not an int >= 0")
+    if len(kinds) > 256 or any(isinstance(k, bool) or not isinstance(k, int) or not 0 <= k <= 255
+                               for k in kinds):
+        raise CommandError(f"robot {robot_id!r}: radio_kinds must be at most 256 ints in 0..255")
+    if not start and not kinds:
+        return None
+    return _RadioFilter(start, frozenset(kinds) if kinds else None)
+
+
+class _Mail:
+    """``has_radio`` for the scheduler, computed only for the robots it asks about (those
+    woken by radio), through their radio filters."""
+
+    def __init__(self, world: "World") -> None:
+        self._world = world
+
+    def get(self, robot_id: int, default: bool = False) -> bool:
+        return self._world.has_mail(robot_id)
 
 
 def restamped(packet: Any, tick: int) -> Any:
@@ -133,6 +176,7 @@ class World:
         self._due: Optional[list[int]] = None
         self._repeats: dict[int, _Repeat] = {}
         self._resume_wheels: dict[int, tuple[float, float]] = {}
+        self._radio_filters: dict[int, _RadioFilter] = {}
         self._resumed: set[int] = set()
         self._sent_by_kind: dict[Any, int] = {}
         self.radio.set_positions_array(0, self.arena.positions())
@@ -153,8 +197,7 @@ class World:
     def due_robots(self) -> list[int]:
         """Sorted ids to step at the current tick (stable within a tick)."""
         if self._due is None:
-            mail = dict.fromkeys(self.radio.robots_with_mail(), True)
-            self._due = self.scheduler.due(self._tick, mail, self.arena.any_proximity_at_least)
+            self._due = self.scheduler.due(self._tick, _Mail(self), self.arena.any_proximity_at_least)
             for rid in self._due:  # a repeat is part of the lease: consumed when due
                 self._repeats.pop(rid, None)
                 self._resume_wheels.pop(rid, None)
@@ -176,11 +219,23 @@ class World:
             tick=self._tick, robot_id=robot_id, ground=self.arena.ground(robot_id),
             ground_white_ticks=white, ground_black_ticks=black,
             proximity=self.arena.proximity(robot_id),
-            radio=tuple(self.radio.take_inbox(robot_id)),
+            radio=self._handed_over(robot_id, self.radio.take_inbox(robot_id)),
             resumed=robot_id in self._resumed)
         self._resumed.discard(robot_id)
         self._observed[robot_id] = obs
         return obs
+
+    def _handed_over(self, robot_id: int, packets: list) -> tuple:
+        """The inbox as the robot's radio filter lets it through (all of it without one)."""
+        f = self._radio_filters.get(robot_id)
+        return tuple(packets) if f is None else tuple(p for p in packets if f.passes(p))
+
+    def has_mail(self, robot_id: int) -> bool:
+        """A packet waits for the robot that its radio filter lets through."""
+        if not self.radio.inbox_size(robot_id):
+            return False
+        f = self._radio_filters.get(robot_id)
+        return f is None or any(f.passes(p) for p in self.radio.peek_inbox(robot_id))
 
     def apply(self, robot_id: int, command: Command) -> None:
         """Apply a robot's answer to this tick's observation (at most once per tick)."""
@@ -203,6 +258,7 @@ class World:
                 raise CommandError(f"robot {robot_id!r}: outbox packet with sender "
                                    f"{getattr(packet, 'sender', None)!r}")
         repeat = self._checked_repeat(robot_id, command)
+        radio_filter = _checked_radio_filter(robot_id, command)
         try:
             lease_args = (command.sleep_until_tick, command.wake_on_radio,
                           command.wake_on_proximity, command.wake_proximity_mask,
@@ -221,6 +277,10 @@ class World:
             self._resume_wheels[robot_id] = (command.resume_left, command.resume_right)
         else:
             self._resume_wheels.pop(robot_id, None)
+        if radio_filter is None:
+            self._radio_filters.pop(robot_id, None)
+        else:
+            self._radio_filters[robot_id] = radio_filter
         self._answered.add(robot_id)
 
     def _checked_repeat(self, robot_id: int, command: Command) -> Optional[_Repeat]:

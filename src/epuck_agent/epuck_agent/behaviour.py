@@ -47,6 +47,7 @@ wheels, and the lease it would give) and the arena applies it and tells the agen
 (``obs.resumed``) at its next step (when the backend's ``idle_steps_are_no_ops`` is
 False: all eight sensors, and every tick while turning); nor does (c): the command hands
 the arena the opinion beacon to repeat at the broadcast ticks before the phase ends
+(and, from a backend with ``radio_filter``, which packets it will read at all)
 (``repeat``; with ``idle_steps_are_no_ops`` False the robot wakes for each); and
 ``wake_on_radio`` from the backend (False for the classical one: received opinions are
 judged by their send stamp, so they may be handed over late).  Steps in between are
@@ -296,10 +297,15 @@ class Agent:
             resume_left, resume_right = wheels_for(self._walk.motion, self._speed)
             resume = dict(resume_before_tick=self._walk.segment_end, resume_left=resume_left,
                           resume_right=resume_right)
+        radio = {}
+        radio_filter = getattr(self.backend, "radio_filter", None)
+        if radio_filter is not None:  # what my backend will read at my next step: nothing else
+            start, kinds = radio_filter(state)
+            radio = dict(radio_from_tick=int(start), radio_kinds=tuple(kinds))
         cmd = Command(left=left, right=right, outbox=outbox, sleep_until_tick=wake,
                       wake_on_radio=bool(self.backend.wake_on_radio(state)),
                       wake_on_proximity=cfg.avoid_threshold, wake_proximity_sensors=self._wake_sensors,
-                      wake_when_clear=until_clear, **beacon, **resume)
+                      wake_when_clear=until_clear, **beacon, **resume, **radio)
         self.last_command = cmd
         return cmd
 

@@ -40,6 +40,9 @@ class Command:
       switches its wheels to ``resume_left``/``resume_right`` and keeps it asleep, woken as by
       ``wake_on_proximity`` (no longer reversed), at ``sleep_until_tick`` or at this tick;
       its next observation has ``resumed`` set.
+    - ``radio_from_tick`` / ``radio_kinds``: hand over at the next step only the packets
+      stamped at or after that tick (0 = all) and of those kinds (empty = all); the agent
+      would drop the others unread (its backend's ``radio_filter``).
     """
 
     left: float
@@ -57,6 +60,8 @@ class Command:
     resume_before_tick: int = 0
     resume_left: float = 0.0
     resume_right: float = 0.0
+    radio_from_tick: int = 0
+    radio_kinds: Tuple[int, ...] = ()
 
 
 __all__ = ["OutPacket", "Command"]

@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Protocol, runtime_checkable
+from typing import Dict, List, Optional, Protocol, Tuple, runtime_checkable
 
 from . import rules
 from .command import OutPacket
@@ -132,6 +132,10 @@ class DecisionBackend(Protocol):
     Optional extra: ``next_wake_tick(agent_state) -> int | None``, the next tick the
     backend needs a step at (cheaper than ``wants_every_tick`` for e.g. a vote every 5
     ticks); the agent uses it when present.
+
+    Optional extra: ``radio_filter(agent_state) -> (from_tick, kinds)``: the only packets
+    ``on_step`` can use in this state -- stamped at or after ``from_tick``, of ``kinds``
+    (empty: any); the agent asks the arena to hand over only those.
     """
 
     def on_dissemination_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]: ...
@@ -180,20 +184,26 @@ class ClassicalBackend:
         return cls(config.rule, config.heard_window, config.heard_keep, config.dmmd_overflow)
 
     # ------------------------------------------------------------------ protocol
-    def on_step(self, obs, agent_state: AgentState) -> List[OutPacket]:
+    @staticmethod
+    def _earliest(agent_state: AgentState) -> int:
         if agent_state.phase == DISSEMINATION:
-            earliest = agent_state.listen_start_tick
-        else:  # only packets sent from the next dissemination on can ever count
-            earliest = agent_state.phase_end_tick
+            return agent_state.listen_start_tick
+        return agent_state.phase_end_tick  # only packets sent from the next dissemination on can ever count
+
+    def radio_filter(self, agent_state: AgentState) -> Tuple[int, Tuple[int, ...]]:
+        """Opinions stamped from the earliest tick that can count: nothing else is read."""
+        return self._earliest(agent_state), (KIND_OPINION,)
+
+    def on_step(self, obs, agent_state: AgentState) -> List[OutPacket]:
+        earliest = self._earliest(agent_state)
         for pkt in obs.radio:
-            if pkt.kind != KIND_OPINION or pkt.sender == agent_state.robot_id:
+            # what radio_filter lets through, checked here too (the filter is a saving, not a rule)
+            if pkt.kind != KIND_OPINION or pkt.sender == agent_state.robot_id or pkt.stamp_tick < earliest:
                 continue
             try:
                 msg = decode_opinion(pkt.payload)
-            except MalformedPacket:
+            except MalformedPacket:  # counted among the packets that could have counted
                 self.malformed += 1
-                continue
-            if pkt.stamp_tick < earliest:
                 continue
             self._seq += 1
             key = (pkt.stamp_tick, self._seq)

@@ -133,6 +133,9 @@ class EpuckNode(Node):
             msg.wake_on_proximity = float(command.wake_on_proximity)
             msg.wake_proximity_mask = sum(1 << i for i in command.wake_proximity_sensors)
             msg.wake_when_clear = bool(command.wake_when_clear)
+            if command.radio_from_tick or command.radio_kinds:
+                msg.radio_from_tick = int(command.radio_from_tick)
+                msg.radio_kinds = list(command.radio_kinds)
             if command.resume_before_tick:
                 msg.resume_before_tick = int(command.resume_before_tick)
                 msg.resume_left = float(command.resume_left)

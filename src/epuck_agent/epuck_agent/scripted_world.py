@@ -146,7 +146,7 @@ def run_event_driven(agent, world: ScriptedWorld, n_ticks: Optional[int] = None)
         g = world.ground(k)
         white += g == 0
         black += g == 1
-        arrived = world.delivered(k)
+        arrived = [p for p in world.delivered(k) if _passes(cmd, p)]  # its radio filter, as the arena
         pending.extend(arrived)
         prox = world.proximity(k)
         due = (cmd is None or k >= cmd.sleep_until_tick
@@ -171,6 +171,13 @@ def run_event_driven(agent, world: ScriptedWorld, n_ticks: Optional[int] = None)
         else:
             _record(trace, agent, k, cmd, _repeated_at(cmd, k))
     return trace
+
+
+def _passes(cmd, packet) -> bool:
+    """Whether the command's radio filter hands ``packet`` over (everything before a first command)."""
+    if cmd is None:
+        return True
+    return packet.stamp_tick >= cmd.radio_from_tick and (not cmd.radio_kinds or packet.kind in cmd.radio_kinds)
 
 
 def _repeated_at(cmd, tick: int) -> tuple:
