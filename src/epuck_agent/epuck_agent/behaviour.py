@@ -47,10 +47,10 @@ wheels, and the lease it would give) and the arena applies it and tells the agen
 (``obs.resumed``) at its next step (when the backend's ``idle_steps_are_no_ops`` is
 False: all eight sensors, and every tick while turning); nor does (c): the command hands
 the arena the opinion beacon to repeat at the broadcast ticks before the phase ends
-(and, from a backend with ``radio_filter``, which packets it will read at all)
 (``repeat``; with ``idle_steps_are_no_ops`` False the robot wakes for each); and
 ``wake_on_radio`` from the backend (False for the classical one: received opinions are
-judged by their send stamp, so they may be handed over late).  Steps in between are
+judged by their send stamp, so they may be handed over late), and, from a backend with
+``radio_filter``, which packets it will read at all (the arena keeps the others back).  Steps in between are
 no-ops: stepping the agent every tick or only when it asks gives identical commands,
 broadcasts and decisions for the same world (``test/test_agent_event_driven.py``).
 The arena must step the agent *at* ``sleep_until_tick`` (not later).
