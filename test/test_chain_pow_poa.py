@@ -5,7 +5,7 @@ import rlp
 from eth.vm.forks.london.blocks import LondonBlock
 
 from poi_chain.engines import make_engine
-from poi_chain.engines.pow import pow_digest
+from poi_chain.engines.pow import _search_nonce, pow_digest
 from poi_chain.testkit import (
     address,
     block_rlp,
@@ -52,6 +52,32 @@ def test_pow_search_is_resumable_and_deterministic():
     assert raw1 == raw2  # same nonce found, whatever the per-tick budget
     assert ticks > 1
     assert s1.chains[0].engine.hashes_tried == s2.chains[0].engine.hashes_tried
+
+
+def _first_solution(mining_hash, start, count, difficulty):
+    """The definition, spelled out: nonces start, start+1, ... mod 2**64, integer target."""
+    for i in range(count):
+        nb = ((start + i) % 2**64).to_bytes(8, "big")
+        d = pow_digest(mining_hash, nb)
+        if int.from_bytes(d, "big") <= 2**256 // difficulty:
+            return start + i, nb, d
+    return None
+
+
+@pytest.mark.parametrize("start", [0, 12345, 2**64 - 40, 2**64 - 1, 2**64 + 7])
+@pytest.mark.parametrize("difficulty", [1, 2, 37, 4096])
+def test_pow_nonce_search_is_the_definition(start, difficulty):
+    mining_hash = bytes(range(32))
+    target = min(2**256 // difficulty, 2**256 - 1).to_bytes(32, "big")
+    for count in (0, 1, 80):  # from 2**64 - 40, 80 nonces cross the wrap
+        assert _search_nonce(mining_hash, start, count, target) == _first_solution(mining_hash, start, count, difficulty)
+
+
+def test_pow_nonce_search_finds_past_the_wrap():
+    mining_hash = bytes([4]) * 32  # at difficulty 32 its first solution from 2**64 - 40 is 2**64 + 7
+    found = _search_nonce(mining_hash, 2**64 - 40, 80, (2**256 // 32).to_bytes(32, "big"))
+    assert found == _first_solution(mining_hash, 2**64 - 40, 80, 32)
+    assert found[0] == 2**64 + 7 and found[1] == (7).to_bytes(8, "big")
 
 
 @pytest.mark.security(finding="identity", attack="PoW target not met, or mix hash not matching the nonce", engine="pow", outcome="rejected: rule `pow_target`")

@@ -13,7 +13,7 @@ off on the next call for the same work; the first nonce is a deterministic funct
 """
 from __future__ import annotations
 
-from typing import Dict, Optional
+from typing import Dict, Optional, Tuple
 
 import sha3  # safe-pysha3: ~10x faster than eth_utils.keccak for the search loop
 
@@ -25,10 +25,35 @@ __all__ = ["PoWEngine", "pow_digest", "POW_VANITY"]
 
 POW_VANITY = b"POI-SWARM/pow/v1".ljust(VANITY_BYTES, b"\x00")
 _MASK64 = 2**64 - 1
+_MASK256 = 2**256 - 1
 
 
 def pow_digest(mining_hash: bytes, nonce: bytes) -> bytes:
     return sha3.keccak_256(mining_hash + nonce).digest()
+
+
+def _search_nonce(mining_hash: bytes, start: int, count: int, target_bytes: bytes):
+    """Try the nonces ``start``, ``start + 1``, ... (``count`` of them, as 8 big-endian bytes,
+    wrapping at 2**64); the first ``(nonce, nonce_bytes, digest)`` with ``digest <=
+    target_bytes``, or None.  The hot loop of every PoW run: bound methods, no int
+    conversion of the digest."""
+    fresh = sha3.keccak_256(mining_hash).copy
+    end = start + count
+    for nonce in range(start, min(end, _MASK64 + 1)):
+        k = fresh()
+        nb = nonce.to_bytes(8, "big")
+        k.update(nb)
+        d = k.digest()
+        if d <= target_bytes:
+            return nonce, nb, d
+    for nonce in range(max(start, _MASK64 + 1), end):  # past 2**64: the low 64 bits
+        k = fresh()
+        nb = (nonce & _MASK64).to_bytes(8, "big")
+        k.update(nb)
+        d = k.digest()
+        if d <= target_bytes:
+            return nonce, nb, d
+    return None
 
 
 class PoWEngine(ConsensusEngine):
@@ -52,6 +77,9 @@ class PoWEngine(ConsensusEngine):
         self._miner = bytes(coinbase) if coinbase is not None else None
         self.difficulty = int(difficulty)
         self.target = 2**256 // self.difficulty
+        # 32-byte big-endian digests compare as their integers; 2**256 (difficulty 1) admits all
+        self._target_bytes = min(self.target, _MASK256).to_bytes(32, "big")
+        self._last_mining_hash: Optional[Tuple[object, bytes]] = None
         self.hash_budget = int(hash_budget)
         self.max_extra_bytes = int(max_extra_bytes)
         #: mining_hash -> next nonce to try (resumable search)
@@ -84,28 +112,31 @@ class PoWEngine(ConsensusEngine):
 
     def seal(self, header, budget: Optional[int] = None):
         budget = self.hash_budget if budget is None else int(budget)
-        mining_hash = header.mining_hash
+        mining_hash = self._mining_hash_of(header)
         start = self._search.get(mining_hash)
         if start is None:
             start = self.start_nonce(header)
             if len(self._search) > 64:
                 self._search.clear()
-        target = self.target
-        base = sha3.keccak_256(mining_hash)
-        nonce = start
-        for _ in range(budget):
-            nb = (nonce & _MASK64).to_bytes(8, "big")
-            k = base.copy()
-            k.update(nb)
-            d = k.digest()
-            if int.from_bytes(d, "big") <= target:
-                self.hashes_tried += (nonce - start) + 1
-                self._search.pop(mining_hash, None)
-                return header.copy(nonce=nb, mix_hash=d)
-            nonce += 1
-        self.hashes_tried += budget
-        self._search[mining_hash] = nonce
-        return None
+        found = _search_nonce(mining_hash, start, budget, self._target_bytes)
+        if found is None:
+            self.hashes_tried += budget
+            self._search[mining_hash] = start + budget
+            return None
+        nonce, nb, d = found
+        self.hashes_tried += (nonce - start) + 1
+        self._search.pop(mining_hash, None)
+        return header.copy(nonce=nb, mix_hash=d)
+
+    def _mining_hash_of(self, header) -> bytes:
+        """py-evm recomputes ``mining_hash`` (an RLP encoding and a keccak) on every access;
+        a pending block is sealed tick after tick with the same header object."""
+        last = self._last_mining_hash
+        if last is not None and last[0] is header:
+            return last[1]
+        mining_hash = header.mining_hash
+        self._last_mining_hash = (header, mining_hash)  # holds the header: its id stays its own
+        return mining_hash
 
     def verify_seal(self, header) -> bytes:
         h = header.hash
