@@ -19,6 +19,7 @@ approach with --cells N: the smaller N, the rougher the figure. The machine's lo
 average is printed: under load every figure is high.
 
     python bench/sweep_time.py [--config config/sweeps/thesis.yaml] [--jobs 2] [--cells 3|all] [--seed 0]
+                               [--approach pow]   # that approach's runs only
 """
 from __future__ import annotations
 
@@ -115,6 +116,9 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cells", default="3", help="'all' (one run per cell) or a number of runs")
     ap.add_argument("--seed", type=int, default=0, help="which cells --cells N draws")
+    ap.add_argument("--approach", default=None,
+                    help="only these approaches' cells (comma-separated): measured and projected, the rest of "
+                         "the grid left out of the figure (to re-measure one approach after a change to it)")
     ap.add_argument("--keep", metavar="DIR", default=None, help="write the runs' files into DIR (kept) instead of a temp dir")
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -124,8 +128,17 @@ def main(argv=None) -> int:
 
     spec = load_sweep(args.config, {})
     grid = expand_grid(spec)
+    whole = len(grid)
+    if args.approach:
+        wanted = set(args.approach.split(","))
+        unknown = wanted - {r.approach for r in grid}
+        if unknown:
+            raise SystemExit(f"--approach: {', '.join(sorted(unknown))} not in {args.config}")
+        grid = [r for r in grid if r.approach in wanted]
     subset, how = choose_subset(grid, args.cells, args.seed)
-    print(f"sweep-time bench: {args.config}: {len(grid)} runs in {len({cell_of(r) for r in grid})} cells; "
+    if args.approach:
+        how += f"; only the {len(grid)} of {whole} runs of {', '.join(sorted(wanted))}"
+    print(f"sweep-time bench: {args.config}: {whole} runs, {len(grid)} of them in {len({cell_of(r) for r in grid})} cells; "
           f"measuring {how}; --jobs {args.jobs}; {os.cpu_count()} cores "
           f"(load average %.2f %.2f %.2f)" % os.getloadavg(), flush=True)
     with tempfile.TemporaryDirectory(prefix="poi-sweep-time-") as tmp:

@@ -111,7 +111,7 @@ class PoWEngine(ConsensusEngine):
         return det_int(b"pow-nonce", header.coinbase, header.parent_hash) & _MASK64
 
     def seal(self, header, budget: Optional[int] = None):
-        budget = self.hash_budget if budget is None else int(budget)
+        budget = max(0, self.hash_budget if budget is None else int(budget))
         mining_hash = self._mining_hash_of(header)
         start = self._search.get(mining_hash)
         if start is None:
