@@ -9,6 +9,7 @@ compare code versions (the trajectory digest it prints must not change when only
 
     python bench/inprocess.py [--robots 20] [--approach poi] [--rule dc] [--sim-time 60]
                               [--profile thesis-code] [--seed 7] [--cprofile out.prof] [--build-stats]
+                              [--stages] [--engines testkit|plan]
 """
 from __future__ import annotations
 
@@ -51,7 +52,7 @@ def build(args):
         if args.approach == "poi":  # as a PoI robot's genesis: voters need the controller's certificate
             code = certified_runtime(controller_address("bench-inprocess"))
         swarm = make_swarm(args.approach, args.robots, seed="bench-inprocess", contract_code=code,
-                           exec_cache=ExecutionCache())
+                           exec_cache=ExecutionCache(), engine_params=engine_params(args, plan))
     for r in plan.robots:
         cfg = AgentConfig.from_mapping(agent_settings(r))
         backend = None
@@ -65,6 +66,22 @@ def build(args):
             backends.append(backend)
         agents.append(Agent(cfg, backend) if backend is not None else Agent(cfg))
     return world, agents, backends
+
+
+def engine_params(args, plan) -> dict:
+    """``--engines plan``: the engine settings a run of this plan gives its robots (PoW
+    difficulty, PoI gap, signer limit and offset rule, PoA period; PoA's per-robot wiggle seed
+    stays the default); ``testkit``: the engines' defaults, as the digests of earlier notes."""
+    if args.engines == "testkit":
+        return {}
+    r = plan.robots[0]
+    if args.approach == "pow":
+        return {"difficulty": int(r["chain_pow_difficulty"])}
+    if args.approach == "poi":
+        return {"n": len(plan.robots), "min_gap_s": int(r["chain_block_period_s"]),
+                "signer_limit": bool(r.get("chain_signer_limit", True)),
+                "offset_rule": str(r["chain_poi_offset_rule"])}
+    return {"period_s": int(r["chain_block_period_s"])}
 
 
 def _count_builds():
@@ -85,6 +102,42 @@ def _count_builds():
 
     RobotChain.build_block = counted
     return stats
+
+
+def _time_views():
+    """Wrap RobotChain._view_call (bench only): seconds spent in executed contract reads."""
+    from poi_chain.chain import RobotChain
+
+    spent = [0.0, 0]
+    view = RobotChain._view_call
+
+    def timed(self, *a, **kw):
+        t = time.perf_counter()
+        try:
+            return view(self, *a, **kw)
+        finally:
+            spent[0] += time.perf_counter() - t
+            spent[1] += 1
+
+    RobotChain._view_call = timed
+    return spent
+
+
+def print_stages(wall: float, backends, views) -> None:
+    """Where the stepping time of a chain run went, from the chains' own stage clocks."""
+    st = [b.chain.status() for b in backends]
+    stages = {
+        "building candidates (EVM, state root)": sum(s.build_cpu_s for s in st),
+        "sealing (PoW: the nonce search; PoI/PoA: a signature)": sum(s.seal_cpu_s for s in st),
+        "checking received blocks": sum(s.verify_cpu_s for s in st),
+        "executing received blocks": sum(s.exec_cpu_s for s in st),
+        f"contract reads ({views[1]} executed)": views[0],
+    }
+    rest = wall - sum(stages.values())
+    print(f"stages of the {wall:.2f} s (stage clocks, summed over robots):")
+    for name, sec in stages.items():
+        print(f"  {sec:8.2f} s {100 * sec / wall:5.1f} %  {name}")
+    print(f"  {rest:8.2f} s {100 * rest / wall:5.1f} %  the rest: arena, agents, gossip, pools, persistence")
 
 
 def run(world, agents, backends, ticks: int):
@@ -135,8 +188,15 @@ def main(argv=None) -> int:
                         help="count candidate blocks built, how many share a parent and transaction list "
                              "with another robot's (what sharing their execution could save), and how many "
                              "end on the canonical chain")
+    parser.add_argument("--engines", choices=("testkit", "plan"), default="testkit",
+                        help="engine settings: the engines' defaults (testkit; the digests of earlier notes) "
+                             "or the run plan's (plan: PoW difficulty, PoI/PoA periods, as a sweep run has them)")
+    parser.add_argument("--stages", action="store_true",
+                        help="split a chain run's stepping time into building, sealing, checking, executing "
+                             "and contract reads (the chains' stage clocks) and the rest")
     args = parser.parse_args(argv)
     builds = _count_builds() if args.build_stats else None
+    views = _time_views() if args.stages else None
     t0 = time.perf_counter()
     world, agents, backends = build(args)
     setup_s = time.perf_counter() - t0
@@ -159,6 +219,8 @@ def main(argv=None) -> int:
     print(f"end state: white {opinions.count(0)} of {len(opinions)}, chain heights {heights}")
     print(f"agent steps: {sum(a.steps for a in agents)}; trajectory digest {trajectory_digest(world, agents, backends)} "
           "(final poses, opinions, decisions, radio counters, chain heads: equal digests, same run)")
+    if views is not None and backends:
+        print_stages(wall, backends, views)
     if builds is not None and backends:
         chain0 = backends[0].chain
         canonical = set()
