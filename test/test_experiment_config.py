@@ -1,5 +1,6 @@
 """Sweep specification: validation, overrides, grid expansion, stable ids and seeds."""
 import argparse
+import re
 import pathlib
 
 import pytest
@@ -217,6 +218,17 @@ def test_per_robot_hash_budget_reaches_that_robot_only():
     plan = plan_run(expand_grid(spec)[0])
     budgets = {r["robot_id"]: r["chain_hash_budget"] for r in plan.robots}
     assert budgets == {0: 400, 1: 400, 2: 5000, 3: 400}
+
+
+@pytest.mark.parametrize("budgets, named", [
+    ({2: -5}, "hash_budget_by_robot[2]"),          # a negative hash power
+    ({"two": 5000}, "hash_budget_by_robot robot id"),
+    ({7: 5000}, "robot 7 does not exist in a swarm of 4"),
+    ([5000], "expected a mapping"),
+])
+def test_per_robot_hash_budget_is_checked(budgets, named):
+    with pytest.raises(sc.SweepConfigError, match=re.escape(named)):
+        load_sweep(None, {"robots": 4, "approach": "pow", "repetitions": 1, "chain.hash_budget_by_robot": budgets})
 
 
 def test_byzantine_style_is_a_list_axis_and_a_scalar_stays_valid():

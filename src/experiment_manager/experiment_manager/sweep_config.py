@@ -97,7 +97,7 @@ SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
     "chain": {  # epuck_agent.chain_adapter.CHAIN_PARAMETERS (without the chain_ prefix)
         "pow_difficulty": ("int>=1", 400000, "constant PoW difficulty: ~10 s blocks with 10 miners at hash_budget 400"),
         "hash_budget": ("int>=1", 400, "PoW hashes each robot may try per tick (its mining power)"),
-        "hash_budget_by_robot": ("any", {}, "per-robot overrides {robot_id: hashes per tick}, e.g. a strong miner"),
+        "hash_budget_by_robot": ("budgets", {}, "per-robot overrides {robot_id: hashes per tick}, e.g. a strong miner"),
         "block_period_s": ("int>=0", 1, "minimum block interval for PoI/PoA (s)"),
         "mine_always": ("bool", False, "seal blocks in every phase (default: only while disseminating)"),
         "vote_period_ticks": ("int>=1", 5, "DMVD/DMMD vote every N ticks while disseminating"),
@@ -413,6 +413,10 @@ def _validate_section_value(section: str, key: str, kind: str, value: Any) -> An
         return v
     if kind.startswith("str:"):
         return _as_choice(full, value, kind[4:].split("|"))
+    if kind == "budgets":  # {robot id: hashes per tick}; ids checked against robots in validate()
+        if not isinstance(value, Mapping):
+            raise _fail(full, value, "expected a mapping {robot id: hashes per tick}")
+        return {_as_int(f"{full} robot id", k, 0): _as_int(f"{full}[{k}]", v, 0) for k, v in value.items()}
     if kind == "any":
         return value  # checked by the component's own config class before any run starts
     raise AssertionError(f"unknown schema kind {kind}")  # pragma: no cover
@@ -500,6 +504,10 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
         raise _fail("radio_loss", r["radio_loss"], "a loss probability must be in [0, 1)")
 
     sections = {s: _validate_section(s, r[s]) for s in _SECTIONS}
+    for rid in sections["chain"].get("hash_budget_by_robot") or {}:
+        if rid >= robots:
+            raise _fail("chain.hash_budget_by_robot", r["chain"].get("hash_budget_by_robot"),
+                        f"robot {rid} does not exist in a swarm of {robots} (ids 0-{robots - 1})")
     profile = r["profile"]
     if profile is not None and (not isinstance(profile, str) or not profile.strip()):
         raise _fail("profile", profile, "expected a profile name (config/profiles/NAME.yaml)")
