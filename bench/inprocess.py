@@ -72,16 +72,9 @@ def engine_params(args, plan) -> dict:
     """``--engines plan``: the engine settings a run of this plan gives its robots (PoW
     difficulty, PoI gap, signer limit and offset rule, PoA period; PoA's per-robot wiggle seed
     stays the default); ``testkit``: the engines' defaults, as the digests of earlier notes."""
-    if args.engines == "testkit":
-        return {}
-    r = plan.robots[0]
-    if args.approach == "pow":
-        return {"difficulty": int(r["chain_pow_difficulty"])}
-    if args.approach == "poi":
-        return {"n": len(plan.robots), "min_gap_s": int(r["chain_block_period_s"]),
-                "signer_limit": bool(r.get("chain_signer_limit", True)),
-                "offset_rule": str(r["chain_poi_offset_rule"])}
-    return {"period_s": int(r["chain_block_period_s"])}
+    from epuck_agent.chain_backend import engine_settings
+
+    return {} if args.engines == "testkit" else engine_settings(args.approach, plan.robots[0])
 
 
 def _count_builds():

@@ -55,12 +55,13 @@ def test_pow_search_is_resumable_and_deterministic():
 
 
 def _first_solution(mining_hash, start, count, difficulty):
-    """The definition, spelled out: nonces start, start+1, ... mod 2**64, integer target."""
+    """The definition, spelled out: nonces start, start+1, ... mod 2**64, integer target;
+    (hashes tried, nonce bytes, digest) of the first solution."""
     for i in range(count):
         nb = ((start + i) % 2**64).to_bytes(8, "big")
         d = pow_digest(mining_hash, nb)
         if int.from_bytes(d, "big") <= 2**256 // difficulty:
-            return start + i, nb, d
+            return i + 1, nb, d
     return None
 
 
@@ -77,7 +78,7 @@ def test_pow_nonce_search_finds_past_the_wrap():
     mining_hash = bytes([4]) * 32  # at difficulty 32 its first solution from 2**64 - 40 is 2**64 + 7
     found = _search_nonce(mining_hash, 2**64 - 40, 80, (2**256 // 32).to_bytes(32, "big"))
     assert found == _first_solution(mining_hash, 2**64 - 40, 80, 32)
-    assert found[0] == 2**64 + 7 and found[1] == (7).to_bytes(8, "big")
+    assert found[0] == 48 and found[1] == (7).to_bytes(8, "big")  # 40 before the wrap, then 0-7
 
 
 @pytest.mark.security(finding="identity", attack="PoW target not met, or mix hash not matching the nonce", engine="pow", outcome="rejected: rule `pow_target`")

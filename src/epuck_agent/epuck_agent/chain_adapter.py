@@ -26,7 +26,7 @@ from poi_interfaces.msg import ChainStatus, EquivocationEvidence, RevocationList
 from poi_interfaces.srv import Sign
 
 from .attacks import SelfCertifiedPoIEngine, WithholdingGossip, attack_of_style, make_attack
-from .chain_backend import ChainBackend, ChainBackendConfig
+from .chain_backend import ChainBackend, ChainBackendConfig, engine_settings
 from .decision import AgentState
 from .epuck_node import steady_clock
 
@@ -230,16 +230,13 @@ class ChainAdapter:
         genesis = build_genesis(GenesisConfig(
             chain_id=int(p["chain_id"]), accounts=addresses, signers=addresses, controller=controller,
             contract_code=code))
-        params = {}
+        params = engine_settings(self.engine_name, p)
         if self.engine_name == "poi":
-            params = {"key": self.key, "certificate": certificate, "n": robots,
-                      "min_gap_s": int(p["chain_block_period_s"]), "signer_limit": bool(p["chain_signer_limit"]),
-                      "offset_rule": str(p["chain_poi_offset_rule"])}
+            params.update(key=self.key, certificate=certificate)
         elif self.engine_name == "poa":
-            params = {"key": self.key, "period_s": int(p["chain_block_period_s"]),
-                      "wiggle_seed": f"{self.agent_config.seed}/{self.agent_config.robot_id}".encode()}
+            params.update(key=self.key, wiggle_seed=f"{self.agent_config.seed}/{self.agent_config.robot_id}".encode())
         elif self.engine_name == "pow":
-            params = {"coinbase": self.address, "difficulty": int(p["chain_pow_difficulty"])}
+            params["coinbase"] = self.address
         if self.engine_name == "poi" and self.attack_name == "selfish_uncertified":
             del params["certificate"]
             engine = SelfCertifiedPoIEngine(chain_id=int(p["chain_id"]), **params)

@@ -72,6 +72,19 @@ OWN_RESEND_MAX = MAX_OWN_PENDING
 
 
 @dataclass(frozen=True)
+def engine_settings(engine_name: str, p) -> dict:
+    """The consensus engine's settings from a robot's ``chain_*`` parameters (and ``robots``);
+    the robot's own key, certificate or coinbase are the caller's to add."""
+    if engine_name == "poi":
+        return {"n": int(p["robots"]), "min_gap_s": int(p["chain_block_period_s"]),
+                "signer_limit": bool(p["chain_signer_limit"]), "offset_rule": str(p["chain_poi_offset_rule"])}
+    if engine_name == "poa":
+        return {"period_s": int(p["chain_block_period_s"])}
+    if engine_name == "pow":
+        return {"difficulty": int(p["chain_pow_difficulty"])}
+    return {}
+
+
 class ChainBackendConfig:
     contract_mode: str = "strobel"  # strobel | native
     chain_id: int = 1337

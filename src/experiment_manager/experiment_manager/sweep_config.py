@@ -504,9 +504,10 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
         raise _fail("radio_loss", r["radio_loss"], "a loss probability must be in [0, 1)")
 
     sections = {s: _validate_section(s, r[s]) for s in _SECTIONS}
-    for rid in sections["chain"].get("hash_budget_by_robot") or {}:
+    budgets = sections["chain"]["hash_budget_by_robot"] or {}
+    for rid in budgets:
         if rid >= robots:
-            raise _fail("chain.hash_budget_by_robot", r["chain"].get("hash_budget_by_robot"),
+            raise _fail("chain.hash_budget_by_robot", budgets,
                         f"robot {rid} does not exist in a swarm of {robots} (ids 0-{robots - 1})")
     profile = r["profile"]
     if profile is not None and (not isinstance(profile, str) or not profile.strip()):

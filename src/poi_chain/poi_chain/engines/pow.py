@@ -13,6 +13,7 @@ off on the next call for the same work; the first nonce is a deterministic funct
 """
 from __future__ import annotations
 
+from itertools import chain
 from typing import Dict, Optional, Tuple
 
 import sha3  # safe-pysha3: ~10x faster than eth_utils.keccak for the search loop
@@ -33,26 +34,20 @@ def pow_digest(mining_hash: bytes, nonce: bytes) -> bytes:
 
 
 def _search_nonce(mining_hash: bytes, start: int, count: int, target_bytes: bytes):
-    """Try the nonces ``start``, ``start + 1``, ... (``count`` of them, as 8 big-endian bytes,
-    wrapping at 2**64); the first ``(nonce, nonce_bytes, digest)`` with ``digest <=
+    """Try ``count`` nonces from ``start`` on (as 8 big-endian bytes: the low 64 bits, so the
+    search wraps at 2**64); the first ``(hashes tried, nonce_bytes, digest)`` with ``digest <=
     target_bytes``, or None.  The hot loop of every PoW run: bound methods, no int
     conversion of the digest."""
     fresh = sha3.keccak_256(mining_hash).copy
-    end = start + count
-    for nonce in range(start, min(end, _MASK64 + 1)):
+    low = start & _MASK64
+    before_wrap = min(count, _MASK64 + 1 - low)
+    for tried, nonce in enumerate(chain(range(low, low + before_wrap), range(count - before_wrap)), 1):
         k = fresh()
         nb = nonce.to_bytes(8, "big")
         k.update(nb)
         d = k.digest()
         if d <= target_bytes:
-            return nonce, nb, d
-    for nonce in range(max(start, _MASK64 + 1), end):  # past 2**64: the low 64 bits
-        k = fresh()
-        nb = (nonce & _MASK64).to_bytes(8, "big")
-        k.update(nb)
-        d = k.digest()
-        if d <= target_bytes:
-            return nonce, nb, d
+            return tried, nb, d
     return None
 
 
@@ -123,8 +118,8 @@ class PoWEngine(ConsensusEngine):
             self.hashes_tried += budget
             self._search[mining_hash] = start + budget
             return None
-        nonce, nb, d = found
-        self.hashes_tried += (nonce - start) + 1
+        tried, nb, d = found
+        self.hashes_tried += tried
         self._search.pop(mining_hash, None)
         return header.copy(nonce=nb, mix_hash=d)
 
