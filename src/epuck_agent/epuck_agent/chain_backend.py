@@ -71,7 +71,6 @@ OWN_RESEND_S = 10.0
 OWN_RESEND_MAX = MAX_OWN_PENDING
 
 
-@dataclass(frozen=True)
 def engine_settings(engine_name: str, p) -> dict:
     """The consensus engine's settings from a robot's ``chain_*`` parameters (and ``robots``);
     the robot's own key, certificate or coinbase are the caller's to add."""
@@ -85,6 +84,7 @@ def engine_settings(engine_name: str, p) -> dict:
     return {}
 
 
+@dataclass(frozen=True)
 class ChainBackendConfig:
     contract_mode: str = "strobel"  # strobel | native
     chain_id: int = 1337
