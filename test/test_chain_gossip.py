@@ -227,3 +227,56 @@ def test_a_seen_transaction_the_pool_dropped_is_taken_again_a_bad_one_is_not():
     bad = sign_tx(s.keys[0], nonce=65, to=s.addresses[1], value=1, chain_id=999)  # another chain's
     assert g.on_packet(KIND_TX, bad, 22) == "rejected:bad_chain_id_tx"
     assert g.on_packet(KIND_TX, bad, 22) == "known"
+
+
+# -- decoders: hostile bytes are the packet's fault, a bug of ours is not --------------------
+#: truncated prefix, a string not a list, trailing bytes, a lone byte, a list nested in the list
+HOSTILE_BLOCKS = [b"\xf8", b"\x83abc", b"\xc2\x81a\x00", b"\x00", b"\xc2\xc1\xc0"]
+HOSTILE_GET_BLOCKS = [b"", b"\xc0", b"\xc2\x80\x01", rlp.encode([b"\x11" * 31, 2]),
+                      rlp.encode([b"\x11" * 32, 0]), rlp.encode([b"\x11" * 32, 1]) + b"\x00"]
+
+
+@pytest.mark.parametrize("payload", HOSTILE_BLOCKS)
+def test_hostile_blocks_reply_is_a_typed_malformed_error(payload):
+    from poi_chain.gossip import GossipError
+
+    with pytest.raises(GossipError) as info:
+        decode_blocks(payload)
+    assert info.value.rule == "malformed_blocks"
+
+
+@pytest.mark.parametrize("payload", HOSTILE_GET_BLOCKS)
+def test_hostile_get_blocks_request_is_a_typed_malformed_error(payload):
+    from poi_chain.gossip import GossipError, decode_get_blocks
+
+    with pytest.raises(GossipError) as info:
+        decode_get_blocks(payload)
+    assert info.value.rule == "malformed_get_blocks"
+
+
+@pytest.mark.parametrize("bug", [TypeError, AttributeError, KeyError, NameError])
+@pytest.mark.parametrize("decoder", ["decode_blocks", "decode_get_blocks"])
+def test_a_bug_in_our_own_decode_step_is_not_reported_as_a_hostile_packet(monkeypatch, decoder, bug):
+    """The shape walk is our code: if it breaks, the decoder must not call the packet
+    malformed (that would hide the bug as an attack); on the radio path it is counted as an
+    internal error, apart from the malformed packets."""
+    import poi_chain.gossip as gossip_mod
+
+    valid = {"decode_blocks": gossip_mod.encode_blocks([b"\xc0"]),
+             "decode_get_blocks": encode_get_blocks(b"\x11" * 32, 2)}[decoder]
+    getattr(gossip_mod, decoder)(valid)  # decodes with the real shape walk
+
+    def broken_walk(*_a, **_k):
+        raise bug("injected bug in the shape walk")
+
+    monkeypatch.setattr(gossip_mod.wire, "check_shape", broken_walk)
+    with pytest.raises(bug, match="injected bug"):
+        getattr(gossip_mod, decoder)(valid)
+
+    s = make_swarm("poi", 2, seed="decoder-bug")
+    g = Gossip(s.chains[0], head_announce_s=None)
+    kind = KIND_BLOCKS if decoder == "decode_blocks" else KIND_GET_BLOCKS
+    outcome = g.on_packet(kind, valid, 1.0, sender=1)
+    assert outcome == f"rejected:internal_error:{bug.__name__}"
+    assert g.counters.get("internal_error") == 1
+    assert g.rejected_by_rule == {f"internal_error:{bug.__name__}": 1}

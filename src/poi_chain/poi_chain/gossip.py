@@ -47,7 +47,7 @@ import rlp
 from . import wire
 from .chain import RobotChain, block_hash_of
 from .crypto import keccak_bytes as keccak
-from .errors import DEFERRED_RULES, BlockRejected, ChainError, TransactionRejected
+from .errors import DEFERRED_RULES, BlockRejected, ChainError, MalformedPayload, MalformedRLP, TransactionRejected
 
 __all__ = [
     "KIND_TX",
@@ -92,6 +92,12 @@ INVALID_TX_RULES = frozenset({"malformed_tx", "tx_too_large", "bad_tx_signature"
                               "tx_gas_too_high"})
 
 
+#: what the decoding libraries raise for bytes of the wrong shape (the shape guard's typed
+#: error, pyrlp's decoding errors); anything else out of a decoder is a bug and is not
+#: reported as a hostile packet
+HOSTILE_BYTES_ERRORS = (MalformedPayload, rlp.exceptions.RLPException)
+
+
 def encode_get_blocks(block_hash: bytes, count: int) -> bytes:
     return rlp.encode([bytes(block_hash), int(count)])
 
@@ -101,7 +107,7 @@ def decode_get_blocks(payload: bytes) -> Tuple[bytes, int]:
         payload = wire.check_shape(payload, wire.GET_BLOCKS_SHAPE, what="get-blocks request",
                                    max_bytes=wire.MAX_GET_BLOCKS_BYTES)
         item = rlp.decode(payload, strict=True)
-    except Exception as exc:
+    except HOSTILE_BYTES_ERRORS as exc:  # only the bytes' fault; a bug of ours propagates
         raise GossipError("malformed_get_blocks", str(exc)) from None
     if not (isinstance(item, list) and len(item) == 2 and isinstance(item[0], bytes)
             and isinstance(item[1], bytes) and len(item[0]) == 32):
@@ -123,7 +129,7 @@ def decode_blocks(payload: bytes) -> List[bytes]:
         payload = wire.check_shape(payload, wire.BLOCKS_SHAPE, what="blocks reply",
                                    max_bytes=len(payload))
         items = rlp.decode(payload, strict=True)
-    except Exception as exc:
+    except HOSTILE_BYTES_ERRORS as exc:
         raise GossipError("malformed_blocks", str(exc)) from None
     if not isinstance(items, list) or not all(isinstance(x, bytes) for x in items):
         raise GossipError("malformed_blocks", "expected a list of raw blocks")
@@ -294,7 +300,7 @@ class Gossip:
         """Queue a block this robot sealed (already in its chain)."""
         try:
             h = block_hash_of(raw)
-        except Exception:
+        except MalformedRLP:
             return
         self._seen_block.add(h)
         self._enqueue(self._q_own, KIND_BLOCK, bytes(raw))
@@ -310,7 +316,7 @@ class Gossip:
         """
         try:
             payload = bytes(payload)
-        except Exception:
+        except (TypeError, ValueError):  # not a byte sequence (an int over 255, a str...)
             return self._rejected("malformed_packet")
         if len(payload) > self.max_payload_bytes:
             return self._rejected("oversized_packet")
@@ -333,10 +339,7 @@ class Gossip:
             return self._rejected("internal_error:" + type(exc).__name__)
 
     def _on_tx(self, payload: bytes) -> str:
-        try:
-            h = keccak(payload)  # == tx hash for typed and legacy encodings
-        except Exception:
-            return self._rejected("malformed_tx")
+        h = keccak(payload)  # == tx hash for typed and legacy encodings
         if self._stale_epoch != self.chain.reorgs:  # a re-org can make a mined one pending again
             self._stale_epoch = self.chain.reorgs
             self._stale_tx = _Seen(self._stale_tx.capacity)
@@ -361,8 +364,8 @@ class Gossip:
     def _on_block(self, raw: bytes, now_s, relay: bool) -> str:
         try:
             h = block_hash_of(raw)
-        except Exception:
-            self.chain._reject(_malformed())
+        except MalformedRLP:
+            self.chain._reject(MalformedRLP("gossip payload is not block RLP"))
             return self._rejected("malformed_rlp")
         if h in self._seen_block or h in self._orphans:
             self._inc("block_dup")
@@ -565,9 +568,3 @@ class Gossip:
 
     def _queues(self):
         return (self._q_own, self._q_blocks, self._q_requests, self._q_replies, self._q_txs)
-
-
-def _malformed():
-    from .errors import MalformedRLP
-
-    return MalformedRLP("gossip payload is not block RLP")
