@@ -18,6 +18,7 @@ from epuck_agent.decision import EXPLORATION, AgentState
 from poi_chain.chain import RobotChain, block_hash_of
 from poi_chain.contract import DecisionContract, load_artifact
 from poi_chain.contract.client import certified_runtime
+from poi_chain.contract.constants import REJECT_NOT_CERTIFIED
 from poi_chain.errors import BlockRejected
 from poi_chain.gossip import KIND_BLOCK, KIND_BLOCKS, Gossip, decode_blocks
 from poi_chain.testkit import controller_address, make_swarm, sign_tx
@@ -238,15 +239,41 @@ def test_sybil_identities_cannot_register_under_poi_without_their_own_certificat
     swarm = make_swarm("poi", n, seed="sybil", contract_code=certified_runtime(controller_address("sybil")))
     backends = _run_sybil_swarm(swarm, n, m)
     attack = backends[0].attack
-    assert attack.sybil_txs_sent == m  # one registration each; no vote: none got an assignment
+    selector = CONTRACT.register_certified_calldata(2, swarm.certificates[swarm.addresses[0]])[:4]
     for honest in backends[1:]:
-        assert CONTRACT.decode_one("robot_count", honest._view(CONTRACT.calldata("robot_count"))) == n
+        assert honest.registered_voters() == n
         for addr in swarm.addresses:
             assert _registered(honest, addr)  # the certified robots, the attacker included
         for key in attack.identities:
             addr = key.public_key.to_canonical_address()
             assert not _registered(honest, addr)
             assert honest.chain.balance_of(addr) > 0  # funded, so the refusal is the contract's
+            # the registration was mined on this honest chain, and the contract refused it
+            mined = _mined_calls(honest.chain, addr, selector)
+            assert len(mined) == 1, f"expected one mined register_certified from the identity, got {len(mined)}"
+            number, tx = mined[0]
+            receipt = honest.chain.receipt_of(tx.hash)
+            events = CONTRACT.decode_logs(receipt.logs)
+            assert [(e.name, e.args["robot"].lower(), e.args["code"]) for e in events] == [
+                ("OpinionAssigned", "0x" + addr.hex(), REJECT_NOT_CERTIFIED)]
+            before, at = (_robot_count(honest.chain, honest.chain.canonical_hash(k)) for k in (number - 1, number))
+            assert before == at  # the block with the refused registration admitted nobody
+
+
+def _mined_calls(chain, sender: bytes, selector: bytes):
+    """(block number, transaction) of every canonical transaction from ``sender`` calling
+    the contract function ``selector``."""
+    out = []
+    for number in range(1, chain.height + 1):
+        for tx in chain.get_block(chain.canonical_hash(number)).transactions:
+            if tx.sender == sender and bytes(tx.to) == CONTRACT.address_bytes and tx.data[:4] == selector:
+                out.append((number, tx))
+    return out
+
+
+def _robot_count(chain, at_hash) -> int:
+    return CONTRACT.decode_one("robot_count", chain.view_call(
+        CONTRACT.address_bytes, CONTRACT.calldata("robot_count"), at_hash=at_hash))
 
 
 def test_a_coalition_larger_than_half_leaves_the_honest_robots_split_evenly():
