@@ -40,7 +40,7 @@ bench: setup
 	  && python bench/sweep_time.py --cells $(BENCH_CELLS)
 
 lock:
-	@$(ACTIVATE) && pip freeze --exclude-editable > /tmp/poi-freeze.txt && echo "review /tmp/poi-freeze.txt and update requirements.lock"
+	@$(ACTIVATE) && mkdir -p build && pip freeze --exclude-editable > build/freeze.txt && echo "review build/freeze.txt and update requirements.lock"
 
 clean:
 	rm -rf build $(VENV) .ros results .pytest_cache

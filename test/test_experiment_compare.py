@@ -15,7 +15,7 @@ from experiment_manager.stats import summarize
 from experiment_manager.thesis_format import THESIS_COLUMNS, import_thesis_csv
 
 # the shared data folder next to the repository
-THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "thesis-experiment-data.csv")
+THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[1] / "data" / "reference" / "thesis-export.csv")
 
 # 95 % Wilson intervals, (p + z²/2n ± z·sqrt(p(1-p)/n + z²/4n²)) / (1 + z²/n), z = 1.959964,
 # worked out by hand (and equal to R's binom.wilson to 4 decimals).

@@ -14,7 +14,7 @@ from experiment_manager.stats import summarize
 from experiment_manager.sweep_config import expand_grid, load_sweep
 
 # the shared data folder next to the repository
-THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "thesis-experiment-data.csv")
+THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[1] / "data" / "reference" / "thesis-export.csv")
 
 
 def fill(out_dir, byzantine="0", approach="classical,poi", difficulty="0.52,0.92",
@@ -85,7 +85,7 @@ def test_report_full(tmp_path):
         assert line in md, line
     for img in names:
         assert f"]({img})" in md
-    assert "Comparison with thesis-experiment-data" in md
+    assert "Comparison with thesis-export" in md
     assert "| classical | dc | 10 | 0 | 0.52 |" in md  # a matched comparison row
     assert runs[3].run_id in md
     assert "No runs with Byzantine robots" in md

@@ -14,7 +14,7 @@ from experiment_manager.thesis_format import (THESIS_COLUMNS, ThesisFormatError,
                                               import_thesis_csv, percentage_from_difficulty)
 
 # the shared data folder next to the repository
-THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "thesis-experiment-data.csv")
+THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[1] / "data" / "reference" / "thesis-export.csv")
 RULE = {"1": "dmvd", "2": "dc", "3": "dmmd"}
 THESIS_DIFFICULTY = {34: 0.52, 36: 0.56, 38: 0.61, 40: 0.67, 42: 0.72, 44: 0.79, 46: 0.85,
                      48: 0.92}

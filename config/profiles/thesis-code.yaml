@@ -1,5 +1,5 @@
 # Profile "thesis-code": what the thesis's published ARGoS code (after Strobel et al. 2018) runs;
-# see shared/notes/thesis-vs-code.md and tools/thesis_reference/ (that code built and run: its
+# see docs/thesis-vs-code.md and tools/thesis_reference/ (that code built and run: its
 # classical runs do not give the export's DMVD/DMMD times either, so the export came from a
 # variant that is not published).
 # Use: ros2 run experiment_manager sweep --profile thesis-code --config config/sweeps/thesis.yaml

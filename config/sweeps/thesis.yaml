@@ -1,7 +1,8 @@
 # The thesis's benchmark (section 8.4, Table 29; Figures 15 and 16):
 # 10 robots, 8 difficulties x 3 decision rules x 3 approaches x 10 repetitions = 720 runs.
-# Compare with (from the repository root; the shared data folder sits next to it):
-#   report results/thesis --compare ../shared/data/thesis-experiment-data.csv
+# Compare with the thesis export (data/reference/thesis-export.csv) or, for classical runs, the
+# published code's own runs (data/reference/published-code-classical.csv):
+#   report results/thesis --compare thesis-export
 robots: 10
 difficulty: [0.52, 0.56, 0.61, 0.67, 0.72, 0.79, 0.85, 0.92]
 rule: [dmvd, dc, dmmd]

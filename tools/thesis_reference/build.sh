@@ -7,7 +7,7 @@
 #
 # Environment:
 #   ARGOS3_URL, EPUCK_URL, THESIS_URL  clone sources (default: GitHub). Any git URL or local git
-#                                      dir works, e.g. THESIS_URL=/work/.mirror/PoI-Research+blockchain-swarm-robotics/repo
+#                                      dir works, e.g. THESIS_URL=$HOME/src/blockchain-swarm-robotics
 #   SRCDIR       where sources go (default PREFIX/src)
 #   STEPS        subset of "deps fetch patch argos epuck thesis" (default: all of them)
 #                e.g. STEPS="fetch patch thesis" against an ARGoS already installed in PREFIX

@@ -8,7 +8,7 @@ line wins.
 
     to_csv.py res_orig.txt [more.txt ...] [-o OUT.csv] [--summary]
 
-Output columns are those of thesis-experiment-data.csv; ``id`` is the setting id the export
+Output columns are those of the thesis export (data/reference/thesis-export.csv); ``id`` is the setting id the export
 uses for the classical run of that (decision rule, black %) so rows line up with the export.
 ``--summary`` prints per rule: runs, median secondsTaken, exit probability (share of runs ending
 with every robot on the majority colour, white for black < 50 %).

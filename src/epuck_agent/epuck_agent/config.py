@@ -2,8 +2,9 @@
 
 Every constant of the behaviour is a field of :class:`AgentConfig`; the defaults are
 the values of Valentini et al. (2016) as summarised in the thesis, sections 2.3.4-2.3.5,
-and of Strobel, Castello Ferrer & Dorigo (2018) where the thesis is silent
-(see ``../shared/notes/prior-art.md``, next to the repository).
+and of Strobel, Castello Ferrer & Dorigo (2018, "Managing Byzantine robots via blockchain
+technology in a swarm robotics collective decision making scenario", AAMAS) where the thesis is
+silent; ``docs/thesis-vs-code.md`` says where the thesis's published code differs.
 
 Validation happens in ``__post_init__``; every problem raises :class:`AgentConfigError`
 whose ``key`` and ``value`` attributes (and message) name the offending field.

@@ -57,6 +57,7 @@ from .agreement import (Agreement, CellAgreement, compare_summaries,  # noqa: E4
 from .results import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
 from .stats import SettingSummary, _truthy, format_markdown_table, format_summary_markdown, summarize  # noqa: E402
 from .sweep_config import APPROACHES, RULES  # noqa: E402
+from .reference_data import ReferenceNotFoundError, is_reference_name, reference_path  # noqa: E402
 from .thesis_format import THESIS_COLUMNS, ThesisFormatError, import_thesis_csv  # noqa: E402
 
 __all__ = ["ReportError", "ReportOutput", "generate_report", "load_results_dir",
@@ -145,8 +146,14 @@ def load_results_dirs(results_dirs: Sequence["os.PathLike[str] | str"],
 
 
 def load_compare(path: "os.PathLike[str] | str") -> Tuple[List[Dict[str, Any]], str]:
-    """Rows of a comparison CSV: thesis format, or one of our results CSVs / directories."""
+    """Rows of a comparison CSV: thesis format, or one of our results CSVs / directories, or a
+    reference data set by name (``data/reference/NAME.csv``: ``thesis-export``, ...)."""
     path = os.fspath(path)
+    if not os.path.exists(path) and is_reference_name(path):
+        try:
+            path = reference_path(path)
+        except ReferenceNotFoundError as exc:
+            raise ReportError(f"comparison: {exc}") from None
     if not os.path.exists(path):
         raise ReportError(f"comparison file not found: {path}")
     if os.path.isdir(path):

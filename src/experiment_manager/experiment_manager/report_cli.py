@@ -1,4 +1,4 @@
-"""``ros2 run experiment_manager report <results dir> [<results dir> ...] [--compare file.csv] [--out DIR]``.
+"""``ros2 run experiment_manager report <results dir> [<results dir> ...] [--compare NAME|file.csv] [--out DIR]``.
 
 Writes the figures and ``report.md`` (default ``<results dir>/report/``) and prints the
 per-setting summary table. With ``--compare`` it also prints the agreement table (per cell and
@@ -26,9 +26,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("results_dir", nargs="+",
                         help="directory holding results.sqlite / results.csv; several are reported "
                              "as one data set (output into the first's report/ unless --out)")
-    parser.add_argument("--compare", metavar="FILE.csv", default=None,
-                        help="compare with another data set (thesis-format CSV, or one of our "
-                             "results CSVs/directories): agreement table, overlay figures")
+    parser.add_argument("--compare", metavar="NAME|FILE.csv", default=None,
+                        help="compare with another data set: a reference by name "
+                             "(data/reference/NAME.csv: thesis-export, published-code-classical), "
+                             "a thesis-format CSV, or one of our results CSVs/directories: "
+                             "agreement table, overlay figures")
     parser.add_argument("--out", metavar="DIR", default=None,
                         help="output directory (default: <results_dir>/report)")
     parser.add_argument("--duplicate-runs", choices=("refuse", "last"), default="refuse",
