@@ -110,6 +110,48 @@ def test_scene_has_one_entity_per_robot_coloured_by_opinion_with_byzantine_ring(
     assert r0["timestamp"] == {"sec": 3, "nsec": 0}
 
 
+def ground_colour_constants() -> dict:
+    """WHITE and BLACK as msg/msg/GroundColour.msg defines them (the interface, not the bridge)."""
+    text = (ROOT / "msg" / "msg" / "GroundColour.msg").read_text()
+    consts = {}
+    for line in text.splitlines():
+        words = line.split("#", 1)[0].split()
+        if len(words) == 2 and "=" in words[1]:
+            name, value = words[1].split("=")
+            consts[name] = int(value)
+    assert set(consts) == {"WHITE", "BLACK"}, consts
+    return consts
+
+
+def luminance(colour: dict) -> float:
+    """Relative luminance (ITU-R BT.709 weights) of a Foxglove colour."""
+    # .get: protobuf's JSON form leaves out a channel that is 0
+    return sum(w * colour.get(k, 0.0) for w, k in ((0.2126, "r"), (0.7152, "g"), (0.0722, "b")))
+
+
+@pytest.mark.parametrize("name", ["WHITE", "BLACK"])
+def test_a_robot_is_drawn_in_the_colour_of_its_opinion(name):
+    """A robot of opinion GroundColour.WHITE is drawn near white, one of BLACK near black, opaque."""
+    value = ground_colour_constants()[name]
+    states = {0: fb.state_record(state(0, opinion=value), 0)}
+    scene = fb.scene_update({0: (0.5, 0.5, 0.0)}, states, 0, radius_m=0.035)
+    (robot,) = scene["entities"]
+    colour = robot["spheres"][0]["color"]
+    assert colour["a"] == 1.0
+    if name == "WHITE":
+        assert luminance(colour) > 0.8, colour
+    else:
+        assert luminance(colour) < 0.2, colour
+    assert {"key": "opinion", "value": name.lower()} in robot["metadata"]
+
+
+def test_a_white_tile_is_drawn_lighter_than_a_black_one():
+    consts = ground_colour_constants()
+    layout = ArenaLayout(size_m=1.0, tiles=((consts["WHITE"], consts["BLACK"]),))
+    white, black = (c["color"] for c in fb.tiles_entity(layout, 0)["cubes"])
+    assert luminance(white) > 0.5 > luminance(black), (white, black)
+
+
 def test_tiles_are_the_floor_the_arena_builds_from_the_plan():
     from arena_sim.config import ArenaConfig
     from arena_sim.tiles import TileMap
@@ -454,9 +496,12 @@ def test_sweep_serves_its_run_in_foxglove(tmp_path):
             pytest.fail(f"the sweep's run did not show: {sorted(client.messages)}\n{stop(proc)}")
         assert "/epuck_0/chain/status" not in client.channels  # a classical run has no chains
         assert {"/epuck_0/state", "/epuck_1/state", fb.OPINIONS_TOPIC} <= set(client.channels)
-        assert all(e["spheres"][0]["color"]["r"] in (fb.OPINION_COLOURS[0][0], fb.OPINION_COLOURS[1][0])
-                   for e in robots if any(kv["value"] != "unknown" for kv in e["metadata"]
-                                          if kv["key"] == "opinion"))
+        for e in robots:  # as the viewer draws them: white robots light, black robots dark
+            shade = {kv["value"] for kv in e["metadata"] if kv["key"] == "opinion"}
+            if shade == {"white"}:
+                assert luminance(e["spheres"][0]["color"]) > 0.8, e
+            elif shade == {"black"}:
+                assert luminance(e["spheres"][0]["color"]) < 0.2, e
         states = client.json_messages("/epuck_1/state")
         assert states[-1]["id"] == 1 and states[-1]["opinion"] in (0, 1)
         out_text, err_text = proc.communicate(timeout=60)  # the sweep finishes on its own
