@@ -22,6 +22,7 @@ import pytest
 from experiment_manager import foxglove_bridge as fb
 from experiment_manager.foxglove_bridge import ArenaLayout, FoxgloveInputError, FoxgloveServeError, RunView
 
+from colour_truth import ground_colour_constants, luminance as rgb_luminance
 from test_bags_helpers import consensus_scenario, make_msg, make_run, write_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -110,23 +111,9 @@ def test_scene_has_one_entity_per_robot_coloured_by_opinion_with_byzantine_ring(
     assert r0["timestamp"] == {"sec": 3, "nsec": 0}
 
 
-def ground_colour_constants() -> dict:
-    """WHITE and BLACK as msg/msg/GroundColour.msg defines them (the interface, not the bridge)."""
-    text = (ROOT / "msg" / "msg" / "GroundColour.msg").read_text()
-    consts = {}
-    for line in text.splitlines():
-        words = line.split("#", 1)[0].split()
-        if len(words) == 2 and "=" in words[1]:
-            name, value = words[1].split("=")
-            consts[name] = int(value)
-    assert set(consts) == {"WHITE", "BLACK"}, consts
-    return consts
-
-
 def luminance(colour: dict) -> float:
-    """Relative luminance (ITU-R BT.709 weights) of a Foxglove colour."""
-    # .get: protobuf's JSON form leaves out a channel that is 0
-    return sum(w * colour.get(k, 0.0) for w, k in ((0.2126, "r"), (0.7152, "g"), (0.0722, "b")))
+    """Of a Foxglove colour (.get: protobuf's JSON form leaves out a channel that is 0)."""
+    return rgb_luminance(*(colour.get(k, 0.0) for k in "rgb"))
 
 
 @pytest.mark.parametrize("name", ["WHITE", "BLACK"])
