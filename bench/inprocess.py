@@ -9,7 +9,7 @@ compare code versions (the trajectory digest it prints must not change when only
 
     python bench/inprocess.py [--robots 20] [--approach poi] [--rule dc] [--sim-time 60]
                               [--profile thesis-code] [--seed 7] [--cprofile out.prof] [--build-stats]
-                              [--stages] [--engines testkit|plan]
+                              [--stages] [--engines testkit|plan] [--pow-work-scale 1]
 """
 from __future__ import annotations
 
@@ -41,6 +41,8 @@ def build(args):
                 "seed": args.seed, "max_time": args.sim_time, "difficulty": args.difficulty}
     if args.profile:
         settings["profile"] = args.profile
+    if args.pow_work_scale is not None:
+        settings["chain"] = {"pow_work_scale": args.pow_work_scale}
     plan = plan_run(expand_grid(load_sweep(None, settings))[0])
     world = World(ArenaConfig(**arena_config_kwargs(plan)))
     agents, backends = [], []
@@ -184,6 +186,9 @@ def main(argv=None) -> int:
     parser.add_argument("--engines", choices=("testkit", "plan"), default="testkit",
                         help="engine settings: the engines' defaults (testkit; the digests of earlier notes) "
                              "or the run plan's (plan: PoW difficulty, PoI/PoA periods, as a sweep run has them)")
+    parser.add_argument("--pow-work-scale", type=int, default=None,
+                        help="chain.pow_work_scale with --engines plan (default: the sweep default; 1: "
+                             "the unscaled difficulty and hash budgets)")
     parser.add_argument("--stages", action="store_true",
                         help="split a chain run's stepping time into building, sealing, checking, executing "
                              "and contract reads (the chains' stage clocks) and the rest")

@@ -5,7 +5,7 @@ import rlp
 from eth.vm.forks.london.blocks import LondonBlock
 
 from poi_chain.engines import make_engine
-from poi_chain.engines.pow import _search_nonce, pow_digest
+from poi_chain.engines.pow import POW_VANITY, _search_nonce, pow_digest
 from poi_chain.testkit import (
     address,
     block_rlp,
@@ -125,6 +125,69 @@ def test_pow_longest_chain_then_lower_hash(pow_swarm):
     c2 = forge_pow_block(x, loser, coinbase=pow_swarm.addresses[2], difficulty=DIFF, timestamp=2)
     res = x.import_block(c2, 2)
     assert res.reorg and x.height == 2 and x.get_header(x.head.parent_hash).hash == loser.hash
+
+
+# ------------------------------------------------------------------- PoW work scale
+SCALED = {"difficulty": 4000, "work_scale": 40, "hash_budget": 400}  # headers at 100, 10 keccaks a tick
+
+
+@pytest.fixture
+def scaled_swarm():
+    return make_swarm("pow", 2, seed="pow-scaled", engine_params=SCALED)
+
+
+def test_scaled_block_is_real_pow_and_a_receiver_verifies_it(scaled_swarm):
+    a, x = scaled_swarm.chains
+    raw, t = None, 0
+    while raw is None:
+        t += 1
+        raw = a.mine(t)
+    h = rlp.decode(raw, sedes=LondonBlock).header
+    assert h.difficulty == 100  # the header carries difficulty / work_scale ...
+    assert pow_digest(h.mining_hash, h.nonce) == h.mix_hash
+    assert int.from_bytes(h.mix_hash, "big") <= 2**256 // 100  # ... and its seal meets that target
+    assert a.engine.hashes_tried <= 10 * t  # budget 400 a tick at scale 40: 10 keccaks
+    x.import_block(raw, t)
+    assert x.head_hash == a.head_hash
+
+
+def test_scaled_receiver_refuses_a_seal_missing_the_scaled_target(scaled_swarm):
+    x = scaled_swarm.chains[1]
+    header = forge_header(x, x.head, timestamp=1, difficulty=100, coinbase=scaled_swarm.addresses[0],
+                          extra_data=POW_VANITY)
+    for n in range(10_000):  # a correct mix hash whose digest is above the scaled target
+        nonce = n.to_bytes(8, "big")
+        d = pow_digest(header.mining_hash, nonce)
+        if int.from_bytes(d, "big") > 2**256 // 100:
+            break
+    rejects(x, block_rlp(header.copy(nonce=nonce, mix_hash=d)), 1, "pow_target")
+    # an unscaled block (difficulty 4000, a valid seal for it) is not this chain's difficulty
+    unscaled = forge_pow_block(x, x.head, coinbase=scaled_swarm.addresses[0], difficulty=4000, timestamp=1)
+    rejects(x, unscaled, 1, "wrong_difficulty")
+    assert x.height == 0
+
+
+def test_work_scale_carries_a_budget_it_does_not_divide():
+    never = 40 * 10**30  # no solution in a test's lifetime: every call spends its whole budget
+    e = make_engine("pow", coinbase=b"\x01" * 20, difficulty=never, work_scale=40)
+    chain = make_swarm("pow", 1, seed="carry").chains[0]
+    header = forge_header(chain, chain.head, difficulty=e.difficulty, coinbase=b"\x01" * 20)
+    for _ in range(8):
+        assert e.seal(header, 50) is None  # 50 / 40 = 1.25 keccaks a call
+    assert e.hashes_tried == 10  # floor(8 * 50 / 40): the fraction is carried, neither lost nor rounded up
+    e.seal(header, 30)
+    assert e.hashes_tried == 10  # 30 / 40: not a keccak yet ...
+    e.seal(header, 10)
+    assert e.hashes_tried == 11  # ... until the carried 30 and these 10 make one
+
+
+@pytest.mark.parametrize("scale, named", [(0, "work_scale must be an integer >= 1, got 0"),
+                                          (1.5, "work_scale must be an integer >= 1, got 1.5"),
+                                          (True, "work_scale must be an integer >= 1, got True"),
+                                          (7, "work_scale 7 must divide difficulty 4000")])
+def test_work_scale_is_checked(scale, named):
+    with pytest.raises(ValueError, match=named):
+        make_engine("pow", coinbase=b"\x01" * 20, difficulty=4000, work_scale=scale)
 
 
 # ---------------------------------------------------------------------------------- PoA

@@ -39,6 +39,7 @@ CHAIN_PARAMETERS = {
     "robots": 10,
     "chain_id": DEFAULT_CHAIN_ID,
     "chain_pow_difficulty": 400_000,
+    "chain_pow_work_scale": 40,  # PoW difficulty and hash budgets divided by this (poi_chain.engines.pow)
     "chain_hash_budget": 400,
     "chain_block_period_s": 1,
     "chain_mine_always": False,

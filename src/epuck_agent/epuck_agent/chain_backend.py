@@ -80,7 +80,8 @@ def engine_settings(engine_name: str, p) -> dict:
     if engine_name == "poa":
         return {"period_s": int(p["chain_block_period_s"])}
     if engine_name == "pow":
-        return {"difficulty": int(p["chain_pow_difficulty"])}
+        # difficulty and every robot's hash budget scale by one factor: same chance per tick
+        return {"difficulty": int(p["chain_pow_difficulty"]), "work_scale": int(p["chain_pow_work_scale"])}
     return {}
 
 

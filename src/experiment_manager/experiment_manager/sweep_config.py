@@ -96,6 +96,8 @@ SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
     # is valid here exactly when the robot or arena node understands it.
     "chain": {  # epuck_agent.chain_adapter.CHAIN_PARAMETERS (without the chain_ prefix)
         "pow_difficulty": ("int>=1", 400000, "constant PoW difficulty: ~10 s blocks with 10 miners at hash_budget 400"),
+        "pow_work_scale": ("int>=1", 40, "k: PoW headers carry pow_difficulty/k and robots try hash_budget/k "
+                           "keccaks a tick (the same chance per tick, k times less work); must divide pow_difficulty"),
         "hash_budget": ("int>=1", 400, "PoW hashes each robot may try per tick (its mining power)"),
         "hash_budget_by_robot": ("budgets", {}, "per-robot overrides {robot_id: hashes per tick}, e.g. a strong miner"),
         "block_period_s": ("int>=0", 1, "minimum block interval for PoI/PoA (s)"),
@@ -504,6 +506,10 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
         raise _fail("radio_loss", r["radio_loss"], "a loss probability must be in [0, 1)")
 
     sections = {s: _validate_section(s, r[s]) for s in _SECTIONS}
+    scale, pow_difficulty = sections["chain"]["pow_work_scale"], sections["chain"]["pow_difficulty"]
+    if pow_difficulty % scale:
+        raise _fail("chain.pow_work_scale", scale, f"must divide chain.pow_difficulty ({pow_difficulty}): "
+                    "headers carry pow_difficulty / pow_work_scale")
     budgets = sections["chain"]["hash_budget_by_robot"] or {}
     for rid in budgets:
         if rid >= robots:

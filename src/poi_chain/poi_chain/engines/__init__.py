@@ -27,7 +27,7 @@ def make_engine(name: str, **params) -> ConsensusEngine:
 
     * ``poi``: ``key`` (eth_keys PrivateKey), ``certificate`` (bytes), ``n``, ``alpha``,
       ``min_gap_s``, ``active_window_s``, ``allowed_drift_s``, ``noise_seed``
-    * ``pow``: ``coinbase`` (20 bytes), ``difficulty``, ``hash_budget``, ``allowed_drift_s``
+    * ``pow``: ``coinbase`` (20 bytes), ``difficulty``, ``hash_budget``, ``work_scale``, ``allowed_drift_s``
       (``key`` is accepted and turned into ``coinbase``)
     * ``poa``: ``key``, ``period_s``, ``allowed_drift_s``, ``wiggle_seed``
     """

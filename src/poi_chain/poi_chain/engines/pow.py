@@ -10,6 +10,14 @@ fixed, ``bad_vanity``).  The author is ``coinbase``.  Sealing searches nonces
 for real, at most ``budget`` hashes per :meth:`PoWEngine.seal` call, and resumes where it left
 off on the next call for the same work; the first nonce is a deterministic function of
 (miner, parent hash), so runs are reproducible and miners do not search the same range.
+
+Work is a rate (``work_scale`` k): a chance per tick to find a block, not a number of
+keccaks.  Difficulty D and every budget B are divided by k, so a tick's chance
+``1 - (1 - k/D)**(B/k)`` stays ``~B/D`` while the search costs k times fewer keccaks.  The
+header carries D/k and every receiver checks the seal against it: the blocks stay real PoW.
+Budgets are given unscaled (a robot's mining power, the ratios attacks are set in); a
+budget k does not divide is spent as ``floor`` with the remainder carried to the next call,
+so the long-run rate is exactly B/k.
 """
 from __future__ import annotations
 
@@ -60,6 +68,7 @@ class PoWEngine(ConsensusEngine):
         *,
         difficulty: int = 2**14,
         hash_budget: int = 20_000,
+        work_scale: int = 1,
         allowed_drift_s: int = 1,
         max_extra_bytes: int = 32,
         max_block_age_s: Optional[int] = None,
@@ -69,8 +78,15 @@ class PoWEngine(ConsensusEngine):
         super().__init__(allowed_drift_s=allowed_drift_s, max_block_age_s=max_block_age_s)
         if difficulty < 1:
             raise ValueError("difficulty must be >= 1")
+        if isinstance(work_scale, bool) or not isinstance(work_scale, int) or work_scale < 1:
+            raise ValueError(f"work_scale must be an integer >= 1, got {work_scale!r}")
+        if difficulty % work_scale:
+            raise ValueError(f"work_scale {work_scale} must divide difficulty {difficulty} "
+                             "(the header's difficulty is difficulty / work_scale)")
         self._miner = bytes(coinbase) if coinbase is not None else None
-        self.difficulty = int(difficulty)
+        self.work_scale = work_scale
+        #: the header difficulty: the configured one over the work scale
+        self.difficulty = int(difficulty) // work_scale
         self.target = 2**256 // self.difficulty
         # 32-byte big-endian digests compare as their integers; 2**256 (difficulty 1) admits all
         self._target_bytes = min(self.target, _MASK256).to_bytes(32, "big")
@@ -79,7 +95,9 @@ class PoWEngine(ConsensusEngine):
         self.max_extra_bytes = int(max_extra_bytes)
         #: mining_hash -> next nonce to try (resumable search)
         self._search: Dict[bytes, int] = {}
-        self.hashes_tried = 0
+        #: unscaled budget not yet spent (below work_scale): a fraction of a keccak
+        self._work_carry = 0
+        self.hashes_tried = 0  # keccaks actually computed
 
     @property
     def miner(self) -> Optional[bytes]:
@@ -107,6 +125,7 @@ class PoWEngine(ConsensusEngine):
 
     def seal(self, header, budget: Optional[int] = None):
         budget = max(0, self.hash_budget if budget is None else int(budget))
+        budget, self._work_carry = divmod(self._work_carry + budget, self.work_scale)
         mining_hash = self._mining_hash_of(header)
         start = self._search.get(mining_hash)
         if start is None:
@@ -173,5 +192,5 @@ class PoWEngine(ConsensusEngine):
 
     def describe(self) -> dict:
         d = super().describe()
-        d.update(difficulty=self.difficulty, hash_budget=self.hash_budget)
+        d.update(difficulty=self.difficulty, hash_budget=self.hash_budget, work_scale=self.work_scale)
         return d

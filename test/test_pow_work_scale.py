@@ -1,0 +1,55 @@
+"""chain.pow_work_scale: checked in the sweep, carried by the plan, applied by the PoW engine."""
+import re
+
+import pytest
+
+from epuck_agent.chain_backend import engine_settings
+from experiment_manager.run_plan import plan_run
+from experiment_manager.sweep_config import SweepConfigError, expand_grid, load_sweep
+from poi_chain.engines import make_engine
+from poi_chain.testkit import forge_header, make_swarm
+
+
+def _plan(**chain):
+    settings = {"robots": 4, "approach": "pow", "repetitions": 1}
+    settings.update({f"chain.{k}": v for k, v in chain.items()})
+    return plan_run(expand_grid(load_sweep(None, settings))[0])
+
+
+@pytest.mark.parametrize("scale, named", [
+    (7, "chain.pow_work_scale: invalid value 7: must divide chain.pow_difficulty (400000)"),
+    (0, "chain.pow_work_scale: invalid value 0: must be >= 1"),
+    (2.5, "chain.pow_work_scale: invalid value 2.5: expected an integer"),
+    (True, "chain.pow_work_scale: invalid value True: expected an integer"),
+])
+def test_work_scale_is_checked_with_the_key_value_and_bound(scale, named):
+    with pytest.raises(SweepConfigError, match=re.escape(named)):
+        _plan(pow_work_scale=scale)
+
+
+def test_plan_carries_the_scale_and_unscaled_budgets_to_the_engine():
+    plan = _plan(hash_budget_by_robot={2: 5000})
+    robot = plan.robots[0]
+    assert robot["chain_pow_work_scale"] == 40  # the default
+    # budgets stay the robots' configured mining power (attack shares are set in them)
+    assert [r["chain_hash_budget"] for r in plan.robots] == [400, 400, 5000, 400]
+    settings = engine_settings("pow", robot)
+    assert settings == {"difficulty": 400_000, "work_scale": 40}
+    assert make_engine("pow", coinbase=b"\x01" * 20, **settings).difficulty == 10_000  # the header's
+    unscaled = engine_settings("pow", _plan(pow_work_scale=1).robots[0])
+    assert make_engine("pow", coinbase=b"\x01" * 20, **unscaled).difficulty == 400_000
+
+
+def test_hash_shares_stay_ratios_of_budgets():
+    """An attacker's share of the keccaks actually tried is its share of the configured
+    budgets, also for budgets the scale does not divide (attack51: honest 40, attacker 86)."""
+    never = 40 * 10**30
+    chain = make_swarm("pow", 1, seed="shares").chains[0]
+    tried = []
+    for budget in (40, 86, 5000):
+        e = make_engine("pow", coinbase=b"\x02" * 20, difficulty=never, work_scale=40)
+        header = forge_header(chain, chain.head, difficulty=e.difficulty, coinbase=b"\x02" * 20)
+        for _ in range(400):
+            e.seal(header, budget)
+        tried.append(e.hashes_tried)
+    assert tried == [400, 860, 50_000]  # 400 ticks x budget / 40, exactly
