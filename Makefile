@@ -6,7 +6,7 @@ ACTIVATE := source $(VENV)/bin/activate
 DEMO_OUT ?= results/demo
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-fast colcon-check bench lock clean
+.PHONY: setup demo test test-fast colcon-check bench lock clean fuzz mutation
 
 setup:
 	@bash tools/setup.sh
@@ -38,6 +38,12 @@ bench: setup
 	  && python bench/dds_roundtrip.py \
 	  && python bench/inprocess.py --robots 20 --sim-time $(BENCH_SIM_TIME) \
 	  && python bench/sweep_time.py --cells $(BENCH_CELLS)
+
+# 'make fuzz': every fuzz target explores with random seeds for FUZZ_SECONDS each (about
+# 12 min at 60 s); failing examples land in test/fuzz-regressions/, which make test replays.
+FUZZ_SECONDS ?= 60
+fuzz: setup
+	@$(ACTIVATE) && python tools/fuzz_explore.py --seconds $(FUZZ_SECONDS)
 
 lock:
 	@$(ACTIVATE) && mkdir -p build && pip freeze --exclude-editable > build/freeze.txt && echo "review build/freeze.txt and update requirements.lock"

@@ -3,10 +3,13 @@
 Run by ``test/test_security_fuzz.py`` in a subprocess, so that a crash (a segfault too)
 fails the test::
 
-    python test/fuzz_wire_targets.py TARGET EXAMPLES
+    python test/fuzz_wire_targets.py TARGET EXAMPLES                      # the fixed replay
+    python test/fuzz_wire_targets.py TARGET EXAMPLES --explore 60   # make fuzz
 
-Each target feeds hypothesis-generated inputs (deterministic: ``derandomize=True``, a fixed
-number of examples, no database) to a real entry point and checks: no crash, only the typed
+Each target feeds hypothesis-generated inputs to a real entry point.  The replay is
+deterministic (a fixed seed, a fixed number of examples, after the failing examples saved in
+test/fuzz-regressions/, read only); ``--explore`` draws a new random seed each round for a bounded
+time and saves any failing example there, shrunk, for the replay.  It checks: no crash, only the typed
 errors of that entry point, state (chain head, height, mempool, revocation list, issued
 certificates) unchanged after a rejected input, and CPU per input (``time.process_time``)
 under a bound.  On success it prints one JSON line (examples, outcome counts, max CPU per
@@ -140,10 +143,65 @@ def payloads(world: World, max_depth: int = 20000):
     )
 
 
+#: failing examples found by ``make fuzz``, one file each (``TARGET-DIGEST.py``: the keyword
+#: arguments of the property as a Python literal); the fixed replay runs every saved example of
+#: its target first, as an explicit example, so a found bug stays a test case
+REGRESSIONS = HERE / "fuzz-regressions"
+#: the input being tried while exploring: after a crash (a segfault saves nothing) it is the
+#: input that crashed
+LAST_INPUT = "last-input.py"
+
+
+class FuzzMode:
+    """How :func:`fuzz` runs the property of ``target``: the fixed replay (default:
+    ``derandomize=True``, the saved regressions first), or exploring (``--explore``:
+    hypothesis' random seed, each failing example saved to :data:`REGRESSIONS`)."""
+
+    target = ""
+    explore = False
+    regressions: pathlib.Path = REGRESSIONS
+    work_dir: pathlib.Path = REGRESSIONS
+
+
+def regressions(target: str) -> list:
+    """The saved failing examples of ``target`` (keyword-argument dicts), in file order."""
+    import ast
+
+    return [ast.literal_eval(f.read_text()) for f in sorted(FuzzMode.regressions.glob(f"{target}-*.py"))]
+
+
+def save_regression(target: str, kwargs: dict) -> pathlib.Path:
+    import hashlib
+
+    text = repr(dict(sorted(kwargs.items()))) + "\n"
+    path = FuzzMode.regressions / f"{target}-{hashlib.sha256(text.encode()).hexdigest()[:12]}.py"
+    path.write_text(text)
+    return path
+
+
 def fuzz(n: int):
-    return settings(max_examples=n, deadline=None, derandomize=True, database=None,
-                    phases=(Phase.explicit, Phase.generate),
-                    suppress_health_check=list(HealthCheck))
+    from hypothesis import example
+
+    def replay(prop):
+        for kwargs in regressions(FuzzMode.target):
+            prop = example(**kwargs)(prop)
+        return settings(max_examples=n, deadline=None, derandomize=True, database=None,
+                        phases=(Phase.explicit, Phase.generate),
+                        suppress_health_check=list(HealthCheck))(prop)
+
+    def exploring(prop):
+        inner = prop.hypothesis.inner_test
+        last = FuzzMode.work_dir / LAST_INPUT
+
+        def recording(*args, **kwargs):  # the last call hypothesis makes is its shrunk failure
+            last.write_text(repr(dict(sorted(kwargs.items()))) + "\n")
+            return inner(*args, **kwargs)
+
+        prop.hypothesis.inner_test = recording
+        return settings(max_examples=n, deadline=None, derandomize=False, database=None,
+                        suppress_health_check=list(HealthCheck))(prop)
+
+    return exploring if FuzzMode.explore else replay
 
 
 class Tally:
@@ -534,11 +592,64 @@ TARGETS = {
 }
 
 
+def explore(target: str, seconds: float, chunk: int) -> dict:
+    """Run ``target`` in rounds of ``chunk`` examples, each from a fresh random seed, for
+    about ``seconds``; a failing example is shrunk, saved to :data:`REGRESSIONS`, and raised."""
+    import ast
+
+    FuzzMode.explore, FuzzMode.target = True, target
+    last = FuzzMode.work_dir / LAST_INPUT
+    deadline = time.monotonic() + seconds
+    rounds, examples, outcomes = 0, 0, Counter()
+    while True:
+        try:
+            summary = TARGETS[target](chunk)
+        except BaseException:
+            if last.exists():
+                try:
+                    saved = save_regression(target, ast.literal_eval(last.read_text()))
+                    print(f"fuzz {target}: failing example saved as {saved}",
+                          file=sys.stderr)
+                except (ValueError, SyntaxError):  # e.g. a float nan: no Python literal
+                    print(f"fuzz {target}: failing example not saved (no literal): {last.read_text()}",
+                          file=sys.stderr)
+            raise
+        rounds += 1
+        examples += summary["examples"]
+        outcomes.update(summary["outcomes"])
+        if time.monotonic() >= deadline:
+            break
+    last.unlink(missing_ok=True)
+    return {"target": target, "explored_s": seconds, "rounds": rounds, "examples": examples,
+            "outcomes": dict(sorted(outcomes.items()))}
+
+
 def main(argv) -> int:
-    if len(argv) != 3 or argv[1] not in TARGETS:
-        print(f"usage: {argv[0]} {{{','.join(TARGETS)}}} EXAMPLES", file=sys.stderr)
-        return 2
-    print(json.dumps(TARGETS[argv[1]](int(argv[2]))))
+    import argparse
+
+    ap = argparse.ArgumentParser(description="fuzz one target (fixed replay unless --explore)")
+    if argv[1:] == ["--list"]:  # for make fuzz (tools/fuzz_explore.py)
+        print("\n".join(sorted(TARGETS)))
+        return 0
+    ap.add_argument("target", choices=sorted(TARGETS))
+    ap.add_argument("examples", type=int, help="examples of the replay, or of each explore round")
+    ap.add_argument("--explore", type=float, metavar="SECONDS",
+                    help="explore with random seeds for about SECONDS (failures saved to "
+                         f"{REGRESSIONS.relative_to(HERE.parent)}/)")
+    ap.add_argument("--regressions", type=pathlib.Path, default=REGRESSIONS,
+                    help="folder of the saved failing examples (default: %(default)s)")
+    ap.add_argument("--work-dir", type=pathlib.Path, default=None,
+                    help=f"where --explore keeps the input it is trying ({LAST_INPUT}; default: --regressions)")
+    args = ap.parse_args(argv[1:])
+    FuzzMode.regressions = args.regressions
+    FuzzMode.work_dir = args.work_dir or args.regressions
+    if args.explore is None:
+        FuzzMode.target = args.target
+        summary = TARGETS[args.target](args.examples)
+        summary["regressions"] = len(regressions(args.target))
+        print(json.dumps(summary))
+    else:
+        print(json.dumps(explore(args.target, args.explore, args.examples)))
     return 0
 
 

@@ -12,7 +12,8 @@ import pytest
 
 HARNESS = pathlib.Path(__file__).resolve().parent / "fuzz_wire_targets.py"
 
-#: target -> examples (deterministic: derandomize=True; the whole suite stays well under 60 s)
+#: target -> examples of the fixed replay (derandomize=True, after the failing examples saved
+#: in test/fuzz-regressions/ by ``make fuzz``; the whole suite stays well under 60 s)
 EXAMPLES = {
     "gossip": 300,
     "chain": 300,
@@ -36,9 +37,9 @@ TYPED = {
 }
 
 
-def run_target(target: str, examples: int) -> dict:
+def run_target(target: str, examples: int, *extra) -> dict:
     proc = subprocess.run(
-        [sys.executable, "-W", "ignore", str(HARNESS), target, str(examples)],
+        [sys.executable, "-W", "ignore", str(HARNESS), target, str(examples), *map(str, extra)],
         capture_output=True, text=True, timeout=600,
     )
     how = f"killed by signal {-proc.returncode}" if proc.returncode < 0 else f"exit {proc.returncode}"
@@ -85,7 +86,7 @@ def test_fuzz_target_in_subprocess(target):
     n = EXAMPLES[target]
     summary = run_target(target, n)
     outcomes = summary["outcomes"]
-    assert summary["examples"] == sum(outcomes.values()) == n
+    assert summary["examples"] == sum(outcomes.values()) == n + summary["regressions"]
     rejected = {k: v for k, v in outcomes.items() if k.split(":")[-1] != "accepted"
                 and k not in ("new", "known", "blocks", "orphan", "accepted")}
     assert rejected, f"{target}: no input was rejected: {outcomes}"
@@ -95,3 +96,22 @@ def test_fuzz_target_in_subprocess(target):
             assert needle in tag, (target, tag)
     if target == "controller":  # junk and really signed requests reach the deeper checks
         assert {"malformed_request", "not_on_allow_list"} <= set(outcomes), outcomes
+
+
+def test_a_saved_failing_example_is_replayed_first(tmp_path):
+    """What ``make fuzz`` saves (one keyword-argument literal a file) the replay runs as an
+    explicit example before the generated ones."""
+    (tmp_path / "gossip_codecs-0123456789ab.py").write_text(repr({"get": True, "payload": b"\xc0"}) + "\n")
+    (tmp_path / "certificate-0123456789ab.py").write_text(repr({"payload": b"\x00"}) + "\n")  # not this target's
+    summary = run_target("gossip_codecs", 1, "--regressions", tmp_path)
+    assert summary["regressions"] == 1 and summary["examples"] == 2
+    assert summary["outcomes"].get("decode_get_blocks:GossipError:malformed_get_blocks", 0) >= 1
+
+
+def test_explore_runs_fresh_random_examples_for_a_bounded_time(tmp_path):
+    """``--explore``: rounds of new random examples until the time is up; nothing failed, so
+    nothing is saved."""
+    summary = run_target("gossip_codecs", 20, "--explore", 1, "--regressions", tmp_path)
+    assert summary["explored_s"] == 1 and summary["rounds"] >= 1
+    assert summary["examples"] == 20 * summary["rounds"]
+    assert list(tmp_path.iterdir()) == []
