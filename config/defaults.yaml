@@ -17,6 +17,8 @@ byzantine_style: 5         # style(s) of the Byzantine robots (a list like byzan
 repetitions: 10            # runs per setting (>= 1)
 seed: 0                    # sweep seed; each run's seed = sha256(seed, robots, run identity)
 max_time: 5000.0           # simulated seconds before a run stops without consensus (> 0)
+max_wall_s: null           # wall seconds one run may take before it is stopped as timed out;
+                           # null: 120 + 2 x max_time (more below arena.pace 1); bounds: docs/limits.md
 jobs: 1                    # runs executed in parallel (>= 1)
 out: results/sweep         # results directory (results.csv, results.sqlite, bags, report/)
 isolation: composed        # composed: all nodes in one process | process: one process per node

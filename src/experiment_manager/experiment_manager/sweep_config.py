@@ -23,8 +23,12 @@ import hashlib
 import json
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+
+from experiment_manager import sweep_limits
+from experiment_manager.user_yaml import excerpt
 
 __all__ = [
     "SweepConfigError",
@@ -40,6 +44,7 @@ __all__ = [
     "load_sweep",
     "validate",
     "expand_grid",
+    "count_runs",
     "black_share",
     "derive_seed",
     "add_sweep_arguments",
@@ -66,6 +71,7 @@ DEFAULTS: Dict[str, Any] = {
     "repetitions": 10,
     "seed": 0,
     "max_time": 5000.0,
+    "max_wall_s": None,
     "jobs": 1,
     "out": "results/sweep",
     "isolation": "composed",
@@ -130,6 +136,10 @@ def _kind_of(value: Any) -> str:
         return "int>=0"
     if isinstance(value, float):
         return "float>=0"
+    if isinstance(value, list) and all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        return "ints"
+    if isinstance(value, str):
+        return "text"
     return "any"
 
 
@@ -219,10 +229,19 @@ class SweepSpec:
     profile: Optional[str] = None
     attacker_hash_share: Tuple[float, ...] = ()
     signer_limit: Tuple[bool, ...] = (True,)
+    #: wall seconds one run may take (None: derived from max_time and arena.pace)
+    max_wall_s: Optional[float] = None
 
     @property
     def n_runs(self) -> int:
-        return len(expand_grid(self))
+        return count_runs(self)
+
+    @property
+    def wall_limit_s(self) -> float:
+        """The wall-clock limit of each run: ``max_wall_s`` or the one derived from max_time."""
+        if self.max_wall_s is not None:
+            return self.max_wall_s
+        return sweep_limits.default_wall_s(self.max_time, float(self.arena.get("pace") or 0.0))
 
     def to_dict(self) -> Dict[str, Any]:
         """Plain dict of every key (lists as lists), loadable again with ``load_sweep``."""
@@ -263,6 +282,9 @@ class RunSpec:
     attacker_hash_share: Optional[float] = None
     #: PoI signer limit on (the collusion experiment switches it off)
     signer_limit: bool = True
+    #: wall seconds the run may take before it is stopped and recorded as timed out
+    #: (None: the runner derives it from max_time)
+    max_wall_s: Optional[float] = None
 
     @property
     def classical(self) -> bool:
@@ -300,7 +322,21 @@ def _suggest(key: str, valid: Iterable[str]) -> str:
 
 
 def _fail(key: str, value: Any, why: str) -> SweepConfigError:
-    return SweepConfigError(f"{key}: invalid value {value!r}: {why}")
+    return SweepConfigError(f"{key}: invalid value {excerpt(value)}: {why}")
+
+
+def _above(key: str, value: Any, bound: Any) -> SweepConfigError:
+    return _fail(key, value, f"must be <= {sweep_limits.bound_text(bound)} (the bound of {key}, docs/limits.md)")
+
+
+def _split_bounded(key: str, value: Any) -> List[Any]:
+    """:func:`_split_list`, refused beyond MAX_LIST_VALUES values."""
+    if isinstance(value, (list, tuple)) and len(value) > sweep_limits.MAX_LIST_VALUES:
+        raise _fail(key, value, f"at most {sweep_limits.MAX_LIST_VALUES} values (docs/limits.md)")
+    out = _split_list(key, value)
+    if len(out) > sweep_limits.MAX_LIST_VALUES:
+        raise _fail(key, value, f"at most {sweep_limits.MAX_LIST_VALUES} values (docs/limits.md)")
+    return out
 
 
 def _split_list(key: str, value: Any) -> List[Any]:
@@ -325,7 +361,7 @@ def _split_list(key: str, value: Any) -> List[Any]:
     return [value]
 
 
-def _as_int(key: str, value: Any, minimum: Optional[int] = None) -> int:
+def _as_int(key: str, value: Any, minimum: Optional[int] = None, maximum: Optional[int] = None) -> int:
     if isinstance(value, bool):
         raise _fail(key, value, "expected an integer")
     if isinstance(value, int):
@@ -341,18 +377,22 @@ def _as_int(key: str, value: Any, minimum: Optional[int] = None) -> int:
         raise _fail(key, value, "expected an integer")
     if minimum is not None and result < minimum:
         raise _fail(key, value, f"must be >= {minimum}")
+    if maximum is not None and result > maximum:
+        raise _above(key, value, maximum)
     return result
 
 
-def _as_float(key: str, value: Any) -> float:
-    if isinstance(value, bool):
+def _as_float(key: str, value: Any, maximum: Optional[float] = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise _fail(key, value, "expected a number")
     try:
         result = float(value.strip() if isinstance(value, str) else value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise _fail(key, value, "expected a number") from None
     if not math.isfinite(result):
         raise _fail(key, value, "must be finite")
+    if maximum is not None and result > maximum:
+        raise _above(key, value, maximum)
     return result
 
 
@@ -373,11 +413,11 @@ def _as_bool_or_none(key: str, value: Any) -> Optional[bool]:
 
 
 def _as_choice(key: str, value: Any, choices: Sequence[str]) -> str:
-    text = str(value).strip().lower() if value is not None else ""
+    text = str(value).strip().lower() if isinstance(value, (str, int, float)) else ""
     if text not in choices:
         raise SweepConfigError(
-            f"{key}: invalid value {value!r}: expected one of {', '.join(choices)}"
-            + _suggest(text, choices))
+            f"{key}: invalid value {excerpt(value)}: expected one of {', '.join(choices)}"
+            + _suggest(text[:sweep_limits.MAX_TEXT_CHARS], choices))
     return text
 
 
@@ -393,15 +433,16 @@ def _validate_section_value(section: str, key: str, kind: str, value: Any) -> An
     full = f"{section}.{key}"
     if value is None:
         return None
+    bound = sweep_limits.section_bound(section, key, kind)
     if kind.startswith("int>="):
-        return _as_int(full, value, int(kind[5:]))
+        return _as_int(full, value, int(kind[5:]), bound)
     if kind == "float>0":
-        v = _as_float(full, value)
+        v = _as_float(full, value, bound)
         if v <= 0:
             raise _fail(full, value, "must be > 0")
         return v
     if kind == "float>=0":
-        v = _as_float(full, value)
+        v = _as_float(full, value, bound)
         if v < 0:
             raise _fail(full, value, "must be >= 0")
         return v
@@ -418,7 +459,23 @@ def _validate_section_value(section: str, key: str, kind: str, value: Any) -> An
     if kind == "budgets":  # {robot id: hashes per tick}; ids checked against robots in validate()
         if not isinstance(value, Mapping):
             raise _fail(full, value, "expected a mapping {robot id: hashes per tick}")
-        return {_as_int(f"{full} robot id", k, 0): _as_int(f"{full}[{k}]", v, 0) for k, v in value.items()}
+        if len(value) > sweep_limits.TOP_LIMITS["robots"]:
+            raise _fail(full, value, f"at most {sweep_limits.TOP_LIMITS['robots']} robots (docs/limits.md)")
+        out = {}
+        for k, v in value.items():
+            rid = _as_int(f"{full} robot id", k, 0, sweep_limits.TOP_LIMITS["robots"] - 1)
+            out[rid] = _as_int(f"{full}[{rid}]", v, 0, bound)
+        return out
+    if kind == "ints":  # a list of small whole numbers (agent.front_sensors); the component checks the range
+        items = value if isinstance(value, (list, tuple)) else None
+        if items is None or len(items) > sweep_limits.MAX_LIST_VALUES or not all(
+                isinstance(v, int) and not isinstance(v, bool) for v in items):
+            raise _fail(full, value, f"expected a list of at most {sweep_limits.MAX_LIST_VALUES} whole numbers")
+        return [_as_int(full, v, 0, bound) for v in items]
+    if kind == "text":  # one of the component's words; the component checks which
+        if not isinstance(value, str) or len(value) > sweep_limits.MAX_TEXT_CHARS:
+            raise _fail(full, value, f"expected a word of at most {sweep_limits.MAX_TEXT_CHARS} characters")
+        return value
     if kind == "any":
         return value  # checked by the component's own config class before any run starts
     raise AssertionError(f"unknown schema kind {kind}")  # pragma: no cover
@@ -434,25 +491,80 @@ def _validate_section(section: str, value: Any) -> Dict[str, Any]:
     for key, item in value.items():
         if key not in schema:
             raise SweepConfigError(
-                f"{section}.{key}: unknown key (value {item!r}); valid keys: "
-                f"{', '.join(sorted(schema))}" + _suggest(str(key), schema))
+                f"{section}.{excerpt(key, quote=False)}: unknown key (value {excerpt(item)}); valid keys: "
+                f"{', '.join(sorted(schema))}" + _suggest(str(key)[:sweep_limits.MAX_TEXT_CHARS], schema))
         out[key] = _validate_section_value(section, key, schema[key][0], item)
     return out
+
+
+def _unknown_key(key: Any, value: Any, where: str = "") -> SweepConfigError:
+    name = excerpt(key, quote=False)
+    return SweepConfigError(f"{name}: unknown key{where} (value {excerpt(value)})"
+                            + _suggest(str(key)[:sweep_limits.MAX_TEXT_CHARS], DEFAULTS)
+                            + f" (valid keys: {', '.join(DEFAULTS)})")
+
+
+def _check_pace_and_wall(max_time: float, pace: Any, max_wall_s: Optional[float]) -> None:
+    """A run must end: a positive pace is not glacial, and the wall limit it gets is bounded."""
+    pace = float(pace or 0.0)
+    if 0 < pace < sweep_limits.MIN_PACE:
+        raise _fail("arena.pace", pace, f"must be 0 (as fast as possible) or >= {sweep_limits.MIN_PACE:g} "
+                                        "(docs/limits.md)")
+    if max_wall_s is None:
+        derived = sweep_limits.default_wall_s(max_time, pace)
+        bound = sweep_limits.TOP_LIMITS["max_wall_s"]
+        if derived > bound:
+            raise SweepConfigError(
+                f"max_wall_s: max_time {max_time:g} at arena.pace {pace:g} gives each run a wall-clock limit of "
+                f"{derived:.0f} s, more than the bound {bound:.0f} s (docs/limits.md): lower max_time, raise "
+                f"arena.pace or state max_wall_s")
+
+
+def _attack_setting_count(approach: str, byzantine: Sequence[int], styles: Sequence[int],
+                          shares: Sequence[float], signer_limits: Sequence[bool]) -> int:
+    """How many (Byzantine, style, share, signer limit) settings :func:`_attack_settings` yields."""
+    n_limits = len(signer_limits) if approach == "poi" else 1
+    total = 0
+    for byz in byzantine:
+        for style in (styles[:1] if byz == 0 else styles):
+            attacked = byz > 0 and style in ATTACK_STYLES and approach in HASH_POWER_APPROACHES
+            total += ((len(shares) or 1) if attacked else 1) * n_limits
+    return total
+
+
+def _grid_count(approach, rule, difficulty, byzantine, styles, shares, signer_limits, repetitions) -> int:
+    settings = sum(_attack_setting_count(a, byzantine, styles, shares, signer_limits) for a in approach)
+    return settings * len(rule) * len(difficulty) * repetitions
+
+
+def _check_grid(approach, rule, difficulty, byzantine, styles, shares, signer_limits, repetitions) -> None:
+    """Refuse a grid above MAX_RUNS from its axes' lengths, before a run of it exists."""
+    n = _grid_count(approach, rule, difficulty, byzantine, styles, shares, signer_limits, repetitions)
+    if n > sweep_limits.MAX_RUNS:
+        raise SweepConfigError(
+            f"grid: invalid value {n} runs ({len(approach)} approach x {len(rule)} rule x {len(difficulty)} "
+            f"difficulty x {len(byzantine)} byzantine x {len(styles)} byzantine_style x {repetitions} repetitions, "
+            f"attack settings included): must be <= {sweep_limits.MAX_RUNS} runs (docs/limits.md)")
+
+
+def count_runs(spec: SweepSpec) -> int:
+    """``len(expand_grid(spec))``, counted without building a run."""
+    return _grid_count(spec.approach, spec.rule, spec.difficulty, spec.byzantine, spec.byzantine_style,
+                       spec.attacker_hash_share, spec.signer_limit, spec.repetitions)
 
 
 def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
     """Validate a merged mapping (defaults already applied) into a :class:`SweepSpec`."""
     for key in raw:
         if key not in DEFAULTS:
-            raise SweepConfigError(
-                f"{key}: unknown key (value {raw[key]!r})" + _suggest(str(key), DEFAULTS)
-                + f" (valid keys: {', '.join(DEFAULTS)})")
+            raise _unknown_key(key, raw[key])
     r = {**DEFAULTS, **raw}
+    top = sweep_limits.TOP_LIMITS
 
-    robots = _as_int("robots", r["robots"], 1)
+    robots = _as_int("robots", r["robots"], 1, top["robots"])
 
     difficulty: List[float] = []
-    for item in _split_list("difficulty", r["difficulty"]):
+    for item in _split_bounded("difficulty", r["difficulty"]):
         d = _as_float("difficulty", item)
         if not 0.0 < d < 1.0:
             raise _fail("difficulty", item,
@@ -460,20 +572,20 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
         difficulty.append(d)
     _no_duplicates("difficulty", difficulty)
 
-    rule = [_as_choice("rule", x, RULES) for x in _split_list("rule", r["rule"])]
+    rule = [_as_choice("rule", x, RULES) for x in _split_bounded("rule", r["rule"])]
     _no_duplicates("rule", rule)
     approach = [_as_choice("approach", x, APPROACHES)
-                for x in _split_list("approach", r["approach"])]
+                for x in _split_bounded("approach", r["approach"])]
     _no_duplicates("approach", approach)
 
-    byzantine = [_as_int("byzantine", x, 0) for x in _split_list("byzantine", r["byzantine"])]
+    byzantine = [_as_int("byzantine", x, 0) for x in _split_bounded("byzantine", r["byzantine"])]
     _no_duplicates("byzantine", byzantine)
     for b in byzantine:
         if b >= robots:
             raise _fail("byzantine", b, f"must be fewer than robots ({robots})")
 
     style = []
-    for item in _split_list("byzantine_style", r["byzantine_style"]):
+    for item in _split_bounded("byzantine_style", r["byzantine_style"]):
         style.append(_as_int("byzantine_style", item))
         if style[-1] not in BYZANTINE_STYLES:
             raise _fail("byzantine_style", item,
@@ -482,12 +594,18 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
                         "7 collusion, 8 Sybil, 9 selfish without a certificate")
     _no_duplicates("byzantine_style", style)
 
-    repetitions = _as_int("repetitions", r["repetitions"], 1)
-    seed = _as_int("seed", r["seed"], 0)
-    max_time = _as_float("max_time", r["max_time"])
+    repetitions = _as_int("repetitions", r["repetitions"], 1, top["repetitions"])
+    seed = _as_int("seed", r["seed"], 0, top["seed"])
+    max_time = _as_float("max_time", r["max_time"], top["max_time"])
     if max_time <= 0:
         raise _fail("max_time", r["max_time"], "must be > 0 simulated seconds")
-    jobs = _as_int("jobs", r["jobs"], 1)
+    max_wall_s = None
+    if r["max_wall_s"] is not None and not (isinstance(r["max_wall_s"], str) and r["max_wall_s"].strip().lower()
+                                            in ("", "null", "none", "default")):
+        max_wall_s = _as_float("max_wall_s", r["max_wall_s"], top["max_wall_s"])
+        if max_wall_s < sweep_limits.MIN_WALL_S:
+            raise _fail("max_wall_s", r["max_wall_s"], f"must be >= {sweep_limits.MIN_WALL_S:g} wall seconds")
+    jobs = _as_int("jobs", r["jobs"], 1, top["jobs"])
     out = r["out"]
     if out is None or not str(out).strip():
         raise _fail("out", out, "expected a directory path")
@@ -495,10 +613,10 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
     isolation = _as_choice("isolation", r["isolation"], ISOLATION_MODES)
     contract = _as_choice("contract", r["contract"], CONTRACTS)
     record = _as_bool_or_none("record", r["record"])
-    comm_range = _as_float("comm_range", r["comm_range"])
+    comm_range = _as_float("comm_range", r["comm_range"], top["comm_range"])
     if comm_range <= 0:
         raise _fail("comm_range", r["comm_range"], "must be > 0 metres")
-    max_speed = _as_float("max_speed", r["max_speed"])
+    max_speed = _as_float("max_speed", r["max_speed"], top["max_speed"])
     if max_speed <= 0:
         raise _fail("max_speed", r["max_speed"], "must be > 0 m/s")
     radio_loss = _as_float("radio_loss", r["radio_loss"])
@@ -510,6 +628,7 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
     if pow_difficulty % scale:
         raise _fail("chain.pow_work_scale", scale, f"must divide chain.pow_difficulty ({pow_difficulty}): "
                     "headers carry pow_difficulty / pow_work_scale")
+    _check_pace_and_wall(max_time, sections["arena"].get("pace"), max_wall_s)
     budgets = sections["chain"]["hash_budget_by_robot"] or {}
     for rid in budgets:
         if rid >= robots:
@@ -521,19 +640,20 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
 
     raw_shares = r["attacker_hash_share"]
     shares = [] if raw_shares in (None, [], ()) else [
-        _as_float("attacker_hash_share", x) for x in _split_list("attacker_hash_share", raw_shares)]
+        _as_float("attacker_hash_share", x) for x in _split_bounded("attacker_hash_share", raw_shares)]
     for x in shares:
         if not 0.0 <= x < 1.0:
             raise _fail("attacker_hash_share", x, "a share of the hash power must be in [0, 1)")
     _no_duplicates("attacker_hash_share", shares)
     # shares apply to the attack styles (6-9) only; other styles run once (see _attack_settings)
-    limits = [_as_bool_or_none("signer_limit", x) for x in _split_list("signer_limit", r["signer_limit"])]
+    limits = [_as_bool_or_none("signer_limit", x) for x in _split_bounded("signer_limit", r["signer_limit"])]
     if not limits or any(x is None for x in limits):
         raise _fail("signer_limit", r["signer_limit"], "expected true and/or false")
     _no_duplicates("signer_limit", limits)
+    _check_grid(approach, rule, difficulty, byzantine, style, shares, limits, repetitions)
 
     return SweepSpec(
-        attacker_hash_share=tuple(shares), signer_limit=tuple(limits),
+        max_wall_s=max_wall_s, attacker_hash_share=tuple(shares), signer_limit=tuple(limits),
         robots=robots, difficulty=tuple(difficulty), rule=tuple(rule),
         approach=tuple(approach), byzantine=tuple(byzantine), byzantine_style=tuple(style),
         repetitions=repetitions, seed=seed, max_time=max_time, jobs=jobs, out=str(out),
@@ -554,8 +674,8 @@ def _merge_overrides(base: Dict[str, Any], overrides: Mapping[str, Any]) -> None
             section, sub = name.split(".", 1)
             if section not in _SECTIONS:
                 raise SweepConfigError(
-                    f"{name}: unknown section '{section}' (value {value!r})"
-                    + _suggest(section, _SECTIONS))
+                    f"{excerpt(name, quote=False)}: unknown section {excerpt(section)} (value {excerpt(value)})"
+                    + _suggest(section[:sweep_limits.MAX_TEXT_CHARS], _SECTIONS))
             current = base.get(section)
             current = dict(current) if isinstance(current, Mapping) else {}
             current[sub] = value
@@ -572,13 +692,17 @@ def _merge_overrides(base: Dict[str, Any], overrides: Mapping[str, Any]) -> None
 def _read_yaml_mapping(source: str, what: str) -> Dict[str, Any]:
     import yaml  # local import keeps the module importable without PyYAML for RunSpec use
 
+    from experiment_manager.user_yaml import load_user_yaml
+
     if not os.path.isfile(source):
         raise SweepConfigError(f"{what} not found: {source}")
-    with open(source, "r", encoding="utf-8") as fh:
-        try:
-            data = yaml.safe_load(fh)
-        except yaml.YAMLError as exc:
-            raise SweepConfigError(f"{source}: not valid YAML: {exc}") from None
+    try:
+        with open(source, "r", encoding="utf-8") as fh:
+            data = load_user_yaml(fh)
+    except yaml.YAMLError as exc:
+        raise SweepConfigError(f"{source}: not valid YAML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SweepConfigError(f"{source}: cannot read the {what}: {exc.__class__.__name__}") from None
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
@@ -586,19 +710,26 @@ def _read_yaml_mapping(source: str, what: str) -> Dict[str, Any]:
     out = {str(k): v for k, v in data.items()}
     for key in out:
         if key not in DEFAULTS:
-            raise SweepConfigError(
-                f"{key}: unknown key in {source} (value {out[key]!r})"
-                + _suggest(key, DEFAULTS) + f" (valid keys: {', '.join(DEFAULTS)})")
+            raise _unknown_key(key, out[key], f" in {source}")
     return out
 
 
 PROFILE_DIR = os.path.join("config", "profiles")
 
 
-def profile_path(name: str, start: Optional[str] = None) -> str:
-    """``config/profiles/NAME.yaml`` found from ``start`` (default: cwd) upwards, or NAME as a file."""
-    if name.endswith((".yaml", ".yml")) and os.path.isfile(name):
+#: a profile's name: a file name under config/profiles/ without its .yaml, never a path
+PROFILE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
+
+
+def profile_path(name: str, start: Optional[str] = None, allow_path: bool = False) -> str:
+    """``config/profiles/NAME.yaml`` found from ``start`` (default: cwd) upwards; with
+    ``allow_path`` (the command line only, never the dashboard) NAME may also be a YAML file."""
+    if allow_path and name.endswith((".yaml", ".yml")) and os.path.isfile(name):
         return name
+    if not PROFILE_NAME.match(name):
+        raise SweepConfigError(f"profile: invalid value {excerpt(name)}: expected the name of a profile in "
+                               f"{PROFILE_DIR} (letters, digits, - and _)"
+                               + ("" if allow_path else "; a file path is accepted on the command line only"))
     here = os.path.abspath(start or os.getcwd())
     known: set = set()
     while True:
@@ -633,14 +764,15 @@ def _layer(base: Dict[str, Any], data: Mapping[str, Any]) -> None:
 
 
 def load_sweep(yaml_path: Optional[str] = None,
-               overrides: Optional[Mapping[str, Any]] = None) -> SweepSpec:
+               overrides: Optional[Mapping[str, Any]] = None, allow_profile_path: bool = False) -> SweepSpec:
     """Defaults <- profile (if any) <- YAML file (if any) <- overrides (flags; ``None`` = not given).
 
     Override keys may be spelled as flags (``--byzantine-style``) or keys
     (``byzantine_style``); list values may be comma-separated strings; section values may be
     dicts (``{"agent": {...}}``) or dotted keys (``"agent.listen_s"``). The profile is named by
     the ``profile`` key (flag or file) and read from ``config/profiles/NAME.yaml``; it holds
-    sweep keys like any sweep file and is validated the same way.
+    sweep keys like any sweep file and is validated the same way; only with
+    ``allow_profile_path`` (the ``sweep`` command line) may it name a YAML file instead.
     """
     file_data: Dict[str, Any] = {}
     source = None
@@ -653,14 +785,12 @@ def load_sweep(yaml_path: Optional[str] = None,
         for key, value in overrides.items():
             name = _normalise_key(key)
             if "." not in name and name not in DEFAULTS:
-                raise SweepConfigError(
-                    f"{name}: unknown key (value {value!r})" + _suggest(name, DEFAULTS)
-                    + f" (valid keys: {', '.join(DEFAULTS)})")
+                raise _unknown_key(name, value)
         _merge_overrides(flags, overrides)
     merged: Dict[str, Any] = {}
     profile = flags.get("profile", file_data.get("profile"))
     if isinstance(profile, str) and profile.strip():
-        path = profile_path(profile.strip())
+        path = profile_path(profile.strip(), allow_path=allow_profile_path)
         profile_data = _read_yaml_mapping(path, "profile")
         if "profile" in profile_data:
             raise SweepConfigError(f"{path}: a profile cannot name another profile")
@@ -737,7 +867,10 @@ def expand_grid(spec: SweepSpec) -> List[RunSpec]:
     The seed depends on the sweep seed and the run identity (robots included), not on the
     other config, so changing e.g. ``max_time`` keeps arena layouts and draws comparable.
     """
+    if count_runs(spec) > sweep_limits.MAX_RUNS:  # a SweepSpec built by hand, not by validate()
+        raise SweepConfigError(f"grid: {count_runs(spec)} runs, more than {sweep_limits.MAX_RUNS} (docs/limits.md)")
     chash = config_hash(spec)
+    wall_s = spec.wall_limit_s
     runs: List[RunSpec] = []
     index = 0
     for approach in spec.approach:
@@ -749,7 +882,7 @@ def expand_grid(spec: SweepSpec) -> List[RunSpec]:
                                  f"-b{byz}s{style}-r{rep:02d}")
                         seed = derive_seed("run", spec.seed, spec.robots, ident)  # same arena for every share
                         runs.append(RunSpec(
-                            attacker_hash_share=share, signer_limit=limit,
+                            attacker_hash_share=share, signer_limit=limit, max_wall_s=wall_s,
                             run_id=f"{ident}{_attack_suffix(share, limit)}-{chash}", index=index, approach=approach,
                             rule=rule, difficulty=difficulty,
                             black_share=black_share(difficulty), robots=spec.robots,
@@ -779,6 +912,8 @@ _FLAG_HELP = {
     "repetitions": "repetitions per setting",
     "seed": "sweep seed (per-run seeds derive from it)",
     "max_time": "simulated seconds before a run stops without consensus",
+    "max_wall_s": "wall seconds one run may take before it is stopped and recorded as timed out "
+                  "(default: 120 + 2 x max_time, longer at an arena.pace below 1; at most a week)",
     "jobs": "runs in parallel",
     "out": "results directory",
     "isolation": "composed (one process) or process (one process per node)",
@@ -820,11 +955,21 @@ def add_sweep_arguments(parser: Any) -> None:
                         help="nested parameter, e.g. agent.exploration_mean_s=12 (repeatable)")
 
 
+#: the key of a ``--set`` line: SECTION.KEY, nothing argparse could take for a flag
+_SET_KEY = re.compile(r"^[a-z]+\.[a-z][a-z0-9_]{0,63}$")
+MAX_SET_VALUE_CHARS = 2000
+
+
 def _parse_scalar(text: str) -> Any:
+    """A ``--set`` value as YAML (anchors, aliases and deep nests refused), else the text itself."""
     import yaml
 
+    from experiment_manager.user_yaml import UserYamlError, load_user_yaml
+
     try:
-        return yaml.safe_load(text)
+        return load_user_yaml(text)
+    except UserYamlError as exc:
+        raise SweepConfigError(f"--set: invalid value {excerpt(text)}: {exc}") from None
     except yaml.YAMLError:
         return text
 
@@ -834,13 +979,20 @@ def overrides_from_args(args: Any) -> Dict[str, Any]:
     ns = vars(args)
     out: Dict[str, Any] = {k: ns[k] for k in DEFAULTS if k in ns and ns[k] is not None}
     for item in ns.get("set_params") or []:
-        if "=" not in item:
-            raise SweepConfigError(f"--set: invalid value {item!r}: expected SECTION.KEY=VALUE")
+        if not isinstance(item, str) or "=" not in item:
+            raise SweepConfigError(f"--set: invalid value {excerpt(item)}: expected SECTION.KEY=VALUE")
         key, value = item.split("=", 1)
         key = key.strip()
         if "." not in key:
             raise SweepConfigError(
-                f"--set: invalid value {item!r}: the key must be SECTION.KEY with SECTION one "
+                f"--set: invalid value {excerpt(item)}: the key must be SECTION.KEY with SECTION one "
                 f"of {', '.join(_SECTIONS)}")
+        if not _SET_KEY.match(key):
+            raise SweepConfigError(
+                f"--set: invalid key {excerpt(key)}: expected SECTION.KEY in lower case (e.g. "
+                f"agent.listen_last_s), SECTION one of {', '.join(_SECTIONS)}")
+        if len(value) > MAX_SET_VALUE_CHARS:
+            raise SweepConfigError(f"--set: {key}: invalid value {excerpt(value)}: at most "
+                                   f"{MAX_SET_VALUE_CHARS} characters")
         out[key] = _parse_scalar(value)
     return out
