@@ -12,17 +12,29 @@ Issue 11's goals (20 robots, DC, 0.52): classical >= 50x, PoI >= 20x, PoW >= 10x
 classical >= 20x, PoI >= 2x. The machine may be shared: the load average is printed on each
 row, and figures taken under load are low.
 
+``--whole-run``: complete runs as a sweep runs them (the sweep's ``execute_run``, no bag),
+each to consensus or ``max_time``; ``--seeds`` runs (the sweep's repetitions, seeds derived as
+a sweep derives them) of every (robots, approach, rule), by default 20 robots, DMVD and DC,
+composed.  One row a run, then simulated / ticking seconds summed over each approach's runs
+and over each (approach, rule): the figure of a sweep's ``results.csv``, Σ sim_time_s / Σ
+wall_s.  The keys come from a fixed secret, so the same command runs the same runs before
+and after a change.
+
     python bench/realtime.py [--robots 10,20,50,100] [--approach classical,pow,poi,poa]
                              [--isolation composed,process] [--sim-time 60]
                              [--process-max-robots 20] [--rule dc] [--difficulty 0.52]
+    python bench/realtime.py --whole-run [--approach poi,pow,poa] [--seeds 3] [--robots 20]
+                             [--rule dmvd,dc] [--isolation composed] [--max-time 5000]
 """
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import sys
 import tempfile
 import time
+from collections import defaultdict
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -33,18 +45,105 @@ def _ints(text: str):
     return [int(x) for x in text.split(",") if x.strip()]
 
 
+def _table_header(hdr: str) -> None:
+    print(hdr)
+    print("-" * len(hdr), flush=True)
+
+
+def _load() -> str:
+    return "%.1f %.1f %.1f" % os.getloadavg()
+
+
+#: what --whole-run's runs derive their keys from (a bench's, never a sweep directory's secret)
+WHOLE_RUN_SECRET = hashlib.sha256(b"POI-SWARM/bench/realtime/whole-run").hexdigest()
+
+
+def _fixed_secret(out_dir: Path) -> None:
+    fd = os.open(str(out_dir / "secret.key"), os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    try:
+        os.write(fd, (WHOLE_RUN_SECRET + "\n").encode("ascii"))
+    finally:
+        os.close(fd)
+
+
+def whole_runs(args, base: int) -> int:
+    """Complete runs through the sweep's own execute_run; the table and the sums."""
+    from experiment_manager.domain_lease import DomainLease
+    from experiment_manager.runner import RunFailed
+    from experiment_manager.sweep_cli import execute_run
+    from experiment_manager.sweep_config import expand_grid, load_sweep
+
+    settings = {"rule": args.rule, "difficulty": args.difficulty, "approach": args.approach,
+                "repetitions": args.seeds, "record": False}
+    if args.max_time is not None:
+        settings["max_time"] = args.max_time
+    print(f"realtime bench, whole runs: {args.rule}, difficulty {args.difficulty}, {args.seeds} seed(s) a setting, "
+          f"to consensus or max_time; {os.cpu_count()} cores")
+    hdr = (f"{'robots':>6} {'approach':9} {'rule':5} {'isolation':9} {'seed':>19} | {'sim s':>6} {'ticking s':>9} "
+           f"{'x real':>7} | {'start-up s':>10} | {'end':9} | load average (1/5/15 min)")
+    _table_header(hdr)
+    sums = defaultdict(lambda: [0.0, 0.0, 0])  # (robots, isolation, approach[, rule]) -> sim, wall, runs
+    failed = 0
+    for robots in _ints(args.robots):
+        for isolation in args.isolation.split(","):
+            spec = load_sweep(None, dict(settings, robots=robots, isolation=isolation))
+            with tempfile.TemporaryDirectory() as tmp, DomainLease(base) as domain:
+                out = Path(tmp)
+                _fixed_secret(out)
+                for run in expand_grid(spec):
+                    t0 = time.monotonic()
+                    try:
+                        row = execute_run(run, str(out), domain_id=domain)
+                    except RunFailed as exc:
+                        failed += 1
+                        print(f"{robots:6d} {run.approach:9} {run.rule:5} {isolation:9} {run.seed:19d} | failed after "
+                              f"{time.monotonic() - t0:.0f} s: {exc} | " + _load(), flush=True)
+                        continue
+                    total = time.monotonic() - t0
+                    sim, wall = float(row["sim_time_s"]), float(row["wall_s"])
+                    for key in ((robots, isolation, run.approach), (robots, isolation, run.approach, run.rule)):
+                        acc = sums[key]
+                        acc[0] += sim
+                        acc[1] += wall
+                        acc[2] += 1
+                    print(f"{robots:6d} {run.approach:9} {run.rule:5} {isolation:9} {run.seed:19d} | {sim:6.0f} "
+                          f"{wall:9.2f} {sim / wall:7.1f} | {total - wall:10.2f} | {row['end_reason']:9} | "
+                          + _load(), flush=True)
+    print("\nwhole runs, simulated / ticking seconds summed over the runs (start-up apart):")
+    for key in sorted(sums, key=lambda k: (k[0], k[1], k[2], len(k), k[3:])):
+        sim, wall, n = sums[key]
+        name = " ".join(str(x) for x in key)
+        print(f"  {name:32} {n:3d} run(s): {sim:8.0f} sim s / {wall:8.1f} s = x{sim / wall:.1f}")
+    return 1 if failed else 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--robots", default="10,20,50,100", help="swarm sizes, comma-separated")
+    parser.add_argument("--robots", default=None,
+                        help="swarm sizes, comma-separated (default 10,20,50,100; --whole-run: 20)")
     parser.add_argument("--sim-time", type=float, default=60.0, help="simulated seconds per run (no early stop)")
     parser.add_argument("--approach", default="classical,pow,poi,poa")
-    parser.add_argument("--isolation", default="composed,process")
+    parser.add_argument("--isolation", default=None, help="default composed,process; --whole-run: composed")
     parser.add_argument("--process-max-robots", type=int, default=20,
                         help="process isolation only up to this many robots (one OS process per robot); 0: all")
-    parser.add_argument("--rule", default="dc")
+    parser.add_argument("--rule", default=None, help="default dc; --whole-run: dmvd,dc")
     parser.add_argument("--difficulty", type=float, default=0.52)
+    parser.add_argument("--whole-run", action="store_true",
+                        help="complete runs to consensus or max_time (the sweep's runner), not --sim-time windows")
+    parser.add_argument("--seeds", type=int, default=3, help="--whole-run: runs (seeds) of every setting")
+    parser.add_argument("--max-time", type=float, default=None,
+                        help="--whole-run: simulated seconds a run may take (default: the sweep's max_time)")
     args = parser.parse_args(argv)
+    whole = args.whole_run
+    args.robots = args.robots or ("20" if whole else "10,20,50,100")
+    args.isolation = args.isolation or ("composed" if whole else "composed,process")
+    args.rule = args.rule or ("dmvd,dc" if whole else "dc")
+    if args.seeds < 1:
+        parser.error(f"--seeds: expected a number of runs >= 1, got {args.seeds}")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    base = int(os.environ.get("ROS_DOMAIN_ID", "120"))
+    if whole:
+        return whole_runs(args, base)
 
     from experiment_manager.domain_lease import DomainLease
     from experiment_manager.run_plan import plan_run
@@ -55,9 +154,7 @@ def main(argv=None) -> int:
           f"{os.cpu_count()} cores")
     hdr = (f"{'robots':>6} {'approach':9} {'isolation':9} | {'sim s':>6} {'ticking s':>9} {'x real':>7} | "
            f"{'start-up s':>10} | load average (1/5/15 min)")
-    print(hdr)
-    print("-" * len(hdr), flush=True)
-    base = int(os.environ.get("ROS_DOMAIN_ID", "120"))
+    _table_header(hdr)
     for robots in _ints(args.robots):
         for approach in args.approach.split(","):
             for isolation in args.isolation.split(","):
@@ -75,10 +172,10 @@ def main(argv=None) -> int:
                         outcome = runner(plan, domain, Path(tmp), log_dir=Path(tmp) / "logs", echo=False)
                     except RunFailed as exc:  # e.g. slower than the runner's wall-clock limit: a figure too
                         print(f"{robots:6d} {approach:9} {isolation:9} | failed after {time.monotonic() - t0:.0f} s: "
-                              f"{exc} | " + "%.1f %.1f %.1f" % os.getloadavg(), flush=True)
+                              f"{exc} | " + _load(), flush=True)
                         continue
                     total = time.monotonic() - t0
-                load = "%.1f %.1f %.1f" % os.getloadavg()
+                load = _load()
                 print(f"{robots:6d} {approach:9} {isolation:9} | {outcome.time_s:6.0f} {outcome.wall_s:9.2f} "
                       f"{outcome.time_s / outcome.wall_s:7.1f} | {total - outcome.wall_s:10.2f} | {load}", flush=True)
     return 0
