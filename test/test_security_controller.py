@@ -55,7 +55,8 @@ def test_eavesdropped_token_is_useless_with_another_key(tmp_path):
     eve = make_sign_request(EVE, CHAIN, 100, "e1")
     stolen = dataclasses.replace(eve, enrollment_token=victim.enrollment_token)
     res = c.sign(stolen, 100)
-    assert not res.ok and res.code in ("bad_token_proof", "bad_signature", "address_mismatch"), res
+    # her signature did not cover the victim's token id: it recovers to nobody she is
+    assert not res.ok and res.code == "address_mismatch", res
     # nor can she move the victim's token id into a request of hers signed over it
     tid = bytes.fromhex(victim.enrollment_token.split(":")[0])
     from swarm_controller.request import enrollment_digest, format_address
@@ -89,13 +90,11 @@ def test_allow_list_does_not_undo_a_serial_revocation(controller):
 
 
 # ---- the robot node: real rclpy graph ------------------------------------------------------
-
-rclpy = pytest.importorskip("rclpy")
-pytest.importorskip("poi_interfaces")
-
-
 @pytest.fixture
 def graph():
+    # here, not at module level: without ROS only this test skips, not the pure ones above
+    rclpy = pytest.importorskip("rclpy")
+    pytest.importorskip("poi_interfaces")
     from rclpy.executors import SingleThreadedExecutor
 
     ctx = rclpy.Context()
