@@ -2,7 +2,9 @@
 
 6 robots, 60 simulated seconds: the strategies run in real robot nodes, and the attack
 columns of the result row (experiment_manager.attack_metrics) come out of the normal
-pipeline. Each test has its own ROS domain (75..79 here).
+pipeline. Each test has its own ROS domain (75..79 here). The columns' values from known
+inputs are test_attack_metrics.py's; here: that a real run fills them, and what the attack
+gets.
 """
 import hashlib
 import os
@@ -40,7 +42,7 @@ def test_attack51_poi_attacker_without_certificate_gets_no_block_accepted(tmp_pa
     assert row["attacker_hash_share"] is None
     assert row["attacker_canonical_share"] == 0.0  # every block it seals is refused
     assert row["rejected_blocks"] > 0
-    assert row["max_reorg_depth"] is not None
+    assert row["max_reorg_depth"] <= 1  # no attacker block is ever on an honest chain to re-org onto
 
 
 def test_collusion_one_certified_colluder_is_held_to_the_signer_limit(tmp_path):
@@ -58,7 +60,8 @@ def test_sybil_classical_run_fills_the_attack_columns(tmp_path):
     run, row = run_from_config("sybil", 77, tmp_path, approach="classical", byzantine=1)
     assert run.byzantine_style == 8
     assert row["attacker_hash_share"] is None and row["attacker_canonical_share"] is None  # no chain
-    assert row["decision_flipped"] == (bool(row["consensus"]) and row["consensus_opinion"] == "black")
+    assert row["max_reorg_depth"] is None  # classical: no chains, nothing re-organised
+    assert isinstance(row["decision_flipped"], bool)
 
 
 def test_sybil_identities_are_refused_by_a_poi_swarm_and_admitted_by_a_pow_swarm(tmp_path):
