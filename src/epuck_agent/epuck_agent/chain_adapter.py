@@ -284,6 +284,9 @@ class ChainAdapter:
     def wants_every_tick(self, agent_state: AgentState) -> bool:
         return self.inner.wants_every_tick(agent_state)
 
+    def next_wake_tick(self, agent_state: AgentState):
+        return self.inner.next_wake_tick(agent_state)
+
     def wake_on_radio(self, agent_state: AgentState) -> bool:
         return self.inner.wake_on_radio(agent_state)
 

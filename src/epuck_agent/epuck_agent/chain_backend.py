@@ -40,6 +40,7 @@ on its head).
 """
 from __future__ import annotations
 
+import math
 import random
 from dataclasses import dataclass
 from typing import List, Optional
@@ -69,6 +70,16 @@ OWN_KEPT_MINED = 4096
 #: them; the lowest nonces first, in the relayed-transaction turn
 OWN_RESEND_S = 10.0
 OWN_RESEND_MAX = MAX_OWN_PENDING
+
+
+def _first_tick_when(due, estimate_s: float, ticks_per_second: float) -> int:
+    """The first tick whose time (``tick / ticks_per_second``, as the steps compute it) makes
+    ``due(now_s)`` true, for a ``due`` that stays true once true, found from about
+    ``estimate_s``: the very comparison the step makes, so no rounding can move the wake."""
+    t = max(0, math.floor(estimate_s * ticks_per_second) - 1)
+    while not due(t / ticks_per_second):
+        t += 1
+    return t
 
 
 def engine_settings(engine_name: str, p) -> dict:
@@ -174,6 +185,11 @@ class ChainBackend:
         #: (equivocation), and a transaction signed there would reuse a nonce already mined
         self.awaiting_sync = False
         self.sync_wait_ticks = 0
+        #: my last step changed nothing and left nothing to send: until a packet or one of my
+        #: timers (:meth:`next_wake_tick`) the steps I would get every tick are no-ops
+        self._quiet = False
+        self._slept_every_tick = False  # next_wake_tick let me sleep through an every-tick phase
+        self._last_step_tick: Optional[int] = None
 
     # -- helpers ---------------------------------------------------------------------
     def _now_s(self, tick: int) -> float:
@@ -209,8 +225,11 @@ class ChainBackend:
                 except TransactionRejected:
                     self.own_txs_unrestorable += 1
 
+    def _resend_due(self, now_s: float) -> bool:
+        return self._last_resend_s is None or not now_s - self._last_resend_s < OWN_RESEND_S
+
     def _reannounce_own(self, now_s: float) -> None:
-        if self._last_resend_s is not None and now_s - self._last_resend_s < OWN_RESEND_S:
+        if not self._resend_due(now_s):
             return
         self._last_resend_s = now_s
         pooled = sorted((ptx.nonce, ptx.tx_hash) for ptx in self.chain.mempool if ptx.sender == self.address)
@@ -225,6 +244,7 @@ class ChainBackend:
     def _send(self, data: bytes, tick: int, to="self", value: int = 0, gas: int = 250_000) -> Optional[int]:
         """Sign and publish a contract call (or, with ``to``, a transfer); returns its nonce
         (None if my chain refused it)."""
+        self._quiet = False  # what I send goes out at my next step
         if self.awaiting_sync:
             return None  # my nonce is not known before my chain has caught up
         if self._unmined_own() >= MAX_OWN_PENDING:
@@ -350,6 +370,12 @@ class ChainBackend:
     def on_step(self, obs, agent_state: AgentState) -> List[OutPacket]:
         tick = int(obs.tick)
         now = self._now_s(tick)
+        if self._slept_every_tick:  # the steps I slept through would have been connected no-ops
+            self.gossip.skip_quiet_steps(tick - self._last_step_tick - 1)
+            self._slept_every_tick = False
+        self._last_step_tick = tick
+        self._quiet = False
+        before = (self.chain.head_hash, self.txs_sent, self.own_txs_restored, self.own_txs_reannounced)
         connected = self._connected(agent_state)
         if connected:
             for packet in obs.radio:
@@ -371,7 +397,9 @@ class ChainBackend:
                 self._next_vote_tick = tick + self.config.vote_period_ticks if self.rule != "dc" else None
         if self.attack is not None:
             self.attack.on_step(self, agent_state, tick)
-        if self._sealing(agent_state):
+        sealing = self._sealing(agent_state)
+        raw = None
+        if sealing:
             raw = self.chain.mine(now, self.config.hash_budget)
             if raw is not None:
                 if self.attack is None or not self.attack.on_sealed(raw, now):  # a withheld block stays off the radio
@@ -380,7 +408,12 @@ class ChainBackend:
         if not connected:
             return []  # my own transactions and blocks wait in my chain until I listen again
         self._reannounce_own(now)
-        return [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
+        out = [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
+        unchanged = before == (self.chain.head_hash, self.txs_sent, self.own_txs_restored, self.own_txs_reannounced)
+        self._quiet = (unchanged and not out and raw is None and self.attack is None
+                       and self.gossip.quiet()
+                       and (not sealing or self.chain.slot_wait_s() is not None))
+        return out
 
     def on_dissemination_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]:
         if self.config.contract_mode == "strobel":
@@ -412,10 +445,42 @@ class ChainBackend:
     def _rule_call(self) -> bytes:
         return self.contract.apply_rule_calldata(CONTRACT_RULE[self.rule], self._rule_quality)
 
-    def wants_every_tick(self, agent_state: AgentState) -> bool:
+    def _every_tick_phase(self, agent_state: AgentState) -> bool:
         # Sealing and votes run per tick while disseminating; an idle explorer only needs its radio.
         return (agent_state.phase == DISSEMINATION or self.config.mine_always or not self._registration_done
                 or (self.attack is not None and self.attack.mines_always))
+
+    def wants_every_tick(self, agent_state: AgentState) -> bool:
+        return self._every_tick_phase(agent_state) and not self._quiet
+
+    def next_wake_tick(self, agent_state: AgentState) -> Optional[int]:
+        """After a quiet step in an every-tick phase: the first tick at which a step would do
+        something without a packet -- my next vote, the mining window opening, my slot on
+        this head, re-announcing my transactions or the head. Until then (or a packet, or the
+        agent's own phase and walk ticks) every step would be a no-op, so sleeping keeps the
+        run identical. None outside such phases: the agent's own schedule stands."""
+        if not (self._quiet and self._every_tick_phase(agent_state)):
+            return None
+        tick = int(agent_state.tick)
+        tps = self.config.ticks_per_second
+        due = []
+        if (self.config.contract_mode == "strobel" and agent_state.phase == DISSEMINATION
+                and not agent_state.awaiting_decision and self._next_vote_tick is not None):
+            due.append(self._next_vote_tick)
+        if self._sealing(agent_state):
+            slot = self.chain.slot_wait_s()
+            if slot is None:  # sealing began with this step's phase change: mine at the next
+                return tick + 1
+            due.append(_first_tick_when(lambda now: not now < slot, slot, tps))  # RobotChain.mine
+        elif agent_state.phase == DISSEMINATION and not agent_state.awaiting_decision:
+            due.append(agent_state.phase_end_tick - self._window_ticks)  # my mining window opens
+        # _last_resend_s is set by every connected step (_reannounce_own)
+        due.append(_first_tick_when(self._resend_due, self._last_resend_s + OWN_RESEND_S, tps))
+        announce = self.gossip.next_announce_s()
+        if announce is not None:
+            due.append(_first_tick_when(self.gossip.announce_due, announce, tps))
+        self._slept_every_tick = True
+        return max(tick + 1, min(due))
 
     def wake_on_radio(self, agent_state: AgentState) -> bool:
         return self._connected(agent_state)

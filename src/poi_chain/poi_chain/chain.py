@@ -1031,6 +1031,15 @@ class RobotChain:
             self._pending = None
         return raw
 
+    def slot_wait_s(self) -> Optional[int]:
+        """The first second of my slot on the current head while :meth:`mine` is waiting for it
+        with nothing pending: until then (or a new head) every ``mine`` call returns None
+        untouched. None when ``mine`` would do work, or when the engine cannot say when."""
+        idle = self._idle_until
+        if self._pending is not None or idle is None or idle[0] != self.head_hash:
+            return None
+        return idle[1]
+
     # -- importing -----------------------------------------------------------------------
     def _reject(self, exc: BlockRejected) -> None:
         counts = self.deferred_by_rule if exc.rule in DEFERRED_RULES else self.rejected_by_rule

@@ -532,7 +532,7 @@ class Gossip:
         for root in [r for r in self._requested if self.chain.has_block(r)]:
             del self._requested[root]
         if self.head_announce_s is not None and self.chain.height > 0:
-            if self._last_announce is None or now_s - self._last_announce >= self.head_announce_s:
+            if self._last_announce is None or self.announce_due(now_s):
                 self._last_announce = now_s
                 raw = self.chain.get_block_rlp(self.chain.head_hash)
                 if raw is not None:
@@ -565,6 +565,30 @@ class Gossip:
                 progress = take(others[(start + i) % len(others)]) or progress
         self._inc("sent", len(out))
         return out
+
+    def quiet(self) -> bool:
+        """Nothing to send, request or connect: an :meth:`outgoing` call now would only turn
+        the queues' round robin (and re-announce the head when :meth:`next_announce_s` is due)."""
+        first_announce = (self.head_announce_s is not None and self._last_announce is None
+                          and self.chain.height > 0)
+        return not (self._orphans or self._orphan_children or self._requested or first_announce
+                    or any(self._queues()) or self.chain.head_hash != self._last_relayed_head)
+
+    def next_announce_s(self) -> Optional[float]:
+        """About when the periodic head announcement is next due (None: never, or not before
+        a head exists; the first one goes out at the first step with a head, see :meth:`quiet`);
+        :meth:`announce_due` is the exact test."""
+        if self.head_announce_s is None or self._last_announce is None:
+            return None
+        return self._last_announce + self.head_announce_s
+
+    def announce_due(self, now_s) -> bool:
+        return now_s - self._last_announce >= self.head_announce_s
+
+    def skip_quiet_steps(self, count: int) -> None:
+        """Account for ``count`` :meth:`outgoing` calls skipped while :meth:`quiet`: each would
+        have sent nothing and advanced the round robin by one."""
+        self._turn += count
 
     def _queues(self):
         return (self._q_own, self._q_blocks, self._q_requests, self._q_replies, self._q_txs)

@@ -1,0 +1,74 @@
+"""A chain robot that sleeps between its timers and packets runs exactly as one stepped every
+tick of its dissemination: same packets sent at the same ticks, same chains, same decisions.
+
+The swarm is the in-process one of ``bench/inprocess.py`` (arena World, Agents, ChainBackends
+over testkit chains, no ROS); "every tick" is the backend as it was before it could sleep:
+``wants_every_tick`` for the whole of every phase that seals, votes or registers.
+"""
+import argparse
+import hashlib
+import pathlib
+import sys
+
+import pytest
+
+from epuck_agent import behaviour
+from epuck_agent.chain_backend import ChainBackend
+from poi_chain.gossip import Gossip
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "bench"))
+import inprocess  # noqa: E402  (the bench's in-process swarm)
+
+
+def _run(approach, rule, robots, sim_time, profile=None):
+    args = argparse.Namespace(approach=approach, rule=rule, robots=robots, sim_time=sim_time,
+                              seed=7, difficulty=0.52, profile=profile, engines="plan",
+                              pow_work_scale=None)
+    world, agents, backends = inprocess.build(args)
+    sent = []
+    step = behaviour.Agent.step
+
+    def recorded(agent, obs):
+        cmd = step(agent, obs)
+        sent.extend((obs.tick, agent.config.robot_id, p.kind, hashlib.sha256(p.payload).hexdigest())
+                    for p in cmd.outbox)
+        return cmd
+
+    behaviour.Agent.step = recorded
+    try:
+        inprocess.run(world, agents, backends, int(sim_time * 10))
+    finally:
+        behaviour.Agent.step = step
+    return (inprocess.trajectory_digest(world, agents, backends), sent,
+            sum(a.steps for a in agents), [b.chain.height for b in backends])
+
+
+def _every_tick(monkeypatch):
+    monkeypatch.setattr(ChainBackend, "wants_every_tick", ChainBackend._every_tick_phase)
+    monkeypatch.setattr(ChainBackend, "next_wake_tick", lambda self, state: None)
+
+
+@pytest.mark.parametrize("approach,rule,profile", [("poi", "dc", None), ("poa", "dmvd", "thesis-code")])
+def test_sleeping_chain_robots_run_as_if_stepped_every_tick(monkeypatch, approach, rule, profile):
+    digest, sent, steps, heights = _run(approach, rule, 12, 30.0, profile)
+    with monkeypatch.context() as m:
+        _every_tick(m)
+        digest_every, sent_every, steps_every, _ = _run(approach, rule, 12, 30.0, profile)
+    assert max(heights) >= 2 and len(sent) > 300  # the chains really grew and gossiped
+    assert sent == sent_every  # every packet, at the same tick, from the same robot, in order
+    assert digest == digest_every
+    assert steps < 0.9 * steps_every  # and it sleeps
+
+
+@pytest.mark.parametrize("mutation", ["next_announce_s", "skip_quiet_steps"])
+def test_the_comparison_catches_a_sleep_that_is_not_exact(monkeypatch, mutation):
+    """A sleep that forgets the head re-announcement timer, or the queues' round robin it slept
+    through, changes what goes on the air: the comparison above would fail."""
+    with monkeypatch.context() as m:
+        _every_tick(m)
+        _, sent_every, _, _ = _run("poi", "dc", 12, 30.0)
+    with monkeypatch.context() as m:
+        m.setattr(Gossip, mutation, {"next_announce_s": lambda self: None,
+                                     "skip_quiet_steps": lambda self, count: None}[mutation])
+        _, sent, _, _ = _run("poi", "dc", 12, 30.0)
+    assert sent != sent_every
