@@ -181,6 +181,21 @@ def test_work_scale_carries_a_budget_it_does_not_divide():
     assert e.hashes_tried == 11  # ... until the carried 30 and these 10 make one
 
 
+def test_scaled_search_is_deterministic_whatever_the_budget_split():
+    """The carried remainder keeps one nonce sequence: a budget of 50 a tick (1.25 keccaks)
+    and one of 4 000 000 (100 000 keccaks) find the same block after the same keccaks."""
+    params = {"difficulty": 4096 * 40, "work_scale": 40}
+    slow = make_swarm("pow", 2, seed="pow-det", engine_params=dict(params, hash_budget=50)).chains[0]
+    fast = make_swarm("pow", 2, seed="pow-det", engine_params=dict(params, hash_budget=4_000_000)).chains[0]
+    raw1, ticks = None, 0
+    while raw1 is None:
+        ticks += 1
+        raw1 = slow.mine(1)
+    raw2 = fast.mine(1)
+    assert raw1 == raw2 and ticks > 1
+    assert slow.engine.hashes_tried == fast.engine.hashes_tried
+
+
 @pytest.mark.parametrize("scale, named", [(0, "work_scale must be an integer >= 1, got 0"),
                                           (1.5, "work_scale must be an integer >= 1, got 1.5"),
                                           (True, "work_scale must be an integer >= 1, got True"),
