@@ -185,6 +185,11 @@ class Progress:
         self._stopped(run_id)
         self._print(message)
 
+    def run_cancelled(self, run_id: str, message: str) -> None:
+        """A running run was stopped on request: print ``message``, stop its bar (no failure)."""
+        self._stopped(run_id)
+        self._print(message)
+
     def advance(self, row: Optional[Mapping[str, Any]] = None, n: int = 1) -> None:
         """Count ``n`` finished runs; ``row`` (the last one's result) gets one line."""
         self.done = min(self.total, self.done + n)

@@ -60,18 +60,26 @@ def attacker_budget(share: float, attackers: int, robots: int, honest_budget: in
     return max(1, int(round(total / attackers)))
 
 
-def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = None) -> RunPlan:
+def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = None,
+             derive_keys: bool = True) -> RunPlan:
     """``secret``: the sweep directory's key secret (:mod:`experiment_manager.secret`);
-    without one, the process's own random secret (tests, preflight checks)."""
+    without one, the process's own random secret (tests, preflight checks). Without
+    ``derive_keys`` (a preflight check of the configuration, which no key changes) the plan
+    holds no key material and placeholder addresses: deriving a thousand keys per run is most of
+    the cost of checking a grid."""
     from experiment_manager.secret import process_secret
     from poi_chain import keys as swarm_keys
 
     secret = process_secret() if secret is None else secret
     chain_keys = {}
+    robot_addresses: List[str] = []
     if spec.approach in BLOCKCHAIN_APPROACHES:
-        chain_keys = {f"epuck_{i}": swarm_keys.robot_key(secret, spec.seed, i) for i in range(spec.robots)}
-    robot_addresses = ["0x" + swarm_keys.address_of(k).hex() for k in chain_keys.values()]
-    ctrl_key = swarm_keys.controller_key(secret, spec.seed) if spec.approach == "poi" else None
+        if derive_keys:
+            chain_keys = {f"epuck_{i}": swarm_keys.robot_key(secret, spec.seed, i) for i in range(spec.robots)}
+            robot_addresses = ["0x" + swarm_keys.address_of(k).hex() for k in chain_keys.values()]
+        else:
+            robot_addresses = [f"0x{i + 1:040x}" for i in range(spec.robots)]
+    ctrl_key = swarm_keys.controller_key(secret, spec.seed) if spec.approach == "poi" and derive_keys else None
     opinions = initial_opinions(spec.robots)
     byz = set()
     if spec.byzantine:
@@ -107,9 +115,12 @@ def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = No
         if spec.approach in BLOCKCHAIN_APPROACHES:
             robot["contract"] = spec.contract
             robot["robots"] = spec.robots
-            robot["robot_addresses"] = list(robot_addresses)
+            # a preflight plan shares one list: a thousand robots would copy a million entries
+            robot["robot_addresses"] = list(robot_addresses) if derive_keys else robot_addresses
             if ctrl_key is not None:
                 robot["controller_address"] = "0x" + swarm_keys.address_of(ctrl_key).hex()
+            elif spec.approach == "poi":
+                robot["controller_address"] = "0x" + "00" * 19 + "01"
             chain = dict(spec.chain)
             chain.pop("certificate_validity_s", None)  # the controller's, not the robots'
             boost = chain.pop("hash_budget_by_robot", None) or {}
@@ -154,16 +165,38 @@ def agent_settings(robot: dict) -> dict:
     return {k: v for k, v in robot.items() if k not in ROBOT_NODE_KEYS and not k.startswith("chain_")}
 
 
-def check_plan(plan: RunPlan) -> None:
+_UNCHECKED = ("robot_id", "robot_addresses", "seed", "chain_coalition")
+#: what plan_run sets robot by robot; every other field is the same for every robot of a run
+_PER_ROBOT = ("initial_opinion", "byzantine", "byzantine_style", "chain_hash_budget")  # any value passes; they differ robot by robot, run by run
+
+
+def _config_key(kind: str, values: Dict[str, Any]) -> str:
+    return kind + repr(sorted((k, v) for k, v in values.items() if k not in _UNCHECKED))
+
+
+def check_plan(plan: RunPlan, checked: Optional[set] = None) -> None:
     """Build every component's config from the plan, so a bad value stops the sweep before
-    any run starts, with the component's own error naming the key and value."""
+    any run starts, with the component's own error naming the key and value.
+
+    ``checked`` (shared by the runs of a grid) holds the configurations already built: robots
+    and runs differ in a few fields, so each distinct configuration is built once."""
     from arena_sim.config import ArenaConfig
     from epuck_agent.config import AgentConfig
 
-    ArenaConfig(**arena_config_kwargs(plan))
+    checked = set() if checked is None else checked
+    arena = arena_config_kwargs(plan)
+    if _config_key("arena", arena) not in checked:
+        ArenaConfig(**arena)
+        checked.add(_config_key("arena", arena))
     from epuck_agent.chain_backend import ChainBackendConfig
 
+    shared = _config_key("robot", {k: v for k, v in plan.robots[0].items() if k not in _PER_ROBOT}) \
+        if plan.robots else ""
     for robot in plan.robots:
+        seen = (shared, len(robot)) + tuple(robot.get(k) for k in _PER_ROBOT)
+        if seen in checked:
+            continue
+        checked.add(seen)
         AgentConfig.from_mapping(agent_settings(robot))
         if "chain_sybil_identities" in robot:
             from epuck_agent.attacks import AttackConfigError, sybil_keys

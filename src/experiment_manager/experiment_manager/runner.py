@@ -41,16 +41,71 @@ class RunFailed(RuntimeError):
     """A run could not complete (a node died, or the run exceeded its wall-clock limit)."""
 
 
+class RunTimedOut(RunFailed):
+    """The run exceeded its wall-clock limit: its nodes were stopped (not retried: it would again)."""
+
+
+class RunCancelled(RuntimeError):
+    """The run was stopped on request while it ran (``should_stop`` said so); its nodes are stopped."""
+
+
 def _overrides(params: dict):
     from rclpy.parameter import Parameter
 
     return [Parameter(name, value=value) for name, value in sorted(params.items())]
 
 
-def _wall_limit(plan: RunPlan) -> float:
-    # A run that is far slower than real time is broken, not slow.
+def _wall_limit(plan: RunPlan, wall_limit_s: Optional[float] = None) -> float:
+    """The run's own limit, else the default from its simulated time and pace: a run far slower
+    than that is broken, not slow."""
+    if wall_limit_s is not None:
+        return float(wall_limit_s)
+    from experiment_manager.sweep_limits import default_wall_s
+
     max_time = float(plan.arena.get("max_time", 0.0)) or 3600.0
-    return STARTUP_TIMEOUT_S + max_time * 2.0
+    return default_wall_s(max_time, float(plan.arena.get("pace", 0.0) or 0.0))
+
+
+class _Watch:
+    """Ends a run that is past its wall-clock limit or asked to stop, from the supervising loop.
+
+    In the main thread a SIGALRM also interrupts a node callback that never returns (composed
+    runs execute the nodes' callbacks in this very loop)."""
+
+    def __init__(self, plan: RunPlan, wall_limit_s: Optional[float],
+                 should_stop: Optional[Callable[[], bool]]) -> None:
+        self.run_id = plan.run_id
+        self.limit_s = _wall_limit(plan, wall_limit_s)
+        self.deadline = time.monotonic() + self.limit_s
+        self._should_stop = should_stop
+        self._old_handler = None
+
+    def _timed_out(self) -> RunTimedOut:
+        return RunTimedOut(f"run {self.run_id} timed out: it exceeded its wall-clock limit of "
+                           f"{self.limit_s:.0f} s (max_wall_s); its nodes were stopped")
+
+    def __enter__(self) -> "_Watch":
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            def expire(_signum, _frame):
+                raise self._timed_out()
+
+            self._old_handler = signal.signal(signal.SIGALRM, expire)
+            left = max(0.01, self.deadline - time.monotonic())
+            signal.setitimer(signal.ITIMER_REAL, left + 1.0)  # the loop's own check comes first
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._old_handler is not None:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, self._old_handler)
+
+    def check(self) -> None:
+        if time.monotonic() > self.deadline:
+            raise self._timed_out()
+        if self._should_stop is not None and self._should_stop():
+            raise RunCancelled(f"run {self.run_id} was cancelled while it ran; its nodes were stopped")
 
 
 class _ProgressReporter:
@@ -93,16 +148,21 @@ def _ros_log_dir(log_dir: Optional[Path]):
 
 def run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: Optional[Callable] = None,
                  log_dir: Optional[Path] = None, echo: bool = True,
-                 on_progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
-    """Every node in this process; with ``log_dir`` their output goes to ``log_dir/nodes.log``."""
+                 on_progress: Optional[Callable[[float], None]] = None, wall_limit_s: Optional[float] = None,
+                 should_stop: Optional[Callable[[], bool]] = None) -> RunOutcome:
+    """Every node in this process; with ``log_dir`` their output goes to ``log_dir/nodes.log``.
+
+    ``wall_limit_s`` (default: from max_time and pace): past it the run is stopped and
+    :class:`RunTimedOut` raised; ``should_stop()`` true: stopped and :class:`RunCancelled` raised."""
+    watch = _Watch(plan, wall_limit_s, should_stop)
     if log_dir is None:
-        return _run_composed(plan, domain_id, state_dir, extra_nodes, on_progress)
+        return _run_composed(plan, domain_id, state_dir, extra_nodes, on_progress, watch)
     with _ros_log_dir(Path(log_dir) / RCL_LOG_SUBDIR), captured_output(Path(log_dir) / COMPOSED_LOG, echo=echo):
-        return _run_composed(plan, domain_id, state_dir, extra_nodes, on_progress)
+        return _run_composed(plan, domain_id, state_dir, extra_nodes, on_progress, watch)
 
 
 def _run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: Optional[Callable],
-                  on_progress: Optional[Callable[[float], None]]) -> RunOutcome:
+                  on_progress: Optional[Callable[[float], None]], watch: "_Watch") -> RunOutcome:
     import rclpy
     from rclpy.experimental import EventsExecutor
 
@@ -138,13 +198,12 @@ def _run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: O
                                    start_parameter_services=False))
         for node in nodes:
             executor.add_node(node)
-        deadline = time.monotonic() + _wall_limit(plan)
         report = _ProgressReporter(plan, on_progress)
-        while not supervisor.done:
-            executor.spin_once(timeout_sec=0.05)
-            report(supervisor)
-            if time.monotonic() > deadline:
-                raise RunFailed(f"run {plan.run_id} exceeded its wall-clock limit of {_wall_limit(plan):.0f} s")
+        with watch:
+            while not supervisor.done:
+                executor.spin_once(timeout_sec=0.05)
+                report(supervisor)
+                watch.check()
         return supervisor.outcome()
     finally:
         executor.shutdown()
@@ -203,7 +262,8 @@ def _write_key_file(path: Path, key_hex: str) -> None:
 def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Optional[Path] = None,
                  extra_nodes: Optional[Callable] = None, echo: bool = True,
                  on_progress: Optional[Callable[[float], None]] = None, restarts: int = 0,
-                 on_processes: Optional[Callable[[Dict[str, int]], None]] = None) -> RunOutcome:
+                 on_processes: Optional[Callable[[Dict[str, int]], None]] = None,
+                 wall_limit_s: Optional[float] = None, should_stop: Optional[Callable[[], bool]] = None) -> RunOutcome:
     """One OS process per node, each writing ``log_dir/<node>.log``; the supervisor runs here.
 
     Without ``log_dir`` the nodes' output is kept in a temporary directory (for the error
@@ -214,21 +274,24 @@ def run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Option
     comes back with ``rejoin:=true``: the arena admits it again, a PoI robot enrolls again and
     its chain catches up from its neighbours before it seals; the controller comes back with
     its key and ledger from its state directory. ``on_processes`` gets the node name -> pid
-    map whenever it changes (operators and fault tests kill nodes by pid).
+    map whenever it changes (operators and fault tests kill nodes by pid). ``wall_limit_s`` and
+    ``should_stop`` as for :func:`run_composed`: every node process is stopped either way.
     """
+    watch = _Watch(plan, wall_limit_s, should_stop)
     if log_dir is None:
         with tempfile.TemporaryDirectory(prefix="poi-run-logs-") as tmp:
             return _run_isolated(plan, domain_id, state_dir, Path(tmp), extra_nodes, None, on_progress,
-                                 restarts, on_processes)
+                                 restarts, on_processes, watch)
     with _ros_log_dir(Path(log_dir) / RCL_LOG_SUBDIR), \
             captured_output(Path(log_dir) / "supervisor.log", echo=echo) as own:
         return _run_isolated(plan, domain_id, state_dir, Path(log_dir), extra_nodes, own.echo_fd, on_progress,
-                             restarts, on_processes)
+                             restarts, on_processes, watch)
 
 
 def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path, extra_nodes: Optional[Callable],
                   echo_fd: Optional[int], on_progress: Optional[Callable[[float], None]], restarts: int = 0,
-                  on_processes: Optional[Callable[[Dict[str, int]], None]] = None) -> RunOutcome:
+                  on_processes: Optional[Callable[[Dict[str, int]], None]] = None,
+                  watch: Optional["_Watch"] = None) -> RunOutcome:
     import rclpy
     from rclpy.experimental import EventsExecutor
 
@@ -281,7 +344,7 @@ def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path,
             sinks.append(sink)
             procs.append(start(name, cmd, sink, rejoin=False))
         announce()
-        deadline = time.monotonic() + _wall_limit(plan)
+        watch = watch or _Watch(plan, None, None)
         report = _ProgressReporter(plan, on_progress)
         while not supervisor.done:
             executor.spin_once(timeout_sec=0.05)
@@ -299,8 +362,7 @@ def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path,
                     continue
                 raise RunFailed(f"node {sink.path.stem} of run {plan.run_id} exited with code "
                                 f"{proc.returncode}: {tail(sink.path)}")
-            if time.monotonic() > deadline:
-                raise RunFailed(f"run {plan.run_id} exceeded its wall-clock limit of {_wall_limit(plan):.0f} s")
+            watch.check()  # past the limit or cancelled: the finally below stops every node
         return supervisor.outcome()
     finally:
         for proc in procs:

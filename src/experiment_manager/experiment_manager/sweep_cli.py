@@ -58,15 +58,35 @@ def _progress_reporter(run_id: str):
     return lambda sim_time_s: _worker_progress.put((run_id, sim_time_s))
 
 
+class _CancelWatch:
+    """``should_stop`` of a run: whether the control file lists it as cancelled (read at most
+    every POLL_S, so a running run can be stopped from the dashboard or ``sweep --cancel``)."""
+
+    def __init__(self, control: Optional[str], run_id: str) -> None:
+        from experiment_manager.dashboard.status import SweepControl
+
+        self._control = SweepControl(control, warn=lambda _text: None) if control else None
+        self._run_id = run_id
+        self._next = 0.0
+
+    def __call__(self) -> bool:
+        if self._control is None or time.monotonic() < self._next:
+            return False
+        self._next = time.monotonic() + POLL_S
+        return self._run_id in self._control.poll()[1]
+
+
 def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: bool = False,
-                foxglove_port: Optional[int] = None) -> dict:
+                foxglove_port: Optional[int] = None, control: Optional[str] = None) -> dict:
     """Run one RunSpec and return its result row (runs in a worker process).
 
     The nodes' output goes to DIR/logs/<run_id>/; ``verbose`` also echoes it to the terminal.
+    The run is stopped past ``run.max_wall_s`` (RunTimedOut) or once ``control`` lists it as
+    cancelled (RunCancelled).
     """
     from experiment_manager.run_logs import run_log_dir
     from experiment_manager.run_plan import plan_run
-    from experiment_manager.runner import RunFailed, run_composed, run_isolated
+    from experiment_manager.runner import RunFailed, RunTimedOut, run_composed, run_isolated
 
     domain = _worker_domain if domain_id is None else domain_id
     run_dir = Path(out_dir) / "runs" / run.run_id
@@ -96,19 +116,21 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
 
     live = LiveFeed(run, plan, out_dir, extra)  # DIR/live/<run_id>.json, for the dashboard
     extra = live.extra_nodes
+    limits = {"wall_limit_s": getattr(run, "max_wall_s", None), "should_stop": _CancelWatch(control, run.run_id)}
     for attempt in (1, 2):
         try:
             if run.isolation == "process":
                 outcome = run_isolated(plan, domain, run_dir, log_dir=log_dir, extra_nodes=extra, echo=verbose,
-                                       on_progress=on_progress)
+                                       on_progress=on_progress, **limits)
             else:
                 outcome = run_composed(plan, domain, run_dir, extra_nodes=extra, log_dir=log_dir, echo=verbose,
-                                       on_progress=on_progress)
+                                       on_progress=on_progress, **limits)
             break
         except RunFailed as exc:
             # A node that failed to start (DDS set-up under heavy load) is retried once from
-            # scratch; the run is deterministic, so a retry cannot change its result.
-            if attempt == 2:
+            # scratch; the run is deterministic, so a retry cannot change its result (nor
+            # would it end in time where it just did not).
+            if attempt == 2 or isinstance(exc, RunTimedOut):
                 raise
             print(f"sweep: run {run.run_id}: {exc}; retrying once (logs: {log_dir})", file=sys.stderr)
             shutil.rmtree(run_dir)
@@ -155,8 +177,11 @@ def build_parser() -> argparse.ArgumentParser:
     add_bool_flag(parser, "--verbose", dest="verbose", default=False,
                   help="also show the nodes' logs on the terminal (they always go to DIR/logs/<run_id>/)")
     parser.add_argument("--control", metavar="FILE.json", default=None,
-                        help="read pause/resume and cancelled runs from this file between runs "
-                             "(the dashboard writes it)")
+                        help="read pause/resume and cancelled runs from this file (the dashboard writes "
+                             "it): a cancelled queued run is dropped, a cancelled running run stopped")
+    parser.add_argument("--cancel", metavar="RUN_ID", action="append", default=None,
+                        help="with --control FILE: cancel this queued or running run of the sweep that reads "
+                             "FILE (repeatable), then exit; nothing runs")
     parser.add_argument("--dry-run", action="store_true",
                         help="start nothing, write nothing: print how many of the grid's runs --out "
                              "already holds, what is left per approach and rule, and its projected "
@@ -177,8 +202,10 @@ def main(argv=None) -> int:
 
     argv = remove_ros_args(sys.argv if argv is None else argv)[1:]
     args = parse_args_with_bool_flags(build_parser(), argv)
+    if args.cancel:
+        return _cancel(args.control, args.cancel)
     try:
-        spec = load_sweep(args.config, overrides_from_args(args))
+        spec = load_sweep(args.config, overrides_from_args(args), allow_profile_path=True)
         runs = expand_grid(spec)
     except (SweepConfigError, FileNotFoundError) as exc:
         print(f"sweep: {exc}", file=sys.stderr)
@@ -205,6 +232,26 @@ def main(argv=None) -> int:
         print(f"sweep: Foxglove WebSocket on ws://127.0.0.1:{foxglove_port} (each run appears there as it starts)")
     return _run_all(spec, runs, verbose=bool(args.verbose), foxglove_port=foxglove_port,
                     control=args.control)
+
+
+def _cancel(control: Optional[str], run_ids) -> int:
+    """``--cancel RUN_ID --control FILE``: the sweep reading FILE drops or stops those runs."""
+    from experiment_manager.dashboard.status import ControlWriter
+    from experiment_manager.dashboard.views import RUN_ID
+    from experiment_manager.user_yaml import excerpt
+
+    if not control:
+        print("sweep: --cancel: needs --control FILE, the control file of the running sweep", file=sys.stderr)
+        return 2
+    for run_id in run_ids:
+        if not RUN_ID.match(run_id):
+            print(f"sweep: --cancel: invalid value {excerpt(run_id)}: not a run id", file=sys.stderr)
+            return 2
+    writer = ControlWriter(control)
+    for run_id in run_ids:
+        writer.cancel(run_id)
+        print(f"sweep: asked the sweep reading {control} to cancel {run_id}")
+    return 0
 
 
 def _dry_run(spec, runs) -> int:
@@ -243,11 +290,16 @@ def _run_on_dask(args, spec, runs) -> int:
 
 
 def _preflight(runs) -> None:
+    """Every setting's node configuration checked, before any run starts. A setting's
+    repetitions differ only in their seed, so its first repetition stands for all of them."""
     from experiment_manager.run_plan import check_plan, plan_run
 
+    checked: set = set()
     for run in runs:
+        if run.repetition != 0:
+            continue
         try:
-            check_plan(plan_run(run))
+            check_plan(plan_run(run, derive_keys=False), checked)
         except ValueError as exc:
             raise ValueError(f"run {run.run_id}: {exc}") from exc
 
@@ -263,6 +315,7 @@ def _run_all(spec, runs, verbose: bool = False, foxglove_port: Optional[int] = N
     from experiment_manager.dashboard.status import ProgressWithStatus, SweepControl, SweepStatus
     from experiment_manager.progress import Progress
     from experiment_manager.results import ResultStore
+    from experiment_manager.runner import RunCancelled
     from experiment_manager.stats import format_summary_table, summarize
 
     out_dir = Path(spec.out)
@@ -293,7 +346,7 @@ def _run_all(spec, runs, verbose: bool = False, foxglove_port: Optional[int] = N
                     queue = _apply_control(sweep_control, queue, status)
                 while queue and len(pending) < jobs and not status.paused:
                     run = queue.pop(0)
-                    pending[pool.submit(execute_run, run, str(out_dir), None, verbose, foxglove_port)] = run
+                    pending[pool.submit(execute_run, run, str(out_dir), None, verbose, foxglove_port, control)] = run
                     progress.started(run.run_id, run.max_time)
                 if not pending:  # paused with nothing running
                     time.sleep(POLL_S)
@@ -304,6 +357,9 @@ def _run_all(spec, runs, verbose: bool = False, foxglove_port: Optional[int] = N
                     run = pending.pop(fut)
                     try:
                         row = fut.result()
+                    except RunCancelled as exc:  # stopped on request: not a failure, not retried
+                        progress.run_cancelled(run.run_id, f"sweep: {exc}")
+                        continue
                     except Exception as exc:  # one broken run must not lose the others
                         failures += 1
                         progress.run_failed(run.run_id, f"sweep: run {run.run_id} failed: {exc} "

@@ -537,14 +537,18 @@ def _grid_count(approach, rule, difficulty, byzantine, styles, shares, signer_li
     return settings * len(rule) * len(difficulty) * repetitions
 
 
-def _check_grid(approach, rule, difficulty, byzantine, styles, shares, signer_limits, repetitions) -> None:
-    """Refuse a grid above MAX_RUNS from its axes' lengths, before a run of it exists."""
+def _check_grid(approach, rule, difficulty, byzantine, styles, shares, signer_limits, repetitions,
+                robots: int) -> None:
+    """Refuse a grid above MAX_RUNS (or MAX_ROBOT_RUNS) from its axes' lengths, before a run of it exists."""
     n = _grid_count(approach, rule, difficulty, byzantine, styles, shares, signer_limits, repetitions)
+    axes = (f"{len(approach)} approach x {len(rule)} rule x {len(difficulty)} difficulty x {len(byzantine)} "
+            f"byzantine x {len(styles)} byzantine_style x {repetitions} repetitions, attack settings included")
     if n > sweep_limits.MAX_RUNS:
-        raise SweepConfigError(
-            f"grid: invalid value {n} runs ({len(approach)} approach x {len(rule)} rule x {len(difficulty)} "
-            f"difficulty x {len(byzantine)} byzantine x {len(styles)} byzantine_style x {repetitions} repetitions, "
-            f"attack settings included): must be <= {sweep_limits.MAX_RUNS} runs (docs/limits.md)")
+        raise SweepConfigError(f"grid: invalid value {n} runs ({axes}): must be <= {sweep_limits.MAX_RUNS} runs "
+                               "(docs/limits.md)")
+    if n * robots > sweep_limits.MAX_ROBOT_RUNS:
+        raise SweepConfigError(f"grid: invalid value {n} runs of {robots} robots = {n * robots} robot-runs ({axes}): "
+                               f"must be <= {sweep_limits.MAX_ROBOT_RUNS} robot-runs (docs/limits.md)")
 
 
 def count_runs(spec: SweepSpec) -> int:
@@ -650,7 +654,7 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
     if not limits or any(x is None for x in limits):
         raise _fail("signer_limit", r["signer_limit"], "expected true and/or false")
     _no_duplicates("signer_limit", limits)
-    _check_grid(approach, rule, difficulty, byzantine, style, shares, limits, repetitions)
+    _check_grid(approach, rule, difficulty, byzantine, style, shares, limits, repetitions, robots)
 
     return SweepSpec(
         max_wall_s=max_wall_s, attacker_hash_share=tuple(shares), signer_limit=tuple(limits),

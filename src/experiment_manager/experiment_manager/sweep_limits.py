@@ -16,6 +16,8 @@ Number = Union[int, float]
 
 #: runs in one grid (approaches x rules x difficulties x Byzantine settings x repetitions)
 MAX_RUNS = 20_000
+#: robots summed over the grid's runs (robots x runs): what checking and running it costs
+MAX_ROBOT_RUNS = 200_000
 #: values of one list key (difficulty, byzantine, attacker_hash_share, ...)
 MAX_LIST_VALUES = 64
 #: characters of one text value (a flag, a ``--set`` value, a section's text parameter)
