@@ -1,8 +1,11 @@
 """The dashboard's web application (FastAPI): one page, a JSON API it polls, downloads.
 
-Every user polls the same files (``views``), so all see one state. Reading needs nothing; starting
-a sweep, pausing, resuming and cancelling a queued run need the token printed at start-up, sent as
-the ``X-Dashboard-Token`` header (a header, not a cookie: another site's page cannot send it).
+Every user polls the same files (``views``), so all see one state. On a loopback address reading
+needs nothing; starting a sweep, pausing, resuming, cancelling a run and building the report need
+the token printed at start-up, sent as the ``X-Dashboard-Token`` header (a header, not a cookie:
+another site's page cannot send it). Bound to another address (``allow_remote``) every read needs
+the token too. GET requests change nothing: the report is built by ``POST /api/report`` and
+``GET /download/report.zip`` serves the last one built.
 """
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ from pathlib import Path
 from typing import Any, Dict
 
 from fastapi import Body, Depends, FastAPI, Header, HTTPException
-from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
+from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 
 from experiment_manager.dashboard import views
@@ -68,14 +71,40 @@ def plotly_js_path() -> Path:
     return Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
 
 
+class RemoteNotAllowed(ValueError):
+    """A non-loopback address without ``allow_remote``."""
+
+
+def is_loopback(host: str) -> bool:
+    import ipaddress
+
+    if host in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def _stream(fd: int, media_type: str, filename: str) -> StreamingResponse:
+    from experiment_manager.dashboard.safe_files import file_chunks
+
+    return StreamingResponse(file_chunks(fd), media_type=media_type,
+                             headers={"Content-Disposition": f'attachment; filename="{filename}"'})
+
+
 def create_app(out_dir: "os.PathLike[str] | str", token: str, launcher: SweepLauncher = None,
-               host: str = "127.0.0.1") -> FastAPI:
+               host: str = "127.0.0.1", allow_remote: bool = False) -> FastAPI:
     from starlette.middleware.trustedhost import TrustedHostMiddleware
 
+    local = is_loopback(host)
+    if not local and not allow_remote:
+        raise RemoteNotAllowed(f"--host: {host[:80]!r} is not a loopback address: anyone who reaches it could "
+                               "read the results; pass --allow-remote to serve it (every read then needs the token)")
     out_dir = Path(out_dir).resolve()
     launcher = launcher or SweepLauncher(out_dir)
     app = FastAPI(title="PoI Swarm dashboard", docs_url=None, redoc_url=None, openapi_url=None)
-    if host in LOOPBACK_NAMES:  # bound to this machine: another name is a DNS-rebinding page
+    if local:  # bound to this machine: another name is a DNS-rebinding page
         app.add_middleware(TrustedHostMiddleware, allowed_hosts=["127.0.0.1", "localhost", "[::1]"])
     app.add_middleware(LimitBody)
     results_cache: Dict[str, Any] = {}
@@ -87,6 +116,12 @@ def create_app(out_dir: "os.PathLike[str] | str", token: str, launcher: SweepLau
             raise HTTPException(status_code=403, detail=f"missing or wrong token: the {TOKEN_HEADER} header must "
                                                         "hold the token the dashboard printed at start-up")
 
+    def read_access(x_dashboard_token: str = Header(default="")) -> None:
+        if not local:  # served beyond this machine: reading the results needs the token too
+            require_token(x_dashboard_token)
+
+    reads = [Depends(read_access)]
+
     @app.get("/", include_in_schema=False)
     def index() -> FileResponse:
         return FileResponse(STATIC_DIR / "index.html", media_type="text/html")
@@ -97,18 +132,18 @@ def create_app(out_dir: "os.PathLike[str] | str", token: str, launcher: SweepLau
 
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
-    @app.get("/api/form")
+    @app.get("/api/form", dependencies=reads)
     def form() -> Dict[str, Any]:
         return {"fields": form_fields(), "out": str(out_dir)}
 
-    @app.get("/api/state")
+    @app.get("/api/state", dependencies=reads)
     def state() -> Dict[str, Any]:
         data = views.sweep_state(out_dir)
         data["out"] = str(out_dir)
         data["process"] = launcher.process_info()
         return data
 
-    @app.get("/api/results")
+    @app.get("/api/results", dependencies=reads)
     def results() -> Dict[str, Any]:
         version = views.results_version(out_dir)
         if results_cache.get("version") != version:  # many pages, one computation per new row
@@ -142,40 +177,51 @@ def create_app(out_dir: "os.PathLike[str] | str", token: str, launcher: SweepLau
 
     @app.post("/api/cancel", dependencies=[Depends(require_token)])
     def cancel(body: Dict[str, Any] = Body(...)) -> JSONResponse:
-        run_id = body.get("run_id")
-        status = read_status(out_dir)
-        pending = {r.get("run_id") for r in (status or {}).get("runs", []) if r.get("state") == "pending"}
-        if not isinstance(run_id, str) or run_id not in pending:
-            return JSONResponse({"error": f"run_id: {str(run_id)[:80]!r} is not a queued run of the sweep",
+        """A queued run is dropped from the queue, a running one stopped (its nodes killed)."""
+        run_id = body.get("run_id") if isinstance(body, dict) else None
+        try:
+            status = read_status(out_dir)
+        except ValueError:
+            status = None
+        runs = (status or {}).get("runs", [])
+        live = {r.get("run_id") for r in runs if isinstance(r, dict) and r.get("state") in ("pending", "running")}
+        if not isinstance(run_id, str) or run_id not in live:
+            return JSONResponse({"error": f"run_id: {str(run_id)[:80]!r} is not a queued or running run of the sweep",
                                  "key": "run_id"}, status_code=404)
         launcher.control.cancel(run_id)
         return JSONResponse({"cancelled": run_id})
 
-    @app.get("/download/results.csv")
-    def results_csv() -> FileResponse:
-        path = out_dir / "results.csv"
-        if not path.is_file():
-            raise HTTPException(status_code=404, detail=f"no results.csv in {out_dir} yet")
-        return FileResponse(path, media_type="text/csv", filename="results.csv")
-
-    @app.get("/download/report.zip")
-    def report() -> Response:
+    @app.post("/api/report", dependencies=[Depends(require_token)])
+    def build_report() -> JSONResponse:
         from experiment_manager.report import ReportError
 
         try:
-            data = views.report_zip(out_dir)
-        except ReportError as exc:
-            raise HTTPException(status_code=404, detail=str(exc)) from None
-        return Response(data, media_type="application/zip",
-                        headers={"Content-Disposition": 'attachment; filename="report.zip"'})
+            path = views.build_report_zip(out_dir)
+        except (ReportError, views.UnknownRunError) as exc:
+            return JSONResponse({"error": str(exc)[:500], "key": None}, status_code=404)
+        return JSONResponse({"report": "/download/report.zip", "bytes": path.stat().st_size})
 
-    @app.get("/download/bags/{run_id}.zip")
-    def bag(run_id: str) -> StreamingResponse:
+    def serve_file(opener: Any, media_type: str, filename: str) -> StreamingResponse:
         try:
-            folder = views.bag_folder(out_dir, run_id)
-            tmp = tempfile.TemporaryFile()
-            views.zip_folder(folder, run_id, tmp)
+            return _stream(opener(out_dir), media_type, filename)
         except views.UnknownRunError as exc:
+            raise HTTPException(status_code=404, detail=str(exc)) from None
+
+    @app.get("/download/results.csv", dependencies=reads)
+    def results_csv() -> StreamingResponse:
+        return serve_file(views.open_results_csv, "text/csv", "results.csv")
+
+    @app.get("/download/report.zip", dependencies=reads)
+    def report() -> StreamingResponse:
+        return serve_file(views.open_report_zip, "application/zip", "report.zip")
+
+    @app.get("/download/bags/{run_id}.zip", dependencies=reads)
+    def bag(run_id: str) -> StreamingResponse:
+        tmp = tempfile.TemporaryFile()
+        try:
+            views.zip_bag(out_dir, run_id, tmp)
+        except views.UnknownRunError as exc:
+            tmp.close()
             raise HTTPException(status_code=404, detail=str(exc)) from None
         tmp.seek(0)
 

@@ -1,4 +1,4 @@
-"""``ros2 run experiment_manager dashboard [--out DIR] [--port 8080] [--host 127.0.0.1]``."""
+"""``ros2 run experiment_manager dashboard [--out DIR] [--port 8080] [--host 127.0.0.1 [--allow-remote]]``."""
 from __future__ import annotations
 
 import argparse
@@ -18,7 +18,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"results directory to show and to start sweeps in (default: {DEFAULTS['out']})")
     parser.add_argument("--port", type=int, default=8080, help="TCP port (default: 8080)")
     parser.add_argument("--host", default="127.0.0.1",
-                        help="address to bind (default: 127.0.0.1, this machine only)")
+                        help="address to bind (default: 127.0.0.1, this machine only); another address "
+                             "needs --allow-remote")
+    parser.add_argument("--allow-remote", action="store_true",
+                        help="serve on a --host that is not a loopback address; every read then needs the "
+                             "token too (the page sends it)")
     return parser
 
 
@@ -30,20 +34,25 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not 0 < args.port < 65536:
         print(f"dashboard: --port: invalid value {args.port}: expected 1..65535", file=sys.stderr)
         return 2
+    from experiment_manager.dashboard.app import RemoteNotAllowed, create_app
+    from experiment_manager.dashboard.server import server_config
+
     out_dir = Path(args.out).resolve()
+    token = secrets.token_urlsafe(18)
+    try:
+        app = create_app(out_dir, token, host=args.host, allow_remote=args.allow_remote)
+    except RemoteNotAllowed as exc:
+        print(f"dashboard: {exc}", file=sys.stderr)
+        return 2
     out_dir.mkdir(parents=True, exist_ok=True)
     import uvicorn
 
-    from experiment_manager.dashboard.app import create_app
-
-    token = secrets.token_urlsafe(18)
-    app = create_app(out_dir, token, host=args.host)
     shown = f"[{args.host}]" if ":" in args.host else args.host
     print(f"dashboard: results directory {out_dir}")
     print(f"dashboard: token (needed to start, pause, resume and cancel): {token}")
     print(f"dashboard: open http://{shown}:{args.port}/?token={token}", flush=True)
     try:
-        uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+        uvicorn.Server(server_config(app, args.host, args.port)).run()
     finally:
         app.state.launcher.stop()
     return 0

@@ -133,6 +133,10 @@ class ProgressWithStatus:
         self._status.set_eta(self._progress.eta())
         self._status.failed(run_id, message)
 
+    def run_cancelled(self, run_id: str, message: str) -> None:
+        self._progress.run_cancelled(run_id, message)
+        self._status.cancelled(run_id)
+
     def advance(self, row: Optional[Mapping[str, Any]] = None, n: int = 1) -> None:
         from experiment_manager.progress import describe_row
 

@@ -17,7 +17,9 @@ import threading
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Tuple
 
+from experiment_manager.dashboard import safe_files
 from experiment_manager.dashboard.status import ControlWriter, read_status
+from experiment_manager.user_yaml import excerpt
 from experiment_manager.sweep_config import (
     DEFAULTS,
     SweepConfigError,
@@ -85,12 +87,13 @@ def sweep_arguments(values: Mapping[str, Any], set_lines: str, out_dir: Path) ->
         if value is None or (isinstance(value, str) and not value.strip()):
             continue
         if not isinstance(value, (str, int, float)) or isinstance(value, bool) or len(str(value)) > MAX_FIELD_CHARS:
-            raise SweepFormError(key, f"{key}: invalid value: expected a short text")
+            raise SweepFormError(key, f"{key}: invalid value {excerpt(value)}: expected a text of at most "
+                                      f"{MAX_FIELD_CHARS} characters")
         text = str(value).strip()
-        if "\n" in text or "\x00" in text:
-            raise SweepFormError(key, f"{key}: invalid value {text!r}: one line expected")
+        if "\n" in text or "\r" in text or "\x00" in text:
+            raise SweepFormError(key, f"{key}: invalid value {excerpt(text)}: one line expected")
         overrides[key] = text
-        args += ["--" + key.replace("_", "-"), text]
+        args.append(f"--{key.replace('_', '-')}={text}")  # one word: a value starting with - is no flag
     if not isinstance(set_lines, str) or len(set_lines) > MAX_FIELD_CHARS * 10:
         raise SweepFormError("set", "set: expected SECTION.KEY=VALUE lines")
     lines = [line.strip() for line in set_lines.splitlines() if line.strip()]
@@ -102,8 +105,7 @@ def sweep_arguments(values: Mapping[str, Any], set_lines: str, out_dir: Path) ->
 
     try:
         nested = overrides_from_args(SimpleNamespace(set_params=lines))
-        for line in lines:
-            args += ["--set", line]
+        args += [f"--set={line}" for line in lines]
         spec = load_sweep(None, {**overrides, **nested, "out": str(out_dir)})
         runs = expand_grid(spec)
         single = len(runs) == 1
@@ -112,8 +114,10 @@ def sweep_arguments(values: Mapping[str, Any], set_lines: str, out_dir: Path) ->
     except SweepConfigError as exc:
         raise SweepFormError(_key_of(str(exc)) or "form", str(exc)) from None
     except ValueError as exc:  # a component's config error (arena, agent, chain) names key and value
-        raise SweepFormError(_key_of(str(exc)) or "form", str(exc)) from None
-    return args + ["--out", str(out_dir)], [r.run_id for r in runs]
+        raise SweepFormError(_key_of(str(exc)) or "form", str(exc)[:1000]) from None
+    except TypeError as exc:  # a value of a type the component does not take: still the user's input
+        raise SweepFormError("form", f"form: a value of the wrong type: {excerpt(str(exc), quote=False)}") from None
+    return args + [f"--out={out_dir}"], [r.run_id for r in runs]
 
 
 class SweepLauncher:
@@ -142,12 +146,15 @@ class SweepLauncher:
         with self._lock:
             if self.running():
                 raise SweepBusyError(f"a sweep is already running in {self.out_dir}; wait for it or cancel its runs")
-            folder = self.out_dir / DASHBOARD_DIR
-            folder.mkdir(parents=True, exist_ok=True)
+            try:  # DIR/dashboard a real folder: a planted link there would take the control file
+                folder = safe_files.real_dir(self.out_dir, DASHBOARD_DIR)
+            except safe_files.UnsafePathError as exc:
+                raise SweepBusyError(f"{DASHBOARD_DIR}: {exc}") from None
             self.control.reset()
             self._count += 1
             self.log_path = folder / f"sweep-{os.getpid()}-{self._count}.log"
-            log = open(self.log_path, "wb")
+            log = os.fdopen(os.open(self.log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW
+                                    | os.O_CLOEXEC, 0o600), "wb")
             try:
                 self._proc = subprocess.Popen(
                     [self.python, "-m", "experiment_manager.sweep_cli", *args,

@@ -7,23 +7,23 @@ of matplotlib PNGs). No web framework here.
 """
 from __future__ import annotations
 
-import io
 import json
 import os
-import re
 import threading
-import zipfile
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
+from experiment_manager.dashboard import safe_files
+from experiment_manager.dashboard.feed_check import MAX_LIVE_RUNS, RUN_ID, BadEntry, clean_live, clean_status
 from experiment_manager.dashboard.files import FeedFileError, read_json
 from experiment_manager.dashboard.live_feed import live_path
 from experiment_manager.dashboard.live_state import describe_end
 from experiment_manager.dashboard.status import read_status
 from experiment_manager.results import CSV_NAME, RESULT_COLUMNS, SQLITE_NAME
 
-RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,200}$")
 BAGS_DIR = "bags"
+DASHBOARD_DIR = "dashboard"  # the dashboard's own files in DIR: control.json, report.zip, sweep logs
+REPORT_ZIP = "report.zip"
 MAX_ZIP_BYTES = 2 * 1024 ** 3  # a bag folder larger than this is not zipped on request
 
 
@@ -44,32 +44,38 @@ def results_version(out_dir: Path) -> str:
 
 
 def sweep_state(out_dir: Path) -> Dict[str, Any]:
-    """The queue and the live runs: what every user's page polls."""
+    """The queue and the live runs: what every user's page polls.
+
+    Both come from files in DIR, checked field by field (``feed_check``): an entry of another
+    shape is skipped and counted (``skipped``), the reply is bounded (``runs_hidden``,
+    ``live_hidden`` count what is left out)."""
+    status, error, runs = None, None, []
+    skipped = {"runs": 0, "live": 0}
     try:
-        status = read_status(out_dir)
-        error = None
-    except FeedFileError as exc:
-        status, error = None, str(exc)
+        doc = read_status(out_dir)
+        if doc is not None:
+            status, runs, skipped["runs"] = clean_status(doc)
+    except (FeedFileError, BadEntry) as exc:
+        status, error = None, str(exc)[:500]
     live: List[Dict[str, Any]] = []
-    if status is not None:
-        runs = status["runs"]
-        shown = [r for r in runs if r.get("state") == "running"]
-        ended = sorted((r for r in runs if r.get("state") in ("done", "failed") and r.get("ended_at")),
-                       key=lambda r: r["ended_at"])
-        shown += ended[-1:]  # the last run to finish, so its end stays visible
-        for run in shown:
-            run_id = str(run.get("run_id"))
-            if not RUN_ID.match(run_id):
+    running = [r for r in runs if r["state"] == "running"]
+    ended = sorted((r for r in runs if r["state"] in ("done", "failed") and r["ended_at"]),
+                   key=lambda r: r["ended_at"])
+    shown = running[:MAX_LIVE_RUNS] + ended[-1:]  # the last run to finish, so its end stays visible
+    for run in shown:
+        try:
+            doc = read_json(live_path(out_dir, run["run_id"]))
+            if doc is None:
                 continue
-            try:
-                doc = read_json(live_path(out_dir, run_id))
-            except FeedFileError:
-                doc = None
-            if isinstance(doc, dict):
-                doc["state"] = run.get("state")
-                doc["end_text"] = describe_end(doc.get("end"))
-                live.append(doc)
-    return {"sweep": status, "status_error": error, "live": live, "results_version": results_version(out_dir)}
+            view = clean_live(doc)
+        except (FeedFileError, BadEntry):
+            skipped["live"] += 1
+            continue
+        view["state"] = run["state"]
+        view["end_text"] = describe_end(view["end"])
+        live.append(view)
+    return {"sweep": status, "status_error": error, "live": live, "live_hidden": max(0, len(running) - MAX_LIVE_RUNS),
+            "skipped": skipped, "results_version": results_version(out_dir)}
 
 
 def _colours() -> Dict[str, str]:
@@ -166,45 +172,94 @@ def consensus_time_figure(summaries: Sequence[Any], robots: int) -> Dict[str, An
 # Downloads
 # --------------------------------------------------------------------------------------------
 def _bag_runs(out_dir: Path) -> List[str]:
+    """DIR/bags' own folders: DIR/bags a real directory, each entry one too (no links)."""
     try:
-        names = os.listdir(Path(out_dir) / BAGS_DIR)
-    except OSError:
+        fd = safe_files.open_inside(out_dir, BAGS_DIR, directory=True)
+    except safe_files.UnsafePathError:
         return []
-    return sorted(n for n in names if RUN_ID.match(n) and (Path(out_dir) / BAGS_DIR / n).is_dir())
+    try:
+        with os.scandir(fd) as entries:
+            return sorted(e.name for e in entries if RUN_ID.match(e.name) and e.is_dir(follow_symlinks=False))
+    finally:
+        os.close(fd)
 
 
 def bag_folder(out_dir: Path, run_id: str) -> Path:
     """The bag folder of ``run_id``; UnknownRunError unless it is one of DIR/bags' own entries."""
     if not isinstance(run_id, str) or not RUN_ID.match(run_id) or run_id not in _bag_runs(out_dir):
-        raise UnknownRunError(f"run_id: no bag for {run_id[:80]!r} in {Path(out_dir) / BAGS_DIR}")
+        raise UnknownRunError(f"run_id: no bag for {str(run_id)[:80]!r} in {Path(out_dir) / BAGS_DIR}")
     return Path(out_dir) / BAGS_DIR / run_id
 
 
+def zip_bag(out_dir: Path, run_id: str, sink: Any) -> None:
+    """The bag of ``run_id`` zipped into ``sink``, opened without following a link at any level."""
+    bag_folder(out_dir, run_id)
+    _zip_inside(out_dir, (BAGS_DIR, run_id), run_id, sink)
+
+
 def zip_folder(folder: Path, arcroot: str, sink: Any) -> None:
-    """Every regular file under ``folder`` (no symlinks followed) into a zip written to ``sink``."""
-    total = 0
-    with zipfile.ZipFile(sink, "w", compression=zipfile.ZIP_STORED) as zf:
-        for root, dirs, files in os.walk(folder, followlinks=False):
-            dirs.sort()
-            for name in sorted(files):
-                path = Path(root) / name
-                if path.is_symlink() or not path.is_file():
-                    continue
-                total += path.stat().st_size
-                if total > MAX_ZIP_BYTES:
-                    raise UnknownRunError(f"{folder}: more than {MAX_ZIP_BYTES} bytes, fetch it from the disk")
-                zf.write(path, f"{arcroot}/{path.relative_to(folder)}")
+    """Every regular file under ``folder`` into a zip written to ``sink``; ``folder`` itself and
+    anything under it that is a symbolic link is not followed."""
+    folder = Path(folder)
+    _zip_inside(folder.parent, (folder.name,), arcroot, sink)
+
+
+def _zip_inside(root: Path, parts: Sequence[str], arcroot: str, sink: Any) -> None:
+    where = "/".join(parts)
+    try:
+        fd = safe_files.open_inside(root, *parts, directory=True)
+    except safe_files.UnsafePathError as exc:
+        raise UnknownRunError(f"{where}: {exc}") from None
+    try:
+        safe_files.zip_dir_fd(fd, arcroot, sink, MAX_ZIP_BYTES)
+    except safe_files.UnsafePathError as exc:
+        raise UnknownRunError(f"{where}: {exc}") from None
+    finally:
+        os.close(fd)
 
 
 _report_lock = threading.Lock()
 
 
-def report_zip(out_dir: Path) -> bytes:
-    """``report`` run on DIR (its report.md and figures, in DIR/report), zipped."""
+def build_report_zip(out_dir: Path) -> Path:
+    """``report`` run on DIR's results into a fresh folder, zipped to DIR/dashboard/report.zip.
+
+    The report is written into a new private temporary folder (never into a folder that could
+    be a planted link) and the zip replaces ``report.zip`` atomically (a link planted there is
+    replaced, not followed)."""
+    import shutil
+    import tempfile
+
     from experiment_manager.report import generate_report
 
     with _report_lock:  # two users asking at once get one report each, not a half-written one
-        result = generate_report(out_dir)
-        buf = io.BytesIO()
-        zip_folder(Path(result.out_dir), "report", buf)
-    return buf.getvalue()
+        try:
+            folder = safe_files.real_dir(out_dir, DASHBOARD_DIR)
+        except safe_files.UnsafePathError as exc:
+            raise UnknownRunError(f"{DASHBOARD_DIR}: {exc}") from None
+        work = Path(tempfile.mkdtemp(prefix=".report-", dir=folder))
+        try:
+            generate_report(out_dir, out_dir=work / "report")
+            fd, tmp = tempfile.mkstemp(prefix=".report-", suffix=".zip", dir=folder)
+            with os.fdopen(fd, "wb") as sink:
+                zip_folder(work / "report", "report", sink)
+            os.replace(tmp, folder / REPORT_ZIP)
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
+    return folder / REPORT_ZIP
+
+
+def open_report_zip(out_dir: Path) -> int:
+    """A descriptor of DIR/dashboard/report.zip (no link at any level); UnknownRunError if none."""
+    try:
+        return safe_files.open_inside(out_dir, DASHBOARD_DIR, REPORT_ZIP)
+    except safe_files.UnsafePathError:
+        raise UnknownRunError("no report yet: build it first (the Build report button, POST /api/report)") from None
+
+
+def open_results_csv(out_dir: Path) -> int:
+    """A descriptor of DIR/results.csv (a regular file, not a link); UnknownRunError if none."""
+    try:
+        return safe_files.open_inside(out_dir, CSV_NAME)
+    except safe_files.UnsafePathError:
+        raise UnknownRunError(f"no {CSV_NAME} in {out_dir} yet") from None

@@ -28,6 +28,36 @@ function fmtDuration(s) {
 
 function token() { return document.getElementById("token").value.trim(); }
 
+// Reads carry the token too: a dashboard served beyond this machine (--allow-remote) needs it.
+async function getJson(path) {
+  const resp = await fetch(path, {headers: {"X-Dashboard-Token": token()}});
+  if (!resp.ok) throw new Error(`${path}: HTTP ${resp.status}`);
+  return resp.json();
+}
+
+// A download through fetch, so that the token goes in its header, never in a URL.
+async function download(path, filename) {
+  const resp = await fetch(path, {headers: {"X-Dashboard-Token": token()}});
+  if (!resp.ok) {
+    let text = `HTTP ${resp.status}`;
+    try { const d = await resp.json(); text = d.detail || d.error || text; } catch (e) { /* not JSON */ }
+    say("download-message", "download refused: " + text, false);
+    return;
+  }
+  const url = URL.createObjectURL(await resp.blob());
+  const a = el("a", {href: url, download: filename});
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 60000);
+}
+
+function downloadLink(path, filename, text) {
+  const a = el("a", {href: path, text});
+  a.addEventListener("click", ev => { ev.preventDefault(); download(path, filename); });
+  return a;
+}
+
 async function post(path, body) {
   const resp = await fetch(path, {method: "POST", headers: {"Content-Type": "application/json",
     "X-Dashboard-Token": token()}, body: JSON.stringify(body || {})});
@@ -48,8 +78,7 @@ function errorText(r) {
 
 // ---------------------------------------------------------------- form
 async function buildForm() {
-  const resp = await fetch("/api/form");
-  const form = await resp.json();
+  const form = await getJson("/api/form");
   document.getElementById("out-dir").textContent = form.out;
   const box = document.getElementById("form-fields");
   for (const f of form.fields) {
@@ -99,14 +128,18 @@ function renderQueue(sweep, proc) {
   const eta = state === "finished" ? "0:00:00" : fmtDuration(sweep.eta_s);
   summary.textContent = `${state}: ${c.done}/${sweep.total} done, ${c.running} running, ` +
     `${c.pending} pending, ${c.failed} failed, ${c.cancelled} cancelled | ETA ${eta}`;
+  const notes = [];
+  if (sweep.runs_hidden) notes.push(`${sweep.runs_hidden} more run(s) not listed`);
+  if (sweep.skipped) notes.push(`${sweep.skipped} status entr(ies) of another shape skipped`);
+  document.getElementById("queue-note").textContent = notes.join("; ");
   summary.dataset.state = state;
   const rows = sweep.runs.map(run => {
     const frac = run.state === "done" ? 1 : (run.sim_time_s || 0) / (run.max_time || 1);
     const bar = el("span", {class: "bar"}, el("div", {style: `width:${Math.min(100, 100 * frac).toFixed(1)}%`}));
     const sim = run.state === "running" ? ` ${Math.round(run.sim_time_s || 0)}/${Math.round(run.max_time)} s` : "";
     const cell = el("td");
-    if (run.state === "pending") {
-      const b = el("button", {type: "button", class: "cancel", text: "cancel"});
+    if (run.state === "pending" || run.state === "running") {
+      const b = el("button", {type: "button", class: "cancel", text: run.state === "running" ? "stop" : "cancel"});
       b.addEventListener("click", () => control("/api/cancel", {run_id: run.run_id}));
       cell.append(b);
     }
@@ -177,7 +210,11 @@ function chainTable(doc) {
   return el("table", {class: "chain"}, el("thead", {}, head), el("tbody", {}, ...rows));
 }
 
-function renderLive(docs) {
+function renderLive(docs, hidden, skipped) {
+  const notes = [];
+  if (hidden) notes.push(`${hidden} more running run(s) not drawn`);
+  if (skipped && skipped.live) notes.push(`${skipped.live} live view(s) of another shape skipped`);
+  document.getElementById("live-note").textContent = notes.join("; ");
   const box = document.getElementById("live");
   if (!docs.length) { box.replaceChildren(el("p", {class: "hint", text: "no run is running"})); liveIds.clear(); return; }
   const keep = new Set(docs.map(d => d.run_id));
@@ -215,15 +252,14 @@ function cellText(v) {
 }
 
 async function loadResults() {
-  const resp = await fetch("/api/results");
-  const res = await resp.json();
+  const res = await getJson("/api/results");
   document.getElementById("results-count").textContent = `${res.rows.length} run(s)`;
   const cols = RESULT_COLUMNS_SHOWN.filter(c => res.columns.includes(c));
   const thead = document.querySelector("#results-table thead");
   thead.replaceChildren(el("tr", {}, ...cols.map(c => el("th", {text: c})), el("th", {text: "bag"})));
   const rows = res.rows.map(row => {
     const bag = el("td");
-    if (row.has_bag) bag.append(el("a", {href: `/download/bags/${encodeURIComponent(row.run_id)}.zip`, text: "bag"}));
+    if (row.has_bag) bag.append(downloadLink(`/download/bags/${encodeURIComponent(row.run_id)}.zip`, `${row.run_id}.zip`, "bag"));
     return el("tr", {"data-run-id": row.run_id}, ...cols.map(c => el("td", {text: cellText(row[c])})), bag);
   });
   document.querySelector("#results-table tbody").replaceChildren(...rows);
@@ -247,13 +283,14 @@ async function poll() {
   if (polling) return;
   polling = true;
   try {
-    const resp = await fetch("/api/state");
-    const st = await resp.json();
-    renderQueue(st.sweep, st.process);
-    renderLive(st.live);
+    const st = await getJson("/api/state");
+    // each part on its own: one that cannot be drawn leaves the others (and the results) shown
+    for (const [what, draw] of [["queue", () => renderQueue(st.sweep, st.process)],
+                                ["live", () => renderLive(st.live, st.live_hidden, st.skipped)]]) {
+      try { draw(); } catch (e) { console.error(what, e); }
+    }
     if (st.results_version !== resultsVersion) {
-      resultsVersion = st.results_version;
-      await loadResults();
+      try { await loadResults(); resultsVersion = st.results_version; } catch (e) { console.error("results", e); }
     }
     document.body.dataset.polled = String(Date.now());
   } catch (e) {
@@ -261,6 +298,14 @@ async function poll() {
   } finally {
     polling = false;
   }
+}
+
+async function buildReport() {
+  say("download-message", "building the report…", true);
+  const r = await post("/api/report");
+  if (!r.ok) { say("download-message", "refused: " + errorText(r), false); return; }
+  say("download-message", `report built (${r.data.bytes} bytes)`, true);
+  await download("/download/report.zip", "report.zip");
 }
 
 window.addEventListener("DOMContentLoaded", async () => {
@@ -271,6 +316,9 @@ window.addEventListener("DOMContentLoaded", async () => {
   if (fromUrl) sessionStorage.setItem("poi-dashboard-token", fromUrl);
   document.getElementById("pause").addEventListener("click", () => control("/api/pause"));
   document.getElementById("resume").addEventListener("click", () => control("/api/resume"));
+  document.getElementById("build-report").addEventListener("click", buildReport);
+  document.getElementById("download-csv").addEventListener("click", ev => {
+    ev.preventDefault(); download("/download/results.csv", "results.csv"); });
   await buildForm();
   await poll();
   setInterval(poll, POLL_MS);
