@@ -7,6 +7,8 @@ simulated seconds (consensus does not end it early) and prints one row of one ta
   x real    simulated seconds / ticking seconds
   start-up  the rest of the run's wall time: node creation, discovery, enrollment, key files,
             chain genesis, shutdown
+  CPU s     CPU seconds of the whole run (this process and its node processes, start-up
+            included): on a shared machine the figure the load changes least
 
 Issue 11's goals (20 robots, DC, 0.52): classical >= 50x, PoI >= 20x, PoW >= 10x; 100 robots:
 classical >= 20x, PoI >= 2x. The machine may be shared: the load average is printed on each
@@ -31,6 +33,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -52,6 +55,12 @@ def _table_header(hdr: str) -> None:
 
 def _load() -> str:
     return "%.1f %.1f %.1f" % os.getloadavg()
+
+
+def _cpu_s() -> float:
+    """CPU seconds so far of this process and of its waited-for children (node processes)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 #: what --whole-run's runs derive their keys from (a bench's, never a sweep directory's secret)
@@ -80,7 +89,7 @@ def whole_runs(args, base: int) -> int:
     print(f"realtime bench, whole runs: {args.rule}, difficulty {args.difficulty}, {args.seeds} seed(s) a setting, "
           f"to consensus or max_time; {os.cpu_count()} cores")
     hdr = (f"{'robots':>6} {'approach':9} {'rule':5} {'isolation':9} {'seed':>19} | {'sim s':>6} {'ticking s':>9} "
-           f"{'x real':>7} | {'start-up s':>10} | {'end':9} | load average (1/5/15 min)")
+           f"{'x real':>7} | {'start-up s':>10} {'CPU s':>7} | {'end':9} | load average (1/5/15 min)")
     _table_header(hdr)
     sums = defaultdict(lambda: [0.0, 0.0, 0])  # (robots, isolation, approach[, rule]) -> sim, wall, runs
     failed = 0
@@ -91,7 +100,7 @@ def whole_runs(args, base: int) -> int:
                 out = Path(tmp)
                 _fixed_secret(out)
                 for run in expand_grid(spec):
-                    t0 = time.monotonic()
+                    t0, cpu0 = time.monotonic(), _cpu_s()
                     try:
                         row = execute_run(run, str(out), domain_id=domain)
                     except RunFailed as exc:
@@ -99,7 +108,7 @@ def whole_runs(args, base: int) -> int:
                         print(f"{robots:6d} {run.approach:9} {run.rule:5} {isolation:9} {run.seed:19d} | failed after "
                               f"{time.monotonic() - t0:.0f} s: {exc} | " + _load(), flush=True)
                         continue
-                    total = time.monotonic() - t0
+                    total, cpu = time.monotonic() - t0, _cpu_s() - cpu0
                     sim, wall = float(row["sim_time_s"]), float(row["wall_s"])
                     for key in ((robots, isolation, run.approach), (robots, isolation, run.approach, run.rule)):
                         acc = sums[key]
@@ -107,7 +116,7 @@ def whole_runs(args, base: int) -> int:
                         acc[1] += wall
                         acc[2] += 1
                     print(f"{robots:6d} {run.approach:9} {run.rule:5} {isolation:9} {run.seed:19d} | {sim:6.0f} "
-                          f"{wall:9.2f} {sim / wall:7.1f} | {total - wall:10.2f} | {row['end_reason']:9} | "
+                          f"{wall:9.2f} {sim / wall:7.1f} | {total - wall:10.2f} {cpu:7.1f} | {row['end_reason']:9} | "
                           + _load(), flush=True)
     print("\nwhole runs, simulated / ticking seconds summed over the runs (start-up apart):")
     for key in sorted(sums, key=lambda k: (k[0], k[1], k[2], len(k), k[3:])):
@@ -153,7 +162,7 @@ def main(argv=None) -> int:
     print(f"realtime bench: {args.rule}, difficulty {args.difficulty}, {args.sim_time:.0f} simulated s per run, "
           f"{os.cpu_count()} cores")
     hdr = (f"{'robots':>6} {'approach':9} {'isolation':9} | {'sim s':>6} {'ticking s':>9} {'x real':>7} | "
-           f"{'start-up s':>10} | load average (1/5/15 min)")
+           f"{'start-up s':>10} {'CPU s':>7} | load average (1/5/15 min)")
     _table_header(hdr)
     for robots in _ints(args.robots):
         for approach in args.approach.split(","):
@@ -167,17 +176,17 @@ def main(argv=None) -> int:
                 runner = run_isolated if isolation == "process" else run_composed
                 with tempfile.TemporaryDirectory() as tmp, DomainLease(base) as domain:
                     (Path(tmp) / "logs").mkdir()
-                    t0 = time.monotonic()
+                    t0, cpu0 = time.monotonic(), _cpu_s()
                     try:
                         outcome = runner(plan, domain, Path(tmp), log_dir=Path(tmp) / "logs", echo=False)
                     except RunFailed as exc:  # e.g. slower than the runner's wall-clock limit: a figure too
                         print(f"{robots:6d} {approach:9} {isolation:9} | failed after {time.monotonic() - t0:.0f} s: "
                               f"{exc} | " + _load(), flush=True)
                         continue
-                    total = time.monotonic() - t0
+                    total, cpu = time.monotonic() - t0, _cpu_s() - cpu0
                 load = _load()
                 print(f"{robots:6d} {approach:9} {isolation:9} | {outcome.time_s:6.0f} {outcome.wall_s:9.2f} "
-                      f"{outcome.time_s / outcome.wall_s:7.1f} | {total - outcome.wall_s:10.2f} | {load}", flush=True)
+                      f"{outcome.time_s / outcome.wall_s:7.1f} | {total - outcome.wall_s:10.2f} {cpu:7.1f} | {load}", flush=True)
     return 0
 
 
