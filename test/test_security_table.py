@@ -1,11 +1,13 @@
 """docs/security.md is generated from the tests' security marks and stays in step with them.
 
-The first test asks the generator whether the committed document still matches the marks
-(collection only: outcomes come from the generator's own run). The others run the generator
-for real on a small test directory of their own, with a test that passes and one that fails,
-to show that a failed test can only ever appear as FAILED, and that a stale or hand-edited
-document, a broken mark and a broken measured file are caught.
+The first test asks the generator whether the committed document still holds: it runs the
+marked tests (in a child interpreter) and fails unless the marks match the document, every
+marked test passed in this run and the document records them as passed. The others run the
+generator for real on a small test directory of their own, with a test that passes and one
+that fails, to show that a failed or crashed test can only ever appear as FAILED, and that a
+stale or hand-edited document, a broken mark and a broken measured file are caught.
 """
+import os
 import pathlib
 import shutil
 import subprocess
@@ -22,13 +24,15 @@ import security_doc as doc  # noqa: E402
 MARK = "@pytest.mark." + "security"  # spelt apart: this file carries no mark itself
 
 
-def run_tool(*args):
+def run_tool(*args, plugins: bool = False):
+    # the small suites below need no pytest plugins; loading them costs seconds a run
+    env = dict(os.environ) if plugins else dict(os.environ, PYTEST_DISABLE_PLUGIN_AUTOLOAD="1")
     return subprocess.run([sys.executable, str(TOOL), *map(str, args)], capture_output=True,
-                          text=True, timeout=600, cwd=ROOT)
+                          text=True, timeout=1800, cwd=ROOT, env=env)
 
 
 def test_docs_security_md_matches_the_marks():
-    proc = run_tool("--check")
+    proc = run_tool("--check", plugins=True)
     assert proc.returncode == 0, proc.stderr[-4000:]
 
 
@@ -38,7 +42,7 @@ def suite(tmp_path):
     return make_suite(tmp_path)
 
 
-def make_suite(tmp_path):
+def make_suite(tmp_path, with_broken: bool = True):
     tests = tmp_path / "tests"
     tests.mkdir()
     (tests / "test_attacks.py").write_text(textwrap.dedent(f"""\
@@ -61,6 +65,9 @@ def make_suite(tmp_path):
         def test_unmarked_is_not_run():
             raise AssertionError("only marked tests run")
         """))
+    if not with_broken:
+        src = tests / "test_attacks.py"
+        src.write_text(src.read_text().replace("assert sum([1, 1]) == 3", "assert sum([1, 1]) == 2"))
     measured = tmp_path / "measured.yaml"
     measured.write_text("measured: []\n")
     return tests, tmp_path / "security.md", measured
@@ -92,6 +99,16 @@ def check(suite):
     return run_tool("--check", "--tests", tests, "--doc", out, "--measured", measured)
 
 
+def problems(proc):
+    """What ``--check`` found wrong, one line each."""
+    prefix = "security_table --check: "
+    return [l[len(prefix):] for l in proc.stderr.splitlines()
+            if l.startswith(prefix) and "to regenerate" not in l]
+
+
+BROKEN_FAILS = "tests/test_attacks.py::test_broken did not pass in this run: failed"
+
+
 def row(text, attack):
     (line,) = [l for l in text.splitlines() if l.startswith("| ") and f"| {attack} |" in l]
     return [c.strip() for c in line.strip("|").split(" | ")]
@@ -112,7 +129,8 @@ def test_a_failed_test_shows_failed_in_its_cell(generated):
     assert "(2 cases)" in equivocation["proved by"]
     assert "test_unmarked_is_not_run" not in text
     assert "test_broken`: failed" in text
-    assert check(suite).returncode == 0  # what was just written is current
+    proc = check(suite)  # what was just written is current, but one test it claims fails
+    assert proc.returncode == 1 and problems(proc) == [BROKEN_FAILS], proc.stderr
 
 
 def test_hand_edits_and_stale_marks_are_caught(generated):
@@ -175,7 +193,8 @@ ONE_MEASURED_ROW = textwrap.dedent("""\
     """)
 
 
-def test_measured_rows_are_rendered_and_tracked(suite):
+def test_measured_rows_are_rendered_and_tracked(tmp_path):
+    suite = make_suite(tmp_path, with_broken=False)
     tests, out, measured = suite
     measured.write_text(ONE_MEASURED_ROW)
     generate(suite)
@@ -231,9 +250,31 @@ def test_measured_only_keeps_the_recorded_results_and_refuses_stale_marks(genera
     after = doc.embedded_data(out.read_text())
     assert after["results"] == before["results"] and after["meta"] == before["meta"]
     assert "FAILED" in out.read_text() and row(out.read_text(), "junk orphan flood")[3].startswith("0 own")
-    assert check(suite).returncode == 0
+    assert problems(check(suite)) == [BROKEN_FAILS]
     src = tests / "test_attacks.py"
     src.write_text(src.read_text().replace("rule `pow_target`", "rule `bad_vanity`"))
     kept = out.read_text()
     proc = run_tool("--measured-only", "--tests", tests, "--doc", out, "--measured", measured)
     assert proc.returncode == 2 and "new claim" in proc.stderr and out.read_text() == kept
+
+
+@pytest.mark.parametrize("crash", ["os.abort()", "os.kill(os.getpid(), signal.SIGSEGV)"])
+def test_a_marked_test_that_crashes_is_not_proved(tmp_path, crash):
+    """The document was made while the test passed; now the test kills the interpreter. The
+    check runs it, sees it die and fails, naming it; a new document shows it FAILED."""
+    suite = make_suite(tmp_path, with_broken=False)
+    tests, out, _measured = suite
+    assert generate(suite).returncode == 0
+    assert check(suite).returncode == 0  # all passed, and the document says so
+    src = tests / "test_attacks.py"
+    src.write_text("import os\nimport signal\n" + src.read_text().replace(
+        "assert sum([1, 1]) == 2\n", f"{crash}\n", 1))
+    proc = check(suite)
+    assert proc.returncode == 1, proc.stderr
+    assert "tests/test_attacks.py::test_holds did not pass in this run: crashed" in problems(proc)
+    assert "docs/security.md records tests/test_attacks.py::test_holds as passed, this run: crashed" \
+        in problems(proc)
+    assert generate(suite).returncode == 1
+    cells = row(out.read_text(), "junk orphan")
+    assert cells[2].startswith("**FAILED**") and "test_holds`: crashed" in out.read_text()
+    assert cells[3] == "rejected: rule `pow_target`"  # the tests after the crash still ran

@@ -28,7 +28,7 @@ import yaml
 #: (decoders, gossip queues, keys: one proof holds for every engine) and the swarm controller
 ENGINES = ("poi", "pow", "poa", "all", "controller")
 MARK_KEYS = ("finding", "attack", "engine", "outcome")
-STATUSES = ("passed", "failed", "error", "skipped", "not run")
+STATUSES = ("passed", "failed", "error", "crashed", "skipped", "not run")
 MEASURED_KEYS = ("attack", "engine", "measured", "command")
 MEASURED_OPTIONAL = ("finding", "source")
 DATA_OPEN = "<!-- security-cells\n"
@@ -170,7 +170,7 @@ def cell_text(claims: list[Claim], results: Mapping[str, str]) -> str:
     statuses = {results.get(c.nodeid, "not run") for c in claims}
     if statuses == {"passed"}:
         return outcomes
-    if statuses & {"failed", "error"}:
+    if statuses & {"failed", "error", "crashed"}:
         return f"**FAILED** (claimed: {outcomes})"
     return f"**NOT PROVED** ({', '.join(sorted(statuses - {'passed'}))}; claimed: {outcomes})"
 
@@ -294,6 +294,22 @@ def check(doc: str, claims: Iterable[Claim], measured: list[dict]) -> list[str]:
         problems.append(f"docs/security.md claims what no mark claims now: {c}")
     if data.get("measured") != measured:
         problems.append("docs/security-measured.yaml changed since docs/security.md was made")
+    return problems
+
+
+def check_results(doc: str, claims: Iterable[Claim], results: Mapping[str, str]) -> list[str]:
+    """Why ``doc`` says more (or other) than the tests of this run proved ([] if nothing):
+    every claiming test must have passed now, and the doc must record exactly that."""
+    tests = sorted({c.nodeid for c in claims})
+    problems = [f"{t} did not pass in this run: {results.get(t, 'not run')}"
+                for t in tests if results.get(t, "not run") != "passed"]
+    data = embedded_data(doc)
+    if data is not None:
+        recorded = data.get("results", {})
+        stale = sorted(t for t in tests if t in recorded and recorded[t] != results.get(t, "not run"))
+        for t in stale:
+            problems.append(f"docs/security.md records {t} as {recorded[t]}, this run: "
+                            f"{results.get(t, 'not run')}")
     return problems
 
 

@@ -3,13 +3,16 @@
 
     source .venv/bin/activate
     python tools/security_table.py           # run the marked tests (-m security), write the doc
-    python tools/security_table.py --check   # collect only: does the doc match the marks?
+    python tools/security_table.py --check   # run them: does the doc match the marks and this run?
     python tools/security_table.py --measured-only   # new measured rows, the recorded test results kept
 
 Every ``@pytest.mark.security(finding=..., attack=..., engine=..., outcome=...)`` on a test
 claims cells (see tools/security_doc.py); a cell shows its outcome only when every test claiming
 it passed in this run, otherwise FAILED / NOT PROVED, so the table never says more than the
-tests do.  Measured rows come from docs/security-measured.yaml.  Exit status: 0 all proved (or
+tests do.  The tests run in a child interpreter, so a test that kills it (a segfault, an
+abort) is recorded as crashed, not taken for proof.  ``--check`` runs them too: the doc is
+right only if every marked test passed in this very run and the doc records them all as
+passed.  Measured rows come from docs/security-measured.yaml.  Exit status: 0 all proved (or
 check clean), 1 some test did not pass (the doc is still written) or the check found drift,
 2 a mark, the measured file or the collection is broken (nothing is written).
 """
@@ -17,11 +20,13 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import pathlib
 import shlex
 import signal
 import subprocess
 import sys
+from typing import Optional
 
 import pytest
 
@@ -38,8 +43,9 @@ class TimeLimitExceeded(Exception):
 class SecurityCollector:
     """pytest plugin: the claims of the selected tests and how each test ended."""
 
-    def __init__(self, test_timeout_s: int = 0):
+    def __init__(self, test_timeout_s: int = 0, record_to: Optional[pathlib.Path] = None):
         self.test_timeout_s = test_timeout_s
+        self.record_to = record_to
         self.claims: list[doc.Claim] = []
         self.mark_errors: list[str] = []
         self.collect_errors: list[str] = []
@@ -79,6 +85,19 @@ class SecurityCollector:
             signal.alarm(0)
             signal.signal(signal.SIGALRM, old)
 
+    def pytest_runtest_logstart(self, nodeid, location):
+        self._record({"start": nodeid})
+
+    def pytest_runtest_logfinish(self, nodeid, location):
+        self._record({"result": nodeid, "status": self.results.get(nodeid, "not run")})
+
+    def _record(self, entry: dict) -> None:
+        # one line a test, flushed: if the interpreter dies in a test (a segfault), the
+        # parent still knows which test was running
+        if self.record_to is not None:
+            with open(self.record_to, "a", encoding="utf-8") as f:
+                f.write(json.dumps(entry) + "\n")
+
     def pytest_runtest_logreport(self, report):
         # a test is passed only if setup, call and teardown all were; the worst phase wins
         if report.failed:
@@ -96,15 +115,47 @@ class SecurityCollector:
 
 
 def run_pytest(tests: pathlib.Path, files: list[str], collect_only: bool,
-               test_timeout_s: int = 0) -> SecurityCollector:
-    collector = SecurityCollector(test_timeout_s)
+               test_timeout_s: int = 0, record_to: Optional[pathlib.Path] = None,
+               extra: tuple = ()) -> SecurityCollector:
+    collector = SecurityCollector(test_timeout_s, record_to)
     # node ids relative to the repository (test/test_x.py::...), or to the directory above
     # a test directory elsewhere
     rootdir = ROOT if tests.resolve().is_relative_to(ROOT) else tests.resolve().parent
-    args = ["-m", "security", "-p", "no:cacheprovider", "--rootdir", str(rootdir), *files]
+    args = ["-m", "security", "-p", "no:cacheprovider", "--rootdir", str(rootdir), *extra, *files]
     args[:0] = ["--collect-only", "-qq"] if collect_only else ["-q"]
     pytest.main(args, plugins=[collector])
     return collector
+
+
+def run_marked_tests(tests: pathlib.Path, files: list[str], test_timeout_s: int) -> dict[str, str]:
+    """Run the marked tests in a child interpreter; how each ended.  A test during which the
+    child died (a segfault, an abort) is ``crashed``, and a new child runs the tests after it."""
+    import tempfile
+
+    results: dict[str, str] = {}
+    with tempfile.TemporaryDirectory(prefix="security-table-") as tmp:
+        for attempt in range(1, 1000):
+            record = pathlib.Path(tmp) / f"results-{attempt}.jsonl"
+            deselect = [a for t in results for a in ("--deselect", t)]
+            proc = subprocess.run([sys.executable, str(pathlib.Path(__file__).resolve()), "--record", str(record),
+                                   "--tests", str(tests), "--test-timeout", str(test_timeout_s), *deselect,
+                                   *files])
+            running = None
+            for line in (record.read_text().splitlines() if record.exists() else []):
+                entry = json.loads(line)
+                if "start" in entry:
+                    running = entry["start"]
+                else:
+                    results[entry["result"]] = entry["status"]
+                    running = None
+            if proc.returncode in (0, 1, 5) and running is None:  # 5: nothing left to run
+                break
+            how = f"signal {-proc.returncode}" if proc.returncode < 0 else f"exit status {proc.returncode}"
+            print(f"security_table: the test run died ({how}) in {running or 'no test'}", file=sys.stderr)
+            if running is None:
+                break  # died outside any test: what did not report stays "not run"
+            results[running] = "crashed"
+    return results
 
 
 def git_commit() -> str:
@@ -125,7 +176,9 @@ def rel(path: pathlib.Path) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--check", action="store_true", help="collect only and compare with the doc")
+    ap.add_argument("--check", action="store_true",
+                    help="run the marked tests and compare with the doc: the marks match it, every "
+                         "marked test passed in this run, and the doc records just that")
     ap.add_argument("--measured-only", action="store_true",
                     help="collect only; rewrite the doc with the measured rows of --measured, keeping "
                          "its recorded test results and their date and commit (refused when the marks "
@@ -135,7 +188,14 @@ def main(argv=None) -> int:
     ap.add_argument("--measured", type=pathlib.Path, default=ROOT / "docs" / "security-measured.yaml")
     ap.add_argument("--test-timeout", type=int, default=900, metavar="S",
                     help="fail a marked test that runs longer than S seconds (0: no limit)")
+    ap.add_argument("--record", type=pathlib.Path, help=argparse.SUPPRESS)  # the child of run_marked_tests
+    ap.add_argument("--deselect", action="append", default=[], help=argparse.SUPPRESS)
+    ap.add_argument("files", nargs="*", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.record is not None:
+        child = run_pytest(args.tests, args.files, collect_only=False, test_timeout_s=args.test_timeout,
+                           record_to=args.record, extra=[a for t in args.deselect for a in ("--deselect", t)])
+        return 0 if all(v == "passed" for v in child.results.values()) else 1
 
     try:
         measured = doc.load_measured(args.measured.read_text() if args.measured.exists() else "",
@@ -147,16 +207,18 @@ def main(argv=None) -> int:
     if not files:
         print(f"security_table: no test under {args.tests} carries a security mark", file=sys.stderr)
         return 2
-    collector = run_pytest(args.tests, files, collect_only=args.check or args.measured_only,
-                           test_timeout_s=args.test_timeout)
+    collector = run_pytest(args.tests, files, collect_only=True)
     broken = collector.mark_errors + [f"collection error: {e}" for e in collector.collect_errors]
     if broken:
         print("security_table: " + "\n  ".join(["nothing written:"] + broken), file=sys.stderr)
         return 2
+    if not args.measured_only:
+        collector.results = run_marked_tests(args.tests, files, args.test_timeout)
 
     if args.check:
         text = args.doc.read_text() if args.doc.exists() else ""
         problems = doc.check(text, collector.claims, measured)
+        problems += doc.check_results(text, collector.claims, collector.results)
         for p in problems:
             print(f"security_table --check: {p}", file=sys.stderr)
         if problems:
