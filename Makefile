@@ -45,6 +45,14 @@ FUZZ_SECONDS ?= 60
 fuzz: setup
 	@$(ACTIVATE) && python tools/fuzz_explore.py --seconds $(FUZZ_SECONDS)
 
+# 'make mutation': mutmut over the modules of tools/mutation.py, each against its own tests in
+# a copy of the tree (MUTATION_BUDGET_S per module), then the broken contracts of
+# test/data/strobel_mutants.yaml against the rules table; writes docs/testing.md. Not in make test.
+MUTATION_BUDGET_S ?= 900
+mutation: setup
+	@$(ACTIVATE) && python tools/mutation.py --budget-s $(MUTATION_BUDGET_S) \
+	  && POI_CONTRACT_MUTANTS=1 python -m pytest -q test/test_contract_mutants.py
+
 lock:
 	@$(ACTIVATE) && mkdir -p build && pip freeze --exclude-editable > build/freeze.txt && echo "review build/freeze.txt and update requirements.lock"
 
