@@ -611,9 +611,10 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
             raise _fail("max_wall_s", r["max_wall_s"], f"must be >= {sweep_limits.MIN_WALL_S:g} wall seconds")
     jobs = _as_int("jobs", r["jobs"], 1, top["jobs"])
     out = r["out"]
-    if out is None or not str(out).strip():
+    if isinstance(out, os.PathLike):
+        out = os.fspath(out)
+    if not isinstance(out, str) or not out.strip() or len(out) > 4096 or "\x00" in out:
         raise _fail("out", out, "expected a directory path")
-    out = os.fspath(out) if not isinstance(out, str) else out
     isolation = _as_choice("isolation", r["isolation"], ISOLATION_MODES)
     contract = _as_choice("contract", r["contract"], CONTRACTS)
     record = _as_bool_or_none("record", r["record"])

@@ -38,6 +38,7 @@ MIN_WALL_S = 1.0
 
 #: section parameters: (section, key) -> largest value; a ``budgets`` key bounds each value
 SECTION_LIMITS: Dict[tuple, Number] = {
+    ("agent", "front_sensors"): 7,  # each index (the e-puck has sensors 0-7)
     ("agent", "ticks_per_second"): 100,
     ("agent", "heard_window"): 1000,
     ("agent", "broadcast_period_ticks"): 100_000,
