@@ -12,7 +12,6 @@ import os
 import re
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -22,6 +21,8 @@ from pathlib import Path
 
 import pytest
 
+from dashboard_server import free_port, wait_for
+
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = 48  # the sweep's worker uses 49
 CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
@@ -30,27 +31,13 @@ SMALL_SWEEP = {"robots": "3", "approach": "classical", "rule": "dc", "max_time":
 WATCHABLE = "arena.pace=5"  # five times real time: a run lasts a few wall seconds
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait(predicate, timeout: float, what: str, interval: float = 0.2):
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
-        time.sleep(interval)
+_wait = wait_for
 
 
 class Dashboard:
     def __init__(self, out_dir: Path) -> None:
         self.out_dir = out_dir
-        self.port = _free_port()
+        self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                    PYTHONUNBUFFERED="1",
@@ -162,6 +149,18 @@ def _summary(browser) -> str:
     from selenium.webdriver.common.by import By
 
     return browser.find_element(By.ID, "sweep-summary").text
+
+
+def _click(browser, selector: str) -> bool:
+    """Click the element, False if the page redrew it between finding and clicking (it polls)."""
+    from selenium.common.exceptions import StaleElementReferenceException
+    from selenium.webdriver.common.by import By
+
+    try:
+        browser.find_element(By.CSS_SELECTOR, selector).click()
+        return True
+    except StaleElementReferenceException:
+        return False
 
 
 def test_starting_a_sweep_needs_the_token(dashboard, browser):
@@ -290,13 +289,18 @@ def test_pause_resume_and_cancel_a_queued_run(dashboard, browser):
     assert sorted(queue.values()) == ["done", "pending", "pending"], queue
     last = sorted(queue)[-1]
     assert last.split("-")[-2] == "r02"
-    browser.find_element(By.CSS_SELECTOR, f"#queue-table tr[data-run-id='{last}'] button.cancel").click()
+    _wait(lambda: _click(browser, f"#queue-table tr[data-run-id='{last}'] button.cancel"), 20, "the cancel button")
     _wait(lambda: _queue(browser).get(last) == "cancelled", 20, "the cancelled run")
-    time.sleep(1.5)  # paused: nothing starts meanwhile
+    # the sweep wrote the cancel while paused: it had polled its control file and started nothing
     assert sorted(_queue(browser).values()) == ["cancelled", "done", "pending"]
+    waiting = next(run_id for run_id, state in _queue(browser).items() if state == "pending")
+    resumed_at = time.time()
     browser.find_element(By.ID, "resume").click()
     _wait(lambda: _summary(browser).startswith("finished: 2/3 done"), 90, "the sweep to finish")
     assert sorted(_queue(browser).values()) == ["cancelled", "done", "done"]
+    # ... and the run that waited started only once resumed (the sweep's clock is this machine's)
+    started = {r["run_id"]: r["started_at"] for r in dashboard.get("/api/state")["sweep"]["runs"]}
+    assert started[waiting] >= resumed_at - 0.01, (started[waiting], resumed_at)
     ran = {r["run_id"] for r in dashboard.get("/api/results")["rows"]}
     assert last not in ran and len(ran) == 4  # the earlier sweep's two rows and these two
     # a cancelled (not queued) run cannot be cancelled again

@@ -274,7 +274,7 @@ def test_the_form_gives_the_sweep_the_same_runs_as_its_flags(tmp_path):
     values = {"robots": "4", "rule": "dc,dmvd", "difficulty": "0.52, 0.92", "max_time": "90", "repetitions": "2",
               "record": "false", "seed": ""}
     args, run_ids = sweep_arguments(values, "agent.exploration_mean_s=12\n\n", tmp_path)
-    assert "--seed" not in args and args[-2:] == ["--out", str(tmp_path)]
+    assert not any(a.startswith("--seed") for a in args) and args[-1] == f"--out={tmp_path}"
     parsed = parse_args_with_bool_flags(build_parser(), args)  # what the sweep subprocess parses
     spec = load_sweep(None, overrides_from_args(parsed))
     assert [r.run_id for r in expand_grid(spec)] == run_ids and len(run_ids) == 8
