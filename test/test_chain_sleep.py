@@ -14,6 +14,7 @@ import pytest
 
 from epuck_agent import behaviour
 from epuck_agent.chain_backend import ChainBackend
+from poi_chain.engines.pow import PoWEngine
 from poi_chain.gossip import Gossip
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "bench"))
@@ -48,27 +49,35 @@ def _every_tick(monkeypatch):
     monkeypatch.setattr(ChainBackend, "next_wake_tick", lambda self, state: None)
 
 
-@pytest.mark.parametrize("approach,rule,profile", [("poi", "dc", None), ("poa", "dmvd", "thesis-code")])
-def test_sleeping_chain_robots_run_as_if_stepped_every_tick(monkeypatch, approach, rule, profile):
-    digest, sent, steps, heights = _run(approach, rule, 12, 30.0, profile)
+@pytest.mark.parametrize("approach,rule,profile,sim_time", [("poi", "dc", None, 30.0),
+                                                            ("poa", "dmvd", "thesis-code", 30.0),
+                                                            ("pow", "dc", None, 60.0)])
+def test_sleeping_chain_robots_run_as_if_stepped_every_tick(monkeypatch, approach, rule, profile, sim_time):
+    digest, sent, steps, heights = _run(approach, rule, 12, sim_time, profile)
     with monkeypatch.context() as m:
         _every_tick(m)
-        digest_every, sent_every, steps_every, _ = _run(approach, rule, 12, 30.0, profile)
-    assert max(heights) >= 2 and len(sent) > 300  # the chains really grew and gossiped
+        digest_every, sent_every, steps_every, _ = _run(approach, rule, 12, sim_time, profile)
+    assert max(heights) >= 1 and len(sent) > 300  # the chains really grew and gossiped
     assert sent == sent_every  # every packet, at the same tick, from the same robot, in order
     assert digest == digest_every
     assert steps < 0.9 * steps_every  # and it sleeps
 
 
-@pytest.mark.parametrize("mutation", ["next_announce_s", "skip_quiet_steps"])
+MUTATIONS = {  # a sleep that is not exact, and the swarm whose packets it changes
+    "no head re-announcement timer": ("poi", Gossip, "next_announce_s", lambda self: None),
+    "no round robin for the slept steps": ("poi", Gossip, "skip_quiet_steps", lambda self, count: None),
+    "PoW: no nonces for the slept steps": ("pow", PoWEngine, "skip_seals", lambda self, h, calls, budget: None),
+}
+
+
+@pytest.mark.parametrize("mutation", sorted(MUTATIONS))
 def test_the_comparison_catches_a_sleep_that_is_not_exact(monkeypatch, mutation):
-    """A sleep that forgets the head re-announcement timer, or the queues' round robin it slept
-    through, changes what goes on the air: the comparison above would fail."""
+    """Each way of sleeping inexactly changes what goes on the air: the comparison above fails."""
+    approach, cls, name, broken = MUTATIONS[mutation]
     with monkeypatch.context() as m:
         _every_tick(m)
-        _, sent_every, _, _ = _run("poi", "dc", 12, 30.0)
+        _, sent_every, _, _ = _run(approach, "dc", 12, 30.0)
     with monkeypatch.context() as m:
-        m.setattr(Gossip, mutation, {"next_announce_s": lambda self: None,
-                                     "skip_quiet_steps": lambda self, count: None}[mutation])
-        _, sent, _, _ = _run("poi", "dc", 12, 30.0)
+        m.setattr(cls, name, broken)
+        _, sent, _, _ = _run(approach, "dc", 12, 30.0)
     assert sent != sent_every

@@ -70,6 +70,9 @@ OWN_KEPT_MINED = 4096
 #: them; the lowest nonces first, in the relayed-transaction turn
 OWN_RESEND_S = 10.0
 OWN_RESEND_MAX = MAX_OWN_PENDING
+#: how many ticks of nonce search a sealing PoW robot does ahead to sleep through them: at most
+#: that many ticks' hashes are done twice when a new head arrives first
+SEAL_AHEAD_TICKS = 50
 
 
 def _first_tick_when(due, estimate_s: float, ticks_per_second: float) -> int:
@@ -189,6 +192,7 @@ class ChainBackend:
         #: timers (:meth:`next_wake_tick`) the steps I would get every tick are no-ops
         self._quiet = False
         self._slept_every_tick = False  # next_wake_tick let me sleep through an every-tick phase
+        self._seals_in: Optional[int] = None  # which of my next mine() calls seals (PoW)
         self._last_step_tick: Optional[int] = None
 
     # -- helpers ---------------------------------------------------------------------
@@ -371,8 +375,12 @@ class ChainBackend:
         tick = int(obs.tick)
         now = self._now_s(tick)
         if self._slept_every_tick:  # the steps I slept through would have been connected no-ops
-            self.gossip.skip_quiet_steps(tick - self._last_step_tick - 1)
+            skipped = tick - self._last_step_tick - 1
+            self.gossip.skip_quiet_steps(skipped)
+            if self._seals_in is not None:  # ... each sealing nothing (seals_needed said so)
+                self.chain.skip_seals(skipped, self.config.hash_budget)
             self._slept_every_tick = False
+        self._seals_in = None
         self._last_step_tick = tick
         self._quiet = False
         before = (self.chain.head_hash, self.txs_sent, self.own_txs_restored, self.own_txs_reannounced)
@@ -411,8 +419,10 @@ class ChainBackend:
         out = [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
         unchanged = before == (self.chain.head_hash, self.txs_sent, self.own_txs_restored, self.own_txs_reannounced)
         self._quiet = (unchanged and not out and raw is None and self.attack is None
-                       and self.gossip.quiet()
-                       and (not sealing or self.chain.slot_wait_s() is not None))
+                       and self.gossip.quiet())
+        if self._quiet and sealing and self.chain.slot_wait_s() is None:
+            self._seals_in = self.chain.seals_needed(self.config.hash_budget, SEAL_AHEAD_TICKS)
+            self._quiet = self._seals_in is not None
         return out
 
     def on_dissemination_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]:
@@ -469,9 +479,12 @@ class ChainBackend:
             due.append(self._next_vote_tick)
         if self._sealing(agent_state):
             slot = self.chain.slot_wait_s()
-            if slot is None:  # sealing began with this step's phase change: mine at the next
+            if slot is not None:
+                due.append(_first_tick_when(lambda now: not now < slot, slot, tps))  # RobotChain.mine
+            elif self._seals_in is not None:
+                due.append(tick + min(self._seals_in, SEAL_AHEAD_TICKS))
+            else:  # sealing began with this step's phase change: mine at the next
                 return tick + 1
-            due.append(_first_tick_when(lambda now: not now < slot, slot, tps))  # RobotChain.mine
         elif agent_state.phase == DISSEMINATION and not agent_state.awaiting_decision:
             due.append(agent_state.phase_end_tick - self._window_ticks)  # my mining window opens
         # _last_resend_s is set by every connected step (_reannounce_own)

@@ -1040,6 +1040,31 @@ class RobotChain:
             return None
         return idle[1]
 
+    def _resumable_pending(self) -> Optional[PendingBlock]:
+        """The pending block :meth:`mine` would go on sealing unchanged (same head; not an
+        empty one that executable transactions would replace)."""
+        p = self._pending
+        if p is None or p.parent_hash != self.head_hash:
+            return None
+        if not p.tx_hashes and next(self.mempool.candidates(self.nonce_of), None) is not None:
+            return None
+        return p
+
+    def seals_needed(self, budget: Optional[int], max_calls: int) -> Optional[int]:
+        """Which of my next ``max_calls`` :meth:`mine` calls (nothing else changing) seals
+        the pending block (``max_calls + 1``: none), for an engine that can tell (PoW);
+        None otherwise."""
+        p = self._resumable_pending()
+        ahead = getattr(self.engine, "seals_needed", None)
+        if p is None or ahead is None:
+            return None
+        return ahead(p.block.header, budget, max_calls)
+
+    def skip_seals(self, calls: int, budget: Optional[int]) -> None:
+        """Account for ``calls`` :meth:`mine` calls that would each have sealed nothing."""
+        if calls > 0:
+            self.engine.skip_seals(self._pending.block.header, calls, budget)
+
     # -- importing -----------------------------------------------------------------------
     def _reject(self, exc: BlockRejected) -> None:
         counts = self.deferred_by_rule if exc.rule in DEFERRED_RULES else self.rejected_by_rule

@@ -124,23 +124,54 @@ class PoWEngine(ConsensusEngine):
         return det_int(b"pow-nonce", header.coinbase, header.parent_hash) & _MASK64
 
     def seal(self, header, budget: Optional[int] = None):
+        mining_hash, start, count = self._next_window(header, budget)
+        found = _search_nonce(mining_hash, start, count, self._target_bytes)
+        if found is None:
+            self._spend_window(mining_hash, start, count)
+            return None
+        tried, nb, d = found
+        self.hashes_tried += tried
+        self._search.pop(mining_hash, None)
+        return header.copy(nonce=nb, mix_hash=d)
+
+    def _next_window(self, header, budget: Optional[int]):
+        """(mining hash, first nonce, keccaks) of the next :meth:`seal` call on ``header``;
+        takes this call's share of the unscaled budget (the carry) out."""
         budget = max(0, self.hash_budget if budget is None else int(budget))
-        budget, self._work_carry = divmod(self._work_carry + budget, self.work_scale)
+        count, self._work_carry = divmod(self._work_carry + budget, self.work_scale)
         mining_hash = self._mining_hash_of(header)
         start = self._search.get(mining_hash)
         if start is None:
             start = self.start_nonce(header)
             if len(self._search) > 64:
                 self._search.clear()
-        found = _search_nonce(mining_hash, start, budget, self._target_bytes)
-        if found is None:
-            self.hashes_tried += budget
-            self._search[mining_hash] = start + budget
-            return None
-        tried, nb, d = found
-        self.hashes_tried += tried
-        self._search.pop(mining_hash, None)
-        return header.copy(nonce=nb, mix_hash=d)
+        return mining_hash, start, count
+
+    def _spend_window(self, mining_hash: bytes, start: int, count: int) -> None:
+        self.hashes_tried += count
+        self._search[mining_hash] = start + count
+
+    def seals_needed(self, header, budget: Optional[int], max_calls: int) -> int:
+        """Which of the next ``max_calls`` :meth:`seal` calls on ``header`` (each with
+        ``budget``) finds the nonce (1 = the next; ``max_calls + 1``: none of them): what a
+        robot that seals once a tick can sleep through. Hashes the windows for real and
+        changes nothing."""
+        carry, search = self._work_carry, dict(self._search)
+        try:
+            for call in range(1, max_calls + 1):
+                mining_hash, start, count = self._next_window(header, budget)
+                if _search_nonce(mining_hash, start, count, self._target_bytes) is not None:
+                    return call
+                self._search[mining_hash] = start + count
+        finally:
+            self._work_carry, self._search = carry, search
+        return max_calls + 1
+
+    def skip_seals(self, header, calls: int, budget: Optional[int]) -> None:
+        """The state after ``calls`` :meth:`seal` calls on ``header`` that find nothing (as
+        :meth:`seals_needed` said), without hashing them again."""
+        for _ in range(calls):
+            self._spend_window(*self._next_window(header, budget))
 
     def _mining_hash_of(self, header) -> bytes:
         """py-evm recomputes ``mining_hash`` (an RLP encoding and a keccak) on every access;
