@@ -41,7 +41,7 @@ class Module:
 
 MODULES = (
     Module("decision rules", "src/epuck_agent/epuck_agent/decision.py",
-           ("test/test_agent_decision.py",)),
+           ("test/test_agent_decision.py", "test/test_agent_decision_contract.py")),
     Module("revocation", "src/poi_chain/poi_chain/revocation.py",
            ("test/test_controller_revocation.py", "test/test_security_revocation.py")),
     Module("agreement", "src/experiment_manager/experiment_manager/agreement.py",
@@ -56,11 +56,11 @@ MODULES = (
 
 
 def copy_tree(dest: pathlib.Path) -> None:
-    skip = {".git", ".venv", "results", "build", "install", "log", "mutants", ".mutmut-cache"}
+    skip = {".git", ".venv", ".ros", ".pytest_cache", "results", "build", "install", "log", ".mutmut-cache"}
 
     def keep(info: tarfile.TarInfo):
-        parts = pathlib.PurePosixPath(info.name).parts
-        return None if (len(parts) > 1 and parts[1] in skip) or "__pycache__" in parts \
+        parts = pathlib.PurePosixPath(info.name).parts  # "./src/x" -> ("src", "x")
+        return None if (parts and parts[0] in skip) or "__pycache__" in parts \
             or any(p.startswith(".hypothesis") for p in parts) else info
 
     archive = dest.parent / "tree.tar"
