@@ -1,4 +1,4 @@
-"""Attacker strategies of the chain experiments (issue 10): Byzantine styles 6-9.
+"""Attacker strategies of the chain experiments: Byzantine styles 6-9.
 
 An attacker is a Byzantine robot (it holds and votes black, the minority colour, with
 quality 1.0, like style 5) that in addition attacks the chain. The style chooses how:

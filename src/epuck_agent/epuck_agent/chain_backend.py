@@ -142,7 +142,7 @@ class ChainBackend:
     uses_opinion_beacons = False
     #: an idle step is not a no-op: a disconnected explorer drops the packets the step takes,
     #: so the ticks it is stepped at change what it hears; it keeps being woken by all eight
-    #: proximity sensors, as before, so chain runs stay what they were
+    #: proximity sensors
     idle_steps_are_no_ops = False
 
     def __init__(self, config: ChainBackendConfig, rule: str, chain: RobotChain, gossip: Gossip,

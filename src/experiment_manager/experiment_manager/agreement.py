@@ -1,6 +1,6 @@
 """Agreement of our results with a reference data set (``report --compare``; no ROS, no plots).
 
-Issue 8's acceptance criteria, measured on the settings both data sets hold:
+The agreement criteria (a reproduction within the reference's sampling error), measured on the settings both data sets hold:
 
 * per cell (approach, rule, difficulty; swarm size and Byzantines must match too): both exit
   probabilities with their 95 % Wilson intervals, whether the intervals overlap, both median
@@ -47,11 +47,11 @@ __all__ = [
     "write_agreement_csv",
 ]
 
-#: Issue 8: pooled exit probability within +-0.10 of the reference's.
+#: pooled exit probability within +-0.10 of the reference's.
 EXIT_TOLERANCE = 0.10
-#: Issue 8: pooled median consensus time within +-20 % of the reference's.
+#: pooled median consensus time within +-20 % of the reference's.
 TIME_TOLERANCE = 0.20
-#: Issue 8: the Wilson intervals overlap in at least 90 % of the cells.
+#: the Wilson intervals overlap in at least 90 % of the cells.
 OVERLAP_TARGET = 0.90
 # Absorbs float rounding of differences such as 0.9 - 0.8 (exactly on the tolerance passes).
 _EPS = 1e-9

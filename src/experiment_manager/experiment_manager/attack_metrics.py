@@ -1,4 +1,4 @@
-"""The attack columns of a result row (issue 10), from the run plan and its outcome (pure).
+"""The attack columns of a result row, from the run plan and its outcome (pure).
 
 Filled only for runs with attackers (Byzantine styles 6-9, :mod:`epuck_agent.attacks`);
 empty otherwise.

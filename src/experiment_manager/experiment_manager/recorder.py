@@ -65,7 +65,7 @@ STORAGES = ("mcap", "sqlite3")
 #: MCAP chunk compression: "zstd" (rosbags' CompressionMode.STORAGE; every MCAP reader, rosbags'
 #: included, decompresses it transparently) or "none". sqlite3 bags are never compressed.
 COMPRESSIONS = ("none", "zstd")
-DEFAULT_COMPRESSION = "zstd"  # bench/bags.py: costs well under 5 % of a run's CPU (issue 11)
+DEFAULT_COMPRESSION = "zstd"  # bench/bags.py: costs well under 5 % of a run's CPU
 CONFIG_FORMAT = "poi-run-config/1"
 OUTCOME_FORMAT = "poi-run-outcome/1"
 _SQLITE_COMMIT_EVERY = 5000

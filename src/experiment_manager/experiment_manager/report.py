@@ -872,7 +872,7 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
         md.append("Tables as CSV: `agreement.csv` (per cell), `agreement_pooled.csv` "
                   "(per approach and rule).\n")
 
-    from .report_attacks import attack_sections  # issue 10: only when attack rows exist
+    from .report_attacks import attack_sections  # only when attack rows exist
 
     attack_md, attack_figures = attack_sections(rows, out)
     md += attack_md

@@ -1,4 +1,4 @@
-"""Report sections of the attack experiments (issue 10), drawn when such rows exist.
+"""Report sections of the attack experiments, drawn when such rows exist.
 
 * ``attack51.png`` + table: Byzantine styles 6 / 9 (selfish mining, with or without a PoI
   certificate): the attackers' share of the canonical blocks against their share of the

@@ -2,7 +2,7 @@
 
 Writes the figures and ``report.md`` (default ``<results dir>/report/``) and prints the
 per-setting summary table. With ``--compare`` it also prints the agreement table (per cell and
-per approach/rule pooled, with issue 8's tolerances and a summary line) and writes it to
+per approach/rule pooled, with the agreement tolerances and a summary line) and writes it to
 ``report.md``, ``agreement.csv`` and ``agreement_pooled.csv``, plus the overlay figures
 ``compare_exit_probability.png`` and ``compare_consensus_time.png``. Exit status 2 with a message naming the path when the results
 directory is missing or empty.

@@ -94,7 +94,7 @@ _COLUMNS = (
     ("max_speed", "REAL", "maximum wheel speed (m/s)"),
     ("radio_loss", "REAL", "radio packet loss probability"),
     ("config_hash", "TEXT", "hash of the remaining configuration (also ends the run id)"),
-    # attacks (issue 10; experiment_manager.attack_metrics defines them), empty without attackers
+    # attacks (experiment_manager.attack_metrics defines them), empty without attackers
     ("attacker_hash_share", "REAL", "attackers' PoW hashes per tick / everybody's (configured mining power)"),
     ("signer_limit", "INTEGER", "1 when the PoI signer limit was on (empty for other engines)"),
     ("attacker_canonical_share", "REAL", "share of an honest robot's final canonical blocks sealed by attackers (mean)"),

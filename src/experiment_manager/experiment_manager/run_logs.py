@@ -3,7 +3,7 @@
 rclpy loggers write through rcutils to the process's C-level stderr, so the composed runner
 points file descriptors 1 and 2 at the run's log file for the duration of the run
 (:func:`captured_output`); each node process of the process runner gets a :class:`LogSink`
-as its stdout and stderr. With ``echo`` the lines also reach the terminal, as before.
+as its stdout and stderr. With ``echo`` the lines also reach the terminal.
 rcl's own log files (``ROS_LOG_DIR``) go to its ``rcl/`` subdirectory.
 """
 from __future__ import annotations
