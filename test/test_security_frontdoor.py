@@ -151,8 +151,6 @@ def test_a_yaml_alias_bomb_is_refused_before_it_expands(served, tmp_path, capsys
 @pytest.mark.security(finding="front door 2", attack="a 100 000-character value in a key's error message",
                       engine="all", outcome="the message quotes at most 80 characters of it, with its length")
 def test_error_messages_quote_a_bounded_excerpt(tmp_path):
-    from experiment_manager.user_yaml import excerpt
-
     huge = "9" * 3000 + "x" * 97_000
     with pytest.raises(SweepConfigError) as info:
         load_sweep(None, {"robots": huge})
@@ -165,6 +163,8 @@ def test_error_messages_quote_a_bounded_excerpt(tmp_path):
     with pytest.raises(SweepConfigError) as info:
         load_sweep(None, {"x" * 50_000: 1})
     assert len(str(info.value)) < 700
+    from experiment_manager.user_yaml import excerpt
+
     assert len(excerpt([[["a" * 10_000] * 1000] * 1000])) < 120
 
 
@@ -373,7 +373,6 @@ def test_state_survives_status_and_live_files_of_any_shape(served):
                       "with a live view", engine="all",
                       outcome="/api/state bounded: at most 300 runs and 8 live views listed, the rest counted")
 def test_state_reply_is_bounded(served):
-    from experiment_manager.dashboard.feed_check import MAX_LIVE_RUNS, MAX_QUEUE_ROWS
     from experiment_manager.dashboard.files import write_json_atomic
 
     runs = [_run_entry(i) for i in range(35_000)]
@@ -387,6 +386,8 @@ def test_state_reply_is_bounded(served):
     status, raw, _ = served.request("GET", "/api/state")
     state = json.loads(raw)
     assert status == 200 and len(raw) < 300_000, len(raw)
+    from experiment_manager.dashboard.feed_check import MAX_LIVE_RUNS, MAX_QUEUE_ROWS
+
     sweep = state["sweep"]
     assert len(sweep["runs"]) == MAX_QUEUE_ROWS and len(state["live"]) == MAX_LIVE_RUNS
     assert sweep["runs_hidden"] + len(sweep["runs"]) + sweep["skipped"] == 35_000
