@@ -133,6 +133,10 @@ def render(results: list, triage: dict, command: str) -> str:
         m = r["module"]
         out.append(f"| {m.name} (`{m.path}`) | {', '.join(f'`{t}`' for t in m.tests)} | {total} | {killed} | "
                    f"{survived} | {unchecked}{' (budget)' if r['stopped'] else ''} | {score} |")
+    skipped = [m for m in MODULES if m.name not in {r["module"].name for r in results}]
+    if skipped:
+        out += ["", "Not run for this report (`make mutation` runs them): "
+                + ", ".join(f"{m.name} (`{m.path}`)" for m in skipped) + "."]
     out += ["", "The contract's rules are tested by mutation too: `test/test_contract_mutants.py` "
             "(in `make mutation`) compiles every broken contract of `test/data/strobel_mutants.yaml` "
             "and shows that `test/test_contract_rules_table.py` fails on each.", "",
