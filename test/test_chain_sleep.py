@@ -81,3 +81,42 @@ def test_the_comparison_catches_a_sleep_that_is_not_exact(monkeypatch, mutation)
         m.setattr(cls, name, broken)
         _, sent, _, _ = _run(approach, "dc", 12, 30.0)
     assert sent != sent_every
+
+
+@pytest.mark.parametrize("work_scale,budget,keccaks", [(1, 100, 250), (40, 50 * 40, 10_000), (40, 70, 3)])
+def test_pow_look_ahead_seals_the_same_block_with_each_nonce_hashed_once(monkeypatch, work_scale, budget,
+                                                                         keccaks):
+    """Mining tick by tick, and mining with seals_needed / skip_seals in between (as a sleeping
+    robot does), find the same nonce after the same counted keccaks; no nonce is hashed twice."""
+    from poi_chain.engines import pow as pow_module
+    from poi_chain.testkit import make_swarm
+
+    params = {"difficulty": 4096 * work_scale, "work_scale": work_scale, "hash_budget": budget}
+    plain = make_swarm("pow", 2, seed="pow-ahead", engine_params=params).chains[0]
+    sleepy = make_swarm("pow", 2, seed="pow-ahead", engine_params=params).chains[0]
+    raw, calls = None, 0
+    while raw is None:
+        calls += 1
+        raw = plain.mine(1)
+    hashed = []
+    search = pow_module._search_nonce
+
+    def counted(mining_hash, start, count, target):
+        hashed.extend(range(start, start + count))
+        return search(mining_hash, start, count, target)
+
+    monkeypatch.setattr(pow_module, "_search_nonce", counted)
+    assert sleepy.mine(1) is None or calls == 1  # the first call builds the pending block
+    done, sleeps = 1, 0
+    raw2 = None
+    while raw2 is None:
+        n = sleepy.seals_needed(budget, 50, keccaks)
+        assert n is not None and 1 <= n <= 51
+        sleepy.skip_seals(n - 1, budget)
+        sleeps += n > 1
+        done += n
+        raw2 = sleepy.mine(1)
+    assert raw2 == raw and done == calls and calls > 3
+    assert sleepy.engine.hashes_tried == plain.engine.hashes_tried
+    assert len(hashed) == len(set(hashed))  # each nonce once: ahead, or by the call itself
+    assert sleeps >= 1

@@ -70,9 +70,11 @@ OWN_KEPT_MINED = 4096
 #: them; the lowest nonces first, in the relayed-transaction turn
 OWN_RESEND_S = 10.0
 OWN_RESEND_MAX = MAX_OWN_PENDING
-#: how many ticks of nonce search a sealing PoW robot does ahead to sleep through them: at most
-#: that many ticks' hashes are done twice when a new head arrives first
+#: how far a sealing PoW robot searches nonces ahead to sleep through the ticks that find none:
+#: at most this many ticks, and this many new keccaks a step (~0.4 ms; wasted if a new head
+#: comes first)
 SEAL_AHEAD_TICKS = 50
+SEAL_AHEAD_KECCAKS = 500
 
 
 def _first_tick_when(due, estimate_s: float, ticks_per_second: float) -> int:
@@ -421,7 +423,8 @@ class ChainBackend:
         self._quiet = (unchanged and not out and raw is None and self.attack is None
                        and self.gossip.quiet())
         if self._quiet and sealing and self.chain.slot_wait_s() is None:
-            self._seals_in = self.chain.seals_needed(self.config.hash_budget, SEAL_AHEAD_TICKS)
+            self._seals_in = self.chain.seals_needed(self.config.hash_budget, SEAL_AHEAD_TICKS,
+                                                     SEAL_AHEAD_KECCAKS)
             self._quiet = self._seals_in is not None
         return out
 
@@ -482,7 +485,7 @@ class ChainBackend:
             if slot is not None:
                 due.append(_first_tick_when(lambda now: not now < slot, slot, tps))  # RobotChain.mine
             elif self._seals_in is not None:
-                due.append(tick + min(self._seals_in, SEAL_AHEAD_TICKS))
+                due.append(tick + self._seals_in)
             else:  # sealing began with this step's phase change: mine at the next
                 return tick + 1
         elif agent_state.phase == DISSEMINATION and not agent_state.awaiting_decision:

@@ -1050,15 +1050,14 @@ class RobotChain:
             return None
         return p
 
-    def seals_needed(self, budget: Optional[int], max_calls: int) -> Optional[int]:
-        """Which of my next ``max_calls`` :meth:`mine` calls (nothing else changing) seals
-        the pending block (``max_calls + 1``: none), for an engine that can tell (PoW);
-        None otherwise."""
+    def seals_needed(self, budget: Optional[int], max_calls: int, max_keccaks: int) -> Optional[int]:
+        """The first of my next :meth:`mine` calls (nothing else changing) that must run
+        (:meth:`PoWEngine.seals_needed`), for an engine that can tell; None otherwise."""
         p = self._resumable_pending()
         ahead = getattr(self.engine, "seals_needed", None)
         if p is None or ahead is None:
             return None
-        return ahead(p.block.header, budget, max_calls)
+        return ahead(p.block.header, budget, max_calls, max_keccaks)
 
     def skip_seals(self, calls: int, budget: Optional[int]) -> None:
         """Account for ``calls`` :meth:`mine` calls that would each have sealed nothing."""

@@ -95,6 +95,8 @@ class PoWEngine(ConsensusEngine):
         self.max_extra_bytes = int(max_extra_bytes)
         #: mining_hash -> next nonce to try (resumable search)
         self._search: Dict[bytes, int] = {}
+        #: mining_hash -> (first, one past the last nonce hashed ahead, the first solution there or None)
+        self._scanned: Dict[bytes, Tuple[int, int, Optional[int]]] = {}
         #: unscaled budget not yet spent (below work_scale): a fraction of a keccak
         self._work_carry = 0
         self.hashes_tried = 0  # keccaks actually computed
@@ -105,6 +107,7 @@ class PoWEngine(ConsensusEngine):
 
     def reset(self) -> None:
         self._search.clear()
+        self._scanned.clear()
 
     def prepare(self, parent, now_s, view: ChainView) -> Optional[HeaderTemplate]:
         if self._miner is None:
@@ -125,14 +128,29 @@ class PoWEngine(ConsensusEngine):
 
     def seal(self, header, budget: Optional[int] = None):
         mining_hash, start, count = self._next_window(header, budget)
-        found = _search_nonce(mining_hash, start, count, self._target_bytes)
-        if found is None:
+        end = start + count
+        lo = start  # nonces below lo in this window were hashed ahead (seals_needed)
+        origin, scanned, first = self._scanned.get(mining_hash, (None, None, None))
+        if origin is not None and origin <= start <= scanned:
+            if first is not None and start <= first < end:
+                found = (first - start + 1, (first & _MASK64).to_bytes(8, "big"))
+                found += (pow_digest(mining_hash, found[1]),)
+                return self._sealed(header, mining_hash, *found)
+            lo = min(scanned, end)
+        hit = _search_nonce(mining_hash, lo, end - lo, self._target_bytes) if end > lo else None
+        if hit is None:
+            if origin is not None and origin <= start <= scanned < end:
+                self._scanned[mining_hash] = (origin, end, None)
             self._spend_window(mining_hash, start, count)
             return None
-        tried, nb, d = found
+        tried, nb, d = hit
+        return self._sealed(header, mining_hash, lo - start + tried, nb, d)
+
+    def _sealed(self, header, mining_hash: bytes, tried: int, nonce: bytes, digest: bytes):
         self.hashes_tried += tried
         self._search.pop(mining_hash, None)
-        return header.copy(nonce=nb, mix_hash=d)
+        self._scanned.pop(mining_hash, None)
+        return header.copy(nonce=nonce, mix_hash=digest)
 
     def _next_window(self, header, budget: Optional[int]):
         """(mining hash, first nonce, keccaks) of the next :meth:`seal` call on ``header``;
@@ -151,21 +169,45 @@ class PoWEngine(ConsensusEngine):
         self.hashes_tried += count
         self._search[mining_hash] = start + count
 
-    def seals_needed(self, header, budget: Optional[int], max_calls: int) -> int:
-        """Which of the next ``max_calls`` :meth:`seal` calls on ``header`` (each with
-        ``budget``) finds the nonce (1 = the next; ``max_calls + 1``: none of them): what a
-        robot that seals once a tick can sleep through. Hashes the windows for real and
-        changes nothing."""
+    def seals_needed(self, header, budget: Optional[int], max_calls: int, max_keccaks: int) -> int:
+        """The first of the next :meth:`seal` calls on ``header`` (each with ``budget``; 1 =
+        the next) that must really run: the one that finds the nonce, or the first past what
+        this look-ahead may hash (``max_keccaks`` new keccaks, ``max_calls`` calls). A robot
+        that seals once a tick can sleep through the calls before it. The nonces are hashed
+        for real, once each per header: :attr:`_scanned` keeps how far (and the first
+        solution), and :meth:`seal` does not hash them again; the search state and
+        :attr:`hashes_tried` stay as they were."""
         carry, search = self._work_carry, dict(self._search)
+        mining_hash = self._mining_hash_of(header)
+        origin, scanned, first = self._scanned.get(mining_hash, (None, None, None))
+        hashed = 0
         try:
             for call in range(1, max_calls + 1):
-                mining_hash, start, count = self._next_window(header, budget)
-                if _search_nonce(mining_hash, start, count, self._target_bytes) is not None:
+                _, start, count = self._next_window(header, budget)
+                end = start + count
+                if origin is None or not origin <= start <= scanned:
+                    origin = scanned = start  # what is known starts here
+                    first = None
+                if first is not None and start <= first < end:
                     return call
-                self._search[mining_hash] = start + count
+                if end > scanned:
+                    if hashed + (end - scanned) > max_keccaks:
+                        return call
+                    hit = _search_nonce(mining_hash, scanned, end - scanned, self._target_bytes)
+                    hashed += end - scanned
+                    if hit is not None:
+                        first = scanned + hit[0] - 1
+                        scanned = first + 1
+                        return call
+                    scanned = end
+                self._search[mining_hash] = end
+            return max_calls + 1
         finally:
             self._work_carry, self._search = carry, search
-        return max_calls + 1
+            if mining_hash not in self._scanned and len(self._scanned) > 64:
+                self._scanned.clear()
+            if origin is not None:
+                self._scanned[mining_hash] = (origin, scanned, first)
 
     def skip_seals(self, header, calls: int, budget: Optional[int]) -> None:
         """The state after ``calls`` :meth:`seal` calls on ``header`` that find nothing (as
