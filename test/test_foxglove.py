@@ -386,6 +386,100 @@ def stop(proc: subprocess.Popen) -> str:
     return out + err
 
 
+def handshake(port: int, origin=None):
+    """A WebSocket handshake with the server as a browser page of ``origin`` opens it (None: a
+    native client, which sends no Origin)."""
+    from websockets.sync.client import connect
+
+    return connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], origin=origin, open_timeout=5)
+
+
+@pytest.fixture
+def sweep_server():
+    """The server a sweep worker starts at its first run (``serve``), showing a 2-robot run."""
+    port = free_port()
+    server = fb.serve(port)
+    server.new_run("origin-check", [0, 1], with_chain=False)
+    try:
+        yield port
+    finally:
+        fb.stop_serving(port)
+
+
+@pytest.mark.security(finding="front door 7", attack="a page of another origin reads the live Foxglove stream",
+                      engine="all", outcome="refused")
+def test_a_page_of_another_origin_is_refused_at_the_handshake(sweep_server):
+    from websockets.exceptions import InvalidStatus
+
+    for origin in ("http://evil.example", "http://127.0.0.1.evil.example", "http://localhost.evil.example:8765",
+                   "null", "file://"):
+        with pytest.raises(InvalidStatus) as refused:
+            handshake(sweep_server, origin)
+        assert refused.value.response.status_code == 403, origin
+
+
+@pytest.mark.parametrize("origin", [None, "http://127.0.0.1:{port}", "http://localhost:{port}", "http://[::1]:{port}",
+                                    "https://localhost", "http://127.0.0.1"])
+def test_native_clients_and_loopback_pages_get_the_stream(sweep_server, origin):
+    with handshake(sweep_server, origin and origin.format(port=sweep_server)) as ws:
+        assert ws.subprotocol == SUBPROTOCOL
+        first = json.loads(ws.recv(timeout=5))
+        assert first["op"] == "serverInfo" and first["sessionId"] == "origin-check"
+        second = json.loads(ws.recv(timeout=5))
+        assert second["op"] == "advertise"
+        assert {c["topic"] for c in second["channels"]} >= {fb.SCENE_TOPIC, "/epuck_1/state"}
+
+
+def test_the_sdk_port_behind_the_relay_refuses_what_a_browser_can_open(sweep_server):
+    """A page that finds the SDK's own port gets no stream: plain ws:// is not spoken there and
+    its TLS certificate is one no browser trusts."""
+    import ssl
+
+    from websockets.exceptions import InvalidHandshake, InvalidMessage
+
+    inner = fb.serve(sweep_server).internal_port
+    assert inner != sweep_server
+    with pytest.raises((InvalidHandshake, InvalidMessage, OSError, EOFError)):
+        with handshake(inner, "http://evil.example") as ws:
+            ws.recv(timeout=2)
+    from websockets.sync.client import connect
+
+    with pytest.raises(ssl.SSLCertVerificationError):
+        connect(f"wss://127.0.0.1:{inner}", subprotocols=[SUBPROTOCOL], origin="http://evil.example",
+                open_timeout=5)
+
+
+def test_relay_bounds_its_connections_and_closes_with_the_server(sweep_server):
+    import contextlib
+
+    from websockets.exceptions import ConnectionClosed, InvalidStatus
+
+    from experiment_manager.foxglove_relay import MAX_CONNECTIONS
+
+    with contextlib.ExitStack() as stack:
+        open_ws = [stack.enter_context(handshake(sweep_server)) for _ in range(MAX_CONNECTIONS)]
+        for ws in open_ws:
+            assert json.loads(ws.recv(timeout=5))["op"] == "serverInfo"
+        with pytest.raises(InvalidStatus) as busy:
+            handshake(sweep_server)
+        assert busy.value.response.status_code == 503
+        open_ws.pop().close()
+        deadline = time.monotonic() + 10
+        while True:  # a freed slot is served again
+            try:
+                open_ws.append(stack.enter_context(handshake(sweep_server)))
+                break
+            except InvalidStatus:
+                assert time.monotonic() < deadline, "the freed slot was never reused"
+                time.sleep(0.05)
+        fb.stop_serving(sweep_server)
+        with pytest.raises(ConnectionClosed):
+            while True:
+                open_ws[0].recv(timeout=5)
+        with pytest.raises(OSError):
+            handshake(sweep_server)
+
+
 def test_replay_serves_the_run_in_foxglove(tmp_path):
     sc = consensus_scenario(robots=4, approach="poa", byzantine=1)
     bag = write_scenario(tmp_path / "run", sc)
@@ -482,6 +576,11 @@ def test_sweep_serves_its_run_in_foxglove(tmp_path):
         else:
             pytest.fail(f"the sweep's run did not show: {sorted(client.messages)}\n{stop(proc)}")
         assert "/epuck_0/chain/status" not in client.channels  # a classical run has no chains
+        from websockets.exceptions import InvalidStatus
+
+        with pytest.raises(InvalidStatus) as refused:  # the sweep's own server: a foreign page is refused
+            handshake(port, "http://evil.example")
+        assert refused.value.response.status_code == 403
         assert {"/epuck_0/state", "/epuck_1/state", fb.OPINIONS_TOPIC} <= set(client.channels)
         for e in robots:  # as the viewer draws them: white robots light, black robots dark
             shade = {kv["value"] for kv in e["metadata"] if kv["key"] == "opinion"}

@@ -23,7 +23,9 @@ are simulated time (from each message's tick), and the server broadcasts simulat
 a run's view is a function of the run, not of the machine's clock.
 
 The server binds 127.0.0.1 only and speaks the SDK's WebSocket protocol (subprotocol
-``foxglove.sdk.v1``, what the Foxglove app opens with "Foxglove WebSocket").
+``foxglove.sdk.v1``, what the Foxglove app opens with "Foxglove WebSocket"). A browser page
+may open it only if it is served from this machine (``Origin`` of 127.0.0.1, localhost or
+[::1]); clients that send no ``Origin`` (the Foxglove desktop app, scripts) are served.
 """
 from __future__ import annotations
 
@@ -55,6 +57,7 @@ __all__ = [
     "RunView",
     "FoxgloveServer",
     "serve",
+    "stop_serving",
     "add_foxglove_arguments",
     "check_port",
     "sweep_port",
@@ -536,26 +539,41 @@ class RunView:
 
 
 class FoxgloveServer:
-    """The SDK's WebSocket server on 127.0.0.1:``port`` with a context of its own."""
+    """The SDK's WebSocket server with a context of its own, reached on 127.0.0.1:``port``
+    through a relay that refuses browser pages of other origins (:mod:`foxglove_relay`)."""
 
     def __init__(self, port: int = DEFAULT_PORT, name: str = "PoI Swarm") -> None:
         import foxglove
         from foxglove.websocket import Capability
 
+        from experiment_manager.foxglove_relay import OriginRelay, RelayError, loopback_tls
+
         check_port(port, allow_ephemeral=True)
         self.context = foxglove.Context()
         self._view: Optional[RunView] = None
-        try:
-            self._server = foxglove.start_server(name=name, host=HOST, port=int(port), context=self.context,
+        cert, key, trust = loopback_tls()
+        try:  # internal: any free port, TLS only the relay trusts
+            self._server = foxglove.start_server(name=name, host=HOST, port=0, context=self.context,
                                                  capabilities=[Capability.Time],
-                                                 server_listener=_scene_subscriptions(self))
+                                                 server_listener=_scene_subscriptions(self),
+                                                 tls_cert=cert, tls_key=key)
         except Exception as exc:  # noqa: BLE001 - the SDK raises RuntimeError with the OS error text
+            raise FoxgloveServeError(f"--foxglove-port {port}: cannot start the Foxglove server: {exc}") from None
+        try:
+            self._relay = OriginRelay(HOST, int(port), f"wss://{HOST}:{self._server.port}", upstream_ssl=trust)
+        except RelayError as exc:
+            self._server.stop()
             raise FoxgloveServeError(f"--foxglove-port {port}: cannot serve on {HOST}:{port}: {exc}") from None
-        self.port = int(self._server.port)
+        self.port = self._relay.port
 
     @property
     def url(self) -> str:
         return f"ws://{HOST}:{self.port}"
+
+    @property
+    def internal_port(self) -> int:
+        """The SDK's own port (TLS with a certificate only the relay trusts)."""
+        return int(self._server.port)
 
     def new_run(self, run_id: str, robot_ids: Iterable[int], with_chain: bool,
                 layout: Optional[ArenaLayout] = None, ticks_per_second: Optional[int] = None) -> RunView:
@@ -571,6 +589,7 @@ class FoxgloveServer:
             view.want_tiles()
 
     def stop(self) -> None:
+        self._relay.stop()
         self._server.stop()
 
 
@@ -597,6 +616,14 @@ def serve(port: int = DEFAULT_PORT) -> FoxgloveServer:
         if port not in _servers:
             _servers[port] = FoxgloveServer(port)
         return _servers[port]
+
+
+def stop_serving(port: int) -> None:
+    """Stop this process's server on ``port`` (if ``serve`` started one)."""
+    with _servers_lock:
+        server = _servers.pop(port, None)
+    if server is not None:
+        server.stop()
 
 
 # --------------------------------------------------------------------------------------------
