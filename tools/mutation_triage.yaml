@@ -158,3 +158,279 @@
     +        return [v[1] for _s, v in sorted(self._by_sender.items()) if lo <= v[1].stamp_tick < tick]'
   verdict: killed by test/test_agent_decision_contract.py
   why: test_a_packet_stamped_at_the_decision_tick_counts
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-REVOCATION_DOMAIN = b"POI-SWARM/revocations/v2"
+
+    +REVOCATION_DOMAIN = b"XXPOI-SWARM/revocations/v2XX"'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_list_built_by_hand_from_the_documented_format_verifies (the domain tag of the wire format)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-MAX_ENTRIES = 4096
+
+    +MAX_ENTRIES = 4097'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_more_entries_than_the_bound_are_refused_in_memory_and_on_the_wire and test_the_byte_bound_is_checked_before_any_parsing (4097 entries, 168 193 bytes refused)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-MAX_REVOCATION_BYTES = MAX_ENTRIES * 41 + 256
+
+    +MAX_REVOCATION_BYTES = MAX_ENTRIES / 41 + 256'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_the_largest_list_round_trips_within_the_byte_bound (4096 entries of the largest values fit)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-MAX_REVOCATION_BYTES = MAX_ENTRIES * 41 + 256
+
+    +MAX_REVOCATION_BYTES = MAX_ENTRIES * 42 + 256'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_the_byte_bound_is_checked_before_any_parsing (168 193 bytes refused as too long)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-MAX_REVOCATION_BYTES = MAX_ENTRIES * 41 + 256
+
+    +MAX_REVOCATION_BYTES = MAX_ENTRIES * 41 - 256'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_the_largest_list_round_trips_within_the_byte_bound and test_the_byte_bound_is_checked_before_any_parsing (168 192 bytes not too long)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-MAX_REVOCATION_BYTES = MAX_ENTRIES * 41 + 256
+
+    +MAX_REVOCATION_BYTES = MAX_ENTRIES * 41 + 257'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_the_byte_bound_is_checked_before_any_parsing (168 193 bytes refused as too long)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-_ENTRY_SEDES = List([Binary.fixed_length(20), big_endian_int, big_endian_int], strict=True)
+
+    +_ENTRY_SEDES = List([Binary.fixed_length(20), big_endian_int, big_endian_int], strict=False)'
+  verdict: equivalent
+  why: the shape guard (check_shape with REVOCATION_SHAPE) runs first and refuses any entry that is not exactly 3 items, so the entry sedes never sees a wrong count, the only thing its strict flag decides
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    strict=True,
+
+    +    strict=False,'
+  verdict: equivalent
+  why: the shape guard runs first and refuses any list that is not exactly 5 items, so the list sedes never sees a wrong count, the only thing its strict flag decides
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    "revocation list",
+
+    +    "XXrevocation listXX",'
+  verdict: killed by test/test_revocation_mutants.py
+  why: 'test_the_shape_guard_names_the_part_of_the_list_that_is_wrong (4 fields: ''revocation list has 4 items, expected 5'')'
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    ListOf("revocation entries", Fields("revocation entry", BYTES, BYTES, BYTES), max_len=MAX_ENTRIES),
+
+    +    ListOf("XXrevocation entriesXX", Fields("revocation entry", BYTES, BYTES, BYTES), max_len=MAX_ENTRIES),'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_more_entries_than_the_bound_are_refused_in_memory_and_on_the_wire ('revocation entries has more than 4096 items')
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    ListOf("revocation entries", Fields("revocation entry", BYTES, BYTES, BYTES), max_len=MAX_ENTRIES),
+
+    +    ListOf("revocation entries", Fields("XXrevocation entryXX", BYTES, BYTES, BYTES), max_len=MAX_ENTRIES),'
+  verdict: killed by test/test_revocation_mutants.py
+  why: 'test_the_shape_guard_names_the_part_of_the_list_that_is_wrong (an entry of 2 fields: ''revocation entry has 2 items, expected 3'')'
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-MAX_REVOCATION_ITEMS = 6 + 4 * MAX_ENTRIES
+
+    +MAX_REVOCATION_ITEMS = 7 + 4 * MAX_ENTRIES'
+  verdict: equivalent
+  why: 'the item budget is never what refuses: the shape guard checks an item''s place before it counts it, so a list of the right shape has at most 1 + 5 + 4 * 4096 = 6 + 4 * MAX_ENTRIES items and any further item is refused by its shape first; a larger budget changes nothing'
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-MAX_REVOCATION_ITEMS = 6 + 4 * MAX_ENTRIES
+
+    +MAX_REVOCATION_ITEMS = 6 + 5 * MAX_ENTRIES'
+  verdict: equivalent
+  why: as for the budget 7 + 4 * MAX_ENTRIES, the shape guard bounds the items at exactly 6 + 4 * MAX_ENTRIES before the budget can, so a larger budget changes nothing
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    return not isinstance(value, bool) and isinstance(value, int) and 0 <= value < UINT64_LIMIT
+
+    +    return not isinstance(value, bool) and isinstance(value, int) and 0 <= value <= UINT64_LIMIT'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong (serial and effective_s 2**64 refused); test_the_largest_serial_and_time_are_accepted
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    return not isinstance(value, bool) and isinstance(value, int) and 0 <= value < UINT64_LIMIT
+
+    +    return not isinstance(value, bool) or isinstance(value, int) and 0 <= value < UINT64_LIMIT'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong (serial -1, '1' refused)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-            raise ValueError(f"revocation entry must be (address, serial[, effective_s]), got {entry!r}") from None
+
+    +            raise ValueError(f"XXrevocation entry must be (address, serial[, effective_s]), got {entry!r}XX") from None'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong (an entry that is not a pair)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-        if len(rest) > 1:
+
+    +        if len(rest) > 2:'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong (an entry of 4 fields refused)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-            raise ValueError(f"revocation entry has {2 + len(rest)} fields, at most 3: {entry!r}")
+
+    +            raise ValueError(f"revocation entry has {3 + len(rest)} fields, at most 3: {entry!r}")'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong ('has 4 fields, at most 3')
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-            raise ValueError(f"revocation entry has {2 + len(rest)} fields, at most 3: {entry!r}")
+
+    +            raise ValueError(f"revocation entry has {2 - len(rest)} fields, at most 3: {entry!r}")'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong ('has 4 fields, at most 3')
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-            raise ValueError(f"revocation entry has {2 + len(rest)} fields, at most 3: {entry!r}")
+
+    +            raise ValueError(f"XXrevocation entry has {2 + len(rest)} fields, at most 3: {entry!r}XX")'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-        effective_s = rest[0] if rest else 0
+
+    +        effective_s = rest[0] if rest else 1'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_an_entry_without_a_time_revokes_from_genesis (revoked from 0)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-        if not isinstance(address, (bytes, bytearray)) or len(address) != 20:
+
+    +        if not isinstance(address, (bytes, bytearray)) and len(address) != 20:'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong (a 19-byte address, a 20-character str)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-            raise ValueError("revocation entry address must be 20 bytes")
+
+    +            raise ValueError("XXrevocation entry address must be 20 bytesXX")'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-            raise ValueError(f"revocation entry serial out of range: {serial!r}")
+
+    +            raise ValueError(f"XXrevocation entry serial out of range: {serial!r}XX")'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-            raise ValueError(f"revocation entry effective_s out of range: {effective_s!r}")
+
+    +            raise ValueError(f"XXrevocation entry effective_s out of range: {effective_s!r}XX")'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_entry_is_refused_naming_what_is_wrong
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    if len(out) > MAX_ENTRIES:
+
+    +    if len(out) >= MAX_ENTRIES:'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_the_largest_list_round_trips_within_the_byte_bound (exactly 4096 entries are allowed)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-        raise ValueError(f"too many revocation entries ({len(out)} > {MAX_ENTRIES})")
+
+    +        raise ValueError(f"XXtoo many revocation entries ({len(out)} > {MAX_ENTRIES})XX")'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_more_entries_than_the_bound_are_refused_in_memory_and_on_the_wire
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-@dataclass(frozen=True)
+
+    +@dataclass(frozen=False)'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_list_cannot_be_changed_after_it_is_verified (FrozenInstanceError)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _from: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    +    _from: dict = field(default_factory=dict, init=True, repr=False, compare=False)'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_only_version_and_entries_are_given_the_indexes_are_derived (_from is no constructor argument)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _from: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    +    _from: dict = field(default_factory=dict, init=False, repr=True, compare=False)'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_equal_lists_hash_alike_and_repr_shows_version_and_entries
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _from: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    +    _from: dict = field(default_factory=dict, init=False, repr=False, compare=True)'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_equal_lists_hash_alike_and_repr_shows_version_and_entries (comparing the dict index makes the list unhashable)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _from: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    +    _from: dict = None'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_only_version_and_entries_are_given_the_indexes_are_derived (and the hash / repr test)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _robots: frozenset = field(default=frozenset(), init=False, repr=False, compare=False)
+
+    +    _robots: frozenset = field(default=frozenset(), init=True, repr=False, compare=False)'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_only_version_and_entries_are_given_the_indexes_are_derived (_robots is no constructor argument)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _robots: frozenset = field(default=frozenset(), init=False, repr=False, compare=False)
+
+    +    _robots: frozenset = field(default=frozenset(), init=False, repr=True, compare=False)'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_equal_lists_hash_alike_and_repr_shows_version_and_entries
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _robots: frozenset = field(default=frozenset(), init=False, repr=False, compare=False)
+
+    +    _robots: frozenset = field(default=frozenset(), init=False, repr=False, compare=True)'
+  verdict: equivalent
+  why: '_robots is computed from entries in __post_init__, so lists with equal version and entries have equal _robots: comparing it too gives the same equality, and a frozenset keeps the list hashable'
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _robots: frozenset = field(default=frozenset(), init=False, repr=False, compare=False)
+
+    +    _robots: frozenset = None'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_only_version_and_entries_are_given_the_indexes_are_derived (and the repr test)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _ejects: bool = field(default=False, init=False, repr=False, compare=False)
+
+    +    _ejects: bool = field(default=True, init=False, repr=False, compare=False)'
+  verdict: equivalent
+  why: __post_init__ always overwrites _ejects from the entries, so its default is never seen
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _ejects: bool = field(default=False, init=False, repr=False, compare=False)
+
+    +    _ejects: bool = field(default=False, init=True, repr=False, compare=False)'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_only_version_and_entries_are_given_the_indexes_are_derived (_ejects is no constructor argument)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _ejects: bool = field(default=False, init=False, repr=False, compare=False)
+
+    +    _ejects: bool = field(default=False, init=False, repr=True, compare=False)'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_equal_lists_hash_alike_and_repr_shows_version_and_entries
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _ejects: bool = field(default=False, init=False, repr=False, compare=False)
+
+    +    _ejects: bool = field(default=False, init=False, repr=False, compare=True)'
+  verdict: equivalent
+  why: _ejects is computed from entries in __post_init__, so comparing it too gives the same equality and the same hash
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-    _ejects: bool = field(default=False, init=False, repr=False, compare=False)
+
+    +    _ejects: bool = None'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_only_version_and_entries_are_given_the_indexes_are_derived (and the repr test)
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-        if isinstance(self.version, bool) or not isinstance(self.version, int):
+
+    +        if isinstance(self.version, bool) and not isinstance(self.version, int):'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_version_is_refused (True, 1.0 and '1' refused with 'version must be an int')
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-            raise TypeError("version must be an int")
+
+    +            raise TypeError("XXversion must be an intXX")'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_version_is_refused
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-        if not 0 <= self.version < UINT64_LIMIT:
+
+    +        if not 0 <= self.version <= UINT64_LIMIT:'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_version_is_refused (2**64 refused); test_the_largest_version_is_accepted
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-            raise ValueError("version out of range")
+
+    +            raise ValueError("XXversion out of rangeXX")'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_a_bad_version_is_refused
+- file: src/poi_chain/poi_chain/revocation.py
+  diff: '-        object.__setattr__(self, "_robots", frozenset(a for a, _s, _e in entries))
+
+    +        object.__setattr__(self, "XX_robotsXX", frozenset(a for a, _s, _e in entries))'
+  verdict: killed by test/test_revocation_mutants.py
+  why: test_the_per_robot_index_knows_every_revoked_robot (has_revocation_for)
