@@ -8,6 +8,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -275,7 +276,9 @@ def test_a_profile_path_over_http_reads_nothing(served, tmp_path):
         status, body, _ = served.post_json("/api/sweeps", {"values": {"profile": name}})
         assert status == 400 and body["key"] == "profile", body
         assert "hunter2" not in body["error"] and "api_password" not in body["error"]
-        answers.append(body["error"].replace(name, "NAME"))
+        # the value is quoted (a bounded excerpt, with its length when cut): compare the rest
+        answers.append(re.sub(r"invalid value '[^']*'…?( \([^)]*\))?", "invalid value NAME",
+                              body["error"]))
     assert len(set(answers)) == 1, answers  # an existing file reads exactly as a missing one
     # the command line may still name a file (its user owns it)
     (tmp_path / "p.yaml").write_text("robots: 4\n")
