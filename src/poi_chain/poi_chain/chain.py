@@ -1007,12 +1007,7 @@ class RobotChain:
         Keeps a PoW block across ticks (the nonce search resumes) until the head moves or
         executable transactions arrive for an empty pending block.  Returns the raw sealed block or None.
         """
-        p = self._pending
-        if p is not None and (
-            p.parent_hash != self.head_hash
-            or (not p.tx_hashes and next(self.mempool.candidates(self.nonce_of), None) is not None)
-        ):
-            p = self._pending = None
+        p = self._pending = self._resumable_pending()
         if p is None:
             head = self.head_hash
             idle = self._idle_until
