@@ -58,7 +58,6 @@ SECTION_LIMITS: Dict[tuple, Number] = {
     ("chain", "vote_period_ticks"): 100_000,
     ("chain", "certificate_validity_s"): 10 ** 9,
     ("chain", "mine_window_s"): 100_000.0,
-    ("chain", "recommit_s"): 100_000.0,
     ("chain", "sybil_identities"): 32,
     ("chain", "quality_steps"): 10_000,
 }
