@@ -68,9 +68,9 @@ from eth.vm.forks.london.headers import create_london_header_from_parent
 from eth.vm.spoof import SpoofTransaction
 from eth_utils import ValidationError, keccak
 
-from .crypto import keccak_bytes
-from .engines.base import ConsensusEngine, floor_s, fork_choice_key
-from .errors import (
+from ..crypto import keccak_bytes
+from ..engines.base import ConsensusEngine, floor_s, fork_choice_key
+from ..errors import (
     BadBlockTransaction,
     BadChainIdInBlock,
     BadChainIdTx,
@@ -101,14 +101,14 @@ from .errors import (
     UnclesNotAllowed,
     UnknownParent,
 )
-from .evidence import EquivocationEvidence
-from .execcache import ExecOutcome, ExecutionCache, RecordingMemoryDB
-from .genesis import (
+from ..evidence import EquivocationEvidence
+from ..execcache import ExecOutcome, ExecutionCache, RecordingMemoryDB
+from ..genesis import (
     Genesis, GenesisConfig, build_genesis, decode_genesis_extra, genesis_chain_id, genesis_digest,
 )
-from .mempool import Mempool, PooledTx, fair_order
-from . import wire
-from .revocation import ALL_SERIALS
+from ..mempool import Mempool, PooledTx, fair_order
+from .. import wire
+from ..revocation import ALL_SERIALS
 
 #: Clock of the per-stage seconds (seal, build, verify, execute). Elapsed time of the calling
 #: thread, not a CPU clock: on these VMs a CPU-clock read (``time.thread_time``) costs wall
@@ -711,7 +711,7 @@ class RobotChain:
         with their descendants (the head moves to the best block left), exactly the blocks a
         robot that receives the list first would have rejected.
         """
-        from .revocation import RevocationList
+        from ..revocation import RevocationList
 
         if self.controller is None:
             raise ChainError("genesis has no controller: cannot verify revocation lists")
