@@ -6,7 +6,7 @@ ACTIVATE := source $(VENV)/bin/activate
 DEMO_OUT ?= results/demo
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-fast colcon-check bench lock clean fuzz mutation
+.PHONY: setup demo test test-fast colcon-check bench lock clean fuzz mutation lint
 
 setup:
 	@bash tools/setup.sh
@@ -15,9 +15,10 @@ demo: setup
 	@$(ACTIVATE) && ros2 run experiment_manager sweep --config config/sweeps/quick.yaml --out $(DEMO_OUT) \
 	  && ros2 run experiment_manager report $(DEMO_OUT)
 
-# The colcon route first, so that pytest's summary is the last line of the output.
+# The colcon route and the linter (ruff.toml) first, so that pytest's summary is the last line of the output.
 test: setup
 	@bash tools/colcon_check.sh
+	@$(ACTIVATE) && ruff check .
 	@$(ACTIVATE) && python -m pytest test $(PYTEST_ARGS)
 
 # colcon (PyPI) builds a clean copy of the tree; one short sweep runs from its install space.
@@ -52,6 +53,9 @@ MUTATION_BUDGET_S ?= 900
 mutation: setup
 	@$(ACTIVATE) && python tools/mutation.py --budget-s $(MUTATION_BUDGET_S) \
 	  && POI_CONTRACT_MUTANTS=1 python -m pytest -q test/test_contract_mutants.py
+
+lint: setup
+	@$(ACTIVATE) && ruff check .
 
 lock:
 	@$(ACTIVATE) && mkdir -p build && pip freeze --exclude-editable > build/freeze.txt && echo "review build/freeze.txt and update requirements.lock"
