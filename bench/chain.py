@@ -142,14 +142,14 @@ def run(engine: str, ntx: int, use_cache: bool, args, contract) -> dict:
             t0 = time.thread_time()
             probe.verify(blk.header, parent, c.view, t)
             per["engine"].append(time.thread_time() - t0)
-            v0, e0, h0 = c.verify_cpu_s, c.exec_cpu_s, c.exec_cache_hits
+            v0, e0, h0 = c.stats.verify_cpu_s, c.stats.exec_cpu_s, c.stats.exec_cache_hits
             w0, t0 = time.perf_counter(), time.thread_time()
             c.import_block(raw, t)
             per["import"].append(time.thread_time() - t0)
             per["import_wall"].append(time.perf_counter() - w0)
-            per["checks"].append(c.verify_cpu_s - v0)
-            per["exec"].append(c.exec_cpu_s - e0)
-            hits += c.exec_cache_hits - h0
+            per["checks"].append(c.stats.verify_cpu_s - v0)
+            per["exec"].append(c.stats.exec_cpu_s - e0)
+            hits += c.stats.exec_cache_hits - h0
         for k, v in per.items():
             rows[k].append(statistics.fmean(v))
         rows["hits"].append(hits)
@@ -254,10 +254,11 @@ def run_rate(args) -> None:
         assert len(heads) == 1, f"{engine}: the robots disagree on the head"
         per_block = ts.cpu_s / max(ts.blocks, 1)
         # the chain's own counters: sealing (PoW: all hashing), building, checks, execution
-        work = sum(c.seal_cpu_s + c.build_cpu_s + c.verify_cpu_s + c.exec_cpu_s for c in ts.chains)
+        work = sum(c.stats.seal_cpu_s + c.stats.build_cpu_s + c.stats.verify_cpu_s + c.stats.exec_cpu_s
+                   for c in ts.chains)
         # the issue's own measure: sealing plus every receiver's whole import (verify, execution
         # or cache hit, persistence, fork choice), without the sealer's building of the block
-        sealing = sum(c.seal_cpu_s for c in ts.chains) + ts.import_cpu_s
+        sealing = sum(c.stats.seal_cpu_s for c in ts.chains) + ts.import_cpu_s
         blocks = max(ts.blocks, 1)
         figures[engine] = (ts.blocks, per_block, ts.cpu_s, work / blocks, sealing / blocks)
     pow_figures = figures.get("pow")

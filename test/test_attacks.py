@@ -85,7 +85,7 @@ def test_a_withheld_fork_stays_off_the_radio_then_its_release_reorgs_the_honest_
     _deliver(released, honest_gossip, 30)
 
     assert honest.head_hash == private[-1]
-    assert honest.reorgs == 1 and honest.max_reorg_depth == 1
+    assert honest.stats.reorgs == 1 and honest.stats.max_reorg_depth == 1
     assert honest.canonical_authors() == {swarm.addresses[0]: 2}
     assert strategy.releases == 1 and strategy.blocks_released == 2
 
@@ -118,7 +118,7 @@ def test_under_poi_an_uncertified_attackers_blocks_are_all_rejected():
             honest.import_block(raw, 100 * (i + 1))
         assert exc.value.rule == "bad_certificate"  # orphans too are authenticated first
     assert honest.height == 0
-    assert honest.rejected_by_rule == {"bad_certificate": 3}
+    assert honest.stats.rejected_by_rule == {"bad_certificate": 3}
 
 
 def _poi_pair(limit_on_miner):

@@ -262,7 +262,7 @@ def test_a_deep_re_org_that_takes_back_more_than_a_nonce_window_of_my_votes_leav
     net, mined_solo = _partition_then_merge(1600, 900, 1000)
     b0, b1 = net.backends
     assert mined_solo > 64 + 1
-    assert b0.chain.reorgs >= 1 and b0.own_txs_restored > 0
+    assert b0.chain.stats.reorgs >= 1 and b0.own_txs_restored > 0
     sent = max(b0._own) + 1
     assert b0.chain.nonce_of(b0.address) == sent >= mined_solo  # every vote mined again, no gap
     assert b1.chain.nonce_of(b0.address) == sent

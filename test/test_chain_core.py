@@ -187,7 +187,7 @@ def test_mempool_is_bounded_and_deterministic(swarm):
 
 def test_block_with_wrong_chain_id_tx_rejected_before_execution(swarm):
     x = swarm.chains[3]
-    from poi_chain.chain import _TX_BUILDER
+    from poi_chain.chain.decode import _TX_BUILDER
     tx = _TX_BUILDER.decode(vote(swarm.keys[1], 0, 5, chain_id=CID + 7))
     root, _ = make_trie_root_and_nodes([tx])
     hdr = forge_header(x, x.head, timestamp=10, difficulty=poi_difficulty(10, 0), coinbase=swarm.addresses[0],
@@ -230,7 +230,7 @@ def test_invalid_state_root_and_receipts(swarm):
 def test_block_with_unexecutable_tx_is_rejected(swarm):
     """A tx with a nonce the sender does not have: valid signature, fails in execution."""
     x = swarm.chains[3]
-    from poi_chain.chain import _TX_BUILDER
+    from poi_chain.chain.decode import _TX_BUILDER
     tx = _TX_BUILDER.decode(vote(swarm.keys[1], 3, 5))
     root, _ = make_trie_root_and_nodes([tx])
     hdr = forge_header(x, x.head, timestamp=10, difficulty=poi_difficulty(10, 0), coinbase=swarm.addresses[0],

@@ -76,7 +76,7 @@ def test_orphaned_tx_refused_by_a_full_pool_is_reported_and_counted():
     assert lost.tx_hash == "0x" + orphan_hash.hex() and "orphaned" in lost.detail
     st = x.status()
     assert st.txs_lost_by_rule == {"mempool_full": 1}
-    assert list(x.lost_transactions) == [lost]
+    assert list(x.stats.lost_transactions) == [lost]
 
 
 @pytest.mark.security(finding="9", attack="re-org orphans transactions (pool full, nonce taken, superseded)", engine="poi", outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`")

@@ -1,10 +1,10 @@
-"""Robots in one process share decodings of the same bytes (poi_chain.chain's memo tables):
+"""Robots in one process share decodings of the same bytes (poi_chain.chain.decode's memo tables):
 what one robot refuses by its own limits or rules stays refused, whatever another took."""
 import pytest
 
-from poi_chain import chain as chain_module
 from poi_chain import errors as E
 from poi_chain.chain import block_hash_of, decode_block
+from poi_chain.chain import decode as decoding
 from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
 from poi_chain.testkit import COUNTER_RUNTIME, make_swarm, sign_tx
 
@@ -21,9 +21,9 @@ def test_a_transaction_another_robot_decoded_is_still_held_to_my_size_limit_and_
                                          chain_params={"max_tx_bytes": 60}).chains[0]
     raw = _vote(s)
     assert big.add_transaction(raw)
-    hits = chain_module._decode_tx.cache_info().hits
+    hits = decoding._decode_tx.cache_info().hits
     assert s.chains[1].decode_transaction(raw) is big.decode_transaction(raw)  # one decoding, shared
-    assert chain_module._decode_tx.cache_info().hits == hits + 2
+    assert decoding._decode_tx.cache_info().hits == hits + 2
     with pytest.raises(E.TransactionTooLarge):
         small.add_transaction(raw)
     other = make_swarm("poi", 1, seed="shared-tx-other", chain_id=s.chains[0].chain_id + 1,
@@ -34,7 +34,7 @@ def test_a_transaction_another_robot_decoded_is_still_held_to_my_size_limit_and_
 
 def test_bytes_that_do_not_decode_are_never_remembered():
     s = make_swarm("poi", 1, seed="shared-junk", contract_code=COUNTER_RUNTIME)
-    memos = (chain_module._decode_tx, chain_module._block_hash_of_bytes, chain_module._decode_block_bytes)
+    memos = (decoding._decode_tx, decoding._block_hash_of_bytes, decoding._decode_block_bytes)
     sizes = [m.cache_info().currsize for m in memos]
     junk_tx = b"\x05" + bytes(40)
     for _ in range(2):

@@ -99,8 +99,8 @@ def test_late_sync_and_early_list_reach_the_same_head():
     # robot 0's blocks sealed before T are still part of the agreed chain
     kept = [c for c in canonical(early_list) if author_of(early_list, c) == revoked]
     assert kept and all(early_list.get_header(c).timestamp < effective for c in kept)
-    assert early_list.rejected_by_rule.get("revoked_certificate", 0) >= 1
-    assert late_list.rejected_by_rule.get("revoked_certificate", 0) >= 1
+    assert early_list.stats.rejected_by_rule.get("revoked_certificate", 0) >= 1
+    assert late_list.stats.rejected_by_rule.get("revoked_certificate", 0) >= 1
 
 
 @pytest.mark.security(finding="4", attack="revocation list arrives after the blocks (late list vs list first)", engine="poi", outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`")
@@ -174,7 +174,7 @@ def test_head_moves_to_a_stored_side_branch():
     deliver(early, [a1, b, d, c], 10**6)
     assert late.head_hash == early.head_hash
     assert late.head.coinbase == swarm.addresses[3] and late.height == 2  # d, the side branch
-    assert late.canonical_hash(3) is None and late.reorgs >= 1
+    assert late.canonical_hash(3) is None and late.stats.reorgs >= 1
 
 
 @pytest.mark.security(finding="10", attack="robot revoked as a whole keeps sending votes", engine="poi", outcome="honest sealers leave its transactions out (the pool still takes them)")
@@ -237,7 +237,7 @@ def test_a_block_with_an_ejected_robots_vote_is_invalid_from_its_revocation_time
     with pytest.raises(RevokedSender) as refused:
         early.import_block(raw, t)
     assert refused.value.rule == "revoked_sender" and refused.value.field == "transactions[0]"
-    assert early.rejected_by_rule == {"revoked_sender": 1} and early.height == 0
+    assert early.stats.rejected_by_rule == {"revoked_sender": 1} and early.height == 0
     beside = swarm.chains[4]  # shares the colluder's execution cache: the rule holds on a cache hit too
     beside.apply_revocation_list(signed(t))
     hits = shared.hits
@@ -249,7 +249,7 @@ def test_a_block_with_an_ejected_robots_vote_is_invalid_from_its_revocation_time
     before.apply_revocation_list(signed(t + 1))
     before.import_block(raw, t)
     before.import_block(child, 10**6)
-    assert before.height == 2 and not before.rejected_by_rule
+    assert before.height == 2 and not before.stats.rejected_by_rule
 
     late = _tx_swarm().chains[3]  # the blocks first, the list afterwards
     late.import_block(raw, t)
@@ -257,4 +257,4 @@ def test_a_block_with_an_ejected_robots_vote_is_invalid_from_its_revocation_time
     assert late.height == 2
     assert late.apply_revocation_list(signed(t))
     assert late.head_hash == early.head_hash and late.height == 0
-    assert late.rejected_by_rule == {"revoked_sender": 1}  # the child goes as a descendant
+    assert late.stats.rejected_by_rule == {"revoked_sender": 1}  # the child goes as a descendant

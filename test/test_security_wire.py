@@ -190,7 +190,7 @@ def test_walk_is_iterative_not_recursive():
 def test_entry_points_raise_their_own_typed_errors(world):
     c = world.chains[1]
     attacks = attack_payloads(6000, world.header_rlp)
-    before = (c.head_hash, c.height, c.status().mempool_size, dict(c.rejected_by_rule))
+    before = (c.head_hash, c.height, c.status().mempool_size, dict(c.stats.rejected_by_rule))
     with pytest.raises(MalformedRLP, match="malformed block"):
         decode_block(attacks["block_tx_list"][1], max_bytes=BIG)
     with pytest.raises(MalformedRLP, match="malformed block"):
@@ -211,7 +211,7 @@ def test_entry_points_raise_their_own_typed_errors(world):
         c.apply_revocation_list(attacks["revocation"][1])
     after = (c.head_hash, c.height, c.status().mempool_size)
     assert after == before[:3]
-    assert c.rejected_by_rule["malformed_rlp"] == before[3].get("malformed_rlp", 0) + 1
+    assert c.stats.rejected_by_rule["malformed_rlp"] == before[3].get("malformed_rlp", 0) + 1
 
 
 @pytest.mark.security(finding="1", attack="6000-deep nested RLP lists at every decoder (block, tx, blocks, get-blocks, certificate, revocation list)", engine="all", outcome="typed rejection at each entry point, counted by rule; chain and mempool unchanged")

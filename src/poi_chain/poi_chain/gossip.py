@@ -225,7 +225,7 @@ class Gossip:
         self._seen_tx = _Seen(seen_capacity)
         self._invalid_tx = _Seen(seen_capacity)  # seen and refused for a rule no head change lifts
         self._stale_tx = _Seen(seen_capacity)  # seen with a nonce my chain has already used
-        self._stale_epoch = chain.reorgs
+        self._stale_epoch = chain.stats.reorgs
         self._seen_block = _Seen(seen_capacity)
         self._orphans: "OrderedDict[bytes, _Orphan]" = OrderedDict()
         self._orphan_children: Dict[bytes, set] = {}
@@ -340,8 +340,8 @@ class Gossip:
 
     def _on_tx(self, payload: bytes) -> str:
         h = keccak(payload)  # == tx hash for typed and legacy encodings
-        if self._stale_epoch != self.chain.reorgs:  # a re-org can make a mined one pending again
-            self._stale_epoch = self.chain.reorgs
+        if self._stale_epoch != self.chain.stats.reorgs:  # a re-org can make a mined one pending again
+            self._stale_epoch = self.chain.stats.reorgs
             self._stale_tx = _Seen(self._stale_tx.capacity)
         if h in self._seen_tx and (h in self._invalid_tx or h in self._stale_tx or self.chain.has_transaction(h)):
             self._inc("tx_dup")
@@ -365,7 +365,7 @@ class Gossip:
         try:
             h = block_hash_of(raw)
         except MalformedRLP:
-            self.chain._reject(MalformedRLP("gossip payload is not block RLP"))
+            self.chain.stats.count_block_rejected(MalformedRLP("gossip payload is not block RLP"))
             return self._rejected("malformed_rlp")
         if h in self._seen_block or h in self._orphans:
             self._inc("block_dup")
