@@ -34,10 +34,10 @@ def _cpu_s() -> float:
 
 
 def record_run(approach: str, robots: int, sim_time: float, compression: str, out: Path, domain: int):
-    from experiment_manager.recorder import make_recorder_factory
-    from experiment_manager.run_plan import plan_run
-    from experiment_manager.runner import run_composed
-    from experiment_manager.sweep_config import expand_grid, load_sweep
+    from experiment_manager.bags.recorder import make_recorder_factory
+    from experiment_manager.run.plan import plan_run
+    from experiment_manager.run.runner import run_composed
+    from experiment_manager.spec.config import expand_grid, load_sweep
 
     spec = load_sweep(None, {"robots": robots, "rule": "dc", "difficulty": 0.52, "approach": approach,
                              "max_time": sim_time, "record": True})
@@ -56,7 +56,7 @@ def rewrite_cpu_s(bag: Path, compression: str, target: Path) -> float:
     """Thread CPU of writing ``bag``'s messages into a new MCAP bag (with or without zstd chunks)."""
     from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
-    from experiment_manager import bagio
+    from experiment_manager.bags import io as bagio
 
     with bagio.open_reader(bag) as reader:
         conns = list(reader.connections)
@@ -83,9 +83,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-    from experiment_manager import bagio
-    from experiment_manager.domain_lease import DomainLease
-    from experiment_manager.recorder import DEFAULT_COMPRESSION
+    from experiment_manager.bags import io as bagio
+    from experiment_manager.bags.recorder import DEFAULT_COMPRESSION
+    from experiment_manager.run.domain_lease import DomainLease
 
     print(f"bag bench: {args.robots} robots, DC, 0.52, {args.sim_time:.0f} simulated s per run "
           f"(load average %.2f %.2f %.2f)" % os.getloadavg())

@@ -29,12 +29,12 @@ def build(args):
     from epuck_agent.behaviour import Agent
     from epuck_agent.chain_backend import ChainBackend, ChainBackendConfig
     from epuck_agent.config import AgentConfig
-    from experiment_manager.run_plan import agent_settings, arena_config_kwargs, plan_run
-    from experiment_manager.sweep_config import expand_grid, load_sweep
+    from experiment_manager.run.plan import agent_settings, arena_config_kwargs, plan_run
+    from experiment_manager.spec.config import expand_grid, load_sweep
     from poi_chain.contract import DecisionContract, load_artifact
+    from poi_chain.contract.client import certified_runtime
     from poi_chain.execcache import ExecutionCache
     from poi_chain.gossip import Gossip
-    from poi_chain.contract.client import certified_runtime
     from poi_chain.testkit import controller_address, make_swarm
 
     settings = {"approach": args.approach, "rule": args.rule, "robots": args.robots, "repetitions": 1,

@@ -40,11 +40,11 @@ def main(argv=None) -> int:
     parser.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")) or 90)
     args = parser.parse_args(argv)
 
-    from experiment_manager.outcome import outcome_columns
-    from experiment_manager.results import row_from_run
-    from experiment_manager.run_plan import plan_run
-    from experiment_manager.runner import run_composed
-    from experiment_manager.sweep_config import expand_grid, load_sweep
+    from experiment_manager.results.store import row_from_run
+    from experiment_manager.run.outcome import outcome_columns
+    from experiment_manager.run.plan import plan_run
+    from experiment_manager.run.runner import run_composed
+    from experiment_manager.spec.config import expand_grid, load_sweep
 
     losses = _floats(args.loss)
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]

@@ -73,7 +73,7 @@ def choose_subset(grid, cells_arg: str, seed: int):
 
 def _timed_execute(run, out_dir: str):
     """In a worker: one run as the sweep runs it; (row, wall seconds of the whole execute_run)."""
-    from experiment_manager.sweep_cli import execute_run
+    from experiment_manager.sweep.worker import execute_run
 
     t0 = time.monotonic()
     row = execute_run(run, out_dir)
@@ -85,8 +85,8 @@ def measure(runs, out: Path, jobs: int):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from experiment_manager.secret import load_or_create_secret
-    from experiment_manager.sweep_cli import _init_worker
+    from experiment_manager.run.secret import load_or_create_secret
+    from experiment_manager.sweep.worker import init_worker
 
     out.mkdir(parents=True, exist_ok=True)
     load_or_create_secret(out)
@@ -94,7 +94,7 @@ def measure(runs, out: Path, jobs: int):
     base = int(os.environ.get("ROS_DOMAIN_ID", "0"))  # each worker leases a free domain from here
     results = {}
     t0 = time.monotonic()
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=init_worker,
                              initargs=(base, None)) as pool:
         futures = {pool.submit(_timed_execute, run, str(out)): run for run in runs}
         for fut in as_completed(futures):
@@ -123,8 +123,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-    from experiment_manager.progress import format_duration
-    from experiment_manager.sweep_config import expand_grid, load_sweep
+    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.sweep.progress import format_duration
 
     spec = load_sweep(args.config, {})
     grid = expand_grid(spec)

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import pathlib
+import re
 import resource
 import sys
 import tempfile
@@ -31,8 +31,13 @@ for pkg in sorted((HERE.parent / "src").iterdir()):
         sys.path.insert(0, str(pkg))
 sys.path.insert(0, str(HERE))
 
-from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import (  # noqa: E402
+    HealthCheck,
+    Phase,
+    given,
+    settings,
+    strategies as st,  # noqa: E402
+)
 
 MEMORY_BYTES = 3 * 1024 ** 3
 CPU_HARD_PER_INPUT_S = 5  # SIGXCPU beyond it
@@ -82,7 +87,7 @@ def fuzz(n: int):
 # inputs
 # ---------------------------------------------------------------------------------------
 def _keys():
-    from experiment_manager.sweep_config import DEFAULTS, SECTION_SCHEMA
+    from experiment_manager.spec.config import DEFAULTS, SECTION_SCHEMA
 
     top = [k for k in DEFAULTS if k not in SECTION_SCHEMA]
     nested = [f"{s}.{k}" for s, keys in SECTION_SCHEMA.items() for k in keys]
@@ -121,8 +126,8 @@ def yaml_documents():
 # sweep files and --set lines
 # ---------------------------------------------------------------------------------------
 def _load(loader) -> str:
-    from experiment_manager.sweep_config import SweepConfigError, count_runs
-    from experiment_manager.sweep_limits import MAX_RUNS
+    from experiment_manager.spec.config import SweepConfigError, count_runs
+    from experiment_manager.spec.limits import MAX_RUNS
 
     try:
         spec = loader()
@@ -136,7 +141,7 @@ def _load(loader) -> str:
 
 
 def target_sweep_file(n: int) -> dict:
-    from experiment_manager.sweep_config import load_sweep
+    from experiment_manager.spec.config import load_sweep
 
     t = Tally()
     folder = pathlib.Path(tempfile.mkdtemp(prefix="fuzz-sweep-"))
@@ -156,7 +161,7 @@ def target_sweep_file(n: int) -> dict:
 def target_set_lines(n: int) -> dict:
     from types import SimpleNamespace
 
-    from experiment_manager.sweep_config import SweepConfigError, load_sweep, overrides_from_args
+    from experiment_manager.spec.config import SweepConfigError, load_sweep, overrides_from_args
 
     _, nested = _keys()
     line = st.one_of(st.tuples(st.sampled_from(nested) | st.text(max_size=20),
@@ -215,7 +220,6 @@ def _json_text(value) -> str:
 
 def target_dashboard(n: int) -> dict:
     from dashboard_server import TOKEN, Served
-
     from experiment_manager.dashboard.sweeps import FORM_KEYS, SweepLauncher
 
     out = pathlib.Path(tempfile.mkdtemp(prefix="fuzz-dashboard-")) / "out"

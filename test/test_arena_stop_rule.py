@@ -4,7 +4,7 @@ import pytest
 
 from arena_sim.errors import ArenaConfigError
 from arena_sim.stop import BLACK, WHITE, StopCondition
-from experiment_manager.analyze import replay_stop_condition
+from experiment_manager.bags.analyze import replay_stop_condition
 
 # robot 2 is a Byzantine robot that stays black for ever; the honest robots 0 and 1 agree on white
 OPINIONS = {0: WHITE, 1: WHITE, 2: BLACK}
@@ -43,11 +43,11 @@ def test_analyze_replays_the_configured_rule():
 @pytest.mark.parametrize("stop_rule, domain", [("honest", 83), ("all", 84)])
 def test_stop_rule_over_dds(tmp_path, stop_rule, domain):
     pytest.importorskip("rclpy")
-    from experiment_manager.outcome import outcome_columns
-    from experiment_manager.results import row_from_run
-    from experiment_manager.run_plan import plan_run
-    from experiment_manager.runner import run_composed
-    from experiment_manager.sweep_config import expand_grid, load_sweep
+    from experiment_manager.results.store import row_from_run
+    from experiment_manager.run.outcome import outcome_columns
+    from experiment_manager.run.plan import plan_run
+    from experiment_manager.run.runner import run_composed
+    from experiment_manager.spec.config import expand_grid, load_sweep
 
     run = expand_grid(load_sweep(None, {
         "robots": 5, "byzantine": 1, "byzantine_style": 2, "rule": "dc", "repetitions": 1,

@@ -1,7 +1,7 @@
 """One short run of each attack config (config/sweeps/{attack51,collusion,sybil}.yaml) over DDS.
 
 6 robots, 60 simulated seconds: the strategies run in real robot nodes, and the attack
-columns of the result row (experiment_manager.attack_metrics) come out of the normal
+columns of the result row (experiment_manager.results.attack_metrics) come out of the normal
 pipeline. Each test has its own ROS domain (75..79 here). The columns' values from known
 inputs are test_attack_metrics.py's; here: that a real run fills them, and what the attack
 gets.
@@ -15,10 +15,10 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("poi_interfaces")
 
-from experiment_manager.run_plan import plan_run  # noqa: E402
-from experiment_manager.runner import run_composed  # noqa: E402
-from experiment_manager.result_row import result_row  # noqa: E402
-from experiment_manager.sweep_config import expand_grid, load_sweep  # noqa: E402
+from experiment_manager.results.row import result_row  # noqa: E402
+from experiment_manager.run.plan import plan_run  # noqa: E402
+from experiment_manager.run.runner import run_composed  # noqa: E402
+from experiment_manager.spec.config import expand_grid, load_sweep  # noqa: E402
 
 SWEEPS = Path(__file__).resolve().parents[1] / "config" / "sweeps"
 

@@ -1,4 +1,4 @@
-"""The attack columns of a result row (experiment_manager.attack_metrics) from hand-built runs,
+"""The attack columns of a result row (experiment_manager.results.attack_metrics) from hand-built runs,
 plans and outcomes whose answers are worked out by hand (no ROS, no formula repeated)."""
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from experiment_manager.attack_metrics import attack_columns, attacker_hash_share
-from experiment_manager.outcome import ChainFigures, RunOutcome
+from experiment_manager.results.attack_metrics import attack_columns, attacker_hash_share
+from experiment_manager.run.outcome import ChainFigures, RunOutcome
 
 WHITE, BLACK = 0, 1
 

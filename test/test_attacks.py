@@ -278,7 +278,7 @@ def _robot_count(chain, at_hash) -> int:
 
 def test_a_coalition_larger_than_half_leaves_the_honest_robots_split_evenly():
     from epuck_agent.byzantine import assign_byzantine
-    from experiment_manager.run_plan import initial_opinions
+    from experiment_manager.run.plan import initial_opinions
 
     opinions = initial_opinions(6)
     for k in (1, 2, 3, 4):

@@ -5,11 +5,15 @@ import csv
 
 import pytest
 
-from experiment_manager import analyze_cli
-from experiment_manager.analyze import (DETERMINISTIC_COLUMNS, analyze_bag,
-                                        analyze_path, compare_with_results, replay_stop_condition)
-from experiment_manager.results import RESULT_COLUMNS, ResultStore, row_from_run
-
+from experiment_manager.bags.analyze import (
+    DETERMINISTIC_COLUMNS,
+    analyze_bag,
+    analyze_path,
+    compare_with_results,
+    replay_stop_condition,
+)
+from experiment_manager.cli import analyze as analyze_cli
+from experiment_manager.results.store import RESULT_COLUMNS, ResultStore, row_from_run
 from test_bags_helpers import Scenario, consensus_scenario, make_run, write_scenario
 
 

@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import pytest
 
-from experiment_manager import bagio
-from experiment_manager.analyze import analyze_bag
-from experiment_manager.recorder import DEFAULT_COMPRESSION, BagWriter, make_recorder_factory
-
+from experiment_manager.bags import io as bagio
+from experiment_manager.bags.analyze import analyze_bag
+from experiment_manager.bags.recorder import DEFAULT_COMPRESSION, BagWriter, make_recorder_factory
 from test_bags_helpers import consensus_scenario, write_scenario
 
 
@@ -39,7 +38,7 @@ def test_compressed_bag_has_zstd_chunks_and_the_same_messages_and_analysis(tmp_p
 def test_replay_reads_a_compressed_bag(tmp_path):
     import rclpy
 
-    from experiment_manager.replay import replay
+    from experiment_manager.bags.replay import replay
 
     sc = consensus_scenario(robots=4)
     plain = write_scenario(tmp_path / "plain", sc)

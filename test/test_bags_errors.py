@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pytest
 
-from experiment_manager import analyze_cli, bagio
-from experiment_manager.analyze import analyze_bag
-from experiment_manager.bagio import BagError
-from experiment_manager.recorder import BagWriter, run_config_dict
-
+from experiment_manager.bags import io as bagio
+from experiment_manager.bags.analyze import analyze_bag
+from experiment_manager.bags.io import BagError
+from experiment_manager.bags.recorder import BagWriter, run_config_dict
+from experiment_manager.cli import analyze as analyze_cli
 from test_bags_helpers import RS, cdr, clock_cdr, consensus_scenario, make_run, write_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -165,7 +165,7 @@ def test_replay_cli_exits_2_on_a_bad_bag(good, tmp_path):
                AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix,
                PYTHONPATH=os.pathsep.join(str(p) for p in sorted((ROOT / "src").iterdir())
                                           if (p / "setup.py").exists()))
-    proc = subprocess.run([sys.executable, "-m", "experiment_manager.replay_cli", str(bag)],
+    proc = subprocess.run([sys.executable, "-m", "experiment_manager.cli.replay", str(bag)],
                           env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert f"replay: error: {bag / 'm.mcap'}: truncated" in proc.stderr

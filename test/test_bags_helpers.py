@@ -11,8 +11,8 @@ from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 
-from experiment_manager import bagio
-from experiment_manager.recorder import BagWriter, run_config_dict
+from experiment_manager.bags import io as bagio
+from experiment_manager.bags.recorder import BagWriter, run_config_dict
 
 RS = bagio.msg_type("RobotState")
 CS = bagio.msg_type("ChainStatus")
@@ -78,8 +78,8 @@ def clock_cdr(tick: int, tps: int = 10) -> bytes:
 
 def make_run(robots: int = 4, approach: str = "classical", byzantine: int = 0,
              difficulty: float = 0.52, max_time: float = 100.0, **extra):
-    from experiment_manager.run_plan import plan_run
-    from experiment_manager.sweep_config import expand_grid, load_sweep
+    from experiment_manager.run.plan import plan_run
+    from experiment_manager.spec.config import expand_grid, load_sweep
 
     spec = load_sweep(None, dict({"robots": robots, "approach": [approach], "byzantine": [byzantine],
                                   "difficulty": [difficulty], "repetitions": 1,
@@ -141,7 +141,7 @@ def write_scenario(bag_dir: Path, sc: Scenario, *, storage: str = "mcap", run_en
                    outcome: bool = True, clock: bool = True, shuffle: bool = True,
                    skip_states_of: Sequence[int] = (), compression: str = "none") -> Path:
     """Write ``sc`` as the recorder would (BagWriter: sim-time stamps, reorder buffer)."""
-    from experiment_manager.outcome import ChainFigures, RunOutcome
+    from experiment_manager.run.outcome import ChainFigures, RunOutcome
 
     with_chain = bool(sc.chain)
     config = run_config_dict(sc.run, sc.plan, storage=storage)

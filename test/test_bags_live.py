@@ -5,9 +5,8 @@ import time
 
 import pytest
 
-from experiment_manager.analyze import analyze_bag
-from experiment_manager.recorder import make_recorder_factory
-
+from experiment_manager.bags.analyze import analyze_bag
+from experiment_manager.bags.recorder import make_recorder_factory
 from test_bags_helpers import make_run, ros_env
 
 rclpy = pytest.importorskip("rclpy")
@@ -70,7 +69,7 @@ class FakeRun:
 
 
 def _outcome():
-    from experiment_manager.outcome import RunOutcome
+    from experiment_manager.run.outcome import RunOutcome
 
     return RunOutcome(end_tick=24, time_s=2.4, consensus=True, opinion=0, reason="consensus",
                       final_white=3, final_black=0, wall_s=0.5,
@@ -155,7 +154,7 @@ def _composed_attempt(extra, domain, complete):
 
 
 def test_a_retried_run_records_only_the_last_attempt(tmp_path):
-    """sweep_cli retries a failed run once with the same extra_nodes callable."""
+    """The sweep's worker retries a failed run once with the same extra_nodes callable."""
     ros_env(168)
     run, plan = make_run(robots=3, max_time=100.0)
     recorder, extra = make_recorder_factory(run, plan, tmp_path / "retry")

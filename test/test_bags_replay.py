@@ -10,9 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from experiment_manager import bagio
-from experiment_manager.replay import replay
-
+from experiment_manager.bags import io as bagio
+from experiment_manager.bags.replay import replay
 from test_bags_helpers import consensus_scenario, ros_env, write_scenario
 
 rclpy = pytest.importorskip("rclpy")
@@ -102,12 +101,12 @@ def test_replay_cli_runs(tmp_path):
                AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix,
                PYTHONPATH=os.pathsep.join(str(p) for p in sorted((ROOT / "src").iterdir())
                                           if (p / "setup.py").exists()))
-    proc = subprocess.run([sys.executable, "-m", "experiment_manager.replay_cli", str(bag),
+    proc = subprocess.run([sys.executable, "-m", "experiment_manager.cli.replay", str(bag),
                            "--rate", "50", "--wait", "0"],
                           env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert f"{sc.end_tick / 10:.1f} sim s" in proc.stdout
-    proc = subprocess.run([sys.executable, "-m", "experiment_manager.replay_cli", str(bag),
+    proc = subprocess.run([sys.executable, "-m", "experiment_manager.cli.replay", str(bag),
                            "--rate", "0"], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "--rate must be > 0" in proc.stderr
 

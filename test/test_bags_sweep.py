@@ -38,7 +38,7 @@ def _sweep(out: Path, domain: int, *extra: str) -> subprocess.CompletedProcess:
                AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix)
     paths = [str(p) for p in sorted((ROOT / "src").iterdir()) if (p / "setup.py").exists()]
     env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    cmd = [sys.executable, "-m", "experiment_manager.sweep_cli", "--robots", "4",
+    cmd = [sys.executable, "-m", "experiment_manager.cli.sweep", "--robots", "4",
            "--max-time", "300", "--record", "true", "--out", str(out), *extra]
     return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
 
@@ -52,9 +52,9 @@ def sweep(tmp_path_factory):
 
 
 def test_analyze_agrees_with_the_sweep(sweep, capsys):
-    from experiment_manager import analyze_cli
-    from experiment_manager.analyze import analyze_path, compare_with_results
-    from experiment_manager.results import read_results
+    from experiment_manager.bags.analyze import analyze_path, compare_with_results
+    from experiment_manager.cli import analyze as analyze_cli
+    from experiment_manager.results.store import read_results
 
     rows = read_results(sweep)
     assert len(rows) == 2
@@ -74,7 +74,7 @@ def test_analyze_agrees_with_the_sweep(sweep, capsys):
 
 
 def test_trajectories_match_the_sweeps(sweep):
-    from experiment_manager.analyze import analyze_path
+    from experiment_manager.bags.analyze import analyze_path
 
     analyses, _ = analyze_path(sweep / "bags")
     for a in analyses:
@@ -89,13 +89,13 @@ def test_recording_is_deterministic(sweep, tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     (bag,) = (tmp_path / "again" / "bags").iterdir()
     first = sweep / "bags" / bag.name
-    from experiment_manager.analyze import analyze_bag
+    from experiment_manager.bags.analyze import analyze_bag
 
     a, b = analyze_bag(first), analyze_bag(bag)
     assert a.message_counts == b.message_counts
     # message content and stamps are identical; only /arena/run_end's wall_s and the
     # /run/outcome text (wall time) may differ
-    from experiment_manager import bagio
+    from experiment_manager.bags import io as bagio
 
     def content(p):
         with bagio.open_reader(p) as r:
@@ -107,10 +107,10 @@ def test_recording_is_deterministic(sweep, tmp_path):
 
 def test_analyze_gives_the_attack_and_flag_columns_of_a_chain_run(tmp_path):
     """A recorded PoI run with a withholding attacker: the bag gives the sweep's attack and flag columns."""
-    from experiment_manager.analyze import analyze_path, compare_with_results
-    from experiment_manager.attack_metrics import ATTACK_COLUMNS
-    from experiment_manager.flag_metrics import FLAG_COLUMNS
-    from experiment_manager.results import read_results
+    from experiment_manager.bags.analyze import analyze_path, compare_with_results
+    from experiment_manager.results.attack_metrics import ATTACK_COLUMNS
+    from experiment_manager.results.flag_metrics import FLAG_COLUMNS
+    from experiment_manager.results.store import read_results
 
     out = tmp_path / "attack"
     proc = _sweep(out, 171, "--approach", "poi", "--byzantine", "1", "--byzantine-style", "6",

@@ -6,9 +6,8 @@ import sqlite3
 import pytest
 import yaml
 
-from experiment_manager import bagio
-from experiment_manager.recorder import BagWriter, run_config_dict
-
+from experiment_manager.bags import io as bagio
+from experiment_manager.bags.recorder import BagWriter, run_config_dict
 from test_bags_helpers import RS, cdr, clock_cdr, consensus_scenario, make_run, write_scenario
 
 
@@ -87,8 +86,8 @@ def test_config_in_three_places(mcap_bag):
         (_, _, raw), = list(reader.messages(connections=conn))
         assert yaml.safe_load(reader.deserialize(raw, conn[0].msgtype).data) == side
     # the stored RunSpec is the original's dict (tuples stored as lists) and rebuilds it
-    from experiment_manager.recorder import _plain
-    from experiment_manager.sweep_config import RunSpec
+    from experiment_manager.bags.recorder import _plain
+    from experiment_manager.spec.config import RunSpec
 
     assert side["run"] == _plain(sc.run.to_dict())
     rebuilt = RunSpec.from_dict(side["run"])
@@ -111,7 +110,7 @@ def test_sqlite3_storage(tmp_path):
     with AnyReader([bag]) as reader:
         n = sum(1 for _ in reader.messages())
         assert n == reader.message_count > 0
-    from experiment_manager.analyze import analyze_bag
+    from experiment_manager.bags.analyze import analyze_bag
 
     a = analyze_bag(bag)
     assert a.outcome.consensus and a.outcome.end_tick == 58 and not a.warnings

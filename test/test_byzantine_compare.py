@@ -4,11 +4,11 @@ import os
 
 import pytest
 
-from experiment_manager.byzantine_compare import versus_classical
-from experiment_manager.report import generate_report
-from experiment_manager.results import ResultStore, row_from_run
-from experiment_manager.stats import summarize
-from experiment_manager.sweep_config import expand_grid, load_sweep
+from experiment_manager.report.generate import generate_report
+from experiment_manager.results.store import ResultStore, row_from_run
+from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.stats.byzantine_compare import versus_classical
+from experiment_manager.stats.summary import summarize
 
 
 def rows_of(approach, rule, byzantine, style, correct, runs, robots=20):

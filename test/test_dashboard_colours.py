@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from colour_truth import ground_colour_constants, luminance as _luminance
-from experiment_manager.dashboard.live_state import LiveRunState
+from experiment_manager.live.state import LiveRunState
 
 ROOT = Path(__file__).resolve().parents[1]
 DASHBOARD_JS = ROOT / "src" / "experiment_manager" / "experiment_manager" / "dashboard" / "static" / "dashboard.js"

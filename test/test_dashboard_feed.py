@@ -14,9 +14,12 @@ from pathlib import Path
 
 import pytest
 
-from experiment_manager.dashboard.files import FeedFileError, read_json, write_json_atomic
-from experiment_manager.dashboard.live_state import LiveInputError, LiveRunState, describe_end
-from experiment_manager.dashboard.status import (
+from experiment_manager.dashboard.sweeps import SweepFormError, sweep_arguments
+from experiment_manager.live.state import LiveInputError, LiveRunState, describe_end
+from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.sweep.feed_files import FeedFileError, read_json, write_json_atomic
+from experiment_manager.sweep.progress import Progress
+from experiment_manager.sweep.status import (
     ControlFileError,
     ControlWriter,
     ProgressWithStatus,
@@ -26,9 +29,6 @@ from experiment_manager.dashboard.status import (
     read_status,
     status_path,
 )
-from experiment_manager.dashboard.sweeps import SweepFormError, sweep_arguments
-from experiment_manager.progress import Progress
-from experiment_manager.sweep_config import expand_grid, load_sweep
 
 LIVE_DOMAIN = 52
 
@@ -100,7 +100,7 @@ def test_a_bad_status_file_is_a_typed_error(tmp_path, content):
 
 
 def test_an_oversized_feed_file_is_refused_unread(tmp_path, monkeypatch):
-    from experiment_manager.dashboard import files
+    from experiment_manager.sweep import feed_files as files
 
     monkeypatch.setattr(files, "MAX_JSON_BYTES", 100)
     path = tmp_path / "big.json"
@@ -142,17 +142,17 @@ def test_control_round_trip_and_a_bad_file_changes_nothing(tmp_path):
 
 
 def test_the_sweep_loop_drops_cancelled_runs_and_pauses(tmp_path):
-    from experiment_manager.sweep_cli import _apply_control
+    from experiment_manager.sweep.loop import apply_control
 
     runs = small_runs(tmp_path)
     status = SweepStatus(tmp_path, runs, done_ids=[])
     writer = ControlWriter(tmp_path / "control.json")
     writer.reset()
     control = SweepControl(writer.path)
-    assert _apply_control(control, list(runs), status) == list(runs) and not status.paused
+    assert apply_control(control, list(runs), status) == list(runs) and not status.paused
     writer.cancel(runs[1].run_id)
     writer.set_paused(True)
-    queue = _apply_control(control, list(runs), status)
+    queue = apply_control(control, list(runs), status)
     assert [r.run_id for r in queue] == [runs[0].run_id, runs[2].run_id]
     doc = read_status(tmp_path)
     assert doc["paused"] and [r["state"] for r in doc["runs"]] == ["pending", "cancelled", "pending"]
@@ -226,8 +226,8 @@ def test_the_live_feed_node_takes_real_topics_and_refuses_a_forged_robot(tmp_pat
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from experiment_manager.dashboard.live_feed import LiveFeedNode
-    from experiment_manager.supervisor import HISTORY
+    from experiment_manager.live.feed import LiveFeedNode
+    from experiment_manager.run.supervisor import HISTORY
     from poi_interfaces.msg import Poses, RobotState
 
     context = rclpy.Context()
@@ -267,9 +267,9 @@ def test_the_live_feed_node_takes_real_topics_and_refuses_a_forged_robot(tmp_pat
 
 # -- the form ---------------------------------------------------------------------------------
 def test_the_form_gives_the_sweep_the_same_runs_as_its_flags(tmp_path):
-    from experiment_manager.cli_flags import parse_args_with_bool_flags
-    from experiment_manager.sweep_cli import build_parser
-    from experiment_manager.sweep_config import overrides_from_args
+    from experiment_manager.cli.flags import parse_args_with_bool_flags
+    from experiment_manager.cli.sweep import build_parser
+    from experiment_manager.spec.config import overrides_from_args
 
     values = {"robots": "4", "rule": "dc,dmvd", "difficulty": "0.52, 0.92", "max_time": "90", "repetitions": "2",
               "record": "false", "seed": ""}
@@ -303,8 +303,8 @@ def test_a_bad_form_value_is_refused_with_the_key_named(tmp_path, values, set_li
 
 # -- the results view and the downloads -------------------------------------------------------
 def _store_rows(out_dir, runs, outcomes):
-    from experiment_manager.outcome import RunOutcome, outcome_columns
-    from experiment_manager.results import ResultStore, row_from_run
+    from experiment_manager.results.store import ResultStore, row_from_run
+    from experiment_manager.run.outcome import RunOutcome, outcome_columns
 
     with ResultStore(out_dir) as store:
         for run, (consensus, opinion, t) in zip(runs, outcomes):
@@ -316,7 +316,7 @@ def _store_rows(out_dir, runs, outcomes):
 
 def test_the_figures_show_the_summaries_of_the_stored_rows(tmp_path):
     from experiment_manager.dashboard.views import results_view
-    from experiment_manager.stats import summarize
+    from experiment_manager.stats.summary import summarize
 
     runs = small_runs(tmp_path, difficulty="0.52,0.92")
     _store_rows(tmp_path, runs, [(True, 0, 20.0), (True, 1, 30.0), (False, 0, 60.0),

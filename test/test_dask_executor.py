@@ -14,10 +14,17 @@ import time
 
 import pytest
 
-from experiment_manager import sweep_cli
-from experiment_manager.dask_executor import (DomainLease, RunOnWorkerFailed, SweepWorkerSetup, _install_secret,
-                                              _collect_artifacts, _write_artifacts, choose_work_dir)
-from experiment_manager.secret import SecretFileError, load_or_create_secret
+from experiment_manager.cli import sweep as sweep_cli
+from experiment_manager.run.secret import SecretFileError, load_or_create_secret
+from experiment_manager.sweep.dask import (
+    DomainLease,
+    RunOnWorkerFailed,
+    SweepWorkerSetup,
+    _collect_artifacts,
+    _install_secret,
+    _write_artifacts,
+    choose_work_dir,
+)
 
 distributed = pytest.importorskip("distributed")
 

@@ -10,14 +10,14 @@ import subprocess
 import sys
 from pathlib import Path
 
-from experiment_manager.domain_lease import DomainLease
+from experiment_manager.run.domain_lease import DomainLease
 
 ROOT = Path(__file__).resolve().parents[1]
 WORKER = """
 import sys
-from experiment_manager import sweep_cli
-sweep_cli._init_worker(int(sys.argv[1]))
-print(sweep_cli._worker_domain)
+from experiment_manager.sweep import worker
+worker.init_worker(int(sys.argv[1]))
+print(worker.worker_domain())
 """
 
 

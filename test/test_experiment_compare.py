@@ -7,12 +7,12 @@ import pathlib
 
 import pytest
 
-from experiment_manager import report_cli
-from experiment_manager.agreement import compare_summaries, intervals_overlap
-from experiment_manager.report import ReportError, generate_report
-from experiment_manager.results import ResultStore
-from experiment_manager.stats import summarize
-from experiment_manager.thesis_format import THESIS_COLUMNS, import_thesis_csv
+from experiment_manager.cli import report as report_cli
+from experiment_manager.report.generate import ReportError, generate_report
+from experiment_manager.report.thesis_format import THESIS_COLUMNS, import_thesis_csv
+from experiment_manager.results.store import ResultStore
+from experiment_manager.stats.agreement import compare_summaries, intervals_overlap
+from experiment_manager.stats.summary import summarize
 
 # the shared data folder next to the repository
 THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[1] / "data" / "reference" / "thesis-export.csv")

@@ -1,14 +1,13 @@
 """Sweep specification: validation, overrides, grid expansion, stable ids and seeds."""
 import argparse
-import re
 import pathlib
+import re
 
 import pytest
 import yaml
 
-from experiment_manager import sweep_config as sc
-from experiment_manager.sweep_config import (SweepConfigError, black_share, expand_grid,
-                                             load_sweep)
+from experiment_manager.spec import config as sc
+from experiment_manager.spec.config import SweepConfigError, black_share, expand_grid, load_sweep
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "config" / "sweeps"
@@ -211,7 +210,7 @@ def test_runspec_round_trip():
 
 
 def test_per_robot_hash_budget_reaches_that_robot_only():
-    from experiment_manager.run_plan import plan_run
+    from experiment_manager.run.plan import plan_run
 
     spec = load_sweep(None, {"robots": 4, "approach": "pow", "repetitions": 1,
                              "chain.hash_budget_by_robot": {2: 5000}})

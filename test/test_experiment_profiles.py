@@ -5,8 +5,8 @@ import pathlib
 import pytest
 import yaml
 
-from experiment_manager.run_plan import plan_run
-from experiment_manager.sweep_config import DEFAULTS, SweepConfigError, expand_grid, load_sweep
+from experiment_manager.run.plan import plan_run
+from experiment_manager.spec.config import DEFAULTS, SweepConfigError, expand_grid, load_sweep
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

@@ -1,7 +1,7 @@
 """Progress: a line per run when not a TTY, ETA from this session's pace."""
 import io
 
-from experiment_manager.progress import Progress, describe_row, format_duration
+from experiment_manager.sweep.progress import Progress, describe_row, format_duration
 
 
 class Clock:

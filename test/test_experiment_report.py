@@ -7,11 +7,11 @@ import random
 
 import pytest
 
-from experiment_manager import report_cli
-from experiment_manager.report import ReportError, generate_report, load_results_dirs
-from experiment_manager.results import ResultStore, row_from_run
-from experiment_manager.stats import summarize
-from experiment_manager.sweep_config import expand_grid, load_sweep
+from experiment_manager.cli import report as report_cli
+from experiment_manager.report.generate import ReportError, generate_report, load_results_dirs
+from experiment_manager.results.store import ResultStore, row_from_run
+from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.stats.summary import summarize
 
 # the shared data folder next to the repository
 THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[1] / "data" / "reference" / "thesis-export.csv")
@@ -204,7 +204,7 @@ def test_report_counts_the_robots_the_contract_flags(tmp_path):
     """The Byzantine section gains the flag table: per setting the mean of flagged Byzantine
     robots, the runs where all were flagged and the honest robots flagged; classical runs
     (no flag columns) and runs without Byzantine robots stay out of it."""
-    from experiment_manager.report import flag_table
+    from experiment_manager.report.generate import flag_table
 
     spec = load_sweep(None, {"approach": "classical,poi", "rule": "dmvd,dc", "difficulty": "0.52",
                              "byzantine": "0,3", "byzantine_style": "5", "repetitions": 2, "robots": 20,
@@ -219,7 +219,7 @@ def test_report_counts_the_robots_the_contract_flags(tmp_path):
             store.append(row_from_run(run, consensus=True, consensus_opinion="white", consensus_time_s=100.0,
                                       sim_time_s=100.0, wall_s=2.0, end_reason="consensus",
                                       final_white=run.robots - run.byzantine, final_black=0, **extra))
-    from experiment_manager.results import read_results
+    from experiment_manager.results.store import read_results
 
     headers, rows = flag_table(read_results(tmp_path))
     table = [dict(zip(headers, r)) for r in rows]

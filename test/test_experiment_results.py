@@ -11,10 +11,16 @@ import time
 
 import pytest
 
-from experiment_manager.results import (CHAIN_COLUMNS, RESULT_COLUMNS, DuplicateRunError,
-                                        ResultStore, read_results, read_results_csv,
-                                        row_from_run)
-from experiment_manager.sweep_config import expand_grid, load_sweep
+from experiment_manager.results.store import (
+    CHAIN_COLUMNS,
+    RESULT_COLUMNS,
+    DuplicateRunError,
+    ResultStore,
+    read_results,
+    read_results_csv,
+    row_from_run,
+)
+from experiment_manager.spec.config import expand_grid, load_sweep
 
 PKG = pathlib.Path(__file__).resolve().parents[1] / "src" / "experiment_manager"
 
@@ -185,7 +191,7 @@ def test_row_from_run():
 
 WRITER = textwrap.dedent("""
     import sys
-    from experiment_manager.results import ResultStore
+    from experiment_manager.results.store import ResultStore
     out, start = sys.argv[1], int(sys.argv[2])
     store = ResultStore(out)
     i = start

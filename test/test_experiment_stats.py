@@ -3,8 +3,7 @@ import math
 
 import pytest
 
-from experiment_manager.stats import (format_summary_table, median_iqr, summarize,
-                                      wilson_interval)
+from experiment_manager.stats.summary import format_summary_table, median_iqr, summarize, wilson_interval
 
 
 @pytest.mark.parametrize("k,n,lo,hi", [

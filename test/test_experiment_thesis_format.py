@@ -7,11 +7,16 @@ from collections import defaultdict
 
 import pytest
 
-from experiment_manager.results import RESULT_COLUMNS, ResultStore, read_results
-from experiment_manager.stats import summarize
-from experiment_manager.thesis_format import (THESIS_COLUMNS, ThesisFormatError,
-                                              difficulty_from_percentage, export_thesis_csv,
-                                              import_thesis_csv, percentage_from_difficulty)
+from experiment_manager.report.thesis_format import (
+    THESIS_COLUMNS,
+    ThesisFormatError,
+    difficulty_from_percentage,
+    export_thesis_csv,
+    import_thesis_csv,
+    percentage_from_difficulty,
+)
+from experiment_manager.results.store import RESULT_COLUMNS, ResultStore, read_results
+from experiment_manager.stats.summary import summarize
 
 # the shared data folder next to the repository
 THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[1] / "data" / "reference" / "thesis-export.csv")

@@ -18,11 +18,11 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("poi_interfaces")
 
-from experiment_manager.outcome import outcome_columns  # noqa: E402
-from experiment_manager.results import row_from_run  # noqa: E402
-from experiment_manager.run_plan import plan_run  # noqa: E402
-from experiment_manager.runner import run_composed, run_isolated  # noqa: E402
-from experiment_manager.sweep_config import expand_grid, load_sweep  # noqa: E402
+from experiment_manager.results.store import row_from_run  # noqa: E402
+from experiment_manager.run.outcome import outcome_columns  # noqa: E402
+from experiment_manager.run.plan import plan_run  # noqa: E402
+from experiment_manager.run.runner import run_composed, run_isolated  # noqa: E402
+from experiment_manager.spec.config import expand_grid, load_sweep  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -95,14 +95,13 @@ def test_killed_robot_restarts_rejoins_and_syncs(tmp_path):
 
 
 def test_controller_restarted_keeps_key_and_ledger(tmp_path):
+    from eth_keys import keys
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
 
     from epuck_agent.epuck_node import steady_clock
-
-    from poi_interfaces.srv import Sign
     from poi_chain import keys as swarm_keys
-    from eth_keys import keys
+    from poi_interfaces.srv import Sign
     from swarm_controller.request import make_sign_request
 
     # paced at 5x real time for 150 s and not stopped by consensus: the run outlasts the
@@ -204,7 +203,7 @@ def _csv_rows(path):
 
 def test_sweep_killed_midway_and_restarted_loses_and_duplicates_no_run(tmp_path):
     out = tmp_path / "out"
-    args = [sys.executable, "-m", "experiment_manager.sweep_cli", "--robots", "4", "--rule", "dc,dmvd",
+    args = [sys.executable, "-m", "experiment_manager.cli.sweep", "--robots", "4", "--rule", "dc,dmvd",
             "--difficulty", "0.52", "--repetitions", "2", "--max-time", "40", "--record", "false",
             "--jobs", "2", "--out", str(out)]
     env = dict(os.environ, ROS_DOMAIN_ID="88", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")

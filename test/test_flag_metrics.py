@@ -1,9 +1,9 @@
 """flagged_byzantine / flagged_honest / registered_voters from the robots' final views (worked by hand)."""
 from types import SimpleNamespace
 
-from experiment_manager.flag_metrics import flag_columns
-from experiment_manager.outcome import ChainFigures, RunOutcome
-from experiment_manager.results import COLUMN_DOCS
+from experiment_manager.results.flag_metrics import flag_columns
+from experiment_manager.results.store import COLUMN_DOCS
+from experiment_manager.run.outcome import ChainFigures, RunOutcome
 
 
 def outcome(views, voters=None):

@@ -19,10 +19,9 @@ from pathlib import Path
 
 import pytest
 
-from experiment_manager import foxglove_bridge as fb
-from experiment_manager.foxglove_bridge import ArenaLayout, FoxgloveInputError, FoxgloveServeError, RunView
-
 from colour_truth import ground_colour_constants, luminance as rgb_luminance
+from experiment_manager.live import foxglove_bridge as fb
+from experiment_manager.live.foxglove_bridge import ArenaLayout, FoxgloveInputError, FoxgloveServeError, RunView
 from test_bags_helpers import consensus_scenario, make_msg, make_run, write_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -142,7 +141,7 @@ def test_a_white_tile_is_drawn_lighter_than_a_black_one():
 def test_tiles_are_the_floor_the_arena_builds_from_the_plan():
     from arena_sim.config import ArenaConfig
     from arena_sim.tiles import TileMap
-    from experiment_manager.run_plan import arena_config_kwargs
+    from experiment_manager.run.plan import arena_config_kwargs
 
     _, plan = make_run(robots=4)
     layout = ArenaLayout.from_arena_params(plan.arena)
@@ -267,14 +266,14 @@ def test_floor_is_resent_every_ten_sim_seconds_and_after_a_loop(view):
 
 
 # -- flags ------------------------------------------------------------------------------------
-@pytest.mark.parametrize("module", ["sweep_cli", "replay_cli"])
+@pytest.mark.parametrize("module", ["cli.sweep", "cli.replay"])
 def test_foxglove_flags_take_the_boolean_forms(module):
     import importlib
 
-    from experiment_manager.cli_flags import parse_args_with_bool_flags
+    from experiment_manager.cli.flags import parse_args_with_bool_flags
 
     parser = importlib.import_module(f"experiment_manager.{module}").build_parser()
-    bag = ["some.mcap"] if module == "replay_cli" else []
+    bag = ["some.mcap"] if module == "cli.replay" else []
     for argv, expected in ((["--foxglove"], True), (["--no-foxglove"], False), (["--foxglove", "false"], False),
                            (["--foxglove", "true"], True), ([], False)):
         args = parse_args_with_bool_flags(parser, argv + bag)
@@ -297,7 +296,7 @@ def test_sweep_port_refuses_parallel_runs_bad_and_busy_ports():
 
 
 def test_sweep_refuses_foxglove_with_parallel_jobs(tmp_path):
-    from experiment_manager import sweep_cli
+    from experiment_manager.cli import sweep as sweep_cli
 
     code = sweep_cli.main(["sweep", "--robots", "2", "--approach", "classical", "--repetitions", "2",
                            "--jobs", "2", "--foxglove", "--out", str(tmp_path / "out")])
@@ -454,7 +453,7 @@ def test_relay_bounds_its_connections_and_closes_with_the_server(sweep_server):
 
     from websockets.exceptions import ConnectionClosed, InvalidStatus
 
-    from experiment_manager.foxglove_relay import MAX_CONNECTIONS
+    from experiment_manager.live.foxglove_relay import MAX_CONNECTIONS
 
     with contextlib.ExitStack() as stack:
         open_ws = [stack.enter_context(handshake(sweep_server)) for _ in range(MAX_CONNECTIONS)]
@@ -486,7 +485,7 @@ def test_replay_serves_the_run_in_foxglove(tmp_path):
     byz = [r for r in sc.robot_ids if sc.byzantine(r)]
     assert len(byz) == 1
     port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "experiment_manager.replay_cli", str(bag), "--loop",
+    proc = subprocess.Popen([sys.executable, "-m", "experiment_manager.cli.replay", str(bag), "--loop",
                              "--rate", "4", "--foxglove", "--foxglove-port", str(port)],
                             env=ros_subprocess_env(REPLAY_DOMAIN), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
@@ -557,7 +556,7 @@ def test_sweep_serves_its_run_in_foxglove(tmp_path):
     port = free_port()
     out = tmp_path / "out"
     # paced at 2x real time so the client sees the run while it runs
-    proc = subprocess.Popen([sys.executable, "-m", "experiment_manager.sweep_cli", "--robots", "2",
+    proc = subprocess.Popen([sys.executable, "-m", "experiment_manager.cli.sweep", "--robots", "2",
                              "--approach", "classical", "--difficulty", "0.52", "--max-time", "12", "--repetitions", "1",
                              "--set", "arena.pace=2", "--no-record", "--jobs", "1", "--out", str(out),
                              "--foxglove", "--foxglove-port", str(port)],
@@ -609,7 +608,6 @@ def test_bridge_node_drops_bad_bytes_and_keeps_going():
     from rclpy.serialization import serialize_message
 
     from poi_interfaces.msg import RobotState
-
     from test_bags_helpers import ros_env
 
     ros_env(56)
@@ -618,9 +616,9 @@ def test_bridge_node_drops_bad_bytes_and_keeps_going():
     view = RunView(foxglove.Context(), [0], with_chain=False)
     bridge = fb.make_bridge_node(view, context=context)
     talker = rclpy.create_node("hostile_talker", context=context)
-    from experiment_manager.recorder import _rclpy_qos
+    from experiment_manager.bags.recorder import rclpy_qos
 
-    pub = talker.create_publisher(RobotState, "/epuck_0/state", _rclpy_qos("/epuck_0/state"))
+    pub = talker.create_publisher(RobotState, "/epuck_0/state", rclpy_qos("/epuck_0/state"))
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(bridge)
     try:

@@ -11,9 +11,9 @@ import stat
 import pytest
 import yaml
 
-from experiment_manager.run_plan import plan_run
-from experiment_manager.secret import SECRET_FILE, SecretFileError, load_or_create_secret
-from experiment_manager.sweep_config import expand_grid, load_sweep
+from experiment_manager.run.plan import plan_run
+from experiment_manager.run.secret import SECRET_FILE, SecretFileError, load_or_create_secret
+from experiment_manager.spec.config import expand_grid, load_sweep
 from poi_chain import keys as swarm_keys
 from poi_chain.testkit import key_from_seed
 from swarm_controller.keystore import derive_key_from_seed, load_key
@@ -69,7 +69,7 @@ def test_no_private_key_in_parameters_or_metadata(tmp_path):
 
 @pytest.mark.security(finding="7", attack="reading private keys from node parameters or run metadata", engine="all", outcome="none there: private keys only in 0600 key files")
 def test_runner_writes_private_key_files_matching_the_plan(tmp_path):
-    from experiment_manager.runner import _controller_params, _robot_key_params
+    from experiment_manager.run.runner import _controller_params, _robot_key_params
 
     plan = plan_run(poi_run(), secret=load_or_create_secret(tmp_path))
     ctrl = load_key(_controller_params(plan, tmp_path / "run")["key_file"])

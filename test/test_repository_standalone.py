@@ -8,11 +8,10 @@ import sys
 
 import pytest
 
-from experiment_manager import report_cli
-from experiment_manager.results import ResultStore
-from experiment_manager.thesis_format import import_thesis_csv
-from experiment_manager.reference_data import (ReferenceNotFoundError, known_references,
-                                               reference_path)
+from experiment_manager.cli import report as report_cli
+from experiment_manager.report.reference_data import ReferenceNotFoundError, known_references, reference_path
+from experiment_manager.report.thesis_format import import_thesis_csv
+from experiment_manager.results.store import ResultStore
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 #: the tests that read the reference data (they failed in a bare clone when it lived outside)

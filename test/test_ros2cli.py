@@ -1,4 +1,4 @@
-"""Tests of the ``ros2`` adapter (experiment_manager.ros2cli) against real DDS.
+"""Tests of the ``ros2`` adapter (ros2_adapter) against real DDS.
 
 Every ``ros2`` call is a subprocess under ``timeout -k 5`` with its own ROS_DOMAIN_ID
 (71-79, this module's range); ``ros2cli_fixture_node.py`` provides the topics and services.
@@ -41,7 +41,7 @@ def ros_env(domain, *, pythonpath=(), ament_prefixes=()):
 
 def ros2_cmd(*args, timeout=60):
     return ['timeout', '-k', '5', str(timeout), sys.executable, '-m',
-            'experiment_manager.ros2cli.main', *args]
+            'ros2_adapter.main', *args]
 
 
 def without_dds_log(text):
@@ -354,7 +354,7 @@ def test_run_executable_from_ament_prefix(tmp_path):
 
 
 def test_run_resolver_in_process(tmp_path, monkeypatch):
-    from experiment_manager.ros2cli import run
+    from ros2_adapter import run
     prefix = make_prefix(tmp_path, 'fake_pkg', [('talker', ARGV_SCRIPT)])
     (prefix / 'lib' / 'fake_pkg' / 'sub').mkdir()
     make_prefix(tmp_path, 'fake_pkg', [('sub/talker', ARGV_SCRIPT)])
@@ -489,10 +489,9 @@ def test_bag_info_not_a_bag(tmp_path):
 
 def test_set_message_fields_and_yaml():
     from geometry_msgs.msg import Polygon, PoseStamped
-    from poi_interfaces.msg import RadioPacket
+    from ros2_adapter._message import get_interface, message_to_yaml, set_message_fields
 
-    from experiment_manager.ros2cli._message import (get_interface, message_to_yaml,
-                                                     set_message_fields)
+    from poi_interfaces.msg import RadioPacket
 
     pose = PoseStamped()
     set_message_fields(pose, {'header': {'frame_id': 'map', 'stamp': {'sec': 3}},

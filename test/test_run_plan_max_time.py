@@ -6,8 +6,8 @@ when only ``--max-time`` changed.
 """
 import pytest
 
-from experiment_manager.run_plan import plan_run
-from experiment_manager.sweep_config import expand_grid, load_sweep
+from experiment_manager.run.plan import plan_run
+from experiment_manager.spec.config import expand_grid, load_sweep
 
 
 @pytest.mark.parametrize("approach", ["classical", "pow", "poi", "poa"])

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from dashboard_server import TOKEN, Served
-from experiment_manager.sweep_config import SweepConfigError, load_sweep
+from experiment_manager.spec.config import SweepConfigError, load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 BOMB_LEVELS = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]',
@@ -45,9 +45,9 @@ def _secret_tree(tmp_path: Path) -> Path:
 
 
 def _store_rows(out_dir: Path, n: int = 2) -> None:
-    from experiment_manager.outcome import RunOutcome, outcome_columns
-    from experiment_manager.results import ResultStore, row_from_run
-    from experiment_manager.sweep_config import expand_grid
+    from experiment_manager.results.store import ResultStore, row_from_run
+    from experiment_manager.run.outcome import RunOutcome, outcome_columns
+    from experiment_manager.spec.config import expand_grid
 
     runs = expand_grid(load_sweep(None, {"robots": 3, "rule": "dc", "max_time": 60, "repetitions": n,
                                          "out": str(out_dir)}))
@@ -127,7 +127,7 @@ def test_dashboard_folder_planted_as_a_link_takes_nothing(served, tmp_path):
                       "--set value over HTTP, on the sweep command line and in a sweep file", engine="all",
                       outcome="refused before it is built (`YAML aliases ... are not accepted`), a reply under 1 KB")
 def test_a_yaml_alias_bomb_is_refused_before_it_expands(served, tmp_path, capsys):
-    from experiment_manager.sweep_cli import main
+    from experiment_manager.cli.sweep import main
 
     value = "{" + ", ".join(BOMB_LEVELS[:4]) + "}"
     assert len(value) < 400
@@ -164,7 +164,7 @@ def test_error_messages_quote_a_bounded_excerpt(tmp_path):
     with pytest.raises(SweepConfigError) as info:
         load_sweep(None, {"x" * 50_000: 1})
     assert len(str(info.value)) < 700
-    from experiment_manager.user_yaml import excerpt
+    from experiment_manager.spec.user_yaml import excerpt
 
     assert len(excerpt([[["a" * 10_000] * 1000] * 1000])) < 120
 
@@ -194,7 +194,7 @@ def _sweep_flag_args(flag: str, value: str) -> list:
                       "the sweep's flags and a sweep file", engine="all",
                       outcome="refused before any run is built, naming the key, the value and the bound {bound}")
 def test_every_size_has_an_upper_bound_checked_everywhere(served, tmp_path, capsys, flag, value, key, bound):
-    from experiment_manager.sweep_cli import main
+    from experiment_manager.cli.sweep import main
 
     # the dashboard's form
     values = {"robots": "3"}
@@ -240,7 +240,7 @@ def test_a_run_that_could_never_end_is_refused():
 def test_a_huge_grid_is_counted_not_built():
     code = ("import resource, sys\n"
             "resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))\n"
-            "from experiment_manager.sweep_cli import main\n"
+            "from experiment_manager.cli.sweep import main\n"
             "sys.exit(main(['sweep', *sys.argv[1:], '--dry-run', '--out', '/nonexistent/x']))\n")
     difficulties = ",".join(f"{i / 100:g}" for i in range(1, 65))
     for argv, needle in ((["--repetitions", "1000000000"], "repetitions: invalid value '1000000000'"),
@@ -254,7 +254,7 @@ def test_a_huge_grid_is_counted_not_built():
 
 
 def test_count_runs_matches_the_expanded_grid():
-    from experiment_manager.sweep_config import count_runs, expand_grid
+    from experiment_manager.spec.config import count_runs, expand_grid
 
     for keys in ({}, {"approach": "classical,pow,poi,poa", "byzantine": "0,2", "byzantine_style": "5,6,7",
                       "attacker_hash_share": "0.1,0.3", "signer_limit": "true,false", "repetitions": 2},
@@ -320,10 +320,10 @@ def test_odd_set_lines_are_refused_up_front(served):
 
 
 def test_form_arguments_are_single_words_the_sweep_parses(tmp_path):
-    from experiment_manager.cli_flags import parse_args_with_bool_flags
+    from experiment_manager.cli.flags import parse_args_with_bool_flags
+    from experiment_manager.cli.sweep import build_parser
     from experiment_manager.dashboard.sweeps import sweep_arguments
-    from experiment_manager.sweep_cli import build_parser
-    from experiment_manager.sweep_config import overrides_from_args
+    from experiment_manager.spec.config import overrides_from_args
 
     args, _ = sweep_arguments({"robots": "4", "rule": "dc"}, "agent.listen_last_s=1", tmp_path)
     assert all(a.startswith("--") and "=" in a for a in args), args
@@ -338,8 +338,8 @@ def _run_entry(i: int, state: str = "running") -> dict:
 
 
 def _write_status(out_dir: Path, runs: list) -> None:
-    from experiment_manager.dashboard.files import write_json_atomic
-    from experiment_manager.dashboard.status import STATUS_VERSION, status_path
+    from experiment_manager.sweep.feed_files import write_json_atomic
+    from experiment_manager.sweep.status import STATUS_VERSION, status_path
 
     write_json_atomic(status_path(out_dir), {"version": STATUS_VERSION, "pid": os.getpid(), "state": "running",
                                              "paused": False, "started_at": 0.0, "updated_at": 1.0,
@@ -351,7 +351,7 @@ def _write_status(out_dir: Path, runs: list) -> None:
                       engine="all", outcome="/api/state 200 for every viewer: the bad entries skipped and counted, "
                                             "the good ones shown")
 def test_state_survives_status_and_live_files_of_any_shape(served):
-    from experiment_manager.dashboard.files import write_json_atomic
+    from experiment_manager.sweep.feed_files import write_json_atomic
 
     good = [_run_entry(0), _run_entry(1, "pending")]
     bad = [7, "x", [1, 2], None, {"run_id": 5, "state": "running"}, {**_run_entry(2), "state": "weird"},
@@ -376,7 +376,7 @@ def test_state_survives_status_and_live_files_of_any_shape(served):
                       "with a live view", engine="all",
                       outcome="/api/state bounded: at most 300 runs and 8 live views listed, the rest counted")
 def test_state_reply_is_bounded(served):
-    from experiment_manager.dashboard.files import write_json_atomic
+    from experiment_manager.sweep.feed_files import write_json_atomic
 
     runs = [_run_entry(i) for i in range(35_000)]
     _write_status(served.out_dir, runs)
@@ -450,8 +450,8 @@ def test_a_slow_header_client_is_cut_off(tmp_path, monkeypatch):
 
 
 def test_docs_limits_lists_every_bound():
-    from experiment_manager import sweep_limits as limits
-    from experiment_manager.sweep_config import SECTION_SCHEMA
+    from experiment_manager.spec import limits
+    from experiment_manager.spec.config import SECTION_SCHEMA
 
     text = (ROOT / "docs" / "limits.md").read_text()
     for key, bound in limits.TOP_LIMITS.items():

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from dashboard_server import Served, wait_for as _wait
-from experiment_manager.dashboard.status import read_status
+from experiment_manager.sweep.status import read_status
 
 DOMAIN = 41
 SLOW = ["--robots", "3", "--approach", "classical", "--rule", "dc", "--max-time", "600", "--jobs", "1",
@@ -21,7 +21,7 @@ SLOW = ["--robots", "3", "--approach", "classical", "--rule", "dc", "--max-time"
 
 def _sweep(args, **kw) -> subprocess.Popen:
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "experiment_manager.sweep_cli", *args], env=env,
+    return subprocess.Popen([sys.executable, "-m", "experiment_manager.cli.sweep", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True, **kw)
 
 
@@ -63,9 +63,8 @@ def _finish(proc: subprocess.Popen, timeout: float) -> str:
                       outcome="stopped at 15 s: every node process killed, the run recorded as failed with "
                               "`timed out ... wall-clock limit of 15 s (max_wall_s)`, earlier rows kept")
 def test_a_run_past_its_wall_limit_is_stopped_and_recorded(tmp_path):
+    from experiment_manager.results.store import read_results
     from test_security_frontdoor import _store_rows
-
-    from experiment_manager.results import read_results
 
     out = tmp_path / "out"
     _store_rows(out)  # results already in DIR: they must survive
@@ -96,7 +95,7 @@ def test_a_running_run_is_cancelled_from_the_cli_and_the_dashboard(tmp_path):
     try:
         first = _wait(lambda: next((k for k, v in _states(out).items() if v == "running"), None), 90,
                       "the first run to run")
-        cli = subprocess.run([sys.executable, "-m", "experiment_manager.sweep_cli", "--control", str(control),
+        cli = subprocess.run([sys.executable, "-m", "experiment_manager.cli.sweep", "--control", str(control),
                               "--cancel", first], capture_output=True, text=True, timeout=60)
         assert cli.returncode == 0, cli.stderr
         _wait(lambda: _states(out).get(first) == "cancelled", 30, "the CLI's cancel")

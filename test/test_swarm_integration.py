@@ -13,11 +13,11 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("poi_interfaces")
 
-from experiment_manager.outcome import outcome_columns  # noqa: E402
-from experiment_manager.results import row_from_run  # noqa: E402
-from experiment_manager.run_plan import plan_run  # noqa: E402
-from experiment_manager.runner import run_composed, run_isolated  # noqa: E402
-from experiment_manager.sweep_config import expand_grid, load_sweep  # noqa: E402
+from experiment_manager.results.store import row_from_run  # noqa: E402
+from experiment_manager.run.outcome import outcome_columns  # noqa: E402
+from experiment_manager.run.plan import plan_run  # noqa: E402
+from experiment_manager.run.runner import run_composed, run_isolated  # noqa: E402
+from experiment_manager.spec.config import expand_grid, load_sweep  # noqa: E402
 
 # Measurements of the machine, not of the run: the only columns allowed to differ.
 WALL_COLUMNS = {"wall_s", "realtime_factor", "isolation", "seal_cpu_s", "verify_cpu_s"}
@@ -89,7 +89,7 @@ def test_poi_chains_are_deterministic_and_agree(tmp_path):
 
 def sweep_cli(args, tmp_path, domain):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    cmd = [sys.executable, "-m", "experiment_manager.sweep_cli", "--out", str(tmp_path / "out")] + args
+    cmd = [sys.executable, "-m", "experiment_manager.cli.sweep", "--out", str(tmp_path / "out")] + args
     return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
 
 

@@ -4,10 +4,10 @@ import os
 
 import pytest
 
-from experiment_manager import sweep_cli
-from experiment_manager.results import ResultStore, row_from_run
-from experiment_manager.sweep_config import expand_grid, load_sweep
-from experiment_manager.sweep_estimate import MIN_TIMED_RUNS, estimate_sweep
+from experiment_manager.cli import sweep as sweep_cli
+from experiment_manager.results.store import ResultStore, row_from_run
+from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.sweep.estimate import MIN_TIMED_RUNS, estimate_sweep
 
 GRID = ["--robots", "4", "--approach", "classical,poi", "--rule", "dc,dmvd", "--difficulty", "0.52",
         "--repetitions", "4", "--jobs", "2"]

@@ -11,10 +11,15 @@ import sys
 
 import pytest
 
-from experiment_manager import analyze_cli, replay_cli, report_cli, sweep_cli
-from experiment_manager.cli_flags import normalise_bool_argv
-from experiment_manager.run_logs import LogSink, tail
-from experiment_manager.sweep_config import load_sweep, overrides_from_args
+from experiment_manager.cli import (
+    analyze as analyze_cli,
+    replay as replay_cli,
+    report as report_cli,
+    sweep as sweep_cli,
+)
+from experiment_manager.cli.flags import normalise_bool_argv
+from experiment_manager.run.logs import LogSink, tail
+from experiment_manager.spec.config import load_sweep, overrides_from_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 WORKER_DOMAIN = 47  # the sweep gives its one worker ROS_DOMAIN_ID + 1
@@ -90,7 +95,7 @@ def test_bare_flag_does_not_swallow_a_positional():
 # -- log capture (the mechanism under the sweep) ----------------------------------------------
 CAPTURE_CHILD = """
 import os, sys
-from experiment_manager.run_logs import captured_output
+from experiment_manager.run.logs import captured_output
 with captured_output(sys.argv[1], echo=sys.argv[2] == "echo"):
     print("from python", flush=True)
     os.write(2, b"[INFO] [arena]: from C-level stderr\\n")
@@ -135,7 +140,7 @@ def run_sweep(tmp_path, *extra):
                PYTHONPATH=os.pathsep.join(str(p) for p in sorted((ROOT / "src").iterdir())
                                           if (p / "setup.py").exists()))
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "experiment_manager.sweep_cli", "--robots", "2", "--approach", "classical",
+    cmd = [sys.executable, "-m", "experiment_manager.cli.sweep", "--robots", "2", "--approach", "classical",
            "--rule", "dc", "--difficulty", "0.52", "--repetitions", "2", "--max-time", "20", "--jobs", "1",
            "--out", str(out), *extra]
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)

@@ -41,14 +41,14 @@ trap cleanup EXIT
 [ -f "$WS/msg/package.xml" ] && [ ! -e "$WS/.venv" ] && [ ! -e "$WS/build" ] || die "the copy in $WS is not a clean tree"
 say "clean copy of the tree: $WS ($(find "$WS" -type f | wc -l) files)"
 
-# 3. colcon build: poi_interfaces (ament_cmake + rosidl) and the five ament_python packages.
+# 3. colcon build: poi_interfaces (ament_cmake + rosidl) and the six ament_python packages.
 say "colcon build (log: $WORK/colcon-build.log)"
 start=$SECONDS
 (cd "$WS" && colcon build --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python3" -DBUILD_TESTING=OFF) \
   >"$WORK/colcon-build.log" 2>&1 || { tail -40 "$WORK/colcon-build.log" >&2; die "colcon build failed"; }
 grep -E '^Summary:' "$WORK/colcon-build.log" | sed 's/^/[colcon-check] /'
 say "built in $((SECONDS - start)) s"
-for pkg in poi_interfaces poi_chain swarm_controller arena_sim epuck_agent experiment_manager; do
+for pkg in poi_interfaces poi_chain swarm_controller arena_sim epuck_agent experiment_manager ros2_adapter; do
   [ -d "$WS/install/$pkg" ] || die "colcon did not install $pkg"
 done
 
@@ -76,9 +76,9 @@ PY
   python - "$WS/install" <<'PY'
 import sys
 install = sys.argv[1]
-import experiment_manager, poi_chain, epuck_agent, arena_sim, swarm_controller, poi_interfaces
-from experiment_manager.ros2cli.run import resolve
-for mod in (experiment_manager, poi_chain, epuck_agent, arena_sim, swarm_controller, poi_interfaces):
+import experiment_manager, poi_chain, epuck_agent, arena_sim, swarm_controller, poi_interfaces, ros2_adapter
+from ros2_adapter.run import resolve
+for mod in (experiment_manager, poi_chain, epuck_agent, arena_sim, swarm_controller, poi_interfaces, ros2_adapter):
     if not mod.__file__.startswith(install + "/"):
         sys.exit(f"[colcon-check] error: {mod.__name__} imported from {mod.__file__}, not from the install space")
 kind, target = resolve("experiment_manager", "sweep")

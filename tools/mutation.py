@@ -45,7 +45,7 @@ MODULES = (
     Module("revocation", "src/poi_chain/poi_chain/revocation.py",
            ("test/test_controller_revocation.py", "test/test_security_revocation.py",
             "test/test_revocation_mutants.py")),
-    Module("agreement", "src/experiment_manager/experiment_manager/agreement.py",
+    Module("agreement", "src/experiment_manager/experiment_manager/stats/agreement.py",
            ("test/test_experiment_results.py",)),
     Module("wire", "src/poi_chain/poi_chain/wire.py",
            ("test/test_security_wire.py", "test/test_chain_shared_decoding.py")),

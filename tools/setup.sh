@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One command from a fresh Debian machine to a working PoI Swarm venv:
 # Debian build tools, .venv with the pinned wheels (ROS 2 Jazzy included), the poi_interfaces
-# build, the five ament_python packages, and an activate script that sets the ROS environment.
+# build, the six ament_python packages, and an activate script that sets the ROS environment.
 # Every step is skipped when its inputs have not changed, so a second run takes seconds.
 set -euo pipefail
 
@@ -9,7 +9,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
 PYTHON="${PYTHON:-python3.11}"
 STAMPS="$VENV/.poi-stamps"
-PACKAGES=(poi_chain swarm_controller arena_sim epuck_agent experiment_manager)
+PACKAGES=(poi_chain swarm_controller arena_sim epuck_agent experiment_manager ros2_adapter)
 
 say() { printf '[setup] %s\n' "$*"; }
 die() { printf '[setup] error: %s\n' "$*" >&2; exit 1; }
@@ -70,7 +70,7 @@ if ! stamp_ok msg "$msgd"; then
   stamp_set msg "$msgd"
 fi
 
-# 5. The five ament_python packages (a real install, so ament_index finds them like colcon's).
+# 5. The six ament_python packages (a real install, so ament_index finds them like colcon's).
 pkgd=$(digest src)
 if ! stamp_ok packages "$pkgd"; then
   say "installing ${PACKAGES[*]}"

@@ -3,7 +3,7 @@
 <package format="3">
   <name>experiment_manager</name>
   <version>0.1.0</version>
-  <description>Sweeps, consensus detection, results, rosbag recording, analysis, plots, and the ros2 CLI adapter.</description>
+  <description>Sweeps, consensus detection, results, rosbag recording, analysis, plots and the dashboard.</description>
   <maintainer email="dev@poi-swarm.invalid">PoI Swarm developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>

@@ -16,16 +16,15 @@ setup(
     zip_safe=True,
     maintainer="PoI Swarm developers",
     maintainer_email="dev@poi-swarm.invalid",
-    description="Sweeps, consensus detection, results, rosbag recording, analysis, plots, and the ros2 CLI adapter.",
+    description="Sweeps, consensus detection, results, rosbag recording, analysis, plots and the dashboard.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            'sweep = experiment_manager.sweep_cli:main',
-            'analyze = experiment_manager.analyze_cli:main',
-            'replay = experiment_manager.replay_cli:main',
-            'report = experiment_manager.report_cli:main',
-            'dashboard = experiment_manager.dashboard.cli:main',
-            'ros2 = experiment_manager.ros2cli.main:main'
+            'sweep = experiment_manager.cli.sweep:main',
+            'analyze = experiment_manager.cli.analyze:main',
+            'replay = experiment_manager.cli.replay:main',
+            'report = experiment_manager.cli.report:main',
+            'dashboard = experiment_manager.dashboard.cli:main'
         ],
     },
 )

@@ -3,7 +3,7 @@
 The run seed is printed in ``results.csv``; a key that followed from it would let anyone
 holding the results sign as any robot or as the controller.  Every key therefore comes from
 a 32-byte *secret* that never leaves the machine that ran the sweep (see
-:mod:`experiment_manager.secret`: ``DIR/secret.key``, mode 0600)::
+:mod:`experiment_manager.run.secret`: ``DIR/secret.key``, mode 0600)::
 
     key = HMAC-SHA256(secret, b"POI-SWARM/key/v1|" + purpose | seed | id | counter)
 

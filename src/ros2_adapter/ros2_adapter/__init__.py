@@ -1,6 +1,6 @@
 """A small ``ros2`` command-line adapter for venvs without ros2cli.
 
-ROS 2 Jazzy from PyPI wheels ships neither ros2cli, launch nor rosbag2, so this subpackage
+ROS 2 Jazzy from PyPI wheels ships neither ros2cli, launch nor rosbag2, so this package
 provides the handful of ``ros2`` commands the project uses, with ros2cli's syntax and output
 style.  When a real ros2cli is importable, ``ros2`` delegates to it entirely (see ``main``).
 

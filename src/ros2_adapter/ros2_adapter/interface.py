@@ -38,9 +38,11 @@ class _Line:
     """One line of an interface file, parsed with rosidl_adapter to find comments and types."""
 
     def __init__(self, pkg_name, msg_name, text):
-        from rosidl_adapter.parser import (ACTION_REQUEST_RESPONSE_SEPARATOR,
-                                           SERVICE_REQUEST_RESPONSE_SEPARATOR,
-                                           parse_message_string)
+        from rosidl_adapter.parser import (
+            ACTION_REQUEST_RESPONSE_SEPARATOR,
+            SERVICE_REQUEST_RESPONSE_SEPARATOR,
+            parse_message_string,
+        )
         self.text = text
         self.spec = None
         if text not in (SERVICE_REQUEST_RESPONSE_SEPARATOR, ACTION_REQUEST_RESPONSE_SEPARATOR):

@@ -37,8 +37,7 @@ def list_main(argv):
 
 def _choose_qos(node, topic_name, args):
     """ros2topic's choose_qos: match the publishers' reliability/durability unless overridden."""
-    from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSPresetProfiles,
-                           QoSReliabilityPolicy)
+    from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSPresetProfiles, QoSReliabilityPolicy
 
     qos = copy.copy(QoSPresetProfiles.get_from_short_key(args.qos_profile))
     pubs = node.get_publishers_info_by_topic(topic_name)

@@ -1,6 +1,6 @@
 """Recompute a run's result row from its bag alone (no ROS needed).
 
-Per bag (see :mod:`experiment_manager.recorder` for what a bag holds):
+Per bag (see :mod:`experiment_manager.bags.recorder` for what a bag holds):
 
 * the run configuration from ``/run/config`` (else ``metadata.yaml`` custom_data, else
   ``run_config.yaml``): identity columns, robot ids, max time, ticks per second;
@@ -16,7 +16,7 @@ Per bag (see :mod:`experiment_manager.recorder` for what a bag holds):
   height, sums of re-orgs, orphaned and rejected blocks and transactions);
 * ``/run/outcome`` (the runner's outcome, written when the recorder closed), cross-checked.
 
-The row is built with :func:`experiment_manager.result_row.result_row`, the sweep's own
+The row is built with :func:`experiment_manager.results.row.result_row`, the sweep's own
 builder (attack and flag columns included), so a sweep's bags give exactly its results.csv
 rows (:func:`compare_with_results`).
 """
@@ -31,8 +31,8 @@ from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 import yaml
 
-from experiment_manager import bagio
-from experiment_manager.bagio import (
+from experiment_manager.bags import io as bagio
+from experiment_manager.bags.io import (
     CONFIG_FILE,
     CONFIG_KEY,
     CONFIG_TOPIC,
@@ -42,9 +42,9 @@ from experiment_manager.bagio import (
     msg_type,
     robot_of_topic,
 )
-from experiment_manager.outcome import ChainFigures, RunOutcome
-from experiment_manager.result_row import result_row
-from experiment_manager.results import RESULT_COLUMNS, normalise_row
+from experiment_manager.results.row import result_row
+from experiment_manager.results.store import RESULT_COLUMNS, normalise_row, read_results
+from experiment_manager.run.outcome import ChainFigures, RunOutcome
 
 __all__ = [
     "RunAnalysis",
@@ -194,7 +194,7 @@ class RunAnalysis:
         return out
 
 
-def _read_config(reader: Any, bag: Path, texts: Dict[str, List[str]]) -> Dict[str, Any]:
+def read_config(reader: Any, bag: Path, texts: Dict[str, List[str]]) -> Dict[str, Any]:
     sources: List[Tuple[str, str]] = []
     if texts.get(CONFIG_TOPIC):
         sources.append((CONFIG_TOPIC, texts[CONFIG_TOPIC][0]))
@@ -296,7 +296,7 @@ def analyze_bag(path: "os.PathLike[str] | str") -> RunAnalysis:
                                f"truncated: {c.topic} holds {have} of the {expect} messages its "
                                "metadata lists")
         all_counts = {t: meta_counts.get(t, 0) for t in sorted(by_topic)}
-        config = _read_config(reader, bag, texts)
+        config = read_config(reader, bag, texts)
     return _analyse(bag, files, config, states, chain_last, chain_final, run_ends, texts,
                     all_counts, state_topics, by_topic)
 
@@ -525,8 +525,6 @@ def compare_with_results(analyses: Sequence[RunAnalysis], results: Any,
     "missing": [run ids of bags without a results row]}``.
     """
     if isinstance(results, (str, os.PathLike)):
-        from experiment_manager.results import read_results
-
         rows = read_results(results)
     else:
         rows = list(results)

@@ -83,7 +83,7 @@ def _candidate_msg_dirs() -> List[Path]:
         if prefix:
             dirs.append(Path(prefix) / "share" / POI_PACKAGE / "msg")
     dirs.append(Path(sys.prefix) / "share" / POI_PACKAGE / "msg")
-    # src/experiment_manager/experiment_manager/bagio.py -> <repo>/msg/msg
+    # src/experiment_manager/experiment_manager/bags/io.py -> <repo>/msg/msg
     dirs.append(Path(__file__).resolve().parents[3] / "msg" / "msg")
     return dirs
 

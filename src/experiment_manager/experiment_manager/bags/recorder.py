@@ -6,12 +6,12 @@ What a run bag holds:
   node plan and the recorder settings. The same YAML is in ``metadata.yaml`` (``custom_data``
   key ``poi_run_config``, also inside the MCAP file's rosbag2 metadata record) and in
   ``run_config.yaml`` beside the storage file.
-* the observer topics of the run (:func:`experiment_manager.bagio.run_topics`): ``/clock``,
+* the observer topics of the run (:func:`experiment_manager.bags.io.run_topics`): ``/clock``,
   ``/arena/poses``, ``/arena/radio``, ``/epuck_<i>/state``, for blockchain runs
   ``/epuck_<i>/chain/status`` and ``/epuck_<i>/chain/sealed``, and ``/arena/run_end``. The
   lockstep topics are not recorded.
 * ``/run/outcome`` (std_msgs/String, YAML, the last message), written by :meth:`close` from
-  the runner's :class:`~experiment_manager.outcome.RunOutcome`, for cross-checks.
+  the runner's :class:`~experiment_manager.run.outcome.RunOutcome`, for cross-checks.
 
 Timestamps are simulated time. Every recorded type carries its own time (/clock its value,
 our messages their ``tick``), and that is the bag timestamp; a message without one gets the
@@ -37,8 +37,8 @@ from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Seque
 
 import yaml
 
-from experiment_manager import bagio
-from experiment_manager.bagio import (
+from experiment_manager.bags import io as bagio
+from experiment_manager.bags.io import (
     CLOCK_TYPE,
     CONFIG_FILE,
     CONFIG_KEY,
@@ -47,6 +47,7 @@ from experiment_manager.bagio import (
     STRING_TYPE,
     BagError,
 )
+from experiment_manager.run.plan import BLOCKCHAIN_APPROACHES
 
 __all__ = [
     "BagWriter",
@@ -91,8 +92,6 @@ def _plain(value: Any) -> Any:
 def run_config_dict(run: Any, plan: Any, *, storage: str = "mcap",
                     record_clock: bool = True) -> Dict[str, Any]:
     """Everything analysis needs to rebuild a run's result row from its bag alone."""
-    from experiment_manager.run_plan import BLOCKCHAIN_APPROACHES
-
     robot_ids = [int(r["robot_id"]) for r in plan.robots]
     with_chain = bool(plan.robots) and plan.robots[0].get("approach") in BLOCKCHAIN_APPROACHES
     arena = dict(plan.arena)
@@ -142,8 +141,7 @@ def _qos_kind(topic: str) -> Tuple[bool, int]:
 
 
 def _bag_qos(topic: str):
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                    QosReliability, QosTime)
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     latched, depth = _qos_kind(topic)
     zero = QosTime(0, 0)
@@ -353,7 +351,7 @@ def _import_msg_class(msgtype: str):
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
-def _rclpy_qos(topic: str):
+def rclpy_qos(topic: str):
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     latched, depth = _qos_kind(topic)
@@ -392,7 +390,7 @@ class RecorderNode(_Node):  # type: ignore[misc, valid-type]
         for topic, msgtype in topics:
             writer.add_topic(topic, msgtype)
             sub = self.create_subscription(_import_msg_class(msgtype), topic,
-                                           partial(self._on_raw, topic), _rclpy_qos(topic),
+                                           partial(self._on_raw, topic), rclpy_qos(topic),
                                            raw=True)
             self._subs.append((topic, sub))
 
@@ -523,7 +521,7 @@ def make_recorder_factory(run: Any, plan: Any, bag_dir: "os.PathLike[str] | str"
                           storage: Optional[str] = None, record_clock: bool = True,
                           compression: Optional[str] = None,
                           ) -> Tuple[RunRecorder, Callable[[Any], List[Any]]]:
-    """``(recorder, extra_nodes)`` for one run, as ``sweep_cli.execute_run`` expects.
+    """``(recorder, extra_nodes)`` for one run, as ``sweep.worker.execute_run`` expects.
 
     ``storage`` defaults to ``$POI_BAG_STORAGE`` or ``mcap``; ``compression`` (MCAP chunks) to
     ``$POI_BAG_COMPRESSION`` or :data:`DEFAULT_COMPRESSION`. An existing bag at ``bag_dir``

@@ -17,8 +17,8 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
-from experiment_manager import bagio
-from experiment_manager.bagio import BagError
+from experiment_manager.bags import io as bagio
+from experiment_manager.bags.io import BagError
 
 __all__ = ["replay", "ReplayStats", "message_class"]
 

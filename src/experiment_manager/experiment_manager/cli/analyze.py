@@ -17,7 +17,11 @@ import sys
 from pathlib import Path
 from typing import Any, List, Optional, Sequence
 
-from experiment_manager.cli_flags import add_bool_flag, parse_args_with_bool_flags
+from experiment_manager.bags.analyze import analyze_path, compare_with_results
+from experiment_manager.bags.io import BagError
+from experiment_manager.cli.flags import add_bool_flag, parse_args_with_bool_flags
+from experiment_manager.results.store import RESULT_COLUMNS, normalise_row
+from experiment_manager.stats.summary import format_summary_table, summarize
 
 __all__ = ["main", "build_parser", "write_rows_csv", "format_runs_table"]
 
@@ -49,8 +53,6 @@ def _fmt(value: Any) -> str:
 
 def write_rows_csv(path: "str | Path", rows: Sequence[dict]) -> None:
     """Rows in results.csv's column order and number format."""
-    from experiment_manager.results import RESULT_COLUMNS, normalise_row
-
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(RESULT_COLUMNS)
@@ -119,10 +121,6 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ImportError:  # analysis needs no ROS
         argv = sys.argv[1:] if argv is None else list(argv)
     args = parse_args_with_bool_flags(build_parser(), argv)
-
-    from experiment_manager.analyze import analyze_path, compare_with_results
-    from experiment_manager.bagio import BagError
-    from experiment_manager.stats import format_summary_table, summarize
 
     analyses = []
     errors: List[BagError] = []

@@ -14,7 +14,10 @@ import sys
 import threading
 from typing import List, Optional
 
-from experiment_manager.cli_flags import add_bool_flag, parse_args_with_bool_flags
+from experiment_manager.bags.io import BagError
+from experiment_manager.bags.replay import replay
+from experiment_manager.cli.flags import add_bool_flag, parse_args_with_bool_flags
+from experiment_manager.live.foxglove_bridge import FoxgloveServeError, add_foxglove_arguments, check_port, serve_replay
 
 __all__ = ["main", "build_parser"]
 
@@ -30,7 +33,6 @@ def build_parser() -> argparse.ArgumentParser:
                         help="replay only these topics (/clock is always replayed)")
     parser.add_argument("--wait", type=float, default=2.0, metavar="S",
                         help="wait up to S wall seconds for a first subscriber (default 2)")
-    from experiment_manager.foxglove_bridge import add_foxglove_arguments
 
     add_foxglove_arguments(parser, "the replayed run")
     return parser
@@ -40,15 +42,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     import rclpy
     from rclpy.utilities import remove_ros_args
 
-    from experiment_manager.bagio import BagError
-    from experiment_manager.replay import replay
-
     full = sys.argv if argv is None else ["replay"] + list(argv)
     args = parse_args_with_bool_flags(build_parser(), remove_ros_args(full)[1:])
     if not args.rate > 0:
         print(f"replay: error: --rate must be > 0, got {args.rate}", file=sys.stderr)
         return 2
-    from experiment_manager.foxglove_bridge import FoxgloveServeError, check_port, serve_replay
 
     try:
         check_port(args.foxglove_port)

@@ -4,8 +4,8 @@ Writes the figures and ``report.md`` (default ``<results dir>/report/``) and pri
 per-setting summary table. With ``--compare`` it also prints the agreement table (per cell and
 per approach/rule pooled, with the agreement tolerances and a summary line) and writes it to
 ``report.md``, ``agreement.csv`` and ``agreement_pooled.csv``, plus the overlay figures
-``compare_exit_probability.png`` and ``compare_consensus_time.png``. Exit status 2 with a message naming the path when the results
-directory is missing or empty.
+``compare_exit_probability.png`` and ``compare_consensus_time.png``. Exit status 2 with a
+message naming the path when the results directory is missing or empty.
 """
 from __future__ import annotations
 
@@ -13,7 +13,10 @@ import argparse
 import sys
 from typing import List, Optional
 
-from experiment_manager.cli_flags import add_bool_flag, parse_args_with_bool_flags
+from experiment_manager.cli.flags import add_bool_flag, parse_args_with_bool_flags
+from experiment_manager.report.thesis_format import export_thesis_csv
+from experiment_manager.stats.agreement import format_agreement_text
+from experiment_manager.stats.summary import format_summary_table
 
 __all__ = ["main", "build_parser"]
 
@@ -48,9 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Optional[List[str]] = None) -> int:
     args = parse_args_with_bool_flags(build_parser(), argv)
-    from .agreement import format_agreement_text
-    from .report import ReportError, generate_report
-    from .stats import format_summary_table
+    from experiment_manager.report.generate import ReportError, generate_report
 
     try:
         result = generate_report(args.results_dir, out_dir=args.out, compare=args.compare,
@@ -64,8 +65,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     if result.agreement is not None:  # printed even with -q: it is what --compare asks for
         sys.stdout.write("\n" + format_agreement_text(result.agreement))
     if args.export_thesis:
-        from .report import load_results_dirs
-        from .thesis_format import export_thesis_csv
+        from experiment_manager.report.generate import load_results_dirs
 
         rows, _, _ = load_results_dirs(args.results_dir, args.duplicate_runs)
         n = export_thesis_csv(rows, args.export_thesis)

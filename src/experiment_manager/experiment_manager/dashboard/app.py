@@ -20,8 +20,9 @@ from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 
 from experiment_manager.dashboard import views
-from experiment_manager.dashboard.status import read_status
+from experiment_manager.dashboard.safe_files import file_chunks
 from experiment_manager.dashboard.sweeps import SweepBusyError, SweepFormError, SweepLauncher, form_fields
+from experiment_manager.sweep.status import read_status
 
 STATIC_DIR = Path(__file__).parent / "static"
 TOKEN_HEADER = "X-Dashboard-Token"
@@ -87,8 +88,6 @@ def is_loopback(host: str) -> bool:
 
 
 def _stream(fd: int, media_type: str, filename: str) -> StreamingResponse:
-    from experiment_manager.dashboard.safe_files import file_chunks
-
     return StreamingResponse(file_chunks(fd), media_type=media_type,
                              headers={"Content-Disposition": f'attachment; filename="{filename}"'})
 
@@ -193,7 +192,7 @@ def create_app(out_dir: "os.PathLike[str] | str", token: str, launcher: SweepLau
 
     @app.post("/api/report", dependencies=[Depends(require_token)])
     def build_report() -> JSONResponse:
-        from experiment_manager.report import ReportError
+        from experiment_manager.report.generate import ReportError
 
         try:
             path = views.build_report_zip(out_dir)

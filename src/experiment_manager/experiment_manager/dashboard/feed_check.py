@@ -12,8 +12,8 @@ import math
 import re
 from typing import Any, Dict, List, Optional, Tuple
 
-from experiment_manager.dashboard.status import RUN_STATES
-from experiment_manager.sweep_limits import MAX_RUNS
+from experiment_manager.spec.limits import MAX_RUNS
+from experiment_manager.sweep.status import RUN_STATES
 
 RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,200}$")
 MAX_QUEUE_ROWS = 300  # runs listed in a reply; the rest are counted (runs_hidden)

@@ -3,12 +3,11 @@
 :func:`sweep_arguments` turns the form's fields into ``sweep`` command-line arguments after
 checking them exactly as the sweep does (``load_sweep`` / ``expand_grid`` / the sweep's preflight),
 so a bad value is refused here with the sweep's own message naming the key. :class:`SweepLauncher`
-starts ``python -m experiment_manager.sweep_cli`` on those arguments, writing into the dashboard's
+starts ``python -m experiment_manager.cli.sweep`` on those arguments, writing into the dashboard's
 directory, one sweep at a time. No web framework here.
 """
 from __future__ import annotations
 
-import dataclasses
 import os
 import re
 import subprocess
@@ -18,18 +17,20 @@ from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 from experiment_manager.dashboard import safe_files
-from experiment_manager.dashboard.status import ControlWriter, read_status
-from experiment_manager.user_yaml import excerpt
-from experiment_manager.sweep_config import (
+from experiment_manager.spec.config import (
     DEFAULTS,
+    FLAG_HELP,
+    SECTIONS,
     SweepConfigError,
-    _FLAG_HELP,
-    _SECTIONS,
     expand_grid,
     load_sweep,
+    overrides_from_args,
 )
+from experiment_manager.spec.user_yaml import excerpt
+from experiment_manager.sweep.prepare import preflight, with_record
+from experiment_manager.sweep.status import ControlWriter, read_status
 
-FORM_KEYS: Tuple[str, ...] = tuple(k for k in DEFAULTS if k not in _SECTIONS and k != "out")
+FORM_KEYS: Tuple[str, ...] = tuple(k for k in DEFAULTS if k not in SECTIONS and k != "out")
 MAX_FIELD_CHARS = 2000
 MAX_SET_LINES = 100
 CONTROL_NAME = "control.json"
@@ -58,7 +59,7 @@ def form_fields() -> List[Dict[str, Any]]:
         elif isinstance(default, bool):
             default = "true" if default else "false"  # as YAML and the flags spell it
         out.append({"key": key, "default": "" if default is None else str(default),
-                    "help": _FLAG_HELP.get(key, key)})
+                    "help": FLAG_HELP.get(key, key)})
     return out
 
 
@@ -74,8 +75,6 @@ def sweep_arguments(values: Mapping[str, Any], set_lines: str, out_dir: Path) ->
     Empty fields keep the sweep's defaults. ``set_lines`` holds ``SECTION.KEY=VALUE`` lines, as
     ``--set`` takes them.
     """
-    from experiment_manager.sweep_cli import _preflight, _with_record
-
     if not isinstance(values, Mapping):
         raise SweepFormError("form", "form: expected a mapping of sweep keys")
     args: List[str] = []
@@ -101,16 +100,14 @@ def sweep_arguments(values: Mapping[str, Any], set_lines: str, out_dir: Path) ->
         raise SweepFormError("set", f"set: at most {MAX_SET_LINES} lines")
     from types import SimpleNamespace
 
-    from experiment_manager.sweep_config import overrides_from_args
-
     try:
         nested = overrides_from_args(SimpleNamespace(set_params=lines))
         args += [f"--set={line}" for line in lines]
         spec = load_sweep(None, {**overrides, **nested, "out": str(out_dir)})
         runs = expand_grid(spec)
         single = len(runs) == 1
-        runs = [r if r.record is not None else _with_record(r, single) for r in runs]
-        _preflight(runs)
+        runs = [r if r.record is not None else with_record(r, single) for r in runs]
+        preflight(runs)
     except SweepConfigError as exc:
         raise SweepFormError(_key_of(str(exc)) or "form", str(exc)) from None
     except ValueError as exc:  # a component's config error (arena, agent, chain) names key and value
@@ -157,7 +154,7 @@ class SweepLauncher:
                                     | os.O_CLOEXEC, 0o600), "wb")
             try:
                 self._proc = subprocess.Popen(
-                    [self.python, "-m", "experiment_manager.sweep_cli", *args,
+                    [self.python, "-m", "experiment_manager.cli.sweep", *args,
                      "--control", str(self.control.path)],
                     stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
             finally:

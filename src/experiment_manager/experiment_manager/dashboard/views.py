@@ -11,15 +11,17 @@ import json
 import os
 import threading
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Sequence
 
 from experiment_manager.dashboard import safe_files
 from experiment_manager.dashboard.feed_check import MAX_LIVE_RUNS, RUN_ID, BadEntry, clean_live, clean_status
-from experiment_manager.dashboard.files import FeedFileError, read_json
-from experiment_manager.dashboard.live_feed import live_path
-from experiment_manager.dashboard.live_state import describe_end
-from experiment_manager.dashboard.status import read_status
-from experiment_manager.results import CSV_NAME, RESULT_COLUMNS, SQLITE_NAME
+from experiment_manager.live.feed import live_path
+from experiment_manager.live.state import describe_end
+from experiment_manager.results.store import CSV_NAME, RESULT_COLUMNS, SQLITE_NAME
+from experiment_manager.spec.config import APPROACHES, RULES
+from experiment_manager.stats.summary import summarize
+from experiment_manager.sweep.feed_files import FeedFileError, read_json
+from experiment_manager.sweep.status import read_status
 
 BAGS_DIR = "bags"
 DASHBOARD_DIR = "dashboard"  # the dashboard's own files in DIR: control.json, report.zip, sweep logs
@@ -81,15 +83,14 @@ def sweep_state(out_dir: Path) -> Dict[str, Any]:
 def _colours() -> Dict[str, str]:
     from matplotlib.colors import to_hex
 
-    from experiment_manager.report import _COLOURS
+    from experiment_manager.report.generate import COLOURS
 
-    return {k: to_hex(v) for k, v in _COLOURS.items()}
+    return {k: to_hex(v) for k, v in COLOURS.items()}
 
 
 def results_view(out_dir: Path) -> Dict[str, Any]:
     """Rows, the exit-probability and consensus-time figures (Plotly JSON), and which runs have a bag."""
-    from experiment_manager.report import ReportError, load_results_dir
-    from experiment_manager.stats import summarize
+    from experiment_manager.report.generate import ReportError, load_results_dir
 
     try:
         rows, _ = load_results_dir(out_dir)
@@ -108,11 +109,10 @@ def results_view(out_dir: Path) -> Dict[str, Any]:
 
 
 def _base(summaries: Sequence[Any], robots: int):
-    from experiment_manager.report import _base_summaries, _ordered
-    from experiment_manager.sweep_config import APPROACHES, RULES
+    from experiment_manager.report.generate import base_summaries, canonical_order
 
-    base = _base_summaries(summaries, robots)
-    return base, _ordered({s.rule for s in base}, RULES), _ordered({s.approach for s in base}, APPROACHES)
+    base = base_summaries(summaries, robots)
+    return base, canonical_order({s.rule for s in base}, RULES), canonical_order({s.approach for s in base}, APPROACHES)
 
 
 def exit_probability_figure(summaries: Sequence[Any], robots: int) -> Dict[str, Any]:
@@ -230,7 +230,7 @@ def build_report_zip(out_dir: Path) -> Path:
     import shutil
     import tempfile
 
-    from experiment_manager.report import generate_report
+    from experiment_manager.report.generate import generate_report
 
     with _report_lock:  # two users asking at once get one report each, not a half-written one
         try:

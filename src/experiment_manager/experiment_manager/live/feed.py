@@ -14,8 +14,10 @@ from typing import Any, Callable, List, Optional
 
 from rclpy.node import Node
 
-from experiment_manager.dashboard.files import write_json_atomic
-from experiment_manager.dashboard.live_state import LiveInputError, LiveRunState
+from experiment_manager.live.state import LiveInputError, LiveRunState
+from experiment_manager.run.plan import BLOCKCHAIN_APPROACHES, arena_config_kwargs
+from experiment_manager.run.supervisor import HISTORY, LATCHED
+from experiment_manager.sweep.feed_files import write_json_atomic
 
 WRITE_PERIOD_S = 0.5
 LIVE_DIR = "live"
@@ -29,8 +31,6 @@ class LiveFeedNode(Node):
     def __init__(self, state: LiveRunState, path: Path, write_period_s: float = WRITE_PERIOD_S, **kwargs: Any) -> None:
         super().__init__("dashboard_live_feed", **kwargs)
         from poi_interfaces.msg import ChainStatus, Poses, RobotState, RunEnd
-
-        from experiment_manager.supervisor import HISTORY, LATCHED
 
         self.state = state
         self.path = Path(path)
@@ -103,8 +103,6 @@ def live_state_for(run: Any, plan: Any) -> LiveRunState:
     """The empty live view of one run: its robots, floor and limits, as the arena builds them."""
     from arena_sim.config import ArenaConfig
     from arena_sim.tiles import TileMap
-
-    from experiment_manager.run_plan import BLOCKCHAIN_APPROACHES, arena_config_kwargs
 
     config = ArenaConfig(**arena_config_kwargs(plan))
     tiles = TileMap.from_config(config)

@@ -37,6 +37,14 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple
 
+from experiment_manager.bags import io as bagio
+from experiment_manager.bags.analyze import read_config
+from experiment_manager.bags.io import chain_status_topic, state_topic, tick_to_ns
+from experiment_manager.bags.recorder import rclpy_qos  # the recorder's QoS matches every publisher
+from experiment_manager.cli.flags import add_bool_flag
+from experiment_manager.live.foxglove_relay import OriginRelay, RelayError, loopback_tls
+from experiment_manager.run.plan import BLOCKCHAIN_APPROACHES, arena_config_kwargs
+
 __all__ = [
     "DEFAULT_PORT",
     "HOST",
@@ -120,7 +128,6 @@ class ArenaLayout:
         same tiles as the run), via the arena's own config and tile code."""
         from arena_sim.config import ArenaConfig
         from arena_sim.tiles import TileMap
-        from experiment_manager.run_plan import arena_config_kwargs
 
         @dataclass(frozen=True)
         class _ArenaOnly:  # arena_config_kwargs reads only a plan's ``arena``
@@ -139,8 +146,6 @@ class ArenaLayout:
 # --------------------------------------------------------------------------------------------
 def stamp_of_tick(tick: int, ticks_per_second: int) -> int:
     """Sim time of a tick in ns, exactly as the arena stamps /clock."""
-    from experiment_manager.bagio import tick_to_ns
-
     return tick_to_ns(int(tick), ticks_per_second)
 
 
@@ -447,7 +452,6 @@ class RunView:
         self._closed = False
         self.scene_channel = SceneUpdateChannel(SCENE_TOPIC, context=context)
         self.opinions_channel = _json_channel(OPINIONS_TOPIC, OPINIONS_SCHEMA, context)
-        from experiment_manager.bagio import chain_status_topic, state_topic
 
         self.state_channels = {r: _json_channel(state_topic(r), STATE_SCHEMA, context) for r in self.robot_ids}
         self.chain_channels = ({r: _json_channel(chain_status_topic(r), CHAIN_STATUS_SCHEMA, context)
@@ -463,8 +467,6 @@ class RunView:
             self._refuse(f"{topic}: robot {rid} is not in this run")
 
     def on_state(self, robot_id: int, msg: Any) -> Dict[str, Any]:
-        from experiment_manager.bagio import state_topic
-
         self._known(robot_id, state_topic(robot_id))
         record = self._refused_if_bad(state_record, msg, robot_id, self.tps)
         with self._lock:
@@ -473,8 +475,6 @@ class RunView:
         return record
 
     def on_chain_status(self, robot_id: int, msg: Any) -> Dict[str, Any]:
-        from experiment_manager.bagio import chain_status_topic
-
         topic = chain_status_topic(robot_id)
         if not self.with_chain:
             self._refuse(f"{topic}: this run has no chains")
@@ -545,8 +545,6 @@ class FoxgloveServer:
     def __init__(self, port: int = DEFAULT_PORT, name: str = "PoI Swarm") -> None:
         import foxglove
         from foxglove.websocket import Capability
-
-        from experiment_manager.foxglove_relay import OriginRelay, RelayError, loopback_tls
 
         check_port(port, allow_ephemeral=True)
         self.context = foxglove.Context()
@@ -631,8 +629,6 @@ def stop_serving(port: int) -> None:
 # --------------------------------------------------------------------------------------------
 def add_foxglove_arguments(parser: Any, what: str) -> None:
     """``--foxglove [true|false]`` / ``--no-foxglove`` and ``--foxglove-port N``."""
-    from experiment_manager.cli_flags import add_bool_flag
-
     add_bool_flag(parser, "--foxglove", dest="foxglove", default=False,
                   help=f"serve {what} over the Foxglove WebSocket protocol on {HOST} "
                        "(open it in Foxglove: Open connection, Foxglove WebSocket)")
@@ -690,9 +686,6 @@ def make_bridge_node(view: RunView, context: Any = None, node_name: str = "foxgl
 
     from poi_interfaces.msg import ChainStatus, Poses, RobotState
 
-    from experiment_manager.bagio import chain_status_topic, state_topic
-    from experiment_manager.recorder import _rclpy_qos  # the recorder's QoS matches every publisher
-
     class FoxgloveBridgeNode(Node):
         def __init__(self) -> None:
             super().__init__(node_name, **({"context": context} if context is not None else {}))
@@ -706,7 +699,7 @@ def make_bridge_node(view: RunView, context: Any = None, node_name: str = "foxgl
 
         def _subscribe(self, topic: str, cls: Any, handler: Callable[[Any], Any]) -> None:
             self._subs.append(self.create_subscription(cls, topic, partial(self._on_raw, topic, cls, handler),
-                                                       _rclpy_qos(topic), raw=True))
+                                                       rclpy_qos(topic), raw=True))
 
         def _on_raw(self, topic: str, cls: Any, handler: Callable[[Any], Any], raw: bytes) -> None:
             try:
@@ -731,8 +724,6 @@ def sweep_extra_nodes(run: Any, plan: Any, port: int,
                       inner: Optional[Callable[[Any], List[Any]]] = None) -> Callable[[Any], List[Any]]:
     """``extra_nodes`` for a sweep run: ``inner``'s nodes (e.g. the recorder) plus a bridge to
     this worker's Foxglove server (started at its first run)."""
-    from experiment_manager.run_plan import BLOCKCHAIN_APPROACHES
-
     robot_ids = [int(r["robot_id"]) for r in plan.robots]
     with_chain = bool(plan.robots) and plan.robots[0].get("approach") in BLOCKCHAIN_APPROACHES
     layout = ArenaLayout.from_arena_params(plan.arena)
@@ -749,9 +740,6 @@ def sweep_extra_nodes(run: Any, plan: Any, port: int,
 def replay_view_of_bag(bag: "str | Path") -> Tuple[str, List[int], bool, Optional[ArenaLayout]]:
     """(run id, robot ids, with chain, floor) of a bag: robots from its topics, the floor from
     its run configuration (None for a bag without one)."""
-    from experiment_manager import bagio
-    from experiment_manager.analyze import _read_config
-
     bag = Path(bag)
     with bagio.open_reader(bag) as reader:
         topics = [c.topic for c in reader.connections]
@@ -764,7 +752,7 @@ def replay_view_of_bag(bag: "str | Path") -> Tuple[str, List[int], bool, Optiona
             texts[bagio.CONFIG_TOPIC] = [reader.deserialize(raw, conn.msgtype).data]
             break
         try:
-            config = _read_config(reader, bag, texts)
+            config = read_config(reader, bag, texts)
         except bagio.BagError:
             return bag.name, robot_ids, with_chain, None
     arena = (config.get("plan") or {}).get("arena") or {}

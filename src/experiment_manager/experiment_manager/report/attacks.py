@@ -9,7 +9,7 @@
 * ``sybil.png`` + table: style 8, exit probability with and without the attacker.
 
 Every table says how many runs stand behind each cell. Rows with 0 Byzantine robots in the
-same results are the baselines. Column meanings: :mod:`experiment_manager.attack_metrics`.
+same results are the baselines. Column meanings: :mod:`experiment_manager.results.attack_metrics`.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .sweep_config import APPROACHES  # noqa: E402
+from experiment_manager.spec.config import APPROACHES  # noqa: E402
 
 SELFISH_STYLES = (6, 9)
 COLLUSION_STYLE = 7
@@ -45,7 +45,8 @@ def _flipped(rows) -> str:
     for r in rows:
         v = r.get("decision_flipped")
         if v in (None, ""):
-            v = r.get("consensus") not in (None, "") and int(float(r["consensus"])) and r.get("consensus_opinion") == "black"
+            v = (r.get("consensus") not in (None, "") and int(float(r["consensus"]))
+                 and r.get("consensus_opinion") == "black")
         vals.append(bool(int(float(v))) if not isinstance(v, bool) else v)
     return f"{sum(vals)}/{len(vals)}" if vals else "-"
 
@@ -98,13 +99,15 @@ def _selfish_section(rows, baselines, out: str) -> Tuple[List[str], List[str]]:
         for style, label in ((0, "none"), (5, "5 (voter only)")):
             base = [r for r in baselines if r["approach"] == a and _style(r) == style]
             if base:
-                lines.append(f"| {a} | {label} | - | {len(base)} | - | - | {_flipped(base)} | {_count(base, 'consensus')} "
+                lines.append(f"| {a} | {label} | - | {len(base)} | - | - | {_flipped(base)} "
+                             f"| {_count(base, 'consensus')} "
                              f"| {_f(_mean(r.get('rejected_blocks') for r in base), 1)} |")
         for k in sorted((k for k in groups if k[0] == a), key=lambda k: (k[1], k[2] or 0)):
             g = groups[k]
             depth = [int(float(r["max_reorg_depth"])) for r in g if r.get("max_reorg_depth") not in (None, "")]
             share = _f(k[2]) if k[2] is not None else "any (no hash power)"
-            lines.append(f"| {a} | {k[1]} | {share} | {len(g)} | {_f(_mean(r.get('attacker_canonical_share') for r in g))} "
+            lines.append(f"| {a} | {k[1]} | {share} | {len(g)} "
+                         f"| {_f(_mean(r.get('attacker_canonical_share') for r in g))} "
                          f"| {max(depth) if depth else '-'} | {_flipped(g)} | {_count(g, 'consensus')} "
                          f"| {_f(_mean(r.get('rejected_blocks') for r in g), 1)} |")
     fig, ax = plt.subplots(figsize=(6, 4.2))
@@ -143,7 +146,8 @@ def _collusion_section(rows, baselines, out: str) -> Tuple[List[str], List[str]]
              "| consensus | correct |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for k in sorted(groups, key=lambda k: (_approach_key(k[0]), k[1], k[2])):
         g = groups[k]
-        lines.append(f"| {k[0]} | {k[1]} | {k[2]} | {len(g)} | {_f(_mean(r.get('attacker_canonical_share') for r in g))} "
+        lines.append(f"| {k[0]} | {k[1]} | {k[2]} | {len(g)} "
+                     f"| {_f(_mean(r.get('attacker_canonical_share') for r in g))} "
                      f"| {_flipped(g)} | {_count(g, 'consensus')} | {_count(g, 'correct')} |")
     fig, ax = plt.subplots(figsize=(6, 4.2))
     for a, lim in sorted({(k[0], k[1]) for k in groups}, key=lambda t: (_approach_key(t[0]), t[1])):
@@ -169,7 +173,8 @@ def _sybil_section(rows, baselines, out: str) -> Tuple[List[str], List[str]]:
     key = lambda r: (str(r["approach"]), int(float(r["byzantine"])))  # noqa: E731
     groups = _group(list(rows) + list(baselines), key)
     # registered_voters: identities in the contract at the end (robots, or more: the Sybil's got in)
-    lines = ["| approach | Sybil attackers | runs | decision_flipped | consensus | correct | registered_voters (mean) |",
+    lines = ["| approach | Sybil attackers | runs | decision_flipped | consensus | correct "
+             "| registered_voters (mean) |",
              "|---|---:|---:|---:|---:|---:|---:|"]
     for k in sorted(groups, key=lambda k: (_approach_key(k[0]), k[1])):
         g = groups[k]
@@ -213,10 +218,10 @@ def attack_sections(rows: Sequence[Mapping[str, Any]], out: str) -> Tuple[List[s
             figures += figs
     if md:
         md.insert(0, "## Attacks\n")
-        md.insert(1, "Columns as defined in `experiment_manager.attack_metrics`: attacker_canonical_share is the "
-                     "attackers' share of an honest robot's final canonical blocks (mean over honest robots and "
-                     "runs); decision_flipped = the honest robots reached consensus on black, the attackers' "
-                     "colour. Rows with 0 Byzantine robots are the baselines.\n")
+        md.insert(1, "Columns as defined in `experiment_manager.results.attack_metrics`: "
+                     "attacker_canonical_share is the attackers' share of an honest robot's final canonical "
+                     "blocks (mean over honest robots and runs); decision_flipped = the honest robots reached "
+                     "consensus on black, the attackers' colour. Rows with 0 Byzantine robots are the baselines.\n")
     return md, figures
 
 

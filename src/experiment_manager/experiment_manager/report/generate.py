@@ -12,7 +12,7 @@ Figures (PNG, in the output directory):
   the same numbers as a table in ``report.md`` and ``byzantine.csv``; the robots the contract
   flags (Strobel's mechanism) in ``report.md`` and ``byzantine_flags.csv``.
 * ``attack51.png``, ``collusion.png``, ``sybil.png`` — the attack experiments, with tables
-  (only when such rows exist; :mod:`experiment_manager.report_attacks`).
+  (only when such rows exist; :mod:`experiment_manager.report.attacks`).
 * ``trajectory.png`` — one run's opinions over time, from ``trajectories/<run_id>.csv``
   (columns ``tick,time_s,robot_id,opinion``; rows may be changes only, they are carried
   forward). Skipped with a note when absent.
@@ -27,7 +27,7 @@ Figures (PNG, in the output directory):
   note when absent or unreadable.
 
 With ``compare`` (another data set, e.g. the thesis tool's export): the agreement of
-:mod:`experiment_manager.agreement` in ``report.md``, ``agreement.csv`` (per cell) and
+:mod:`experiment_manager.stats.agreement` in ``report.md``, ``agreement.csv`` (per cell) and
 ``agreement_pooled.csv`` (per approach and rule), and two overlay figures on an approach x rule
 grid, ours solid and the reference dashed: ``compare_exit_probability.png`` (Wilson bars) and
 ``compare_consensus_time.png`` (median, inter-quartile bars).
@@ -52,18 +52,30 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Patch  # noqa: E402
 
-from .agreement import (Agreement, CellAgreement, compare_summaries,  # noqa: E402
-                        format_agreement_markdown, write_agreement_csv)
-from .results import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
-from .stats import SettingSummary, _truthy, format_markdown_table, format_summary_markdown, summarize  # noqa: E402
-from .sweep_config import APPROACHES, RULES  # noqa: E402
-from .reference_data import ReferenceNotFoundError, is_reference_name, reference_path  # noqa: E402
-from .thesis_format import THESIS_COLUMNS, ThesisFormatError, import_thesis_csv  # noqa: E402
+from experiment_manager.report.attacks import attack_sections  # noqa: E402
+from experiment_manager.report.reference_data import ReferenceNotFoundError, is_reference_name, reference_path  # noqa: E402
+from experiment_manager.report.thesis_format import THESIS_COLUMNS, ThesisFormatError, import_thesis_csv  # noqa: E402
+from experiment_manager.results.store import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
+from experiment_manager.spec.config import APPROACHES, RULES  # noqa: E402
+from experiment_manager.stats.agreement import (  # noqa: E402
+    Agreement,
+    CellAgreement,
+    compare_summaries,
+    format_agreement_markdown,
+    write_agreement_csv,
+)
+from experiment_manager.stats.summary import (  # noqa: E402
+    SettingSummary,
+    format_markdown_table,
+    format_summary_markdown,
+    summarize,
+    truthy,
+)
 
 __all__ = ["ReportError", "ReportOutput", "generate_report", "load_results_dir",
            "load_compare"]
 
-_COLOURS = {"classical": "tab:blue", "pow": "tab:orange", "poi": "tab:green",
+COLOURS = {"classical": "tab:blue", "pow": "tab:orange", "poi": "tab:green",
             "poa": "tab:red"}
 
 
@@ -176,12 +188,12 @@ def load_compare(path: "os.PathLike[str] | str") -> Tuple[List[Dict[str, Any]], 
 # --------------------------------------------------------------------------------------------
 # Helpers
 # --------------------------------------------------------------------------------------------
-def _ordered(values: Iterable[str], canonical: Sequence[str]) -> List[str]:
+def canonical_order(values: Iterable[str], canonical: Sequence[str]) -> List[str]:
     vals = set(values)
     return [v for v in canonical if v in vals] + sorted(vals - set(canonical))
 
 
-def _base_summaries(summaries: Sequence[SettingSummary], robots: int) -> List[SettingSummary]:
+def base_summaries(summaries: Sequence[SettingSummary], robots: int) -> List[SettingSummary]:
     """Settings for Figures 15/16: this swarm size, fewest Byzantines per (approach, rule)."""
     mine = [s for s in summaries if s.robots == robots]
     fewest: Dict[Tuple[str, str], int] = {}
@@ -242,8 +254,8 @@ def _offsets(n: int, spread: float) -> List[float]:
 def plot_exit_probability(summaries: Sequence[SettingSummary], path: str,
                           compare: Optional[Sequence[SettingSummary]] = None,
                           compare_label: str = "thesis", title: str = "") -> str:
-    rules = _ordered((s.rule for s in summaries), RULES)
-    approaches = _ordered((s.approach for s in summaries), APPROACHES)
+    rules = canonical_order((s.rule for s in summaries), RULES)
+    approaches = canonical_order((s.approach for s in summaries), APPROACHES)
     diffs = sorted({s.difficulty for s in summaries})
     step = min((b - a for a, b in zip(diffs, diffs[1:])), default=0.1)
     offs = dict(zip(approaches, _offsets(len(approaches), step * 0.12)))
@@ -259,22 +271,22 @@ def plot_exit_probability(summaries: Sequence[SettingSummary], path: str,
             yerr = np.array([[s.exit_probability - s.ci_low for s in pts],
                              [s.ci_high - s.exit_probability for s in pts]])
             ax.errorbar(x, y, yerr=yerr, marker="o", ms=4, capsize=3, lw=1.5,
-                        color=_COLOURS.get(approach), label=approach)
+                        color=COLOURS.get(approach), label=approach)
             if compare:
                 other = sorted((c for c in compare if c.rule == rule and c.approach == approach),
                                key=lambda c: c.difficulty)
                 if other:
                     ax.plot([c.difficulty for c in other], [c.exit_probability for c in other],
                             ls="--", marker="s", mfc="none", ms=4, lw=1.2,
-                            color=_COLOURS.get(approach), label=f"{approach} ({compare_label})")
+                            color=COLOURS.get(approach), label=f"{approach} ({compare_label})")
         if compare:  # approaches only the comparison has
-            for approach in _ordered({c.approach for c in compare} - set(approaches), APPROACHES):
+            for approach in canonical_order({c.approach for c in compare} - set(approaches), APPROACHES):
                 other = sorted((c for c in compare if c.rule == rule and c.approach == approach),
                                key=lambda c: c.difficulty)
                 if other:
                     ax.plot([c.difficulty for c in other], [c.exit_probability for c in other],
                             ls="--", marker="s", mfc="none", ms=4, lw=1.2,
-                            color=_COLOURS.get(approach), label=f"{approach} ({compare_label})")
+                            color=COLOURS.get(approach), label=f"{approach} ({compare_label})")
         ax.set_title(rule.upper())
         ax.set_xlabel("difficulty (black / white tiles)")
         ax.set_ylim(-0.03, 1.05)
@@ -286,8 +298,8 @@ def plot_exit_probability(summaries: Sequence[SettingSummary], path: str,
 
 
 def plot_consensus_time(summaries: Sequence[SettingSummary], path: str, title: str = "") -> str:
-    rules = _ordered((s.rule for s in summaries), RULES)
-    approaches = _ordered((s.approach for s in summaries), APPROACHES)
+    rules = canonical_order((s.rule for s in summaries), RULES)
+    approaches = canonical_order((s.approach for s in summaries), APPROACHES)
     diffs = sorted({s.difficulty for s in summaries})
     width = 0.8 / max(1, len(approaches))
     fig, grid = plt.subplots(len(rules), 1, squeeze=False, sharex=True,
@@ -307,7 +319,7 @@ def plot_consensus_time(summaries: Sequence[SettingSummary], path: str, title: s
                 bp = ax.boxplot(data, positions=pos, widths=width * 0.85, patch_artist=True,
                                 manage_ticks=False, flierprops={"ms": 3})
                 for box in bp["boxes"]:
-                    box.set_facecolor(_COLOURS.get(approach, "grey"))
+                    box.set_facecolor(COLOURS.get(approach, "grey"))
                     box.set_alpha(0.6)
                 for med in bp["medians"]:
                     med.set_color("black")
@@ -318,7 +330,7 @@ def plot_consensus_time(summaries: Sequence[SettingSummary], path: str, title: s
         ax.set_ylabel("time to correct\nconsensus (s)")
         ax.grid(alpha=0.3, axis="y")
     axes[-1].set_xlabel("difficulty (black / white tiles)")
-    axes[0].legend(handles=[Patch(facecolor=_COLOURS.get(a, "grey"), alpha=0.6, label=a)
+    axes[0].legend(handles=[Patch(facecolor=COLOURS.get(a, "grey"), alpha=0.6, label=a)
                             for a in approaches], fontsize=8, ncol=len(approaches),
                    loc="upper left")
     fig.suptitle(title or "Consensus time")
@@ -342,14 +354,14 @@ def plot_byzantine(summaries: Sequence[SettingSummary], path: str) -> str:
     """Exit probability vs Byzantine robots (Strobel et al. 2018, Fig. 3, extended): one panel
     per rule (columns) and Byzantine style (rows), one line per approach, Wilson bars."""
     curves = _byzantine_curves(summaries)
-    rules = _ordered({k[0] for k in curves}, RULES)
+    rules = canonical_order({k[0] for k in curves}, RULES)
     styles = sorted({k[1] for k in curves})
     diffs = sorted({k[3] for k in curves})
     many_sizes = len({k[4] for k in curves}) > 1
     fig, grid = plt.subplots(len(styles), len(rules), figsize=(4.6 * len(rules), 3.6 * len(styles)),
                              squeeze=False, sharey=True)
     markers = "osD^v<>p*"
-    approaches = _ordered({k[2] for k in curves}, APPROACHES)
+    approaches = canonical_order({k[2] for k in curves}, APPROACHES)
     for row, style in enumerate(styles):
         for col, rule in enumerate(rules):
             ax = grid[row][col]
@@ -366,7 +378,7 @@ def plot_byzantine(summaries: Sequence[SettingSummary], path: str) -> str:
                         [s.ci_high - s.exit_probability for s in pts]]
                 label = approach + (f" d={d:g}" if len(diffs) > 1 else "") + (
                     f" n={robots}" if many_sizes else "")
-                ax.errorbar(x, y, yerr=yerr, capsize=3, color=_COLOURS.get(approach),
+                ax.errorbar(x, y, yerr=yerr, capsize=3, color=COLOURS.get(approach),
                             marker=markers[diffs.index(d) % len(markers)], ms=4, label=label)
             ax.set_title(f"{rule.upper()}, Byzantine style {style}", fontsize=10)
             ax.set_xlabel("Byzantine robots")
@@ -428,7 +440,7 @@ def flag_summaries(rows: Sequence[Mapping[str, Any]]) -> List[Dict[str, Any]]:
                     "byzantine": key[3], "runs": len(g), "flagged_byzantine_mean": sum(flagged) / len(flagged),
                     "all_flagged_runs": sum(1 for f in flagged if f >= key[3]),
                     "flagged_honest_mean": sum(honest) / len(honest) if honest else None,
-                    "correct": sum(1 for r in g if _truthy(r.get("correct")))})
+                    "correct": sum(1 for r in g if truthy(r.get("correct")))})
     return out
 
 
@@ -596,8 +608,8 @@ def plot_snapshot(path_json: str, path_png: str, run_id: str) -> str:
 
 def _compare_grid(agreement: Agreement):
     """Rows = approaches, columns = rules of the matched cells; cells per panel by difficulty."""
-    approaches = _ordered({c.ours.approach for c in agreement.cells}, APPROACHES)
-    rules = _ordered({c.ours.rule for c in agreement.cells}, RULES)
+    approaches = canonical_order({c.ours.approach for c in agreement.cells}, APPROACHES)
+    rules = canonical_order({c.ours.rule for c in agreement.cells}, RULES)
     fig, grid = plt.subplots(len(approaches), len(rules), squeeze=False, sharex=True,
                              sharey=True, figsize=(4.2 * len(rules), 2.9 * len(approaches) + 0.8))
     panels: Dict[Tuple[str, str], Tuple[Any, List[CellAgreement]]] = {}
@@ -633,7 +645,7 @@ def plot_compare_exit_probability(agreement: Agreement, path: str) -> str:
                         yerr=np.array([y - [s.ci_low for s in pts], [s.ci_high for s in pts] - y]),
                         ls=style, marker="o" if side == "ours" else "s",
                         mfc=None if side == "ours" else "none", ms=4, capsize=3, lw=1.3,
-                        color=_COLOURS.get(approach), label=side)
+                        color=COLOURS.get(approach), label=side)
         ax.set_ylim(-0.03, 1.05)
     for row in grid:
         row[0].set_ylabel("exit probability")
@@ -659,7 +671,7 @@ def plot_compare_consensus_time(agreement: Agreement, path: str) -> str:
                                        [s.q3_time_s for s in pts] - y]),
                         ls=style, marker="o" if side == "ours" else "s",
                         mfc=None if side == "ours" else "none", ms=4, capsize=3, lw=1.3,
-                        color=_COLOURS.get(approach), label=side)
+                        color=COLOURS.get(approach), label=side)
         ax.set_ylim(bottom=0)
     for row in grid:
         row[0].set_ylabel("median time to\ncorrect consensus (s)")
@@ -682,7 +694,7 @@ def _mean(values: Iterable[Any]) -> Optional[float]:
 
 
 def _chain_table(rows: Sequence[Mapping[str, Any]]) -> Optional[str]:
-    approaches = _ordered({str(r["approach"]) for r in rows if r["approach"] != "classical"},
+    approaches = canonical_order({str(r["approach"]) for r in rows if r["approach"] != "classical"},
                           APPROACHES)
     if not approaches:
         return None
@@ -771,8 +783,8 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
 
     md: List[str] = []
     md.append(f"# Sweep report: {os.path.basename(os.path.normpath(results_dir))}\n")
-    approaches = _ordered({s.approach for s in summaries}, APPROACHES)
-    rules = _ordered({s.rule for s in summaries}, RULES)
+    approaches = canonical_order({s.approach for s in summaries}, APPROACHES)
+    rules = canonical_order({s.rule for s in summaries}, RULES)
     md.append(f"- Results: `{source}`\n"
               f"- Runs: {len(rows)} in {len(summaries)} settings"
               + (f" ({replaced} run ids found in two directories counted once, the copy "
@@ -791,7 +803,7 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
     many = len(robots_values) > 1
     md.append("## Exit probability (thesis Figure 15)\n")
     for n in robots_values:
-        base = _base_summaries(summaries, n)
+        base = base_summaries(summaries, n)
         cmp_base = None
         if ref_summaries is not None:
             cmp_base = [c for c in ref_summaries if c.robots == n and c.byzantine == 0] or \
@@ -806,7 +818,7 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
 
     md.append("## Consensus time (thesis Figure 16)\n")
     for n in robots_values:
-        base = _base_summaries(summaries, n)
+        base = base_summaries(summaries, n)
         if not any(s.times_s for s in base):
             note = f"No correct runs with {n} robots: no consensus-time box plot."
             result.notes.append(note)
@@ -829,7 +841,12 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
         table_csv = write_byzantine_csv(summaries, os.path.join(out, "byzantine.csv"))
         result.tables.append(table_csv)
         md.append("Table as CSV: `byzantine.csv`.\n")
-        from .byzantine_compare import SIGNIFICANCE, versus_classical, versus_table, write_versus_csv
+        from experiment_manager.stats.byzantine_compare import (
+            SIGNIFICANCE,
+            versus_classical,
+            versus_table,
+            write_versus_csv,
+        )
 
         versus = versus_classical(summaries)
         if versus:
@@ -871,8 +888,6 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
         result.tables += [cells_csv, pooled_csv]
         md.append("Tables as CSV: `agreement.csv` (per cell), `agreement_pooled.csv` "
                   "(per approach and rule).\n")
-
-    from .report_attacks import attack_sections  # only when attack rows exist
 
     attack_md, attack_figures = attack_sections(rows, out)
     md += attack_md

@@ -18,7 +18,7 @@ Reading rules (from the data's own README and the thesis):
 * Rows with ``numberOfRobots = 0`` are a logging glitch: they are excluded and counted
   (a warning names how many and where).
 * Exit probability = successful runs / runs (the thesis's R script summed white robots,
-  which is wrong); :func:`experiment_manager.stats.summarize` does it right on the imported
+  which is wrong); :func:`experiment_manager.stats.summary.summarize` does it right on the imported
   rows.
 * ``numberOfRobots`` counts the robots whose colours are tallied. The thesis data has no
   Byzantine robots; on export we write the honest robots there (so the success rule above
@@ -35,8 +35,8 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Any, Dict, Iterable, List, Mapping, Optional
 
-from .results import RESULT_COLUMNS
-from .stats import setting_key
+from experiment_manager.results.store import RESULT_COLUMNS
+from experiment_manager.stats.summary import setting_key
 
 __all__ = [
     "THESIS_COLUMNS",

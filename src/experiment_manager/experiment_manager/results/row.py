@@ -5,10 +5,10 @@ One builder for every path that makes rows — the sweep (from the supervisor's 
 """
 from __future__ import annotations
 
-from experiment_manager.attack_metrics import attack_columns
-from experiment_manager.flag_metrics import flag_columns
-from experiment_manager.outcome import outcome_columns
-from experiment_manager.results import row_from_run
+from experiment_manager.results.attack_metrics import attack_columns
+from experiment_manager.results.flag_metrics import flag_columns
+from experiment_manager.run.outcome import outcome_columns
+from experiment_manager.results.store import row_from_run
 
 
 def result_row(run, plan, outcome) -> dict:

@@ -94,13 +94,13 @@ _COLUMNS = (
     ("max_speed", "REAL", "maximum wheel speed (m/s)"),
     ("radio_loss", "REAL", "radio packet loss probability"),
     ("config_hash", "TEXT", "hash of the remaining configuration (also ends the run id)"),
-    # attacks (experiment_manager.attack_metrics defines them), empty without attackers
+    # attacks (experiment_manager.results.attack_metrics defines them), empty without attackers
     ("attacker_hash_share", "REAL", "attackers' PoW hashes per tick / everybody's (configured mining power)"),
     ("signer_limit", "INTEGER", "1 when the PoI signer limit was on (empty for other engines)"),
     ("attacker_canonical_share", "REAL", "share of an honest robot's final canonical blocks sealed by attackers (mean)"),
     ("max_reorg_depth", "INTEGER", "most canonical blocks one re-org took off an honest robot's chain"),
     ("decision_flipped", "INTEGER", "1 when the honest robots reached consensus on black, the attackers' colour"),
-    # Strobel's mechanism (experiment_manager.flag_metrics), empty for classical and native-contract runs
+    # Strobel's mechanism (experiment_manager.results.flag_metrics), empty for classical and native-contract runs
     ("flagged_byzantine", "REAL", "Byzantine robots the contract flags at the end (median over honest robots' chains)"),
     ("flagged_honest", "REAL", "honest robots the contract flags at the end: false positives (same median)"),
     ("registered_voters", "REAL", "identities registered in the strobel contract at the end (median over honest robots' chains; > robots: Sybil identities got in)"),
@@ -204,7 +204,7 @@ def _csv_line(values: Sequence[Any]) -> str:
 
 
 def row_from_run(run: Any, **outcome: Any) -> Dict[str, Any]:
-    """A result row for a :class:`~experiment_manager.sweep_config.RunSpec` plus its outcome.
+    """A result row for a :class:`~experiment_manager.spec.config.RunSpec` plus its outcome.
 
     Fills the identity/config columns from the run; ``outcome`` supplies the measured ones
     (consensus, consensus_opinion, consensus_time_s, end_reason, sim_time_s, final_white,

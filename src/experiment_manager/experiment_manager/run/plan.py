@@ -62,12 +62,12 @@ def attacker_budget(share: float, attackers: int, robots: int, honest_budget: in
 
 def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = None,
              derive_keys: bool = True) -> RunPlan:
-    """``secret``: the sweep directory's key secret (:mod:`experiment_manager.secret`);
+    """``secret``: the sweep directory's key secret (:mod:`experiment_manager.run.secret`);
     without one, the process's own random secret (tests, preflight checks). Without
     ``derive_keys`` (a preflight check of the configuration, which no key changes) the plan
     holds no key material and placeholder addresses: deriving a thousand keys per run is most of
     the cost of checking a grid."""
-    from experiment_manager.secret import process_secret
+    from experiment_manager.run.secret import process_secret
     from poi_chain import keys as swarm_keys
 
     secret = process_secret() if secret is None else secret
@@ -167,7 +167,8 @@ def agent_settings(robot: dict) -> dict:
 
 _UNCHECKED = ("robot_id", "robot_addresses", "seed", "chain_coalition")
 #: what plan_run sets robot by robot; every other field is the same for every robot of a run
-_PER_ROBOT = ("initial_opinion", "byzantine", "byzantine_style", "chain_hash_budget")  # any value passes; they differ robot by robot, run by run
+# any value passes; they differ robot by robot, run by run
+_PER_ROBOT = ("initial_opinion", "byzantine", "byzantine_style", "chain_hash_budget")
 
 
 def _config_key(kind: str, values: Dict[str, Any]) -> str:

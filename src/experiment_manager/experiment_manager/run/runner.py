@@ -5,14 +5,14 @@ EventsExecutor in this process, in its own rclpy context and ROS domain.
 Process: one OS process per node started with ``--ros-args --params-file``, the supervisor
 here. Both start the nodes from the same :class:`RunPlan`.
 
-Given a ``log_dir``, node output goes to files there (``experiment_manager.run_logs``), and to
+Given a ``log_dir``, node output goes to files there (``experiment_manager.run.logs``), and to
 the terminal too only with ``echo``; ``on_progress(sim_seconds)`` reports how far the run is.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
-import contextlib
 import subprocess
 import sys
 import tempfile
@@ -22,9 +22,10 @@ from typing import Callable, Dict, List, Optional
 
 import yaml
 
-from experiment_manager.outcome import RunOutcome
-from experiment_manager.run_logs import COMPOSED_LOG, RCL_LOG_SUBDIR, LogSink, captured_output, tail
-from experiment_manager.run_plan import BLOCKCHAIN_APPROACHES, RunPlan
+from experiment_manager.run.logs import COMPOSED_LOG, RCL_LOG_SUBDIR, LogSink, captured_output, tail
+from experiment_manager.run.outcome import RunOutcome
+from experiment_manager.run.plan import BLOCKCHAIN_APPROACHES, RunPlan
+from experiment_manager.spec.limits import default_wall_s
 
 STARTUP_TIMEOUT_S = 120.0
 PROGRESS_PERIOD_S = 0.5  # wall seconds between two on_progress reports
@@ -60,7 +61,6 @@ def _wall_limit(plan: RunPlan, wall_limit_s: Optional[float] = None) -> float:
     than that is broken, not slow."""
     if wall_limit_s is not None:
         return float(wall_limit_s)
-    from experiment_manager.sweep_limits import default_wall_s
 
     max_time = float(plan.arena.get("max_time", 0.0)) or 3600.0
     return default_wall_s(max_time, float(plan.arena.get("pace", 0.0) or 0.0))
@@ -168,7 +168,7 @@ def _run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: O
 
     from arena_sim.arena_node import ArenaNode
     from epuck_agent.epuck_node import EpuckNode
-    from experiment_manager.supervisor import SupervisorNode
+    from experiment_manager.run.supervisor import SupervisorNode
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
@@ -295,7 +295,7 @@ def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path,
     import rclpy
     from rclpy.experimental import EventsExecutor
 
-    from experiment_manager.supervisor import SupervisorNode
+    from experiment_manager.run.supervisor import SupervisorNode
 
     state_dir.mkdir(parents=True, exist_ok=True)
     params = plan.node_parameters()
@@ -332,7 +332,7 @@ def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path,
             if rejoin:
                 ros_args += ["-p", "rejoin:=true"]
         return subprocess.Popen(cmd + ros_args, env=env, stdin=subprocess.DEVNULL, stdout=sink.fd,
-                                stderr=sink.fd, start_new_session=True, preexec_fn=_die_with_parent)
+                                stderr=sink.fd, start_new_session=True, preexec_fn=die_with_parent)
 
     def announce() -> None:
         if on_processes is not None:
@@ -383,7 +383,7 @@ def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path,
         rclpy.try_shutdown(context=context)
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """In the child: be killed when the runner dies, so a killed sweep leaves no node behind."""
     import ctypes
 

@@ -12,9 +12,8 @@ from typing import Dict, Optional
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from experiment_manager.run.outcome import ChainFigures, RunOutcome
 from poi_interfaces.msg import ChainStatus, Poses, RobotState, RunEnd
-
-from experiment_manager.outcome import ChainFigures, RunOutcome
 
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -77,7 +76,8 @@ class SupervisorNode(Node):
             rejected_blocks=int(s.rejected_blocks), deferred_blocks=int(s.deferred_blocks),
             equivocations=int(s.equivocations), txs_sent=int(s.txs_sent), blocks_sealed=int(s.blocks_sealed),
             seal_cpu_s=float(s.seal_cpu_s), verify_cpu_s=float(s.verify_cpu_s), head_hash=bytes(s.head_hash).hex(),
-            max_reorg_depth=int(s.max_reorg_depth), canonical_by_robot=tuple(int(v) for v in s.canonical_blocks_by_robot),
+            max_reorg_depth=int(s.max_reorg_depth),
+            canonical_by_robot=tuple(int(v) for v in s.canonical_blocks_by_robot),
             flagged_by_robot=tuple(bool(v) for v in s.flagged_byzantine_by_robot),
             registered_voters=int(s.registered_voters),
         ) for rid, s in sorted(self.final_chain.items())}

@@ -25,10 +25,17 @@ import math
 import os
 import re
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
-from experiment_manager import sweep_limits
-from experiment_manager.user_yaml import excerpt
+from epuck_agent.config import (
+    APPROACHES,  # one list for the robot and the sweep
+    ATTACK_STYLES,
+)
+from epuck_agent.config import BYZANTINE_STYLES as _AGENT_STYLES
+from experiment_manager.cli.flags import add_bool_flag
+from experiment_manager.results.attack_metrics import HASH_POWER_APPROACHES
+from experiment_manager.spec import limits as sweep_limits
+from experiment_manager.spec.user_yaml import UserYamlError, excerpt, load_user_yaml
 
 __all__ = [
     "SweepConfigError",
@@ -52,9 +59,6 @@ __all__ = [
 ]
 
 RULES: Tuple[str, ...] = ("dmvd", "dc", "dmmd")
-from epuck_agent.config import APPROACHES  # noqa: E402 (one list for the robot and the sweep)
-from epuck_agent.config import ATTACK_STYLES, BYZANTINE_STYLES as _AGENT_STYLES  # noqa: E402
-from experiment_manager.attack_metrics import HASH_POWER_APPROACHES  # noqa: E402
 BYZANTINE_STYLES: Tuple[int, ...] = _AGENT_STYLES[1:]  # 1, 2, 3, 5 and the attack styles 6-9
 ISOLATION_MODES: Tuple[str, ...] = ("composed", "process")
 CONTRACTS: Tuple[str, ...] = ("strobel", "native")
@@ -90,7 +94,7 @@ DEFAULTS: Dict[str, Any] = {
 }
 
 _LIST_KEYS = ("difficulty", "rule", "approach", "byzantine", "byzantine_style", "attacker_hash_share", "signer_limit")
-_SECTIONS = ("agent", "arena", "chain")
+SECTIONS = ("agent", "arena", "chain")
 
 # --------------------------------------------------------------------------------------------
 # Nested sections: key -> (kind, default, description). kind is one of
@@ -109,12 +113,14 @@ SECTION_SCHEMA: Dict[str, Dict[str, Tuple[str, Any, str]]] = {
         "block_period_s": ("int>=0", 1, "minimum block interval for PoI/PoA (s)"),
         "mine_always": ("bool", False, "seal blocks in every phase (default: only while disseminating)"),
         "vote_period_ticks": ("int>=1", 5, "DMVD/DMMD vote every N ticks while disseminating"),
-        "certificate_validity_s": ("int>=1", 1_000_000, "PoI certificate lifetime (sim s), fixed so runs do not depend on max_time"),
+        "certificate_validity_s": ("int>=1", 1_000_000, "PoI certificate lifetime (sim s), fixed so runs do "
+                                   "not depend on max_time"),
         "mine_window_s": ("float>=0", 30.0, "seal in the last N s of dissemination and while waiting for the "
                           "decision (thesis text: 30 s; its code: 3 s); 0 = the whole dissemination"),
         "gossip_while_exploring": ("bool", True, "relay chain traffic while exploring (false: only while "
                                    "disseminating, as the thesis's code)"),
-        "sybil_identities": ("int>=0", 5, "fresh identities a style-8 (Sybil) attacker funds and votes with (at most 32)"),
+        "sybil_identities": ("int>=0", 5, "fresh identities a style-8 (Sybil) attacker funds and votes with "
+                             "(at most 32)"),
         "poi_offset_rule": ("str:exact|thesis_code", "exact", "PoI slot: exact (the thesis text's Eq. 6.1/6.2) "
                             "or thesis_code (its Go code: only the parent counts, slot truncated)"),
         "quality_steps": ("int>=1", 10000, "on-chain quality resolution: quality truncated to 1/N "
@@ -628,7 +634,7 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
     if not 0.0 <= radio_loss < 1.0:
         raise _fail("radio_loss", r["radio_loss"], "a loss probability must be in [0, 1)")
 
-    sections = {s: _validate_section(s, r[s]) for s in _SECTIONS}
+    sections = {s: _validate_section(s, r[s]) for s in SECTIONS}
     scale, pow_difficulty = sections["chain"]["pow_work_scale"], sections["chain"]["pow_difficulty"]
     if pow_difficulty % scale:
         raise _fail("chain.pow_work_scale", scale, f"must divide chain.pow_difficulty ({pow_difficulty}): "
@@ -677,15 +683,15 @@ def _merge_overrides(base: Dict[str, Any], overrides: Mapping[str, Any]) -> None
         name = _normalise_key(key)
         if "." in name:  # "agent.exploration_mean_s" style
             section, sub = name.split(".", 1)
-            if section not in _SECTIONS:
+            if section not in SECTIONS:
                 raise SweepConfigError(
                     f"{excerpt(name, quote=False)}: unknown section {excerpt(section)} (value {excerpt(value)})"
-                    + _suggest(section[:sweep_limits.MAX_TEXT_CHARS], _SECTIONS))
+                    + _suggest(section[:sweep_limits.MAX_TEXT_CHARS], SECTIONS))
             current = base.get(section)
             current = dict(current) if isinstance(current, Mapping) else {}
             current[sub] = value
             base[section] = current
-        elif name in _SECTIONS and isinstance(value, Mapping):
+        elif name in SECTIONS and isinstance(value, Mapping):
             current = base.get(name)
             current = dict(current) if isinstance(current, Mapping) else {}
             current.update({_normalise_key(k): v for k, v in value.items()})
@@ -696,8 +702,6 @@ def _merge_overrides(base: Dict[str, Any], overrides: Mapping[str, Any]) -> None
 
 def _read_yaml_mapping(source: str, what: str) -> Dict[str, Any]:
     import yaml  # local import keeps the module importable without PyYAML for RunSpec use
-
-    from experiment_manager.user_yaml import load_user_yaml
 
     if not os.path.isfile(source):
         raise SweepConfigError(f"{what} not found: {source}")
@@ -762,7 +766,7 @@ def _listdir(path: str) -> List[str]:
 def _layer(base: Dict[str, Any], data: Mapping[str, Any]) -> None:
     """Put ``data``'s keys over ``base``; section mappings merge key by key."""
     for key, value in data.items():
-        if key in _SECTIONS and isinstance(value, Mapping) and isinstance(base.get(key), Mapping):
+        if key in SECTIONS and isinstance(value, Mapping) and isinstance(base.get(key), Mapping):
             base[key] = {**base[key], **value}
         else:
             base[key] = value
@@ -905,9 +909,9 @@ def expand_grid(spec: SweepSpec) -> List[RunSpec]:
 
 
 # --------------------------------------------------------------------------------------------
-# argparse helpers for the sweep CLI (the CLI itself lives in sweep_cli.py)
+# argparse helpers for the sweep CLI (the CLI itself lives in cli/sweep.py)
 # --------------------------------------------------------------------------------------------
-_FLAG_HELP = {
+FLAG_HELP = {
     "robots": "number of robots",
     "difficulty": "black/white tile ratio(s), comma-separated, each in (0, 1)",
     "rule": "decision rule(s): dmvd, dc, dmmd (comma-separated)",
@@ -944,17 +948,15 @@ def add_sweep_arguments(parser: Any) -> None:
 
     ``--set agent.listen_s=2.5`` (repeatable) sets a nested section parameter.
     """
-    from experiment_manager.cli_flags import add_bool_flag
-
     for key in DEFAULTS:
-        if key in _SECTIONS:
+        if key in SECTIONS:
             continue
         if key in _BOOL_FLAG_KEYS:  # --record, --no-record, --record true|false|null
             add_bool_flag(parser, "--" + key.replace("_", "-"), dest=key, allow_null=True,
-                          help=_FLAG_HELP.get(key, key))
+                          help=FLAG_HELP.get(key, key))
             continue
         parser.add_argument("--" + key.replace("_", "-"), dest=key, default=None,
-                            help=_FLAG_HELP.get(key, key))
+                            help=FLAG_HELP.get(key, key))
     parser.add_argument("--set", dest="set_params", action="append", default=None,
                         metavar="SECTION.KEY=VALUE",
                         help="nested parameter, e.g. agent.exploration_mean_s=12 (repeatable)")
@@ -968,8 +970,6 @@ MAX_SET_VALUE_CHARS = 2000
 def _parse_scalar(text: str) -> Any:
     """A ``--set`` value as YAML (anchors, aliases and deep nests refused), else the text itself."""
     import yaml
-
-    from experiment_manager.user_yaml import UserYamlError, load_user_yaml
 
     try:
         return load_user_yaml(text)
@@ -991,11 +991,11 @@ def overrides_from_args(args: Any) -> Dict[str, Any]:
         if "." not in key:
             raise SweepConfigError(
                 f"--set: invalid value {excerpt(item)}: the key must be SECTION.KEY with SECTION one "
-                f"of {', '.join(_SECTIONS)}")
+                f"of {', '.join(SECTIONS)}")
         if not _SET_KEY.match(key):
             raise SweepConfigError(
                 f"--set: invalid key {excerpt(key)}: expected SECTION.KEY in lower case (e.g. "
-                f"agent.listen_last_s), SECTION one of {', '.join(_SECTIONS)}")
+                f"agent.listen_last_s), SECTION one of {', '.join(SECTIONS)}")
         if len(value) > MAX_SET_VALUE_CHARS:
             raise SweepConfigError(f"--set: {key}: invalid value {excerpt(value)}: at most "
                                    f"{MAX_SET_VALUE_CHARS} characters")

@@ -10,7 +10,7 @@ it was cut, computed without ever ``repr``-ing the whole value. No ROS here.
 from __future__ import annotations
 
 import reprlib
-from typing import Any, IO, Union
+from typing import IO, Any, Union
 
 import yaml
 

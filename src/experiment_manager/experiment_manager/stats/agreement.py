@@ -1,6 +1,7 @@
 """Agreement of our results with a reference data set (``report --compare``; no ROS, no plots).
 
-The agreement criteria (a reproduction within the reference's sampling error), measured on the settings both data sets hold:
+The agreement criteria (a reproduction within the reference's sampling error), measured on the
+settings both data sets hold:
 
 * per cell (approach, rule, difficulty; swarm size and Byzantines must match too): both exit
   probabilities with their 95 % Wilson intervals, whether the intervals overlap, both median
@@ -15,7 +16,7 @@ The agreement criteria (a reproduction within the reference's sampling error), m
   cells where the reference has none.
 
 Pooling uses only the matched cells so a partial sweep is compared like with like. Every
-figure comes from :func:`experiment_manager.stats.summarize` (one definition of exit
+figure comes from :func:`experiment_manager.stats.summary.summarize` (one definition of exit
 probability, Wilson interval and median).
 """
 from __future__ import annotations
@@ -25,9 +26,14 @@ import os
 from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-from .stats import (SettingSummary, format_aligned_table, format_markdown_table, median_iqr,
-                    wilson_interval)
-from .sweep_config import APPROACHES, RULES
+from experiment_manager.spec.config import APPROACHES, RULES
+from experiment_manager.stats.summary import (
+    SettingSummary,
+    format_aligned_table,
+    format_markdown_table,
+    median_iqr,
+    wilson_interval,
+)
 
 __all__ = [
     "EXIT_TOLERANCE",

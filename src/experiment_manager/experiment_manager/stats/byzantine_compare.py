@@ -16,7 +16,7 @@ from typing import Dict, List, Sequence, Tuple
 
 from scipy.stats import fisher_exact
 
-from .stats import SettingSummary
+from experiment_manager.stats.summary import SettingSummary
 
 __all__ = ["VersusClassical", "versus_classical", "versus_table", "write_versus_csv", "VERSUS_CSV_COLUMNS",
            "SIGNIFICANCE"]

@@ -5,7 +5,7 @@
   thesis defines the mean; Strobel et al. report the median, robust to the long tail; both
   are kept).
 
-Rows are the result dicts of :mod:`experiment_manager.results` (or imported thesis rows);
+Rows are the result dicts of :mod:`experiment_manager.results.store` (or imported thesis rows);
 values may be typed or strings as read from a CSV.
 """
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .sweep_config import APPROACHES, RULES
+from experiment_manager.spec.config import APPROACHES, RULES
 
 __all__ = [
     "wilson_interval",
@@ -127,7 +127,7 @@ class SettingSummary:
         return text
 
 
-def _truthy(value: Any) -> bool:
+def truthy(value: Any) -> bool:
     if value is None:
         return False
     if isinstance(value, str):
@@ -172,9 +172,9 @@ def summarize(rows: Iterable[Mapping[str, Any]], confidence: float = 0.95) -> Li
     for key in sorted(groups, key=_order):
         members = groups[key]
         runs = len(members)
-        correct = [r for r in members if _truthy(r.get("correct"))]
+        correct = [r for r in members if truthy(r.get("correct"))]
         successes = len(correct)
-        consensus_runs = sum(1 for r in members if _truthy(r.get("consensus")))
+        consensus_runs = sum(1 for r in members if truthy(r.get("consensus")))
         times = [t for t in (_num(r.get("consensus_time_s")) for r in correct) if t is not None]
         med, q1, q3 = median_iqr(times)
         lo, hi = wilson_interval(successes, runs, confidence)

@@ -5,7 +5,7 @@ skips the run ids already done (resume, as with ``--executor local``), keeps as 
 flight as the cluster has worker threads (so ``--control`` pause/cancel works between runs),
 appends each row as its future completes, and shows on which worker each run runs.
 
-Worker: every task runs one whole run (:func:`experiment_manager.sweep_cli.execute_run`) in a
+Worker: every task runs one whole run (:func:`experiment_manager.sweep.worker.execute_run`) in a
 child process of its own, in a ROS domain leased for the run from a per-host lock directory,
 so runs of several workers (or threads) on one host never share a domain. The child dies with
 its worker (``PR_SET_PDEATHSIG``), so a killed worker leaves no run behind; the scheduler then
@@ -19,6 +19,7 @@ run's trajectory, snapshot and bag back with the row (the client writes them int
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -29,14 +30,17 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import ContextManager, Dict, List, Optional, Sequence
 
-from experiment_manager.domain_lease import DomainLease
+from experiment_manager.run.domain_lease import DomainLease
+from experiment_manager.run.runner import die_with_parent
+from experiment_manager.run.secret import SECRET_FILE, SecretFileError, load_or_create_secret
+from experiment_manager.sweep.loop import POLL_S, run_sweep
+from experiment_manager.sweep.worker import execute_run
 
-__all__ = ["DaskExecutorError", "RunOnWorkerFailed", "DomainLease", "SweepWorkerSetup", "run_on_worker",
-           "run_sweep_on_dask", "sweep_key"]
+__all__ = ["DaskExecutor", "DaskExecutorError", "RunOnWorkerFailed", "DomainLease", "SweepWorkerSetup",
+           "run_on_worker", "run_sweep_on_dask", "sweep_key"]
 
-POLL_S = 0.5
 TASK_RETRIES = 1  # a run that raised on a worker is tried once more (execute_run already retried start-up)
 ARTIFACT_DIRS = ("trajectories", "snapshots", "bags")  # what a scratch-directory worker sends back
 
@@ -57,8 +61,6 @@ def sweep_key(out_dir: Path, secret: bytes) -> str:
 # -- worker side ---------------------------------------------------------------------------------
 def _install_secret(directory: Path, secret: bytes) -> None:
     """``directory/secret.key`` holds ``secret`` (0600): written if absent, checked if present."""
-    from experiment_manager.secret import SECRET_FILE, SecretFileError, load_or_create_secret
-
     path = directory / SECRET_FILE
     directory.mkdir(parents=True, exist_ok=True)
     try:
@@ -77,8 +79,6 @@ def _install_secret(directory: Path, secret: bytes) -> None:
 
 def _shares_out_dir(out_dir: Path, secret: bytes) -> bool:
     """True when this host sees the client's DIR itself (same path, same secret file)."""
-    from experiment_manager.secret import SECRET_FILE, SecretFileError, load_or_create_secret
-
     if not (out_dir / SECRET_FILE).is_file():
         return False  # never create DIR on a host that does not have it
     try:
@@ -114,7 +114,8 @@ class SweepWorkerSetup(_WorkerPlugin):
         self.shared = False
 
     def setup(self, worker) -> None:
-        work_dir, self.shared = choose_work_dir(Path(self.out_dir), self.secret, Path(worker.local_directory) / self.name)
+        scratch = Path(worker.local_directory) / self.name
+        work_dir, self.shared = choose_work_dir(Path(self.out_dir), self.secret, scratch)
         self.work_dir = str(work_dir)
 
     def __repr__(self) -> str:  # never print the secret (dask logs plugins by repr)
@@ -155,13 +156,11 @@ def _child_env() -> dict:
 
 
 def _run_in_child(run, work_dir: Path, domain: int, verbose: bool, on_progress, who: str) -> dict:
-    from experiment_manager.runner import _die_with_parent
-
     read_fd, write_fd = os.pipe()
     try:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "experiment_manager.dask_executor", "--child", str(write_fd)],
-            stdin=subprocess.PIPE, pass_fds=(write_fd,), env=_child_env(), preexec_fn=_die_with_parent)
+            [sys.executable, "-m", "experiment_manager.sweep.dask", "--child", str(write_fd)],
+            stdin=subprocess.PIPE, pass_fds=(write_fd,), env=_child_env(), preexec_fn=die_with_parent)
     except BaseException:
         os.close(read_fd)
         os.close(write_fd)
@@ -203,18 +202,14 @@ def _collect_artifacts(work_dir: Path, run_id: str) -> Dict[str, bytes]:
 
 def _child_main(fd: int) -> int:
     """In the child: read (run, work_dir, domain, verbose), run it, write progress and the row."""
-    from experiment_manager import sweep_cli
-
     channel = os.fdopen(fd, "w", buffering=1)
 
-    class _Progress:  # the sweep_cli worker-progress queue interface: put((run_id, sim_seconds))
-        def put(self, item) -> None:
-            channel.write(f"progress {float(item[1])}\n")
+    def on_progress(sim_time_s: float) -> None:
+        channel.write(f"progress {float(sim_time_s)}\n")
 
     run, work_dir, domain, verbose = pickle.loads(sys.stdin.buffer.read())
-    sweep_cli._worker_progress = _Progress()
     try:
-        row = sweep_cli.execute_run(run, work_dir, domain, verbose)
+        row = execute_run(run, work_dir, domain, verbose, on_progress=on_progress)
     except Exception as exc:  # reported to the task, which raises it (dask's retries apply)
         channel.write("error " + json.dumps(f"{type(exc).__name__}: {exc}") + "\n")
         return 1
@@ -263,97 +258,90 @@ def _write_artifacts(out_dir: Path, artifacts: Dict[str, bytes]) -> None:
         target.write_bytes(data)
 
 
+class DaskExecutor:
+    """The runs on a dask cluster: as many in flight as it has worker threads now (workers may
+    come and go), each started and reported through the sweep's event topic."""
+
+    def __init__(self, client, scheduler: str, out_dir: Path, plugin: SweepWorkerSetup, key: str, topic: str,
+                 verbose: bool = False) -> None:
+        self.client = client
+        self.scheduler = scheduler
+        self.out_dir = out_dir
+        self.plugin = plugin
+        self.key = key
+        self.topic = topic
+        self.verbose = verbose
+        self.events: "queue_module.Queue" = queue_module.Queue()
+        self.tally = _WorkerTally()
+        self._worker_of: Dict[str, str] = {}  # run_id -> the worker that returned its row
+
+    def prepare(self, todo: Sequence) -> None:
+        workers = self.client.nthreads()
+        print(f"sweep: dask scheduler {self.scheduler}: {len(workers)} worker(s), "
+              f"{sum(workers.values())} thread(s); each worker runs whole runs in ROS domains of its own")
+
+    def running(self) -> ContextManager:
+        return contextlib.nullcontext()
+
+    def capacity(self) -> int:
+        return max(1, sum(self.client.nthreads().values()))
+
+    def submit(self, run, progress):
+        return self.client.submit(run_on_worker, run, self.plugin.name, self.topic, self.verbose,
+                                  key=f"poi-run-{self.key}-{run.run_id}", pure=False, retries=TASK_RETRIES)
+
+    def wait(self, pending: Dict, progress) -> List:
+        _show_events(progress, self.events, self.tally)
+        finished = [f for f in pending if f.done()]
+        if not finished:
+            time.sleep(POLL_S)
+        return finished
+
+    def collect(self, future, run) -> dict:
+        result = future.result()
+        if result["row"].get("run_id") != run.run_id:
+            raise RunOnWorkerFailed(f"the worker returned the row of {result['row'].get('run_id')!r}")
+        _write_artifacts(self.out_dir, result["artifacts"])
+        self._worker_of[run.run_id] = result["worker"]
+        return result["row"]
+
+    def ended(self, run, row: Optional[dict]) -> None:
+        self.tally.running.pop(run.run_id, None)
+        worker = self._worker_of.pop(run.run_id, None)
+        if row is not None and worker is not None:
+            self.tally.done[worker] = self.tally.done.get(worker, 0) + 1
+
+    def failure_text(self, run, exc: BaseException, out_dir: Path) -> str:
+        return f"sweep: run {run.run_id} failed: {exc}"
+
+    def settle(self, progress) -> None:
+        _show_events(progress, self.events, self.tally)
+
+    def summary_lines(self) -> List[str]:
+        return [f"runs per worker this session: {self.tally.summary()}"]
+
+
 def run_sweep_on_dask(spec, runs: List, scheduler: str, verbose: bool = False,
                       control: Optional[str] = None) -> int:
     """Run ``runs`` on the cluster at ``scheduler``; the same exit codes and output as the local sweep."""
-    from experiment_manager.dashboard.status import ProgressWithStatus, SweepControl, SweepStatus
-    from experiment_manager.progress import Progress
-    from experiment_manager.results import ResultStore
-    from experiment_manager.secret import load_or_create_secret
-    from experiment_manager.stats import format_summary_table, summarize
-    from experiment_manager.sweep_cli import _apply_control, _log_failure
-
     out_dir = Path(spec.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     secret = load_or_create_secret(out_dir)
     key = sweep_key(out_dir, secret)
     topic = f"poi-sweep-{key}"
     client = _connect(check_scheduler_address(scheduler))
-    events: "queue_module.Queue" = queue_module.Queue()
-    failures = 0
-    tally = _WorkerTally()
-    status = None
     try:
         plugin = SweepWorkerSetup(str(out_dir.resolve()), secret, key, int(os.environ.get("ROS_DOMAIN_ID", "0")))
         client.register_plugin(plugin)
-        client.subscribe_topic(topic, lambda ev: events.put(ev[1]))
-        with ResultStore(out_dir) as store:
-            done = store.completed_run_ids()
-            todo = [r for r in runs if r.run_id not in done]
-            if len(todo) < len(runs):
-                print(f"sweep: resuming in {out_dir}: {len(runs) - len(todo)} of {len(runs)} runs already done")
-            workers = client.nthreads()
-            print(f"sweep: dask scheduler {scheduler}: {len(workers)} worker(s), "
-                  f"{sum(workers.values())} thread(s); each worker runs whole runs in ROS domains of its own")
-            with Progress(total=len(runs), done_already=len(runs) - len(todo)) as progress:
-                status = SweepStatus(out_dir, runs, done)
-                progress = ProgressWithStatus(progress, status)
-                sweep_control = SweepControl(control) if control else None
-                pending: Dict = {}
-                queue = list(todo)
-                while queue or pending:
-                    if sweep_control is not None:
-                        queue = _apply_control(sweep_control, queue, status)
-                    # as many runs in flight as the cluster has threads now (workers may come and go)
-                    window = max(1, sum(client.nthreads().values()))
-                    while queue and len(pending) < window and not status.paused:
-                        run = queue.pop(0)
-                        fut = client.submit(run_on_worker, run, plugin.name, topic, verbose,
-                                            key=f"poi-run-{key}-{run.run_id}", pure=False, retries=TASK_RETRIES)
-                        pending[fut] = run
-                    _show_events(progress, events, tally)
-                    finished = [f for f in pending if f.done()]
-                    if not finished:
-                        time.sleep(POLL_S)
-                        continue
-                    for fut in finished:
-                        run = pending.pop(fut)
-                        tally.running.pop(run.run_id, None)
-                        if store.has(run.run_id):
-                            continue  # a row lands once, whatever the cluster did
-                        try:
-                            result = fut.result()
-                            if result["row"].get("run_id") != run.run_id:
-                                raise RunOnWorkerFailed(f"the worker returned the row of "
-                                                        f"{result['row'].get('run_id')!r}")
-                            _write_artifacts(out_dir, result["artifacts"])
-                            store.append(result["row"])
-                        except Exception as exc:  # one broken run must not lose the others
-                            failures += 1
-                            progress.run_failed(run.run_id, f"sweep: run {run.run_id} failed: {exc}")
-                            _log_failure(out_dir, run, exc)
-                            continue
-                        tally.done[result["worker"]] = tally.done.get(result["worker"], 0) + 1
-                        progress.advance(result["row"])
-                _show_events(progress, events, tally)
-            rows = [r for r in store.rows() if r["run_id"] in {x.run_id for x in runs}]
+        executor = DaskExecutor(client, scheduler, out_dir, plugin, key, topic, verbose=verbose)
+        client.subscribe_topic(topic, lambda ev: executor.events.put(ev[1]))
+        return run_sweep(out_dir, runs, executor, control)
     finally:
         try:
             client.unsubscribe_topic(topic)
         except Exception:  # pragma: no cover - a scheduler gone at the end
             pass
         client.close()
-    if status is not None:
-        status.finish()
-    print()
-    print(format_summary_table(summarize(rows)))
-    print(f"\nruns per worker this session: {tally.summary()}")
-    print(f"results: {out_dir / 'results.csv'} ({len(rows)} runs)")
-    if failures:
-        print(f"sweep: {failures} run(s) failed; see {out_dir / 'failures.log'}; re-run the same command to retry them",
-              file=sys.stderr)
-        return 1
-    return 0
 
 
 def _show_events(progress, events, tally: _WorkerTally) -> None:
@@ -378,5 +366,5 @@ def _show_events(progress, events, tally: _WorkerTally) -> None:
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--child":
         sys.exit(_child_main(int(sys.argv[2])))
-    print("usage: python -m experiment_manager.dask_executor --child FD (started by a dask worker)", file=sys.stderr)
+    print("usage: python -m experiment_manager.sweep.dask --child FD (started by a dask worker)", file=sys.stderr)
     sys.exit(2)

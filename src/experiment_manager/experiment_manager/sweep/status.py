@@ -15,7 +15,8 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Dict, FrozenSet, Iterable, Mapping, Optional, Sequence, Tuple
 
-from experiment_manager.dashboard.files import FeedFileError, read_json, write_json_atomic
+from experiment_manager.sweep.feed_files import FeedFileError, read_json, write_json_atomic
+from experiment_manager.sweep.progress import describe_row
 
 STATUS_NAME = "sweep-status.json"
 STATUS_VERSION = 1
@@ -108,7 +109,7 @@ class SweepStatus:
 
 
 class ProgressWithStatus:
-    """The sweep's :class:`~experiment_manager.progress.Progress` that also keeps a SweepStatus.
+    """The sweep's :class:`~experiment_manager.sweep.progress.Progress` that also keeps a SweepStatus.
 
     The sweep loop calls it exactly as it calls Progress; every other attribute is Progress's.
     """
@@ -138,8 +139,6 @@ class ProgressWithStatus:
         self._status.cancelled(run_id)
 
     def advance(self, row: Optional[Mapping[str, Any]] = None, n: int = 1) -> None:
-        from experiment_manager.progress import describe_row
-
         self._progress.advance(row, n)
         self._status.set_eta(self._progress.eta())
         if row is not None:

@@ -1,0 +1,1 @@
+"""Rosbag recording of a run, reading bags back, analysing and replaying them."""

@@ -1,0 +1,1 @@
+"""Thin entry points of the console scripts sweep, analyze, replay and report."""

@@ -1,0 +1,1 @@
+"""Summaries of results per setting, agreement with the thesis, Byzantine comparisons."""
