@@ -75,7 +75,8 @@ pkgd=$(digest src)
 if ! stamp_ok packages "$pkgd"; then
   say "installing ${PACKAGES[*]}"
   args=()
-  for p in "${PACKAGES[@]}"; do args+=("$ROOT/src/$p"); done
+  # setuptools never empties build/lib: a moved or deleted module would still be installed
+  for p in "${PACKAGES[@]}"; do rm -rf "$ROOT/src/$p/build"; args+=("$ROOT/src/$p"); done
   "$PY" -m pip install -q --no-deps --no-build-isolation --force-reinstall "${args[@]}" 2>&1 \
     | grep -vE 'InformationOnly|warnings.warn|^\s*$|SetuptoolsDeprecationWarning|\*{8}|easy_install|setup.py install|standards-based|pypa/setuptools|See https' || true
   for p in "${PACKAGES[@]}"; do "$PY" -c "import $p" || die "package $p did not install"; done
