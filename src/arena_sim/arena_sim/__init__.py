@@ -4,14 +4,23 @@ Domain code only (no rclpy): configuration, tile floor, pymunk physics with e-pu
 proximity sensors, range-filtered radio, the wake scheduler and the ``World`` facade the
 ROS node (``arena_node``) drives.
 """
+from .colours import BLACK, WHITE
 from .config import ArenaConfig, difficulty_from_share, share_from_difficulty
-from .errors import (ArenaConfigError, ArenaError, CommandError, OutsideArenaError,
-                     PlacementError, RadioError, SchedulerError, UnknownRobotError)
+from .errors import (
+    ArenaConfigError,
+    ArenaError,
+    CommandError,
+    OutsideArenaError,
+    PlacementError,
+    RadioError,
+    SchedulerError,
+    UnknownRobotError,
+)
 from .physics import Arena, Pose
 from .radio import RadioMedium, RadioStats, within_range
 from .scheduler import Lease, WakeScheduler
 from .sensors import SENSOR_ANGLES_DEG, SENSOR_COUNT
-from .tiles import BLACK, WHITE, TileMap
+from .tiles import TileMap
 from .world import Command, Observation, World, WorldSnapshot
 
 __all__ = [

@@ -11,8 +11,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Optional
 
+from .colours import BLACK, WHITE
 from .errors import ArenaConfigError
-from .tiles import BLACK, WHITE
 
 
 def difficulty_from_share(black_share: float) -> float:

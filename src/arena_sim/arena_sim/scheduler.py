@@ -26,8 +26,8 @@ from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
+from .colours import BLACK, WHITE
 from .errors import SchedulerError, UnknownRobotError
-from .tiles import BLACK, WHITE
 
 
 @dataclass(frozen=True)

@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Iterable, Mapping, Optional
 
+from .colours import BLACK, WHITE
 from .errors import ArenaConfigError
 
-WHITE, BLACK = 0, 1
 STOP_RULES = ("honest", "all")
 
 

@@ -10,14 +10,12 @@ from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
+from .colours import BLACK, WHITE
 from .errors import ArenaConfigError, OutsideArenaError
 from .rng import stream_rng
 
 if TYPE_CHECKING:
     from .config import ArenaConfig
-
-WHITE = 0
-BLACK = 1
 
 
 class TileMap:

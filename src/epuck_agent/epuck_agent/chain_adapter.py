@@ -15,9 +15,9 @@ from typing import Optional
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from poi_chain.chain import RobotChain
 from poi_chain.contract.build import load_artifact
 from poi_chain.contract.client import DecisionContract, certified_runtime
-from poi_chain.chain import RobotChain
 from poi_chain.engines import make_engine
 from poi_chain.genesis import DEFAULT_CHAIN_ID, GenesisConfig, build_genesis
 from poi_chain.gossip import Gossip
@@ -27,8 +27,8 @@ from poi_interfaces.srv import Sign
 
 from .attacks import SelfCertifiedPoIEngine, WithholdingGossip, attack_of_style, make_attack
 from .chain_backend import ChainBackend, ChainBackendConfig, engine_settings
+from .clocks import steady_clock
 from .decision import AgentState
-from .epuck_node import steady_clock
 
 STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -73,6 +73,7 @@ def declare_identity(node) -> dict:
     ``controller_address`` (0x string; PoI only) -> ``{"key", "addresses", "controller"}``."""
     from rclpy.exceptions import ParameterUninitializedException
     from rclpy.parameter import Parameter
+
     from swarm_controller.keystore import KeyFileError, load_key
     from swarm_controller.request import parse_address
 

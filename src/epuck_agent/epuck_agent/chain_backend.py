@@ -46,19 +46,22 @@ from dataclasses import dataclass
 from typing import List, Optional
 
 from eth.constants import ZERO_ADDRESS
+
 from poi_chain.chain import RobotChain
+from poi_chain.contract import constants as contract_constants
 from poi_chain.contract.client import DecisionContract
 from poi_chain.errors import NonceGap, TransactionRejected
 from poi_chain.gossip import Gossip
 
 from .command import OutPacket
+from .config import BLACK, WHITE
 from .decision import DISSEMINATION, PENDING, AgentState
 
-# Contract colour encoding (0 = none) and rule numbers (Strobel's).
-CONTRACT_COLOUR = {0: 1, 1: 2}  # agent WHITE=0 -> 1, BLACK=1 -> 2
-AGENT_COLOUR = {1: 0, 2: 1}
-CONTRACT_RULE = {"dmvd": 1, "dc": 2, "dmmd": 3}
-QUALITY_SCALE = 10_000
+# The contract keeps 0 for "no colour", so its colour numbers are not the agent's opinions.
+CONTRACT_COLOUR = {WHITE: contract_constants.WHITE, BLACK: contract_constants.BLACK}
+AGENT_COLOUR = {contract: agent for agent, contract in CONTRACT_COLOUR.items()}
+CONTRACT_RULE = contract_constants.RULES
+QUALITY_SCALE = contract_constants.QUALITY_SCALE
 MAX_OWN_PENDING = 64  # my unmined transactions; beyond this a robot stops sending (bounded store)
 #: my mined transactions kept for a re-org that un-mines them: two parts of a sparse swarm can
 #: grow forks for minutes, and the merge takes back hundreds of my transactions at once (seen:
@@ -331,7 +334,8 @@ class ChainBackend:
         0 with the native contract, which has no registration."""
         if self.config.contract_mode != "strobel":
             return 0
-        return int(self.contract.decode_one("robot_count", self._view(self.contract.calldata("robot_count"), as_me=False)))
+        out = self._view(self.contract.calldata("robot_count"), as_me=False)
+        return int(self.contract.decode_one("robot_count", out))
 
     def _check_registration(self) -> None:
         if self._registration_done:

@@ -20,10 +20,11 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Tuple, Union
 
-from poi_interfaces.msg import Proximity
+from poi_interfaces.msg import GroundColour, Proximity
 
-WHITE = 0
-BLACK = 1
+# The opinions are the floor colours, as the GroundColour interface defines them.
+WHITE: int = GroundColour.WHITE
+BLACK: int = GroundColour.BLACK
 OPINIONS = (WHITE, BLACK)
 
 RULES = ("dmmd", "dmvd", "dc")
@@ -140,7 +141,8 @@ class AgentConfig:
                                    f"unknown Byzantine style, expected one of {BYZANTINE_STYLES}")
         if self.byzantine:
             if self.byzantine_style == 0:
-                raise AgentConfigError("byzantine_style", 0, f"a Byzantine robot needs a style in {BYZANTINE_STYLES[1:]}")
+                raise AgentConfigError("byzantine_style", 0,
+                                       f"a Byzantine robot needs a style in {BYZANTINE_STYLES[1:]}")
             colour = byzantine_colour(self.byzantine_style, self.initial_opinion)
             if colour != self.initial_opinion:
                 raise AgentConfigError(

@@ -12,23 +12,16 @@ import re
 import sys
 from typing import Optional
 
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 
+from epuck_agent.behaviour import Agent
+from epuck_agent.clocks import steady_clock
+from epuck_agent.config import CHAIN_APPROACHES, AgentConfig
 from poi_interfaces.msg import RadioPacket, RobotCommand, RobotState, SensorTick
 
-from epuck_agent.behaviour import Agent
-from epuck_agent.config import CHAIN_APPROACHES, AgentConfig
-
 HELLO_TICK = 2**64 - 1
-
-
-def steady_clock() -> Clock:
-    """The node clock follows simulated time, which stands still before tick 0: start-up
-    timers run on a steady clock (one per node: a clock shared by many timers is slow)."""
-    return Clock(clock_type=ClockType.STEADY_TIME)
 LOCKSTEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=8,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -123,7 +116,8 @@ class EpuckNode(Node):
 
     def _command_msg(self, tick: int, command) -> RobotCommand:
         state = self.agent.state
-        msg = RobotCommand(tick=tick, robot_id=self.robot_id, opinion=int(state.opinion), byzantine=bool(state.byzantine))
+        msg = RobotCommand(tick=tick, robot_id=self.robot_id, opinion=int(state.opinion),
+                           byzantine=bool(state.byzantine))
         if command is not None:
             msg.left = float(command.left)
             msg.right = float(command.right)
