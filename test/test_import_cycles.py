@@ -2,9 +2,10 @@
 hides a layering mistake (two modules that each need the other belong together, or a third
 module owns what they share).
 
-Static analysis with ``ast``: only the imports a module runs when it is imported count, i.e. the
-module-level ones (also inside module-level ``if``/``try``/``with`` and class bodies), not those in
-function bodies (deferred on purpose) nor those under ``if TYPE_CHECKING:`` (never run).
+Static analysis with ``ast``. Every import a module can run counts, also one deferred into a
+function body: deferring an import hides a cycle but does not remove it (the function still
+needs the other module, and the order of first use decides what breaks). Imports under
+``if TYPE_CHECKING:`` never run and do not count.
 """
 from __future__ import annotations
 
@@ -40,29 +41,21 @@ def _is_type_checking(test: ast.expr) -> bool:
         isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
 
 
-def _import_time_imports(body: list[ast.stmt]):
-    """The Import/ImportFrom nodes run when a module with this body is imported."""
-    for node in body:
-        if isinstance(node, (ast.Import, ast.ImportFrom)):
-            yield node
-        elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            continue
-        elif isinstance(node, ast.If):
-            if not _is_type_checking(node.test):
-                yield from _import_time_imports(node.body)
-            yield from _import_time_imports(node.orelse)
-        elif isinstance(node, ast.ClassDef):
-            yield from _import_time_imports(node.body)
-        elif isinstance(node, (ast.Try, ast.TryStar)):
-            for block in (node.body, node.orelse, node.finalbody, *(h.body for h in node.handlers)):
-                yield from _import_time_imports(block)
-        elif isinstance(node, (ast.With, ast.AsyncWith, ast.For, ast.AsyncFor, ast.While)):
-            yield from _import_time_imports(node.body)
-            yield from _import_time_imports(getattr(node, "orelse", []))
+def _runnable_imports(node: ast.AST):
+    """The Import/ImportFrom nodes under ``node`` that can run: all but those in the body of an
+    ``if TYPE_CHECKING:`` (its ``else`` runs)."""
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, (ast.Import, ast.ImportFrom)):
+            yield child
+        elif isinstance(child, ast.If) and _is_type_checking(child.test):
+            for stmt in child.orelse:
+                yield from _runnable_imports(ast.Module(body=[stmt], type_ignores=[]))
+        else:
+            yield from _runnable_imports(child)
 
 
 def import_graph(modules: dict[str, Path]) -> dict[str, set[str]]:
-    """Module -> the project modules it imports at import time.
+    """Module -> the project modules it imports.
 
     ``from pkg import name`` points at ``pkg.name`` when that is a module, else at ``pkg`` (whose
     ``__init__`` defines the name)."""
@@ -71,7 +64,7 @@ def import_graph(modules: dict[str, Path]) -> dict[str, set[str]]:
         is_pkg = path.name == "__init__.py"
         package = name if is_pkg else name.rpartition(".")[0]
         edges: set[str] = set()
-        for node in _import_time_imports(ast.parse(path.read_text(encoding="utf-8"), str(path)).body):
+        for node in _runnable_imports(ast.parse(path.read_text(encoding="utf-8"), str(path))):
             if isinstance(node, ast.Import):
                 targets = [alias.name for alias in node.names]
             else:
@@ -189,16 +182,24 @@ def test_a_cycle_through_a_package_init_is_found(tmp_path):
     assert cycles == [["top", "top.sub", "top.sub.impl", "top"]]
 
 
-@pytest.mark.parametrize("deferred", [
-    "def f():\n    from .b import thing\n",
+@pytest.mark.parametrize("guarded", [
     "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .b import thing\n",
     "import typing\nif typing.TYPE_CHECKING:\n    from .b import thing\n",
 ])
-def test_imports_in_functions_and_under_type_checking_do_not_count(tmp_path, deferred):
-    _write(tmp_path / "src", {"pkg/__init__.py": "", "pkg/a.py": deferred, "pkg/b.py": "from .a import f\n"})
+def test_imports_under_type_checking_do_not_count(tmp_path, guarded):
+    _write(tmp_path / "src", {"pkg/__init__.py": "", "pkg/a.py": guarded, "pkg/b.py": "from .a import f\n"})
     graph = import_graph(find_modules([tmp_path / "src"]))
     assert graph["pkg.b"] == {"pkg.a"} and graph["pkg.a"] == set()
     assert find_cycles(graph) == []
+
+
+def test_an_import_deferred_into_a_function_still_makes_a_cycle(tmp_path):
+    _write(tmp_path / "src", {
+        "pkg/__init__.py": "",
+        "pkg/a.py": "class A:\n    def f(self):\n        from .b import thing\n        return thing\n",
+        "pkg/b.py": "from .a import A\nthing = 1\n",
+    })
+    assert find_cycles(import_graph(find_modules([tmp_path / "src"]))) == [["pkg.a", "pkg.b", "pkg.a"]]
 
 
 def test_imports_in_try_and_else_of_type_checking_count(tmp_path):
