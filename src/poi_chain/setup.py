@@ -48,11 +48,12 @@ setup(
     cmdclass={"build_py": build_py},
     maintainer="PoI Swarm developers",
     maintainer_email="dev@poi-swarm.invalid",
-    description="Per-robot py-evm chains, consensus engines (PoI, PoW, Clique-style PoA), the decision contract and gossip.",
+    description=("Per-robot py-evm chains, consensus engines (PoI, PoW, Clique-style PoA), "
+                 "the decision contract and gossip."),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            
+
         ],
     },
 )

@@ -21,6 +21,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from arena_sim.config import ArenaConfig
+from arena_sim.errors import CommandError
+from arena_sim.radio import RadioStats
+from arena_sim.stop import StopCondition, StopVerdict
+from arena_sim.world import Command, World
 from poi_interfaces.msg import (
     GroundColour,
     Poses,
@@ -31,12 +36,6 @@ from poi_interfaces.msg import (
     RunEnd,
     SensorTick,
 )
-
-from arena_sim.config import ArenaConfig
-from arena_sim.stop import StopCondition, StopVerdict
-from arena_sim.errors import CommandError
-from arena_sim.radio import RadioStats
-from arena_sim.world import Command, World
 
 # Lockstep traffic must never be dropped, and a tick sent before the robot's reader matched
 # must still arrive: reliable + transient local, a small history per writer.
@@ -298,7 +297,8 @@ class ArenaNode(Node):
         if time.monotonic() - self._last_progress < self.robot_timeout_s:
             return
         for rid in sorted(pend.waiting):
-            self.get_logger().error(f"robot {rid} did not answer tick {pend.tick} within {self.robot_timeout_s} s: counted as dead")
+            self.get_logger().error(
+                f"robot {rid} did not answer tick {pend.tick} within {self.robot_timeout_s} s: counted as dead")
             self.alive.discard(rid)
         pend.waiting.clear()
         if not self.paced:
@@ -312,7 +312,8 @@ class ArenaNode(Node):
             robot_id=rid,
             final=final,
             resumed=obs.resumed,
-            ground=GroundColour(colour=obs.ground, white_ticks=obs.ground_white_ticks, black_ticks=obs.ground_black_ticks),
+            ground=GroundColour(colour=obs.ground, white_ticks=obs.ground_white_ticks,
+                                black_ticks=obs.ground_black_ticks),
             proximity=Proximity(readings=[float(v) for v in obs.proximity]),
             radio=list(obs.radio),  # the world carries RadioPacket messages untouched
         )

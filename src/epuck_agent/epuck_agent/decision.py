@@ -58,7 +58,7 @@ from typing import Dict, List, Optional, Protocol, Tuple, runtime_checkable
 
 from . import rules
 from .command import OutPacket
-from .config import DMMD_OVERFLOW, HEARD_KEEP, AgentConfig, RULES
+from .config import DMMD_OVERFLOW, HEARD_KEEP, RULES, AgentConfig
 from .messages import KIND_OPINION, MalformedPacket, decode_opinion
 
 EXPLORATION = 0
@@ -176,7 +176,8 @@ class ClassicalBackend:
         self._dmmd_keeps_on_overflow = dmmd_overflow == "keep"
         self.malformed = 0
         self.last_heard: List[HeardOpinion] = []
-        self._by_sender: Dict[int, tuple] = {}  # sender -> ((stamp, seq), HeardOpinion): the packet that counts (heard_keep)
+        # sender -> ((stamp, seq), HeardOpinion): the packet that counts (heard_keep)
+        self._by_sender: Dict[int, tuple] = {}
         self._seq = 0
 
     @classmethod

@@ -32,10 +32,10 @@ from poi_chain.certificate import UINT64_LIMIT, Certificate, issue_certificate, 
 from poi_chain.revocation import ALL_SERIALS, RevocationList
 
 from .enrollment import (
+    REISSUE,
     EnrollmentError,
     EnrollmentPolicy,
     NonceCache,
-    REISSUE,
     TokenStore,
     check_request,
 )

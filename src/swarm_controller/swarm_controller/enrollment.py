@@ -21,8 +21,9 @@ A request (:class:`swarm_controller.request.SignRequestData`) is accepted only i
    must exist (``unknown token``), have uses left (``token used``), when bound to an address
    be bound to this one (``token bound to another address``) and come with a proof computed
    from the token for *this* request (``bad token proof``): an eavesdropper who saw the
-   request cannot use the token with its own key.  Without a token the robot must be on the allow-list (``not on allow-list``), unless open
-   enrollment was explicitly configured.  A robot one of whose certificates was revoked is
+   request cannot use the token with its own key.  Without a token the robot must be on the
+   allow-list (``not on allow-list``), unless open enrollment was explicitly configured.  A
+   robot one of whose certificates was revoked is
    not re-admitted by the allow-list or open enrollment (``revoked certificate``): it needs a
    token bound to its address, an explicit decision of the operator.
 

@@ -8,10 +8,10 @@ Two modes, one contract each, both placed in genesis at ``DECISION_CONTRACT_ADDR
   dissemination phase; rules read every robot's current opinion.
 
 ``load_artifact(mode)`` gives the compiled :class:`Artifact`; :class:`DecisionContract`
-builds call data and signed transactions and decodes outputs and logs.
+builds call data and signed transactions and decodes outputs and logs; the numbers both
+contracts share are in :mod:`poi_chain.contract.constants`.
 """
 from .build import MODES, Artifact, compile_contract, load_artifact
-from .constants import *  # noqa: F401,F403
 from .constants import DECISION_CONTRACT_ADDRESS
 
 

@@ -361,7 +361,8 @@ def _certified_runtime(controller: bytes) -> bytes:
     return runtime
 
 
-def genesis_state(artifact: Union[Artifact, str], address: AddressLike = C.DECISION_CONTRACT_ADDRESS) -> Dict[bytes, Dict[str, Any]]:
+def genesis_state(artifact: Union[Artifact, str],
+                  address: AddressLike = C.DECISION_CONTRACT_ADDRESS) -> Dict[bytes, Dict[str, Any]]:
     """py-evm ``genesis_state`` entry: ``{address: {balance, nonce, code, storage}}``.
 
     nonce 1 as for an account created by CREATE (EIP-161)."""
