@@ -57,7 +57,7 @@ from poi_chain.chain import decode_block  # noqa: E402
 from poi_chain.engines import make_engine  # noqa: E402
 from poi_chain.execcache import ExecutionCache  # noqa: E402
 from poi_chain.genesis import DECISION_CONTRACT_ADDRESS  # noqa: E402
-from poi_chain.testkit import COUNTER_RUNTIME, make_swarm, sign_tx  # noqa: E402
+from poi_chain.testing import COUNTER_RUNTIME, make_swarm, sign_tx  # noqa: E402
 
 
 def load_contract(kind: str):

@@ -2,7 +2,7 @@
 
 What a run costs before DDS, executors and messages: the same World, Agent and ChainBackend
 classes the nodes wrap, stepped tick by tick in one process; robots hear each other through
-the World's radio.  The chains come from ``poi_chain.testkit.make_swarm`` (keys from a fixed
+the World's radio.  The chains come from ``poi_chain.testing.make_swarm`` (keys from a fixed
 seed, engine defaults, one shared execution cache as in a composed run), not from the run
 plan's keys, so a run here is not the ROS run of the same seed: use it to profile and to
 compare code versions (the trajectory digest it prints must not change when only speed does).
@@ -35,7 +35,7 @@ def build(args):
     from poi_chain.contract.client import certified_runtime
     from poi_chain.execcache import ExecutionCache
     from poi_chain.gossip import Gossip
-    from poi_chain.testkit import controller_address, make_swarm
+    from poi_chain.testing import controller_address, make_swarm
 
     settings = {"approach": args.approach, "rule": args.rule, "robots": args.robots, "repetitions": 1,
                 "seed": args.seed, "max_time": args.sim_time, "difficulty": args.difficulty}

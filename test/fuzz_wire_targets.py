@@ -50,7 +50,7 @@ class World:
     def __init__(self, big_limits: bool = False) -> None:
         from poi_chain.gossip import Gossip, encode_blocks, encode_get_blocks
         from poi_chain.revocation import RevocationList
-        from poi_chain.testkit import make_swarm, sign_tx
+        from poi_chain.testing import make_swarm, sign_tx
 
         params = {"max_block_bytes": BIG, "max_tx_bytes": BIG} if big_limits else None
         self.swarm = make_swarm("poi", 3, seed="fuzz", chain_params=params)

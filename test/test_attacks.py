@@ -21,7 +21,7 @@ from poi_chain.contract.client import certified_runtime
 from poi_chain.contract.constants import REJECT_NOT_CERTIFIED
 from poi_chain.errors import BlockRejected
 from poi_chain.gossip import KIND_BLOCK, KIND_BLOCKS, Gossip, decode_blocks
-from poi_chain.testkit import controller_address, make_swarm, sign_tx
+from poi_chain.testing import controller_address, make_swarm, sign_tx
 
 
 def _carried_blocks(packets):

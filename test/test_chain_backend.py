@@ -20,7 +20,7 @@ from epuck_agent.chain_backend import ChainBackend, ChainBackendConfig
 from epuck_agent.decision import DISSEMINATION, EXPLORATION, PENDING, AgentState
 from poi_chain.contract import DecisionContract, load_artifact
 from poi_chain.gossip import Gossip
-from poi_chain.testkit import make_swarm
+from poi_chain.testing import make_swarm
 
 WHITE, BLACK = 0, 1
 ARTIFACT = load_artifact("strobel")

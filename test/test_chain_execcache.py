@@ -11,7 +11,7 @@ from poi_chain.engines.poi import POI_VANITY, poi_difficulty
 from poi_chain.crypto import SEAL_BYTES
 from poi_chain.execcache import ExecOutcome, ExecutionCache
 from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
-from poi_chain.testkit import COUNTER_RUNTIME, block_rlp, forge_header, make_swarm, reseal, sign_tx
+from poi_chain.testing import COUNTER_RUNTIME, block_rlp, forge_header, make_swarm, reseal, sign_tx
 
 
 def walk_state(chain):

@@ -13,7 +13,7 @@ from poi_chain.gossip import (
     decode_blocks,
     encode_get_blocks,
 )
-from poi_chain.testkit import COUNTER_RUNTIME, make_swarm, sign_tx
+from poi_chain.testing import COUNTER_RUNTIME, make_swarm, sign_tx
 from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
 
 

@@ -18,7 +18,7 @@ import pytest
 from scipy.stats import ks_2samp
 
 from poi_chain.engines.pow import POW_VANITY, PoWEngine
-from poi_chain.testkit import forge_header, make_swarm
+from poi_chain.testing import forge_header, make_swarm
 
 D, B, K = 2_000, 200, 40  # K: config/defaults.yaml chain.pow_work_scale
 BEFORE, AFTER = 2_000, 4_000  # intervals (the scaled ones are cheap)

@@ -11,7 +11,7 @@ from poi_chain.certificate import issue_certificate
 from poi_chain.crypto import SEAL_BYTES, recover_address, seal_hash
 from poi_chain.engines.poi import PoIEngine, poi_difficulty, priority_offset
 from poi_chain.revocation import RevocationList
-from poi_chain.testkit import (
+from poi_chain.testing import (
     block_rlp,
     forge_header,
     forge_poi_block,

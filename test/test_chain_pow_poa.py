@@ -6,7 +6,7 @@ from eth.vm.forks.london.blocks import LondonBlock
 
 from poi_chain.engines import make_engine
 from poi_chain.engines.pow import POW_VANITY, _search_nonce, pow_digest
-from poi_chain.testkit import (
+from poi_chain.testing import (
     address,
     block_rlp,
     forge_header,

@@ -12,7 +12,7 @@ from eth.vm.forks.london.blocks import LondonBlock
 from poi_chain import errors as E
 from poi_chain.chain import RobotChain
 from poi_chain.engines import make_engine
-from poi_chain.testkit import make_swarm, sign_tx
+from poi_chain.testing import make_swarm, sign_tx
 
 N = 4
 

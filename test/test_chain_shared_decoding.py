@@ -6,7 +6,7 @@ from poi_chain import errors as E
 from poi_chain.chain import block_hash_of, decode_block
 from poi_chain.chain import decode as decoding
 from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
-from poi_chain.testkit import COUNTER_RUNTIME, make_swarm, sign_tx
+from poi_chain.testing import COUNTER_RUNTIME, make_swarm, sign_tx
 
 
 def _vote(s, i=0, nonce=0, chain_id=None):

@@ -2,7 +2,7 @@
 tick of its dissemination: same packets sent at the same ticks, same chains, same decisions.
 
 The swarm is the in-process one of ``bench/inprocess.py`` (arena World, Agents, ChainBackends
-over testkit chains, no ROS); "every tick" is the backend as it was before it could sleep:
+over poi_chain.testing chains, no ROS); "every tick" is the backend as it was before it could sleep:
 ``wants_every_tick`` for the whole of every phase that seals, votes or registers.
 """
 import argparse
@@ -89,7 +89,7 @@ def test_pow_look_ahead_seals_the_same_block_with_each_nonce_hashed_once(monkeyp
     """Mining tick by tick, and mining with seals_needed / skip_seals in between (as a sleeping
     robot does), find the same nonce after the same counted keccaks; no nonce is hashed twice."""
     from poi_chain.engines import pow as pow_module
-    from poi_chain.testkit import make_swarm
+    from poi_chain.testing import make_swarm
 
     params = {"difficulty": 4096 * work_scale, "work_scale": work_scale, "hash_budget": budget}
     plain = make_swarm("pow", 2, seed="pow-ahead", engine_params=params).chains[0]

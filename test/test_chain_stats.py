@@ -4,7 +4,7 @@ fails here."""
 import dataclasses
 
 from poi_chain.chain import ChainStats, ChainStatus
-from poi_chain.testkit import make_swarm
+from poi_chain.testing import make_swarm
 
 #: kept in ChainStats for callers that want the errors themselves; ChainStatus has the counts
 NOT_IN_STATUS = {"lost_transactions"}

@@ -2,7 +2,7 @@
 mine, view_call, receipt_of). Skipped if the chain layer is not importable."""
 import pytest
 
-testkit = pytest.importorskip("poi_chain.testkit")
+testing = pytest.importorskip("poi_chain.testing")
 genesis = pytest.importorskip("poi_chain.genesis")
 
 from poi_chain.contract import DecisionContract, constants as C, load_artifact  # noqa: E402
@@ -15,7 +15,7 @@ def test_address_agrees_with_genesis_default():
 def _one_robot_swarm(mode):
     art = load_artifact(mode)
     # one PoA signer may seal every block; the contract's runtime code sits in genesis
-    sw = testkit.make_swarm("poa", 1, contract_code=art.runtime_bytecode)
+    sw = testing.make_swarm("poa", 1, contract_code=art.runtime_bytecode)
     return sw, sw.chains[0], DecisionContract(art, address=genesis.DECISION_CONTRACT_ADDRESS)
 
 

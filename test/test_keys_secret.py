@@ -4,8 +4,6 @@ The run seed is in results.csv; whoever holds the results must not be able to si
 robot or as the controller.
 """
 import os
-import pathlib
-import re
 import stat
 
 import pytest
@@ -14,11 +12,10 @@ import yaml
 from experiment_manager.run.plan import plan_run
 from experiment_manager.run.secret import SECRET_FILE, SecretFileError, load_or_create_secret
 from experiment_manager.spec.config import expand_grid, load_sweep
+from import_graph import src_graph
 from poi_chain import keys as swarm_keys
-from poi_chain.testkit import key_from_seed
+from poi_chain.testing import key_from_seed
 from swarm_controller.keystore import derive_key_from_seed, load_key
-
-SRC = pathlib.Path(__file__).resolve().parents[1] / "src"
 
 
 def poi_run(**overrides):
@@ -82,16 +79,13 @@ def test_runner_writes_private_key_files_matching_the_plan(tmp_path):
     assert plan.controller["allow_list"] == plan.robots[0]["robot_addresses"]
 
 
-@pytest.mark.security(finding="7", attack="production code taking key material from the test kit", engine="all", outcome="no import of `poi_chain.testkit` outside tests")
-def test_production_code_takes_no_key_material_from_testkit():
-    offenders = []
-    for path in SRC.glob("*/*/*.py"):
-        if "build" in path.parts or path.name == "testkit.py":
-            continue
-        if re.search(r"^\s*(from\s+poi_chain(\.|\s+import\s+)testkit|import\s+poi_chain\.testkit)",
-                     path.read_text(), re.M):
-            offenders.append(str(path.relative_to(SRC)))
-    assert offenders == []
+@pytest.mark.security(finding="7", attack="production code taking key material from the test kit", engine="all",
+                      outcome="no import of `poi_chain.testing` outside tests")
+def test_production_code_takes_no_key_material_from_the_testing_module():
+    # every import under src/, relative ones and those deferred into functions included
+    graph = src_graph()
+    assert "poi_chain.testing" in graph, "the test kit is the module this test keeps out of production"
+    assert sorted(module for module, imported in graph.items() if "poi_chain.testing" in imported) == []
 
 
 def test_derivation_is_keyed_by_purpose_seed_and_id():

@@ -6,7 +6,7 @@ from fractions import Fraction
 import pytest
 
 from poi_chain.engines.poi import PoIEngine, priority_offset, thesis_code_offset
-from poi_chain.testkit import make_swarm
+from poi_chain.testing import make_swarm
 
 ME, OTHER = b"\x01" * 20, b"\x02" * 20
 PARENTS = [bytes([i]) * 32 for i in range(64)]  # many parents: the noise takes every value

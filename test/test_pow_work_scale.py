@@ -7,7 +7,7 @@ from epuck_agent.chain_backend import engine_settings
 from experiment_manager.run.plan import plan_run
 from experiment_manager.spec.config import SweepConfigError, expand_grid, load_sweep
 from poi_chain.engines import make_engine
-from poi_chain.testkit import forge_header, make_swarm
+from poi_chain.testing import forge_header, make_swarm
 
 
 def _plan(**chain):

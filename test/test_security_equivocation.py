@@ -13,7 +13,7 @@ from poi_chain.chain import RobotChain
 from poi_chain.engines import make_engine
 from poi_chain.evidence import InvalidEvidence, verify_poi_equivocation
 from poi_chain.genesis import DEFAULT_CHAIN_ID, GenesisConfig, build_genesis
-from poi_chain.testkit import (
+from poi_chain.testing import (
     address,
     forge_poa_block,
     forge_poi_block,

@@ -26,7 +26,7 @@ from poi_chain.engines.poa import POA_VANITY
 from poi_chain.engines.poi import POI_VANITY, poi_difficulty
 from poi_chain.engines.pow import PoWEngine
 from poi_chain.errors import BlockRejected, UnknownParent
-from poi_chain.testkit import (
+from poi_chain.testing import (
     address,
     block_rlp,
     forge_header,

@@ -8,7 +8,7 @@ import pytest
 from chain_assertions import rejects
 
 from poi_chain.engines.poi import poi_difficulty
-from poi_chain.testkit import forge_poa_block, forge_pow_block, make_swarm
+from poi_chain.testing import forge_poa_block, forge_pow_block, make_swarm
 
 SEED = "cross-engine"
 POW = {"difficulty": 16}

@@ -7,7 +7,7 @@ import pytest
 
 from test_chain_gossip import line, run
 from poi_chain.chain import ChainStatus
-from poi_chain.testkit import forge_poi_block, key_from_seed
+from poi_chain.testing import forge_poi_block, key_from_seed
 
 
 @pytest.mark.parametrize("engine", ["poi", "poa", "pow"])

@@ -10,7 +10,7 @@ import pytest
 
 from poi_chain.errors import BlockRejected, RevokedSender, UnknownParent
 from poi_chain.revocation import RevocationList
-from poi_chain.testkit import make_swarm
+from poi_chain.testing import make_swarm
 
 SEED = "revocation-epoch"
 N = 5
@@ -180,7 +180,7 @@ def test_head_moves_to_a_stored_side_branch():
 @pytest.mark.security(finding="10", attack="robot revoked as a whole keeps sending votes", engine="poi", outcome="honest sealers leave its transactions out (the pool still takes them)")
 def test_honest_sealers_leave_out_the_transactions_of_a_revoked_robot():
     from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
-    from poi_chain.testkit import COUNTER_RUNTIME, sign_tx
+    from poi_chain.testing import COUNTER_RUNTIME, sign_tx
 
     swarm = make_swarm("poi", N, seed=SEED + "-txs", engine_params={"n": N}, contract_code=COUNTER_RUNTIME)
     revoked, honest = swarm.addresses[0], swarm.addresses[1]
@@ -201,7 +201,7 @@ def test_honest_sealers_leave_out_the_transactions_of_a_revoked_robot():
 
 
 def _tx_swarm(exec_cache=None):
-    from poi_chain.testkit import COUNTER_RUNTIME
+    from poi_chain.testing import COUNTER_RUNTIME
 
     return make_swarm("poi", N, seed=SEED + "-sender", engine_params={"n": N}, contract_code=COUNTER_RUNTIME,
                       exec_cache=exec_cache)
@@ -209,7 +209,7 @@ def _tx_swarm(exec_cache=None):
 
 def _vote(swarm, i):
     from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
-    from poi_chain.testkit import sign_tx
+    from poi_chain.testing import sign_tx
 
     return sign_tx(swarm.keys[i], nonce=0, to=DECISION_CONTRACT_ADDRESS, data=(i + 1).to_bytes(32, "big"),
                    gas=100_000)

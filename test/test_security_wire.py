@@ -26,7 +26,7 @@ from poi_chain.gossip import (
     encode_get_blocks,
 )
 from poi_chain.revocation import RevocationError, RevocationList
-from poi_chain.testkit import make_swarm, sign_tx
+from poi_chain.testing import make_swarm, sign_tx
 from rlp_attacks import EMPTY, as_list, attack_payloads, nested_lists
 
 BIG = 2 * 1024 * 1024
