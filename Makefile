@@ -31,8 +31,12 @@ colcon-check: setup
 BENCH_ROBOTS ?= 10,20
 BENCH_SIM_TIME ?= 30
 BENCH_CELLS ?= 3
+# A bench measures the code it sits next to: the packages of src/ come first on PYTHONPATH,
+# for the bench and for the node processes it starts.
+SOURCE_PATH := $(subst $(eval) ,:,$(patsubst %/setup.py,$(CURDIR)/%,$(wildcard src/*/setup.py)))
 bench: setup
-	@$(ACTIVATE) && python bench/chain.py \
+	@$(ACTIVATE) && export PYTHONPATH="$(SOURCE_PATH)$${PYTHONPATH:+:$$PYTHONPATH}" \
+	  && python bench/chain.py \
 	  && python bench/realtime.py --robots $(BENCH_ROBOTS) --sim-time $(BENCH_SIM_TIME) \
 	  && python bench/bags.py \
 	  && python bench/clock_cost.py \

@@ -22,10 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import _tree  # noqa: E402,F401  (the source tree's packages, here and in node processes)
-
-COST_LIMIT = 0.05  # issue 11: compress only when it costs < 5 % of run time
+COST_LIMIT = 0.05  # compress only when it costs < 5 % of run time
 
 
 def _cpu_s() -> float:

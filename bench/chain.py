@@ -29,7 +29,7 @@ robot every tick, a sealed block imported by every other robot at once):
            at their block period and PoW at the difficulty that gives the same mean block
            interval with the robots' hash budget (difficulty = robots x budget x ticks/s x period);
            also the chain's seal/build/verify/exec counters alone, and seal + every receiver's
-           whole import_block without the sealer's building (issue 11's "seal + verify +
+           whole import_block without the sealer's building (the speed goal's "seal + verify +
            import"); --rate-exec-cache off: every receiver executes the block (process
            isolation) instead of copying the sealer's execution (a composed run)
   micro    the thesis's micro-test (section 8.5, Tables 32 and 34): a counter contract
@@ -44,20 +44,15 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "bench"))
-import _tree  # noqa: E402,F401  (the source tree's packages)
+import rlp
 
-import rlp  # noqa: E402
-
-from poi_chain.chain import decode_block  # noqa: E402
-from poi_chain.engines import make_engine  # noqa: E402
-from poi_chain.execcache import ExecutionCache  # noqa: E402
-from poi_chain.genesis import DECISION_CONTRACT_ADDRESS  # noqa: E402
-from poi_chain.testing import COUNTER_RUNTIME, make_swarm, sign_tx  # noqa: E402
+from poi_chain.chain import decode_block
+from poi_chain.engines import make_engine
+from poi_chain.execcache import ExecutionCache
+from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
+from poi_chain.testing import COUNTER_RUNTIME, make_swarm, sign_tx
 
 
 def load_contract(kind: str):
@@ -182,8 +177,8 @@ class TickedSwarm:
             params = {"period_s": period_s}
         else:
             params = {"difficulty": pow_difficulty, "hash_budget": hash_budget}
-        self.swarm = make_swarm(engine, robots, seed=seed, contract_code=code, exec_cache=ExecutionCache() if exec_cache else None,
-                                engine_params=params)
+        self.swarm = make_swarm(engine, robots, seed=seed, contract_code=code,
+                                exec_cache=ExecutionCache() if exec_cache else None, engine_params=params)
         self.chains = self.swarm.chains
         self.hash_budget = hash_budget
         self.tick = 0
@@ -256,7 +251,7 @@ def run_rate(args) -> None:
         # the chain's own counters: sealing (PoW: all hashing), building, checks, execution
         work = sum(c.stats.seal_cpu_s + c.stats.build_cpu_s + c.stats.verify_cpu_s + c.stats.exec_cpu_s
                    for c in ts.chains)
-        # the issue's own measure: sealing plus every receiver's whole import (verify, execution
+        # the speed goal's measure: sealing plus every receiver's whole import (verify, execution
         # or cache hit, persistence, fork choice), without the sealer's building of the block
         sealing = sum(c.stats.seal_cpu_s for c in ts.chains) + ts.import_cpu_s
         blocks = max(ts.blocks, 1)
@@ -347,7 +342,8 @@ def main(argv=None) -> int:
     contract = load_contract(args.contract)
     print(f"robots={args.robots} blocks={args.blocks} txs: {contract[3]}; pow difficulty={args.pow_difficulty}")
     print("CPU ms per block (median); import/checks/exec = mean over receiving robots")
-    hdr = f"{'engine':6} {'txs':>3} {'cache':>5} | {'build':>7} {'seal':>7} | {'engine':>6} {'checks':>7} {'exec':>7} {'import':>7} {'wall':>7} | hits"
+    hdr = (f"{'engine':6} {'txs':>3} {'cache':>5} | {'build':>7} {'seal':>7} | "
+           f"{'engine':>6} {'checks':>7} {'exec':>7} {'import':>7} {'wall':>7} | hits")
     print(hdr)
     print("-" * len(hdr))
     for engine in args.engines.split(","):
@@ -356,7 +352,8 @@ def main(argv=None) -> int:
                 r = run(engine, ntx, use_cache, args, contract)
                 print(
                     f"{engine:6} {ntx:>3} {'on' if use_cache else 'off':>5} | {r['build']:7.2f} {r['seal']:7.2f} | "
-                    f"{r['engine']:6.2f} {r['checks']:7.2f} {r['exec']:7.2f} {r['import']:7.2f} {r['import_wall']:7.2f} | "
+                    f"{r['engine']:6.2f} {r['checks']:7.2f} {r['exec']:7.2f} {r['import']:7.2f} "
+                    f"{r['import_wall']:7.2f} | "
                     f"{r['hits']}/{r['receivers']}",
                     flush=True,
                 )

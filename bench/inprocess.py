@@ -16,11 +16,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
-import sys
 import time
-
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import _tree  # noqa: E402,F401  (the source tree's packages)
 
 
 def build(args):
@@ -212,10 +208,12 @@ def main(argv=None) -> int:
     r1 = resource.getrusage(resource.RUSAGE_SELF)
     cpu = r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime
     print(f"in-process {args.approach} {args.rule}, {args.robots} robots, {args.sim_time:.0f} simulated s: "
-          f"stepping {wall:.2f} s wall, {cpu:.2f} s CPU, x{args.sim_time / wall:.1f} real time; set-up {setup_s:.2f} s; "
+          f"stepping {wall:.2f} s wall, {cpu:.2f} s CPU, x{args.sim_time / wall:.1f} real time; "
+          f"set-up {setup_s:.2f} s; "
           f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"end state: white {opinions.count(0)} of {len(opinions)}, chain heights {heights}")
-    print(f"agent steps: {sum(a.steps for a in agents)}; trajectory digest {trajectory_digest(world, agents, backends)} "
+    print(f"agent steps: {sum(a.steps for a in agents)}; "
+          f"trajectory digest {trajectory_digest(world, agents, backends)} "
           "(final poses, opinions, decisions, radio counters, chain heads: equal digests, same run)")
     if views is not None and backends:
         print_stages(wall, backends, views)

@@ -19,9 +19,6 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import _tree  # noqa: E402,F401  (the source tree's packages, here and in node processes)
-
 
 def _floats(text: str):
     return [float(x) for x in text.split(",") if x.strip()]

@@ -10,7 +10,7 @@ simulated seconds (consensus does not end it early) and prints one row of one ta
   CPU s     CPU seconds of the whole run (this process and its node processes, start-up
             included): on a shared machine the figure the load changes least
 
-Issue 11's goals (20 robots, DC, 0.52): classical >= 50x, PoI >= 20x, PoW >= 10x; 100 robots:
+The speed goals (20 robots, DC, 0.52): classical >= 50x, PoI >= 20x, PoW >= 10x; 100 robots:
 classical >= 20x, PoI >= 2x. The machine may be shared: the load average is printed on each
 row, and figures taken under load are low.
 
@@ -39,9 +39,6 @@ import tempfile
 import time
 from collections import defaultdict
 from pathlib import Path
-
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import _tree  # noqa: E402,F401  (the source tree's packages, here and in node processes)
 
 
 def _ints(text: str):
@@ -186,7 +183,8 @@ def main(argv=None) -> int:
                     total, cpu = time.monotonic() - t0, _cpu_s() - cpu0
                 load = _load()
                 print(f"{robots:6d} {approach:9} {isolation:9} | {outcome.time_s:6.0f} {outcome.wall_s:9.2f} "
-                      f"{outcome.time_s / outcome.wall_s:7.1f} | {total - outcome.wall_s:10.2f} {cpu:7.1f} | {load}", flush=True)
+                      f"{outcome.time_s / outcome.wall_s:7.1f} | {total - outcome.wall_s:10.2f} {cpu:7.1f} | {load}",
+                      flush=True)
     return 0
 
 

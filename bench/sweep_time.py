@@ -34,9 +34,6 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import _tree  # noqa: E402,F401  (the source tree's packages, here and in node processes)
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -119,7 +116,8 @@ def main(argv=None) -> int:
     ap.add_argument("--approach", default=None,
                     help="only these approaches' cells (comma-separated): measured and projected, the rest of "
                          "the grid left out of the figure (to re-measure one approach after a change to it)")
-    ap.add_argument("--keep", metavar="DIR", default=None, help="write the runs' files into DIR (kept) instead of a temp dir")
+    ap.add_argument("--keep", metavar="DIR", default=None,
+                    help="write the runs' files into DIR (kept) instead of a temp dir")
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
@@ -138,7 +136,8 @@ def main(argv=None) -> int:
     subset, how = choose_subset(grid, args.cells, args.seed)
     if args.approach:
         how += f"; only the {len(grid)} of {whole} runs of {', '.join(sorted(wanted))}"
-    print(f"sweep-time bench: {args.config}: {whole} runs, {len(grid)} of them in {len({cell_of(r) for r in grid})} cells; "
+    cells = len({cell_of(r) for r in grid})
+    print(f"sweep-time bench: {args.config}: {whole} runs, {len(grid)} of them in {cells} cells; "
           f"measuring {how}; --jobs {args.jobs}; {os.cpu_count()} cores "
           f"(load average %.2f %.2f %.2f)" % os.getloadavg(), flush=True)
     with tempfile.TemporaryDirectory(prefix="poi-sweep-time-") as tmp:
