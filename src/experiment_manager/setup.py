@@ -24,7 +24,8 @@ setup(
             'analyze = experiment_manager.cli.analyze:main',
             'replay = experiment_manager.cli.replay:main',
             'report = experiment_manager.cli.report:main',
-            'dashboard = experiment_manager.dashboard.cli:main'
+            'dashboard = experiment_manager.dashboard.cli:main',
+            'chain-rpc = experiment_manager.rpc.cli:main'
         ],
     },
 )

@@ -1,0 +1,9 @@
+"""Ethereum JSON-RPC on a robot's chain: rebuild it from a bag, answer the standard read methods.
+
+- :mod:`.rebuild`: a robot's canonical chain from a finished run's bag, in a fresh py-evm chain;
+- :mod:`.handlers`: the ``eth_*`` / ``net_*`` / ``web3_*`` methods on a rebuilt chain;
+- :mod:`.server`: the bounded HTTP front door (uvicorn + the ``json-rpc`` library);
+- :mod:`.cli`: ``ros2 run experiment_manager chain-rpc``.
+
+Nothing here but the ``--live`` path of the CLI imports rclpy.
+"""
