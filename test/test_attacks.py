@@ -55,7 +55,13 @@ def _seal(chain, now):
     return raw
 
 
-@pytest.mark.security(finding="10", attack="51 %: selfish miner withholds a fork without honest votes, releases it when longer", engine="pow", outcome="the withheld blocks never leave the attacker; the release re-orgs the honest robot (depth 1) and drops its vote")
+@pytest.mark.security(
+    finding="10",
+    attack="51 %: selfish miner withholds a fork without honest votes, releases it when longer",
+    engine="pow",
+    outcome=("the withheld blocks never leave the attacker; the release re-orgs the honest robot (depth 1) and drops "
+             "its vote"),
+)
 def test_a_withheld_fork_stays_off_the_radio_then_its_release_reorgs_the_honest_robot():
     swarm, attacker, gossip, strategy = _pow_attack_swarm()
     honest, honest_gossip = swarm.chains[1], Gossip(swarm.chains[1])
@@ -104,7 +110,12 @@ def test_a_selfish_miner_abandons_its_fork_when_the_public_chain_is_longer():
     assert block_hash_of(a1) not in _carried_blocks(gossip.outgoing(40))
 
 
-@pytest.mark.security(finding="10", attack="51 %: miner without a controller certificate seals with a self-issued one", engine="poi", outcome="every block rejected: rule `bad_certificate` (orphans too)")
+@pytest.mark.security(
+    finding="10",
+    attack="51 %: miner without a controller certificate seals with a self-issued one",
+    engine="poi",
+    outcome="every block rejected: rule `bad_certificate` (orphans too)",
+)
 def test_under_poi_an_uncertified_attackers_blocks_are_all_rejected():
     swarm = make_swarm("poi", 3, seed="nocert")
     forger = RobotChain(swarm.genesis, SelfCertifiedPoIEngine(swarm.keys[0], chain_id=swarm.genesis.chain_id, n=3))
@@ -138,7 +149,12 @@ def _poi_pair(limit_on_miner):
     return off, on, raws, t
 
 
-@pytest.mark.security(finding="10", attack="collusion: one signer seals twice running (signer limit on vs off)", engine="poi", outcome="limit on: rule `signer_limit`, the miner does not even build it; limit off: accepted")
+@pytest.mark.security(
+    finding="10",
+    attack="collusion: one signer seals twice running (signer limit on vs off)",
+    engine="poi",
+    outcome="limit on: rule `signer_limit`, the miner does not even build it; limit off: accepted",
+)
 def test_the_poi_signer_limit_can_be_switched_off():
     off, on, raws, t = _poi_pair(limit_on_miner=False)
     fourth = off.chains[0].mine(t + 20)  # robot 0 sealed the parent as well
@@ -164,7 +180,12 @@ def test_signer_limit_must_be_a_bool():
         make_engine("poi", signer_limit="no")
 
 
-@pytest.mark.security(finding="10", attack="collusion: a cartel's blocks carry only its own transactions", engine="all", outcome="honest transactions wait in the pool until an honest robot seals")
+@pytest.mark.security(
+    finding="10",
+    attack="collusion: a cartel's blocks carry only its own transactions",
+    engine="all",
+    outcome="honest transactions wait in the pool until an honest robot seals",
+)
 def test_a_censoring_coalition_builds_blocks_with_its_own_transactions_only():
     swarm = make_swarm("pow", 3, seed="collude", engine_params={"difficulty": 2})
     cartel = swarm.chains[0]
@@ -215,7 +236,12 @@ def _registered(backend, addr) -> bool:
     return CONTRACT.decode_one("registered", backend._view(CONTRACT.calldata("registered", addr)))
 
 
-@pytest.mark.security(finding="10", attack="Sybil: one robot funds fresh keys that register and vote", engine="pow", outcome="**not prevented**: keys are free; each fresh identity registers in the contract")
+@pytest.mark.security(
+    finding="10",
+    attack="Sybil: one robot funds fresh keys that register and vote",
+    engine="pow",
+    outcome="**not prevented**: keys are free; each fresh identity registers in the contract",
+)
 def test_sybil_identities_funded_by_one_robot_register_on_the_honest_chains_under_pow():
     """Without certificates (PoW, PoA: the contract's registration is open) fresh identities
     the attacker funds register and vote (the measured result of the sybil experiment)."""
@@ -230,7 +256,13 @@ def test_sybil_identities_funded_by_one_robot_register_on_the_honest_chains_unde
         assert _registered(honest, key.public_key.to_canonical_address())
 
 
-@pytest.mark.security(finding="10", attack="Sybil: one robot funds fresh keys that register and vote", engine="poi", outcome="prevented: the contract admits a voter only with the controller's certificate for its own address; the identities' registrations carry the attacker's certificate and are refused (code 18)")
+@pytest.mark.security(
+    finding="10",
+    attack="Sybil: one robot funds fresh keys that register and vote",
+    engine="poi",
+    outcome=("prevented: the contract admits a voter only with the controller's certificate for its own address; the "
+             "identities' registrations carry the attacker's certificate and are refused (code 18)"),
+)
 def test_sybil_identities_cannot_register_under_poi_without_their_own_certificate():
     """Under PoI the contract's constructor holds the controller: each identity's
     register_certified carries the attacker's certificate, which names the attacker's address,

@@ -76,7 +76,12 @@ def test_wrong_controller():
         verify_certificate(forged, CTRL_ADDR, CHAIN, now_s=0)
 
 
-@pytest.mark.security(finding="identity", attack="certificate fields tampered (address, serial, expiry)", engine="poi", outcome="typed `CertificateBadSignature`")
+@pytest.mark.security(
+    finding="identity",
+    attack="certificate fields tampered (address, serial, expiry)",
+    engine="poi",
+    outcome="typed `CertificateBadSignature`",
+)
 def test_tampered_fields_fail_signature():
     fields = list(rlp.decode(_cert()))
     for index, value in ((3, OTHER.public_key.to_canonical_address()), (4, 9), (5, 10**6)):
@@ -86,7 +91,12 @@ def test_tampered_fields_fail_signature():
             verify_certificate(rlp.encode(tampered), CTRL_ADDR, CHAIN, now_s=0)
 
 
-@pytest.mark.security(finding="identity", attack="malleable (high-s) controller signature on a certificate", engine="poi", outcome="typed `CertificateBadSignature`")
+@pytest.mark.security(
+    finding="identity",
+    attack="malleable (high-s) controller signature on a certificate",
+    engine="poi",
+    outcome="typed `CertificateBadSignature`",
+)
 def test_high_s_signature_rejected():
     n = 0xFFFFFFFFFFFFFFFFFFFFFFFFFFFFFFFEBAAEDCE6AF48A03BBFD25E8CD0364141
     fields = list(rlp.decode(_cert()))
@@ -114,7 +124,12 @@ def test_high_s_signature_rejected():
         lambda c: "not bytes",
     ],
 )
-@pytest.mark.security(finding="identity", attack="malformed certificate (12 kinds: truncated, trailing byte, oversized, wrong version, domain or lengths)", engine="poi", outcome="typed `CertificateMalformed`")
+@pytest.mark.security(
+    finding="identity",
+    attack="malformed certificate (12 kinds: truncated, trailing byte, oversized, wrong version, domain or lengths)",
+    engine="poi",
+    outcome="typed `CertificateMalformed`",
+)
 def test_malformed(mutate):
     with pytest.raises(CertificateMalformed):
         verify_certificate(mutate(_cert()), CTRL_ADDR, CHAIN, now_s=0)
@@ -163,7 +178,12 @@ def test_revocation_monotonic():
     assert b.newer_than(None)
 
 
-@pytest.mark.security(finding="identity", attack="revocation list forged, for another chain, truncated, re-versioned unsigned, or unsorted", engine="poi", outcome="typed `RevocationError`")
+@pytest.mark.security(
+    finding="identity",
+    attack="revocation list forged, for another chain, truncated, re-versioned unsigned, or unsorted",
+    engine="poi",
+    outcome="typed `RevocationError`",
+)
 def test_revocation_rejections():
     rl = RevocationList().revoke(ROBOT_ADDR, 1)
     data = rl.to_bytes(CTRL, CHAIN)
@@ -191,7 +211,12 @@ def test_revocation_rejections():
         )
 
 
-@pytest.mark.security(finding="identity", attack="certificate bytes offered as a revocation list", engine="poi", outcome="typed `RevocationError` (domain separation)")
+@pytest.mark.security(
+    finding="identity",
+    attack="certificate bytes offered as a revocation list",
+    engine="poi",
+    outcome="typed `RevocationError` (domain separation)",
+)
 def test_certificate_signature_not_valid_as_revocation_list():
     # domain separation: a certificate's bytes never parse as a revocation list
     with pytest.raises(RevocationError):

@@ -151,7 +151,13 @@ def test_dedup_relays_once_and_bounds_output():
     assert len(gb.outgoing(12)) == 2 and len(gb.outgoing(12)) == 2 and len(gb.outgoing(12)) == 1
 
 
-@pytest.mark.security(finding="identity", attack="malformed radio packets (junk RLP, unknown kind, oversized)", engine="all", outcome="counted by rule (`malformed_rlp`, `malformed_tx`, `malformed_get_blocks`, `malformed_blocks`, `unknown_kind`, `oversized_packet`), never raised")
+@pytest.mark.security(
+    finding="identity",
+    attack="malformed radio packets (junk RLP, unknown kind, oversized)",
+    engine="all",
+    outcome=("counted by rule (`malformed_rlp`, `malformed_tx`, `malformed_get_blocks`, `malformed_blocks`, "
+             "`unknown_kind`, `oversized_packet`), never raised"),
+)
 def test_malformed_packets_are_counted_never_raised():
     s = make_swarm("poi", 2, seed="junk")
     g = Gossip(s.chains[0], max_payload_bytes=1000)

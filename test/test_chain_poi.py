@@ -43,7 +43,12 @@ def test_valid_block_is_accepted_and_author_is_recovered(swarm):
     assert rlp.decode(raw, sedes=LondonBlock).header.hash == a.head_hash
 
 
-@pytest.mark.security(finding="identity", attack="wrong difficulty (PoI priority encoding, PoW target, PoA in-turn)", engine="poi", outcome="rejected: rule `wrong_difficulty`")
+@pytest.mark.security(
+    finding="identity",
+    attack="wrong difficulty (PoI priority encoding, PoW target, PoA in-turn)",
+    engine="poi",
+    outcome="rejected: rule `wrong_difficulty`",
+)
 def test_error_message_names_rule_field_and_hash(swarm):
     a, x = swarm.chains[0], swarm.chains[4]
     raw = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]],
@@ -53,7 +58,12 @@ def test_error_message_names_rule_field_and_hash(swarm):
     assert "wrong_difficulty" in str(exc) and "difficulty" in str(exc) and exc.block_hash in str(exc)
 
 
-@pytest.mark.security(finding="identity", attack="bad seal (zeroed, bad recovery id, high-s twin of a valid one)", engine="poi", outcome="rejected: rule `bad_seal`")
+@pytest.mark.security(
+    finding="identity",
+    attack="bad seal (zeroed, bad recovery id, high-s twin of a valid one)",
+    engine="poi",
+    outcome="rejected: rule `bad_seal`",
+)
 def test_bad_seal(swarm):
     x = swarm.chains[4]
     good = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]], timestamp=10)
@@ -70,7 +80,12 @@ def test_bad_seal(swarm):
     x.import_block(good, 10)
 
 
-@pytest.mark.security(finding="identity", attack="coinbase names another robot than the sealer", engine="poi", outcome="rejected: rule `wrong_author`")
+@pytest.mark.security(
+    finding="identity",
+    attack="coinbase names another robot than the sealer",
+    engine="poi",
+    outcome="rejected: rule `wrong_author`",
+)
 def test_wrong_author_coinbase_not_sealer(swarm):
     x = swarm.chains[4]
     raw = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]],
@@ -79,7 +94,12 @@ def test_wrong_author_coinbase_not_sealer(swarm):
     assert exc.field == "coinbase"
 
 
-@pytest.mark.security(finding="identity", attack="copied certificate (another robot's, in a block sealed with another key)", engine="poi", outcome="rejected: rule `wrong_author`")
+@pytest.mark.security(
+    finding="identity",
+    attack="copied certificate (another robot's, in a block sealed with another key)",
+    engine="poi",
+    outcome="rejected: rule `wrong_author`",
+)
 def test_copied_certificate_is_worthless_without_the_key(swarm):
     """Robot B copies robot A's certificate (seen in A's block) into a block it seals."""
     a, x = swarm.chains[0], swarm.chains[4]
@@ -100,7 +120,12 @@ def test_copied_certificate_is_worthless_without_the_key(swarm):
     rejects(x, raw, 10, "wrong_author")
 
 
-@pytest.mark.security(finding="identity", attack="replayed seal (coinbase and extra data copied onto another header)", engine="poi", outcome="rejected: rule `wrong_author`")
+@pytest.mark.security(
+    finding="identity",
+    attack="replayed seal (coinbase and extra data copied onto another header)",
+    engine="poi",
+    outcome="rejected: rule `wrong_author`",
+)
 def test_replayed_extra_data_on_another_header_is_rejected(swarm):
     """The thesis hole: copy coinbase + extra data of A's block onto a new header."""
     a, x = swarm.chains[0], swarm.chains[4]
@@ -118,7 +143,12 @@ def test_replayed_extra_data_on_another_header_is_rejected(swarm):
     rejects(x, block_rlp(nxt), 30, "wrong_author")
 
 
-@pytest.mark.security(finding="identity", attack="expired certificate", engine="poi", outcome="rejected: rule `expired_certificate`")
+@pytest.mark.security(
+    finding="identity",
+    attack="expired certificate",
+    engine="poi",
+    outcome="rejected: rule `expired_certificate`",
+)
 def test_expired_certificate(swarm):
     x = swarm.chains[4]
     cert = issue_certificate(swarm.controller_key, swarm.addresses[0], 77, 5, x.chain_id)
@@ -128,7 +158,12 @@ def test_expired_certificate(swarm):
     x.import_block(ok, 4)
 
 
-@pytest.mark.security(finding="identity", attack="certificate signed by another controller, for another chain, or junk", engine="poi", outcome="rejected: rule `bad_certificate`")
+@pytest.mark.security(
+    finding="identity",
+    attack="certificate signed by another controller, for another chain, or junk",
+    engine="poi",
+    outcome="rejected: rule `bad_certificate`",
+)
 def test_certificate_from_another_controller_or_chain(swarm):
     x = swarm.chains[4]
     rogue = key_from_seed("rogue-controller")
@@ -139,7 +174,12 @@ def test_certificate_from_another_controller_or_chain(swarm):
     rejects(x, forge_poi_block(x, x.head, key=swarm.keys[0], certificate=b"\x01\x02", timestamp=10), 10, "bad_certificate")
 
 
-@pytest.mark.security(finding="identity", attack="block without a certificate", engine="poi", outcome="rejected: rule `no_certificate` (`bad_extra_data` without room for one)")
+@pytest.mark.security(
+    finding="identity",
+    attack="block without a certificate",
+    engine="poi",
+    outcome="rejected: rule `no_certificate` (`bad_extra_data` without room for one)",
+)
 def test_no_certificate(swarm):
     x = swarm.chains[4]
     header = forge_header(x, x.head, timestamp=10, difficulty=poi_difficulty(10, 0),
@@ -150,7 +190,12 @@ def test_no_certificate(swarm):
     rejects(x, block_rlp(header), 10, "bad_extra_data")
 
 
-@pytest.mark.security(finding="identity", attack="revoked robot keeps sealing", engine="poi", outcome="rejected: rule `revoked_certificate`; the revoked robot stops sealing")
+@pytest.mark.security(
+    finding="identity",
+    attack="revoked robot keeps sealing",
+    engine="poi",
+    outcome="rejected: rule `revoked_certificate`; the revoked robot stops sealing",
+)
 def test_revoked_certificate(swarm):
     a, b, x = swarm.chains[0], swarm.chains[1], swarm.chains[4]
     raw = a.mine(10)
@@ -170,7 +215,12 @@ def test_revoked_certificate(swarm):
     y.import_block(raw, 10)
 
 
-@pytest.mark.security(finding="identity", attack="block stamped beyond the allowed clock drift", engine="poi", outcome="deferred: rule `future_timestamp`")
+@pytest.mark.security(
+    finding="identity",
+    attack="block stamped beyond the allowed clock drift",
+    engine="poi",
+    outcome="deferred: rule `future_timestamp`",
+)
 def test_future_block(swarm):
     x = swarm.chains[4]
     raw = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]], timestamp=12)
@@ -185,7 +235,12 @@ def _slot(x, miner, o):
     return max(1, math.ceil(Fraction(4, 5) * o + Fraction(1, 5) * r))
 
 
-@pytest.mark.security(finding="identity", attack="sealing before the engine's time slot (PoI priority slot, PoA period)", engine="poi", outcome="rejected: rule `timestamp_too_early`")
+@pytest.mark.security(
+    finding="identity",
+    attack="sealing before the engine's time slot (PoI priority slot, PoA period)",
+    engine="poi",
+    outcome="rejected: rule `timestamp_too_early`",
+)
 def test_timestamp_priority_lower_bound(swarm):
     a, x = swarm.chains[0], swarm.chains[4]
     cert = swarm.certificates[swarm.addresses[0]]
@@ -217,7 +272,12 @@ def test_offset_counts_every_recent_block_not_only_the_parent():
     assert eng.min_gap(Fraction(0)) == 1            # min_gap_s
 
 
-@pytest.mark.security(finding="identity", attack="sealing before the engine's time slot (PoI priority slot, PoA period)", engine="poi", outcome="rejected: rule `timestamp_too_early`")
+@pytest.mark.security(
+    finding="identity",
+    attack="sealing before the engine's time slot (PoI priority slot, PoA period)",
+    engine="poi",
+    outcome="rejected: rule `timestamp_too_early`",
+)
 def test_grandparent_sealer_is_slowed_down(swarm):
     x = swarm.chains[4]
     certs = swarm.certificates
@@ -234,7 +294,12 @@ def test_grandparent_sealer_is_slowed_down(swarm):
     x.import_block(forge_poi_block(x, x.head, key=k[0], certificate=certs[a[0]], timestamp=lower), lower)
 
 
-@pytest.mark.security(finding="identity", attack="sealing more often than the signer limit allows", engine="poi", outcome="rejected: rule `signer_limit`")
+@pytest.mark.security(
+    finding="identity",
+    attack="sealing more often than the signer limit allows",
+    engine="poi",
+    outcome="rejected: rule `signer_limit`",
+)
 def test_signer_limit(swarm):
     x = swarm.chains[4]
     k, a, certs = swarm.keys, swarm.addresses, swarm.certificates
@@ -275,7 +340,12 @@ def test_miner_waits_for_its_priority_slot(swarm):
     assert a.engine.earliest_time(a.get_header(a.head.parent_hash), a.view) is not None
 
 
-@pytest.mark.security(finding="identity", attack="wrong difficulty (PoI priority encoding, PoW target, PoA in-turn)", engine="poi", outcome="rejected: rule `wrong_difficulty`")
+@pytest.mark.security(
+    finding="identity",
+    attack="wrong difficulty (PoI priority encoding, PoW target, PoA in-turn)",
+    engine="poi",
+    outcome="rejected: rule `wrong_difficulty`",
+)
 def test_wrong_difficulty(swarm):
     x = swarm.chains[4]
     raw = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]],

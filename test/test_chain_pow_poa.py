@@ -81,7 +81,12 @@ def test_pow_nonce_search_finds_past_the_wrap():
     assert found[0] == 48 and found[1] == (7).to_bytes(8, "big")  # 40 before the wrap, then 0-7
 
 
-@pytest.mark.security(finding="identity", attack="PoW target not met, or mix hash not matching the nonce", engine="pow", outcome="rejected: rule `pow_target`")
+@pytest.mark.security(
+    finding="identity",
+    attack="PoW target not met, or mix hash not matching the nonce",
+    engine="pow",
+    outcome="rejected: rule `pow_target`",
+)
 def test_pow_target_not_met(pow_swarm):
     x = pow_swarm.chains[2]
     header = forge_header(x, x.head, timestamp=1, difficulty=DIFF, coinbase=pow_swarm.addresses[0])
@@ -102,8 +107,18 @@ def test_pow_target_not_met(pow_swarm):
     x.import_block(rlp.encode(good), 1)
 
 
-@pytest.mark.security(finding="identity", attack="wrong difficulty (PoI priority encoding, PoW target, PoA in-turn)", engine="pow", outcome="rejected: rule `wrong_difficulty`")
-@pytest.mark.security(finding="identity", attack="block stamped beyond the allowed clock drift", engine="pow", outcome="deferred: rule `future_timestamp`")
+@pytest.mark.security(
+    finding="identity",
+    attack="wrong difficulty (PoI priority encoding, PoW target, PoA in-turn)",
+    engine="pow",
+    outcome="rejected: rule `wrong_difficulty`",
+)
+@pytest.mark.security(
+    finding="identity",
+    attack="block stamped beyond the allowed clock drift",
+    engine="pow",
+    outcome="deferred: rule `future_timestamp`",
+)
 def test_pow_wrong_difficulty_and_future(pow_swarm):
     x = pow_swarm.chains[2]
     easy = forge_pow_block(x, x.head, coinbase=pow_swarm.addresses[0], difficulty=2, timestamp=1)
@@ -251,14 +266,24 @@ def test_poa_miner_loop(poa_swarm):
     assert all(authors[i] != authors[i + 1] for i in range(len(authors) - 1))
 
 
-@pytest.mark.security(finding="identity", attack="block sealed by a key outside the PoA signer set", engine="poa", outcome="rejected: rule `not_a_signer`")
+@pytest.mark.security(
+    finding="identity",
+    attack="block sealed by a key outside the PoA signer set",
+    engine="poa",
+    outcome="rejected: rule `not_a_signer`",
+)
 def test_poa_not_a_signer(poa_swarm):
     x = poa_swarm.chains[0]
     raw = forge_poa_block(x, x.head, key=poa_swarm.keys[3], timestamp=1)
     rejects(x, raw, 1, "not_a_signer")
 
 
-@pytest.mark.security(finding="identity", attack="wrong difficulty (PoI priority encoding, PoW target, PoA in-turn)", engine="poa", outcome="rejected: rule `wrong_difficulty`")
+@pytest.mark.security(
+    finding="identity",
+    attack="wrong difficulty (PoI priority encoding, PoW target, PoA in-turn)",
+    engine="poa",
+    outcome="rejected: rule `wrong_difficulty`",
+)
 def test_poa_wrong_difficulty(poa_swarm):
     x = poa_swarm.chains[3]
     signer = _by_addr(poa_swarm, x.signers[1])  # in turn for block 1
@@ -267,9 +292,24 @@ def test_poa_wrong_difficulty(poa_swarm):
     rejects(x, forge_poa_block(x, x.head, key=other, timestamp=1, difficulty=2), 1, "wrong_difficulty")
 
 
-@pytest.mark.security(finding="identity", attack="sealing more often than the signer limit allows", engine="poa", outcome="rejected: rule `signer_limit`")
-@pytest.mark.security(finding="identity", attack="sealing before the engine's time slot (PoI priority slot, PoA period)", engine="poa", outcome="rejected: rule `timestamp_too_early`")
-@pytest.mark.security(finding="identity", attack="block stamped beyond the allowed clock drift", engine="poa", outcome="deferred: rule `future_timestamp`")
+@pytest.mark.security(
+    finding="identity",
+    attack="sealing more often than the signer limit allows",
+    engine="poa",
+    outcome="rejected: rule `signer_limit`",
+)
+@pytest.mark.security(
+    finding="identity",
+    attack="sealing before the engine's time slot (PoI priority slot, PoA period)",
+    engine="poa",
+    outcome="rejected: rule `timestamp_too_early`",
+)
+@pytest.mark.security(
+    finding="identity",
+    attack="block stamped beyond the allowed clock drift",
+    engine="poa",
+    outcome="deferred: rule `future_timestamp`",
+)
 def test_poa_signer_limit_and_period(poa_swarm):
     x = poa_swarm.chains[3]
     s0 = _by_addr(poa_swarm, x.signers[0])
@@ -285,8 +325,18 @@ def test_poa_signer_limit_and_period(poa_swarm):
     rejects(slow, forge_poa_block(slow, slow.head, key=s0, timestamp=3), 3, "timestamp_too_early")
 
 
-@pytest.mark.security(finding="identity", attack="bad seal (zeroed, bad recovery id, high-s twin of a valid one)", engine="poa", outcome="rejected: rule `bad_seal`")
-@pytest.mark.security(finding="identity", attack="coinbase names another robot than the sealer", engine="poa", outcome="rejected: rule `wrong_author`")
+@pytest.mark.security(
+    finding="identity",
+    attack="bad seal (zeroed, bad recovery id, high-s twin of a valid one)",
+    engine="poa",
+    outcome="rejected: rule `bad_seal`",
+)
+@pytest.mark.security(
+    finding="identity",
+    attack="coinbase names another robot than the sealer",
+    engine="poa",
+    outcome="rejected: rule `wrong_author`",
+)
 def test_poa_bad_seal_and_wrong_author(poa_swarm):
     x = poa_swarm.chains[3]
     s0 = _by_addr(poa_swarm, x.signers[0])

@@ -53,7 +53,12 @@ def observer(s, **chain_kw):
     return RobotChain(s.genesis, eng, **chain_kw)
 
 
-@pytest.mark.security(finding="9", attack="re-org orphans transactions (pool full, nonce taken, superseded)", engine="poi", outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`")
+@pytest.mark.security(
+    finding="9",
+    attack="re-org orphans transactions (pool full, nonce taken, superseded)",
+    engine="poi",
+    outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`",
+)
 def test_orphaned_tx_refused_by_a_full_pool_is_reported_and_counted():
     s = make_swarm("poi", N, seed="requeue-full")
     a = s.chains[0]
@@ -79,7 +84,12 @@ def test_orphaned_tx_refused_by_a_full_pool_is_reported_and_counted():
     assert list(x.stats.lost_transactions) == [lost]
 
 
-@pytest.mark.security(finding="9", attack="re-org orphans transactions (pool full, nonce taken, superseded)", engine="poi", outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`")
+@pytest.mark.security(
+    finding="9",
+    attack="re-org orphans transactions (pool full, nonce taken, superseded)",
+    engine="poi",
+    outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`",
+)
 def test_requeued_tx_evicting_a_pooled_one_is_counted():
     s = make_swarm("poi", N, seed="requeue-evict")
     a = s.chains[0]
@@ -100,7 +110,12 @@ def test_requeued_tx_evicting_a_pooled_one_is_counted():
     assert x.status().txs_lost_by_rule == {"mempool_full": 1}
 
 
-@pytest.mark.security(finding="9", attack="re-org orphans transactions (pool full, nonce taken, superseded)", engine="poi", outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`")
+@pytest.mark.security(
+    finding="9",
+    attack="re-org orphans transactions (pool full, nonce taken, superseded)",
+    engine="poi",
+    outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`",
+)
 def test_orphaned_tx_whose_nonce_the_new_chain_took_is_counted():
     s = make_swarm("poi", N, seed="requeue-nonce")
     a, b, c = s.chains[0], s.chains[1], s.chains[2]
@@ -124,7 +139,12 @@ def test_orphaned_tx_whose_nonce_the_new_chain_took_is_counted():
     assert x.status().mempool_size == 0
 
 
-@pytest.mark.security(finding="9", attack="re-org orphans transactions (pool full, nonce taken, superseded)", engine="poi", outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`")
+@pytest.mark.security(
+    finding="9",
+    attack="re-org orphans transactions (pool full, nonce taken, superseded)",
+    engine="poi",
+    outcome="each loss reported typed (`mempool_full`, `stale_nonce`) and counted in `txs_lost_by_rule`",
+)
 def test_pooled_tx_superseded_by_the_new_head_is_counted():
     s = make_swarm("poi", N, seed="requeue-superseded")
     b = s.chains[1]

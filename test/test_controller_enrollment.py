@@ -48,7 +48,12 @@ def test_allow_listed_robot_gets_valid_certificate(make):
     assert c.ledger.certificates_of(ROBOT.public_key.to_canonical_address())[0].credential == "allow-list"
 
 
-@pytest.mark.security(finding="identity", attack="robot neither on the allow-list nor holding a token", engine="controller", outcome="refused: `not_on_allow_list`")
+@pytest.mark.security(
+    finding="identity",
+    attack="robot neither on the allow-list nor holding a token",
+    engine="controller",
+    outcome="refused: `not_on_allow_list`",
+)
 def test_closed_by_default(make):
     _refused(make().sign(_req(), 100), "not_on_allow_list", "not on allow-list")
     _refused(make(allow_list=["0x" + OTHER_ADDR.hex()]).sign(_req(nonce="n-2"), 100),
@@ -61,7 +66,12 @@ def test_open_enrollment_only_when_configured(make):
     assert r.ok and r.serial == 1
 
 
-@pytest.mark.security(finding="identity", attack="enrollment request with tampered fields or another robot's address", engine="controller", outcome="refused: `address_mismatch`")
+@pytest.mark.security(
+    finding="identity",
+    attack="enrollment request with tampered fields or another robot's address",
+    engine="controller",
+    outcome="refused: `address_mismatch`",
+)
 def test_open_enrollment_still_authenticated(make):
     c = make(open_enrollment=True)
     forged = dataclasses.replace(_req(key=OTHER), robot_address="0x" + ROBOT_ADDR.hex())
@@ -69,7 +79,12 @@ def test_open_enrollment_still_authenticated(make):
     _refused(c.sign(_req(t=200), 100), "stale_timestamp", "stale timestamp")
 
 
-@pytest.mark.security(finding="identity", attack="enrollment request with a bad signature", engine="controller", outcome="refused: `bad_signature`")
+@pytest.mark.security(
+    finding="identity",
+    attack="enrollment request with a bad signature",
+    engine="controller",
+    outcome="refused: `bad_signature`",
+)
 def test_bad_signature(make):
     c = make(open_enrollment=True)
     req = _req()
@@ -80,7 +95,12 @@ def test_bad_signature(make):
     _refused(c.sign(zero, 100), "bad_signature", "bad signature")
 
 
-@pytest.mark.security(finding="identity", attack="enrollment request with tampered fields or another robot's address", engine="controller", outcome="refused: `address_mismatch`")
+@pytest.mark.security(
+    finding="identity",
+    attack="enrollment request with tampered fields or another robot's address",
+    engine="controller",
+    outcome="refused: `address_mismatch`",
+)
 def test_address_mismatch_when_fields_tampered(make):
     c = make(open_enrollment=True)
     req = _req()
@@ -105,7 +125,12 @@ def test_asking_again_gets_the_same_certificate_until_half_its_validity_is_gone(
     _refused(c.sign(_req(t=402, nonce="n-4"), 402), "revoked_certificate", "revoked certificate")
 
 
-@pytest.mark.security(finding="identity", attack="request stamped ahead of a restarted controller whose clock is not set yet", engine="controller", outcome="refused: `clock_not_ready` (retryable, nothing kept)")
+@pytest.mark.security(
+    finding="identity",
+    attack="request stamped ahead of a restarted controller whose clock is not set yet",
+    engine="controller",
+    outcome="refused: `clock_not_ready` (retryable, nothing kept)",
+)
 def test_a_controller_without_a_clock_asks_a_later_robot_to_retry(make):
     # restarted mid-run, no /clock heard yet: its clock reads 0 while the run is at 37 s
     c = make(allow_list=["0x" + ROBOT_ADDR.hex()])
@@ -123,7 +148,12 @@ def test_a_controller_without_a_clock_asks_a_later_robot_to_retry(make):
     _refused(c.sign(_req(t=37, nonce="late"), 0), "stale_timestamp", "stale timestamp")
 
 
-@pytest.mark.security(finding="identity", attack="stale or future-dated enrollment request", engine="controller", outcome="refused: `stale_timestamp`")
+@pytest.mark.security(
+    finding="identity",
+    attack="stale or future-dated enrollment request",
+    engine="controller",
+    outcome="refused: `stale_timestamp`",
+)
 def test_stale_timestamp_both_directions(make):
     c = make(open_enrollment=True)
     assert c.sign(_req(t=95, nonce="a"), 100).ok  # exactly at the skew limit
@@ -134,7 +164,12 @@ def test_stale_timestamp_both_directions(make):
     assert "ahead" in r.error
 
 
-@pytest.mark.security(finding="identity", attack="replayed enrollment request", engine="controller", outcome="refused: `replayed_nonce`")
+@pytest.mark.security(
+    finding="identity",
+    attack="replayed enrollment request",
+    engine="controller",
+    outcome="refused: `replayed_nonce`",
+)
 def test_replayed_nonce(make):
     c = make(open_enrollment=True)
     req = _req()
@@ -144,7 +179,12 @@ def test_replayed_nonce(make):
     assert c.sign(_req(key=OTHER), 100).ok
 
 
-@pytest.mark.security(finding="identity", attack="enrollment request for another chain", engine="controller", outcome="refused: `wrong_chain`")
+@pytest.mark.security(
+    finding="identity",
+    attack="enrollment request for another chain",
+    engine="controller",
+    outcome="refused: `wrong_chain`",
+)
 def test_wrong_chain(make):
     _refused(make(open_enrollment=True).sign(_req(chain=CHAIN + 1), 100), "wrong_chain", "wrong chain")
 
@@ -164,13 +204,23 @@ def test_wrong_chain(make):
     dict(enrollment_token="bad token with spaces"),
     dict(enrollment_token="x" * 129),
 ])
-@pytest.mark.security(finding="identity", attack="malformed enrollment request (bad fields, wrong types)", engine="controller", outcome="refused: `malformed_request`, never raises")
+@pytest.mark.security(
+    finding="identity",
+    attack="malformed enrollment request (bad fields, wrong types)",
+    engine="controller",
+    outcome="refused: `malformed_request`, never raises",
+)
 def test_malformed_requests(make, change):
     r = make(open_enrollment=True).sign(dataclasses.replace(_req(), **change), 100)
     _refused(r, "malformed_request", "malformed request")
 
 
-@pytest.mark.security(finding="identity", attack="used up or never issued enrollment token", engine="controller", outcome="refused: `token_used` / `unknown_token`")
+@pytest.mark.security(
+    finding="identity",
+    attack="used up or never issued enrollment token",
+    engine="controller",
+    outcome="refused: `token_used` / `unknown_token`",
+)
 def test_token_lifecycle(make, tmp_path):
     c = make()
     token = c.issue_token(uses=2)
@@ -196,7 +246,12 @@ def test_single_use_token_survives_restart(make):
     _refused(make().sign(_req(key=OTHER, token=token, nonce="b"), 100), "token_used", "token used")
 
 
-@pytest.mark.security(finding="identity", attack="enrollment token bound to another robot", engine="controller", outcome="refused: `token_address_mismatch`")
+@pytest.mark.security(
+    finding="identity",
+    attack="enrollment token bound to another robot",
+    engine="controller",
+    outcome="refused: `token_address_mismatch`",
+)
 def test_token_bound_to_address(make):
     c = make()
     token = c.issue_token(uses=5, address="0x" + ROBOT_ADDR.hex())
@@ -212,7 +267,12 @@ def test_token_not_consumed_by_refused_request(make):
     assert c.sign(_req(token=token, nonce="fresh"), 100).ok
 
 
-@pytest.mark.security(finding="identity", attack="used up or never issued enrollment token", engine="controller", outcome="refused: `token_used` / `unknown_token`")
+@pytest.mark.security(
+    finding="identity",
+    attack="used up or never issued enrollment token",
+    engine="controller",
+    outcome="refused: `token_used` / `unknown_token`",
+)
 def test_bad_token_refused_even_if_allow_listed(make):
     c = make(allow_list=["0x" + ROBOT_ADDR.hex()])
     _refused(c.sign(_req(token="poi-unknown"), 100), "unknown_token", "unknown token")
@@ -224,7 +284,12 @@ def test_token_issued_by_another_process_is_seen(make, tmp_path):
     assert c.sign(_req(token=token), 100).ok
 
 
-@pytest.mark.security(finding="identity", attack="revoked robot re-enrolls", engine="controller", outcome="refused: `revoked_robot`")
+@pytest.mark.security(
+    finding="identity",
+    attack="revoked robot re-enrolls",
+    engine="controller",
+    outcome="refused: `revoked_robot`",
+)
 def test_revoked_robot_cannot_re_enroll(make):
     c = make(open_enrollment=True)
     assert c.sign(_req(nonce="a"), 100).ok
@@ -233,7 +298,12 @@ def test_revoked_robot_cannot_re_enroll(make):
     _refused(make(open_enrollment=True).sign(_req(nonce="c"), 100), "revoked_robot", "revoked robot")
 
 
-@pytest.mark.security(finding="6", attack="(c) robot re-enrolls after a per-serial revocation", engine="controller", outcome="refused: `revoked_certificate`; only a token bound to the robot re-admits it")
+@pytest.mark.security(
+    finding="6",
+    attack="(c) robot re-enrolls after a per-serial revocation",
+    engine="controller",
+    outcome="refused: `revoked_certificate`; only a token bound to the robot re-admits it",
+)
 def test_serial_revocation_does_not_ban_robot(make):
     c = make(open_enrollment=True)
     r = c.sign(_req(nonce="a"), 100)
@@ -253,7 +323,12 @@ def test_same_request_same_bytes_in_fresh_state(tmp_path):
     assert certs[0] == certs[1]
 
 
-@pytest.mark.security(finding="identity", attack="malformed enrollment request (bad fields, wrong types)", engine="controller", outcome="refused: `malformed_request`, never raises")
+@pytest.mark.security(
+    finding="identity",
+    attack="malformed enrollment request (bad fields, wrong types)",
+    engine="controller",
+    outcome="refused: `malformed_request`, never raises",
+)
 def test_sign_never_raises_on_garbage(make):
     c = make(open_enrollment=True)
     for change in (dict(robot_address=None), dict(nonce=None), dict(signature=None),

@@ -25,7 +25,12 @@ def poi_run(**overrides):
     return expand_grid(load_sweep(None, settings))[0]
 
 
-@pytest.mark.security(finding="7", attack="deriving robot or controller keys from the seed in results.csv", engine="all", outcome="no key matches: keys come from a per-sweep 0600 secret")
+@pytest.mark.security(
+    finding="7",
+    attack="deriving robot or controller keys from the seed in results.csv",
+    engine="all",
+    outcome="no key matches: keys come from a per-sweep 0600 secret",
+)
 def test_secret_file_is_private_and_stable(tmp_path):
     secret = load_or_create_secret(tmp_path)
     path = tmp_path / SECRET_FILE
@@ -37,7 +42,12 @@ def test_secret_file_is_private_and_stable(tmp_path):
         load_or_create_secret(tmp_path)
 
 
-@pytest.mark.security(finding="7", attack="deriving robot or controller keys from the seed in results.csv", engine="all", outcome="no key matches: keys come from a per-sweep 0600 secret")
+@pytest.mark.security(
+    finding="7",
+    attack="deriving robot or controller keys from the seed in results.csv",
+    engine="all",
+    outcome="no key matches: keys come from a per-sweep 0600 secret",
+)
 def test_keys_do_not_follow_from_the_seed(tmp_path):
     run = poi_run()
     secret = load_or_create_secret(tmp_path)
@@ -55,7 +65,12 @@ def test_keys_do_not_follow_from_the_seed(tmp_path):
     assert other.robots[0]["robot_addresses"] != addresses
 
 
-@pytest.mark.security(finding="7", attack="reading private keys from node parameters or run metadata", engine="all", outcome="none there: private keys only in 0600 key files")
+@pytest.mark.security(
+    finding="7",
+    attack="reading private keys from node parameters or run metadata",
+    engine="all",
+    outcome="none there: private keys only in 0600 key files",
+)
 def test_no_private_key_in_parameters_or_metadata(tmp_path):
     plan = plan_run(poi_run(), secret=load_or_create_secret(tmp_path))
     public = yaml.safe_dump(plan.node_parameters()) + repr(plan) + repr(plan.robots) + repr(plan.controller)
@@ -64,7 +79,12 @@ def test_no_private_key_in_parameters_or_metadata(tmp_path):
     assert "key_seed" not in plan.controller
 
 
-@pytest.mark.security(finding="7", attack="reading private keys from node parameters or run metadata", engine="all", outcome="none there: private keys only in 0600 key files")
+@pytest.mark.security(
+    finding="7",
+    attack="reading private keys from node parameters or run metadata",
+    engine="all",
+    outcome="none there: private keys only in 0600 key files",
+)
 def test_runner_writes_private_key_files_matching_the_plan(tmp_path):
     from experiment_manager.run.runner import _controller_params, _robot_key_params
 

@@ -27,7 +27,12 @@ def controller(tmp_path):
                            allow_list=["0x" + ROBOT_ADDR.hex()], fsync=False)
 
 
-@pytest.mark.security(finding="6", attack="(a) 50 signed requests from unknown keys", engine="controller", outcome="refused `not_on_allow_list`; nonce store unchanged")
+@pytest.mark.security(
+    finding="6",
+    attack="(a) 50 signed requests from unknown keys",
+    engine="controller",
+    outcome="refused `not_on_allow_list`; nonce store unchanged",
+)
 def test_refused_requests_do_not_grow_the_nonce_cache(controller, tmp_path):
     nonce_file = tmp_path / "state" / "nonces.jsonl"
     size_before = nonce_file.stat().st_size if nonce_file.exists() else 0
@@ -45,7 +50,12 @@ def test_refused_requests_do_not_grow_the_nonce_cache(controller, tmp_path):
     assert len(controller.nonces) == 1
 
 
-@pytest.mark.security(finding="6", attack="(b) eavesdropped enrollment token used with another key", engine="controller", outcome="refused `bad_token_proof`; the victim still enrolls with it")
+@pytest.mark.security(
+    finding="6",
+    attack="(b) eavesdropped enrollment token used with another key",
+    engine="controller",
+    outcome="refused `bad_token_proof`; the victim still enrolls with it",
+)
 def test_eavesdropped_token_is_useless_with_another_key(tmp_path):
     c = SwarmController(tmp_path / "state", tmp_path / "controller.key", CHAIN, 600, fsync=False)
     token = c.issue_token(uses=1)  # not bound to an address
@@ -73,7 +83,12 @@ def test_eavesdropped_token_is_useless_with_another_key(tmp_path):
     assert ok.ok and ok.serial == 1
 
 
-@pytest.mark.security(finding="6", attack="(c) robot re-enrolls after a per-serial revocation", engine="controller", outcome="refused: `revoked_certificate`; only a token bound to the robot re-admits it")
+@pytest.mark.security(
+    finding="6",
+    attack="(c) robot re-enrolls after a per-serial revocation",
+    engine="controller",
+    outcome="refused: `revoked_certificate`; only a token bound to the robot re-admits it",
+)
 def test_allow_list_does_not_undo_a_serial_revocation(controller):
     first = controller.sign(make_sign_request(ROBOT, CHAIN, 100, "a"), 100)
     assert first.ok
@@ -115,8 +130,18 @@ def _spin_until(executor, cond, timeout=30.0):
         assert time.monotonic() < deadline, "timed out"
 
 
-@pytest.mark.security(finding="6", attack="(d) a rogue controller answers GetPublicKey and Sign", engine="controller", outcome="robot keeps the configured controller; the rogue's signed list is refused")
-@pytest.mark.security(finding="6", attack="(e) junk or forged messages on /swarm_controller/revocations", engine="controller", outcome="counted (`bad_revocation_lists`), the robot node goes on")
+@pytest.mark.security(
+    finding="6",
+    attack="(d) a rogue controller answers GetPublicKey and Sign",
+    engine="controller",
+    outcome="robot keeps the configured controller; the rogue's signed list is refused",
+)
+@pytest.mark.security(
+    finding="6",
+    attack="(e) junk or forged messages on /swarm_controller/revocations",
+    engine="controller",
+    outcome="counted (`bad_revocation_lists`), the robot node goes on",
+)
 def test_robot_trusts_configured_controller_and_survives_bad_revocations(graph, tmp_path):
     from rclpy.parameter import Parameter
 

@@ -43,7 +43,11 @@ def _sibling_blocks(engine, s, signer, count):
 
 
 @pytest.mark.parametrize("engine", ["poi", "poa"])
-@pytest.mark.security(finding="5", attack="one author seals many blocks at one height", outcome="first stored, the other 19 rejected: rule `equivocation`; evidence kept once, counted in chain status")
+@pytest.mark.security(
+    finding="5",
+    attack="one author seals many blocks at one height",
+    outcome="first stored, the other 19 rejected: rule `equivocation`; evidence kept once, counted in chain status",
+)
 def test_twenty_blocks_by_one_signer_at_one_height(engine):
     s = make_swarm(engine, 3, seed=f"equiv-{engine}")
     x = s.chains[0]
@@ -73,7 +77,11 @@ def _hash(raw):
 
 
 @pytest.mark.parametrize("engine", ["poi", "poa"])
-@pytest.mark.security(finding="5", attack="equivocating block sent as an orphan", outcome="rejected: rule `equivocation`, not parked as an orphan")
+@pytest.mark.security(
+    finding="5",
+    attack="equivocating block sent as an orphan",
+    outcome="rejected: rule `equivocation`, not parked as an orphan",
+)
 def test_equivocating_orphan_is_rejected_before_it_is_kept(engine):
     """The second block need not connect: an orphan at a height the signer already used is
     refused by the parent-free check, not parked in the orphan pool."""
@@ -99,7 +107,12 @@ def test_honest_miner_does_not_seal_twice_at_a_height():
     assert raw is not None and a.sealed_at(1) and not a.sealed_at(2)
 
 
-@pytest.mark.security(finding="5", attack="one author seals many blocks at one height", engine="pow", outcome="side blocks per height bounded: rule `too_many_siblings` (a coinbase names nobody)")
+@pytest.mark.security(
+    finding="5",
+    attack="one author seals many blocks at one height",
+    engine="pow",
+    outcome="side blocks per height bounded: rule `too_many_siblings` (a coinbase names nobody)",
+)
 def test_pow_side_blocks_bounded_per_height():
     """PoW has no authenticated author, so a height can be stuffed with blocks under fresh
     coinbases; the number stored per height is bounded."""
@@ -147,7 +160,12 @@ def _equivocate(chain, key, cert, count=2):
             for i in range(count)]
 
 
-@pytest.mark.security(finding="5", attack="equivocation evidence sent to the controller", engine="controller", outcome="signer revoked in a new signed revocation list; the same evidence again changes nothing")
+@pytest.mark.security(
+    finding="5",
+    attack="equivocation evidence sent to the controller",
+    engine="controller",
+    outcome="signer revoked in a new signed revocation list; the same evidence again changes nothing",
+)
 def test_controller_revokes_the_equivocating_signer(enrolled):
     ctrl, keys, certs, x = enrolled
     cheat = keys[2]
@@ -168,7 +186,13 @@ def test_controller_revokes_the_equivocating_signer(enrolled):
     assert again.ok and not again.changed and ctrl.revocation_list.version == before + 1
 
 
-@pytest.mark.security(finding="5", attack="forged or junk equivocation evidence", engine="controller", outcome="refused with its reason (`same_block`, `different_signers`, `different_heights`, `bad_certificate`, `wrong_author`, `malformed_header`); nobody revoked")
+@pytest.mark.security(
+    finding="5",
+    attack="forged or junk equivocation evidence",
+    engine="controller",
+    outcome=("refused with its reason (`same_block`, `different_signers`, `different_heights`, `bad_certificate`, "
+             "`wrong_author`, `malformed_header`); nobody revoked"),
+)
 def test_controller_refuses_evidence_that_proves_nothing(enrolled):
     ctrl, keys, certs, x = enrolled
     a_raws = _equivocate(x, keys[1], certs[address(keys[1])])
@@ -214,7 +238,13 @@ def _height_one(chain):
     return g.copy(block_number=1, timestamp=g.timestamp + 1)
 
 
-@pytest.mark.security(finding="5", attack="equivocation evidence published on the radio-side topic", engine="controller", outcome="the controller node revokes the signer and republishes the signed list; junk evidence is counted, nothing revoked")
+@pytest.mark.security(
+    finding="5",
+    attack="equivocation evidence published on the radio-side topic",
+    engine="controller",
+    outcome=("the controller node revokes the signer and republishes the signed list; junk evidence is counted, "
+             "nothing revoked"),
+)
 def test_evidence_over_ros_ends_in_a_published_revocation(tmp_path):
     """Over a real rclpy graph: a robot publishes evidence on /swarm_controller/evidence, the
     controller node (controller_node.py) verifies it, revokes the signer and publishes the new

@@ -74,7 +74,12 @@ def _attacker_with_slot_one(x, swarm):
     raise AssertionError("no robot with a 1 s slot on genesis for this seed")
 
 
-@pytest.mark.security(finding="3", attack="back-dated sibling (parent + 1) withheld, published late (now = 500)", engine="poi", outcome="stored but not made head (`late_heads_refused`); the honest tip stays")
+@pytest.mark.security(
+    finding="3",
+    attack="back-dated sibling (parent + 1) withheld, published late (now = 500)",
+    engine="poi",
+    outcome="stored but not made head (`late_heads_refused`); the honest tip stays",
+)
 def test_backdated_sibling_published_late_does_not_orphan_the_honest_tip():
     s = poi_swarm()
     x = s.chains[N - 1]
@@ -122,7 +127,12 @@ def test_late_block_arriving_within_the_bound_still_competes():
     assert x.head_hash == header_of(late).hash
 
 
-@pytest.mark.security(finding="3", attack="back-dated sibling (parent + 1) withheld, published late (now = 500)", engine="poa", outcome="stored but not made head (`late_heads_refused`); the honest tip stays")
+@pytest.mark.security(
+    finding="3",
+    attack="back-dated sibling (parent + 1) withheld, published late (now = 500)",
+    engine="poa",
+    outcome="stored but not made head (`late_heads_refused`); the honest tip stays",
+)
 def test_late_inturn_poa_block_does_not_orphan_an_out_of_turn_tip():
     s = make_swarm("poa", 3, seed="forkchoice-poa")
     x = s.chains[0]
@@ -160,7 +170,12 @@ def _honest_history(seed):
 
 
 @pytest.mark.parametrize("seed", ["sync-a", "sync-b"])
-@pytest.mark.security(finding="3", attack="robot syncs a forked history late, in any order", engine="poi", outcome="reaches the swarm's head")
+@pytest.mark.security(
+    finding="3",
+    attack="robot syncs a forked history late, in any order",
+    engine="poi",
+    outcome="reaches the swarm's head",
+)
 def test_honest_late_sync_reaches_the_swarm_head_in_any_order(seed):
     s, produced, swarm_head = _honest_history(seed)
     by_hash = {header_of(r).hash: r for r in produced}
@@ -192,7 +207,12 @@ def _canonical(chain):
 
 
 # ------------------------------------------------------------------ timestamp choice
-@pytest.mark.security(finding="3", attack="stamping before the priority slot by skipping the noise r", engine="poi", outcome="rejected: rule `timestamp_too_early`")
+@pytest.mark.security(
+    finding="3",
+    attack="stamping before the priority slot by skipping the noise r",
+    engine="poi",
+    outcome="rejected: rule `timestamp_too_early`",
+)
 def test_stamping_before_the_priority_slot_is_refused():
     """The thesis enforces only alpha*o: a robot skipping its noise r stamps earlier and
     wins every 'earlier timestamp' fork.  The whole slot is enforced now."""
@@ -207,7 +227,12 @@ def test_stamping_before_the_priority_slot_is_refused():
 
 
 # ------------------------------------------------------------------ free bytes
-@pytest.mark.security(finding="3", attack="choosing the 32 vanity bytes", engine=('poi', 'pow', 'poa'), outcome="rejected: rule `bad_vanity`")
+@pytest.mark.security(
+    finding="3",
+    attack="choosing the 32 vanity bytes",
+    engine=('poi', 'pow', 'poa'),
+    outcome="rejected: rule `bad_vanity`",
+)
 def test_vanity_other_than_the_fixed_value_is_rejected_by_every_engine():
     s = poi_swarm()
     x = s.chains[N - 1]
@@ -262,7 +287,11 @@ def _tie_pair_poa():
 
 
 @pytest.mark.parametrize("engine", ["poi", "poa"])
-@pytest.mark.security(finding="3", attack="grinding a free header field (gas limit, 16 tries) to win an equal-difficulty tie", outcome="the ground block is stored, never head (tie-break by parent and author)")
+@pytest.mark.security(
+    finding="3",
+    attack="grinding a free header field (gas limit, 16 tries) to win an equal-difficulty tie",
+    outcome="the ground block is stored, never head (tie-break by parent and author)",
+)
 def test_grinding_free_header_bytes_does_not_win_a_tie(engine):
     s, x, genesis, build = _tie_pair_poi() if engine == "poi" else _tie_pair_poa()
     candidates = list(range(N)) if engine == "poi" else [0, 2]
@@ -287,7 +316,12 @@ def test_grinding_free_header_bytes_does_not_win_a_tie(engine):
             assert z.has_block(header_of(raw).hash)
 
 
-@pytest.mark.security(finding="3", attack="grinding a free header field (gas limit, 16 tries) to win an equal-difficulty tie", engine="pow", outcome="tie-break is the block hash: every try costs a PoW solution")
+@pytest.mark.security(
+    finding="3",
+    attack="grinding a free header field (gas limit, 16 tries) to win an equal-difficulty tie",
+    engine="pow",
+    outcome="tie-break is the block hash: every try costs a PoW solution",
+)
 def test_tie_break_is_fixed_by_parent_and_author():
     s, x, genesis, build = _tie_pair_poi()
     a = header_of(build(0))
@@ -299,7 +333,12 @@ def test_tie_break_is_fixed_by_parent_and_author():
     assert pow_engine.tie_break(a) == a.hash   # PoW: another hash costs another solution
 
 
-@pytest.mark.security(finding="3", attack="invalid block published late (lateness as an exemption)", engine="poi", outcome="validated in full: rejected as in time, unknown parent deferred")
+@pytest.mark.security(
+    finding="3",
+    attack="invalid block published late (lateness as an exemption)",
+    engine="poi",
+    outcome="validated in full: rejected as in time, unknown parent deferred",
+)
 def test_unknown_parent_and_invalid_late_blocks_still_fail_as_before():
     """Lateness is no exemption: a late block is validated in full."""
     s = poi_swarm()
@@ -332,7 +371,14 @@ def _give(chain, raws, now):
             chain.import_block(raw, now)
 
 
-@pytest.mark.security(finding="3", attack="a longer side chain of less total difficulty (3 out-of-turn PoA blocks against 2 in-turn ones), then a block at the side chain's height", engine="poa", outcome="the side blocks are stored beside the head; the robot seals and imports at that height (py-evm's gap records stay consistent; before: HeaderNotFound killed the robot)")
+@pytest.mark.security(
+    finding="3",
+    attack=("a longer side chain of less total difficulty (3 out-of-turn PoA blocks against 2 in-turn ones), then a "
+            "block at the side chain's height"),
+    engine="poa",
+    outcome=("the side blocks are stored beside the head; the robot seals and imports at that height (py-evm's gap "
+             "records stay consistent; before: HeaderNotFound killed the robot)"),
+)
 def test_a_side_block_above_the_head_does_not_break_the_next_block_at_its_height():
     """Three robots sign; chain A is three out-of-turn blocks (total difficulty 1+3), chain B
     two in-turn ones (1+4). A robot holding B that hears A keeps B and stores A's #3 above its

@@ -286,9 +286,12 @@ def test_a_profile_path_over_http_reads_nothing(served, tmp_path):
 
 
 # -- 5. GET has no side effects -----------------------------------------------------------------
-@pytest.mark.security(finding="front door 5", attack="GET /download/report.zip without the token (an <img> tag "
-                      "on any page), 45 times", engine="all",
-                      outcome="no report built, DIR unchanged, each answer a file read; POST /api/report needs the token")
+@pytest.mark.security(
+    finding="front door 5",
+    attack="GET /download/report.zip without the token (an <img> tag on any page), 45 times",
+    engine="all",
+    outcome="no report built, DIR unchanged, each answer a file read; POST /api/report needs the token",
+)
 def test_getting_the_report_builds_nothing(served):
     _store_rows(served.out_dir)
     before = sorted(str(p.relative_to(served.out_dir)) for p in served.out_dir.rglob("*"))
@@ -417,8 +420,12 @@ def test_a_remote_dashboard_needs_allow_remote_and_the_token(tmp_path):
         remote.stop()
 
 
-@pytest.mark.security(finding="front door design", attack="slow-headers client: one header line every 0.2 s, for "
-                      "ever", engine="all", outcome="connection closed at the header deadline (uvicorn itself has none)")
+@pytest.mark.security(
+    finding="front door design",
+    attack="slow-headers client: one header line every 0.2 s, for ever",
+    engine="all",
+    outcome="connection closed at the header deadline (uvicorn itself has none)",
+)
 def test_a_slow_header_client_is_cut_off(tmp_path, monkeypatch):
     from experiment_manager.dashboard import server
 

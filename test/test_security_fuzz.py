@@ -49,7 +49,12 @@ def run_target(target: str, examples: int, *extra) -> dict:
     return summary
 
 
-@pytest.mark.security(finding="1", attack="the reported packet: one ~18 KB block of 6000 (and 4000) nested lists", engine="all", outcome="robot survives (run in a subprocess): rejected `malformed_rlp` in < 50 ms CPU, state unchanged")
+@pytest.mark.security(
+    finding="1",
+    attack="the reported packet: one ~18 KB block of 6000 (and 4000) nested lists",
+    engine="all",
+    outcome="robot survives (run in a subprocess): rejected `malformed_rlp` in < 50 ms CPU, state unchanged",
+)
 def test_issue_packet_of_6000_nested_lists_is_rejected_not_fatal():
     """The packet of the report (~18 KB, under the 32 KB radio limit) and its 4000-deep
     cousin (~90 ms CPU before): a typed ``malformed_rlp`` rejection, under 50 ms CPU."""
@@ -58,7 +63,12 @@ def test_issue_packet_of_6000_nested_lists_is_rejected_not_fatal():
     assert summary["examples"] == 4
 
 
-@pytest.mark.security(finding="fuzzing", attack="6000- and 100000-deep nests at every entry point, then hypothesis over position and depth", engine="all", outcome="no crash (subprocess), typed rejection only, < 50 ms CPU per input")
+@pytest.mark.security(
+    finding="fuzzing",
+    attack="6000- and 100000-deep nests at every entry point, then hypothesis over position and depth",
+    engine="all",
+    outcome="no crash (subprocess), typed rejection only, < 50 ms CPU per input",
+)
 def test_nested_attack_everywhere_rejected_typed_in_bounded_cpu():
     """6000- and 100000-deep nests as block (header, header field, transaction list, legacy
     field, typed access list, uncles), transaction, certificate, blocks reply, get-blocks
@@ -81,7 +91,12 @@ def test_nested_attack_everywhere_rejected_typed_in_bounded_cpu():
 
 
 @pytest.mark.parametrize("target", sorted(t for t in EXAMPLES if t != "attack"))
-@pytest.mark.security(finding="fuzzing", attack="hypothesis fuzz of `{target}` in a subprocess", engine="all", outcome="no crash, typed errors only, state unchanged after a rejection, < 100 ms CPU per input")
+@pytest.mark.security(
+    finding="fuzzing",
+    attack="hypothesis fuzz of `{target}` in a subprocess",
+    engine="all",
+    outcome="no crash, typed errors only, state unchanged after a rejection, < 100 ms CPU per input",
+)
 def test_fuzz_target_in_subprocess(target):
     n = EXAMPLES[target]
     summary = run_target(target, n)

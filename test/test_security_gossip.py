@@ -58,7 +58,15 @@ def _junk_orphan(engine, s, x, i):
 
 
 @pytest.mark.parametrize("engine", ["poi", "poa", "pow"])
-@pytest.mark.security(finding="2", attack="64 junk orphans (unknown parent, no valid author or work) against an honest orphan", outcome={'poi': 'rejected before storing: rule `wrong_author`; the honest orphan stays', 'poa': 'rejected before storing: rule `not_a_signer`; the honest orphan stays', 'pow': 'rejected before storing: rule `pow_target`; the honest orphan stays'})
+@pytest.mark.security(
+    finding="2",
+    attack="64 junk orphans (unknown parent, no valid author or work) against an honest orphan",
+    outcome={
+        "poi": "rejected before storing: rule `wrong_author`; the honest orphan stays",
+        "poa": "rejected before storing: rule `not_a_signer`; the honest orphan stays",
+        "pow": "rejected before storing: rule `pow_target`; the honest orphan stays",
+    },
+)
 def test_junk_orphans_are_rejected_and_cannot_evict_an_honest_orphan(engine):
     s = _swarm(engine)
     x = Gossip(s.chains[0])
@@ -76,7 +84,12 @@ def test_junk_orphans_are_rejected_and_cannot_evict_an_honest_orphan(engine):
     assert x.chain.head_hash == block_hash_of(b2) and x.orphan_count == 0
 
 
-@pytest.mark.security(finding="2", attack="orphan with a copied honest header and a junk body", engine="poi", outcome="rejected: rule `bad_tx_root`; the honest block still imports")
+@pytest.mark.security(
+    finding="2",
+    attack="orphan with a copied honest header and a junk body",
+    engine="poi",
+    outcome="rejected: rule `bad_tx_root`; the honest block still imports",
+)
 def test_orphan_with_copied_header_and_junk_body_is_refused():
     """Without the body check a copied header with another body squats the honest hash."""
     s = _swarm("poi")
@@ -94,7 +107,12 @@ def test_orphan_with_copied_header_and_junk_body_is_refused():
 
 
 @pytest.mark.parametrize("junk", ["typed tx of an unknown type", "tx list nested 6000 deep"])
-@pytest.mark.security(finding="2", attack="block with a copied honest header and a body that does not decode, sent first", engine="poi", outcome="rejected: rule `malformed_rlp`, not remembered; the honest block still imports")
+@pytest.mark.security(
+    finding="2",
+    attack="block with a copied honest header and a body that does not decode, sent first",
+    engine="poi",
+    outcome="rejected: rule `malformed_rlp`, not remembered; the honest block still imports",
+)
 def test_copied_header_with_an_undecodable_body_does_not_bar_the_honest_block(junk):
     """The block hash is read from the header bytes alone, so junk after a copied header
     carries the honest hash: refusing it must not mark that hash as a bad block."""
@@ -118,7 +136,12 @@ def test_copied_header_with_an_undecodable_body_does_not_bar_the_honest_block(ju
     assert x.chain.head_hash == block_hash_of(b2)
 
 
-@pytest.mark.security(finding="2", attack="certified robot floods 200 orphans", engine="poi", outcome="held to `max_orphans_per_author`; the honest orphan stays")
+@pytest.mark.security(
+    finding="2",
+    attack="certified robot floods 200 orphans",
+    engine="poi",
+    outcome="held to `max_orphans_per_author`; the honest orphan stays",
+)
 def test_certified_flood_evicts_only_its_own_orphans():
     """A certified robot may send orphans (its header authenticates), but it gets a share."""
     s = _swarm("poi", n=4)
@@ -150,7 +173,12 @@ def _chain_of(engine, blocks):
     return s, g, t
 
 
-@pytest.mark.security(finding="2", attack="block-request flood (4 radios every tick)", engine="all", outcome="the robot's own transactions still go out every tick")
+@pytest.mark.security(
+    finding="2",
+    attack="block-request flood (4 radios every tick)",
+    engine="all",
+    outcome="the robot's own transactions still go out every tick",
+)
 def test_request_flood_does_not_starve_own_transactions():
     """4 junk packets a step (requests from 4 radios) used to outrank the robot's own votes."""
     s, g, t = _chain_of("poi", 20)
@@ -169,7 +197,13 @@ def test_request_flood_does_not_starve_own_transactions():
     assert len(sent_own) == 10
 
 
-@pytest.mark.security(finding="2", attack="block-request amplification (40 requests a second from one radio)", engine="all", outcome="replies per sender bounded to burst + 64 KB/s (`get_blocks_throttled` / `get_blocks_trimmed`); other radios served in full")
+@pytest.mark.security(
+    finding="2",
+    attack="block-request amplification (40 requests a second from one radio)",
+    engine="all",
+    outcome=("replies per sender bounded to burst + 64 KB/s (`get_blocks_throttled` / `get_blocks_trimmed`); other "
+             "radios served in full"),
+)
 def test_block_request_amplification_is_bounded():
     s, g, t = _chain_of("poi", 20)
     request_bytes = reply_bytes = 0

@@ -11,7 +11,11 @@ from poi_chain.testing import forge_poi_block, key_from_seed
 
 
 @pytest.mark.parametrize("engine", ["poi", "poa", "pow"])
-@pytest.mark.security(finding="8", attack="none: honest lossy swarm (the baseline an attack must stand out from)", outcome="`rejected_blocks` = 0; deferrals counted apart in `deferred_blocks`")
+@pytest.mark.security(
+    finding="8",
+    attack="none: honest lossy swarm (the baseline an attack must stand out from)",
+    outcome="`rejected_blocks` = 0; deferrals counted apart in `deferred_blocks`",
+)
 def test_honest_swarm_rejects_nothing(engine):
     s, gs, _radio = run(engine, 5, line(5), 0.2, 60, seed=3, tx_every=4)
     statuses = [g.chain.status() for g in gs]
@@ -23,7 +27,12 @@ def test_honest_swarm_rejects_nothing(engine):
     assert {r for st in statuses for r in st.deferred_by_rule} <= {"unknown_parent", "future_timestamp"}
 
 
-@pytest.mark.security(finding="8", attack="one forged block among honest deferrals", engine="poi", outcome="counted in `rejected_blocks` (+1), not in `deferred_blocks`")
+@pytest.mark.security(
+    finding="8",
+    attack="one forged block among honest deferrals",
+    engine="poi",
+    outcome="counted in `rejected_blocks` (+1), not in `deferred_blocks`",
+)
 def test_a_real_rejection_is_counted_apart_from_deferrals():
     s, gs, _radio = run("poi", 3, line(3), 0.2, 40, seed=4)
     x = gs[0].chain

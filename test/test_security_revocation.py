@@ -63,7 +63,12 @@ def canonical(chain):
     return [chain.canonical_hash(n) for n in range(1, chain.height + 1)]
 
 
-@pytest.mark.security(finding="4", attack="revocation list arrives after the blocks (late list vs list first)", engine="poi", outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`")
+@pytest.mark.security(
+    finding="4",
+    attack="revocation list arrives after the blocks (late list vs list first)",
+    engine="poi",
+    outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`",
+)
 def test_late_sync_and_early_list_reach_the_same_head():
     swarm = _swarm()
     revoked = swarm.addresses[0]
@@ -103,7 +108,12 @@ def test_late_sync_and_early_list_reach_the_same_head():
     assert late_list.stats.rejected_by_rule.get("revoked_certificate", 0) >= 1
 
 
-@pytest.mark.security(finding="4", attack="revocation list arrives after the blocks (late list vs list first)", engine="poi", outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`")
+@pytest.mark.security(
+    finding="4",
+    attack="revocation list arrives after the blocks (late list vs list first)",
+    engine="poi",
+    outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`",
+)
 def test_revocation_does_not_reach_back_before_its_time():
     swarm = _swarm()
     a, x = swarm.chains[0], swarm.chains[4]
@@ -125,7 +135,12 @@ def test_revocation_does_not_reach_back_before_its_time():
         raise AssertionError("a block stamped at the revocation time was accepted")
 
 
-@pytest.mark.security(finding="4", attack="revocation time moved back without re-signing", engine="poi", outcome="typed `RevocationError`; the list is not applied")
+@pytest.mark.security(
+    finding="4",
+    attack="revocation time moved back without re-signing",
+    engine="poi",
+    outcome="typed `RevocationError`; the list is not applied",
+)
 def test_effective_time_is_signed():
     import rlp
 
@@ -156,7 +171,12 @@ def _mine_on(chain, parent_raws, t_from=1):
     raise AssertionError("no block sealed")
 
 
-@pytest.mark.security(finding="4", attack="revocation list arrives after the blocks (late list vs list first)", engine="poi", outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`")
+@pytest.mark.security(
+    finding="4",
+    attack="revocation list arrives after the blocks (late list vs list first)",
+    engine="poi",
+    outcome="same head either way; blocks stamped before the list's time kept, from it rule `revoked_certificate`",
+)
 def test_head_moves_to_a_stored_side_branch():
     a1, t1 = _mine_on(_swarm().chains[1], [])
     b, tb = _mine_on(_swarm().chains[0], [a1], t1 + 1)        # robot 0, to be revoked from tb
@@ -177,7 +197,12 @@ def test_head_moves_to_a_stored_side_branch():
     assert late.canonical_hash(3) is None and late.stats.reorgs >= 1
 
 
-@pytest.mark.security(finding="10", attack="robot revoked as a whole keeps sending votes", engine="poi", outcome="honest sealers leave its transactions out (the pool still takes them)")
+@pytest.mark.security(
+    finding="10",
+    attack="robot revoked as a whole keeps sending votes",
+    engine="poi",
+    outcome="honest sealers leave its transactions out (the pool still takes them)",
+)
 def test_honest_sealers_leave_out_the_transactions_of_a_revoked_robot():
     from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
     from poi_chain.testing import COUNTER_RUNTIME, sign_tx
@@ -215,7 +240,13 @@ def _vote(swarm, i):
                    gas=100_000)
 
 
-@pytest.mark.security(finding="10", attack="colluding certified sealer includes the votes of a robot revoked as a whole", engine="poi", outcome="rejected: rule `revoked_sender` for blocks stamped from the revocation time (earlier ones kept); a late list drops them and their descendants: same head either way")
+@pytest.mark.security(
+    finding="10",
+    attack="colluding certified sealer includes the votes of a robot revoked as a whole",
+    engine="poi",
+    outcome=("rejected: rule `revoked_sender` for blocks stamped from the revocation time (earlier ones kept); a "
+             "late list drops them and their descendants: same head either way"),
+)
 def test_a_block_with_an_ejected_robots_vote_is_invalid_from_its_revocation_time():
     from poi_chain.execcache import ExecutionCache
 

@@ -86,7 +86,12 @@ def test_transactions_with_access_lists_pass_and_decode(world):
         assert wire.check_block(in_block, max_bytes=len(in_block)) == in_block
 
 
-@pytest.mark.security(finding="1", attack="nested lists at each position of each message", engine="all", outcome="typed `malformed_payload` from the shape guard, before anything recursive runs")
+@pytest.mark.security(
+    finding="1",
+    attack="nested lists at each position of each message",
+    engine="all",
+    outcome="typed `malformed_payload` from the shape guard, before anything recursive runs",
+)
 def test_nested_lists_rejected_at_the_first_misplaced_list(world):
     payload = attack_payloads(6000, world.header_rlp)["block_as_header"][1]
     with pytest.raises(MalformedPayload) as info:
@@ -99,7 +104,12 @@ def test_nested_lists_rejected_at_the_first_misplaced_list(world):
 
 @pytest.mark.parametrize("name", sorted(attack_payloads(1, b"\xc0")))
 @pytest.mark.parametrize("depth", [1, 2, 100000])
-@pytest.mark.security(finding="1", attack="nested lists at each position of each message", engine="all", outcome="typed `malformed_payload` from the shape guard, before anything recursive runs")
+@pytest.mark.security(
+    finding="1",
+    attack="nested lists at each position of each message",
+    engine="all",
+    outcome="typed `malformed_payload` from the shape guard, before anything recursive runs",
+)
 def test_every_attack_position_rejected(world, name, depth):
     target, payload = cached_attacks(depth, world.header_rlp)[name]
     shapes = {
@@ -139,20 +149,36 @@ def test_every_attack_position_rejected(world, name, depth):
     (b"\xf8\x03\xc0\xc0\xc0", "long-form prefix for a short item"),
     (b"\xf9\x00\x40" + b"\x80" * 64, "zero byte"),
 ])
-@pytest.mark.security(finding="1", attack="malformed block shapes (17 kinds: empty, truncated, trailing bytes, non-canonical, wrong counts, unknown tx type, bad lengths)", engine="all", outcome="typed `malformed_payload` naming what was wrong")
+@pytest.mark.security(
+    finding="1",
+    attack=("malformed block shapes (17 kinds: empty, truncated, trailing bytes, non-canonical, wrong counts, "
+            "unknown tx type, bad lengths)"),
+    engine="all",
+    outcome="typed `malformed_payload` naming what was wrong",
+)
 def test_block_shape_rules(payload, reason):
     with pytest.raises(MalformedPayload, match=reason):
         wire.check_block(payload, max_bytes=BIG)
 
 
-@pytest.mark.security(finding="1", attack="blocks reply with more blocks than a robot asks for", engine="all", outcome="typed `GossipError` (more than 64 items)")
+@pytest.mark.security(
+    finding="1",
+    attack="blocks reply with more blocks than a robot asks for",
+    engine="all",
+    outcome="typed `GossipError` (more than 64 items)",
+)
 def test_blocks_reply_is_bounded_by_what_a_robot_asks_for():
     wire.check_shape(rlp.encode([b"\x01"] * 64), wire.BLOCKS_SHAPE, what="blocks", max_bytes=BIG)
     with pytest.raises(GossipError, match="blocks reply has more than 64 items"):
         decode_blocks(rlp.encode([b"\x01"] * 65))
 
 
-@pytest.mark.security(finding="1", attack="oversized, item-heavy or deeply nested payloads (200000 levels)", engine="all", outcome="typed `malformed_payload` from the byte, item and depth budgets; the check does not recurse")
+@pytest.mark.security(
+    finding="1",
+    attack="oversized, item-heavy or deeply nested payloads (200000 levels)",
+    engine="all",
+    outcome="typed `malformed_payload` from the byte, item and depth budgets; the check does not recurse",
+)
 def test_size_item_and_depth_budgets():
     flat = rlp.encode([b"a"] * 100)
     shape = wire.ListOf("flat", wire.BYTES, max_len=1000)
@@ -171,7 +197,12 @@ def test_size_item_and_depth_budgets():
         wire.check_shape(deep, tower, what="tower", max_bytes=100, max_depth=9)
 
 
-@pytest.mark.security(finding="1", attack="oversized, item-heavy or deeply nested payloads (200000 levels)", engine="all", outcome="typed `malformed_payload` from the byte, item and depth budgets; the check does not recurse")
+@pytest.mark.security(
+    finding="1",
+    attack="oversized, item-heavy or deeply nested payloads (200000 levels)",
+    engine="all",
+    outcome="typed `malformed_payload` from the byte, item and depth budgets; the check does not recurse",
+)
 def test_walk_is_iterative_not_recursive():
     """200000 nested lists under a recursion limit of 200: the walk uses no call stack."""
     deep = nested_lists(200000)
@@ -186,7 +217,12 @@ def test_walk_is_iterative_not_recursive():
         sys.setrecursionlimit(old)
 
 
-@pytest.mark.security(finding="1", attack="6000-deep nested RLP lists at every decoder (block, tx, blocks, get-blocks, certificate, revocation list)", engine="all", outcome="typed rejection at each entry point, counted by rule; chain and mempool unchanged")
+@pytest.mark.security(
+    finding="1",
+    attack="6000-deep nested RLP lists at every decoder (block, tx, blocks, get-blocks, certificate, revocation list)",
+    engine="all",
+    outcome="typed rejection at each entry point, counted by rule; chain and mempool unchanged",
+)
 def test_entry_points_raise_their_own_typed_errors(world):
     c = world.chains[1]
     attacks = attack_payloads(6000, world.header_rlp)
@@ -214,7 +250,12 @@ def test_entry_points_raise_their_own_typed_errors(world):
     assert c.stats.rejected_by_rule["malformed_rlp"] == before[3].get("malformed_rlp", 0) + 1
 
 
-@pytest.mark.security(finding="1", attack="6000-deep nested RLP lists at every decoder (block, tx, blocks, get-blocks, certificate, revocation list)", engine="all", outcome="typed rejection at each entry point, counted by rule; chain and mempool unchanged")
+@pytest.mark.security(
+    finding="1",
+    attack="6000-deep nested RLP lists at every decoder (block, tx, blocks, get-blocks, certificate, revocation list)",
+    engine="all",
+    outcome="typed rejection at each entry point, counted by rule; chain and mempool unchanged",
+)
 def test_gossip_counts_the_attack_by_rule(world):
     g = Gossip(world.chains[2], max_payload_bytes=BIG)
     attacks = attack_payloads(6000, world.header_rlp)
