@@ -434,3 +434,185 @@
     +        object.__setattr__(self, "XX_robotsXX", frozenset(a for a, _s, _e in entries))'
   verdict: killed by test/test_revocation_mutants.py
   why: test_the_per_robot_index_knows_every_revoked_robot (has_revocation_for)
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-_EPS = 1e-9
+
+    +_EPS = 2e-09'
+  verdict: equivalent
+  why: '_EPS only absorbs float rounding of differences such as 0.9 - 0.8 (errors of about 1e-16): 1e-9 and 2e-9
+    accept and refuse the same figures, which are counts over at most thousands of runs and times reported to 0.1
+    s; no figure of a real comparison lies between 1e-9 and 2e-9 beyond a bound'
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-    return a[0] <= b[1] + _EPS and b[0] <= a[1] + _EPS
+
+    +    return a[0] < b[1] + _EPS and b[0] <= a[1] + _EPS'
+  verdict: equivalent
+  why: a[0] < b[1] + _EPS and a[0] <= b[1] + _EPS differ only when a[0] is exactly b[1] + 1e-9, which no Wilson
+    bound is; touching intervals (a[0] == b[1]) still overlap under both
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-    return a[0] <= b[1] + _EPS and b[0] <= a[1] + _EPS
+
+    +    return a[0] <= b[1] - _EPS and b[0] <= a[1] + _EPS'
+  verdict: killed by test/test_agreement_mutants.py
+  why: test_touching_intervals_overlap_whichever_is_given_first ((0.4, 0.9) and (0.1, 0.4) share 0.4)
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-    return a[0] <= b[1] + _EPS and b[0] <= a[1] + _EPS
+
+    +    return a[0] <= b[1] + _EPS and b[0] < a[1] + _EPS'
+  verdict: equivalent
+  why: 'as for the first comparison: b[0] < a[1] + _EPS and b[0] <= a[1] + _EPS differ only at b[0] == a[1] + 1e-9
+    exactly'
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-    if ours is None or ref is None or ref <= 0.0:
+
+    +    if ours is None or ref is None or ref < 0.0:'
+  verdict: killed by test/test_agreement_mutants.py
+  why: test_a_median_ratio_against_a_reference_median_of_zero_is_none_and_of_one_is_ours (a reference median of
+    0 s gives no ratio, not a ZeroDivisionError)
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-    if ours is None or ref is None or ref <= 0.0:
+
+    +    if ours is None or ref is None or ref <= 1.0:'
+  verdict: killed by test/test_agreement_mutants.py
+  why: test_a_median_ratio_against_a_reference_median_of_zero_is_none_and_of_one_is_ours (a reference median of
+    1 s gives ours / 1)
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-@dataclass(frozen=True)
+
+    +@dataclass(frozen=False)'
+  verdict: killed by test/test_agreement_mutants.py
+  why: test_the_agreement_records_cannot_be_changed (CellAgreement, Pooled, PooledAgreement, OrderingCheck and Agreement are frozen; the two mutants have one diff)
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-                   undecided=sum(s.runs - s.consensus_runs for s in summaries),
+
+    +                   undecided=sum(s.runs + s.consensus_runs for s in summaries),'
+  verdict: killed by test/test_agreement_mutants.py
+  why: 'test_pooled_counts_the_undecided_runs_of_every_cell (7 runs, 4 decided: 3 undecided)'
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-        return self.successes / self.runs if self.runs else 0.0
+
+    +        return self.successes / self.runs if self.runs else 1.0'
+  verdict: killed by test/test_agreement_mutants.py
+  why: test_an_empty_pool_has_exit_probability_zero
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-DEFAULT_MAX_DEPTH = 8
+
+    +DEFAULT_MAX_DEPTH = 9'
+  verdict: killed by test/test_wire_mutants.py
+  why: 'test_the_default_depth_budget_is_exactly_8_lists (9 nested lists refused: ''nested deeper than 8 lists'')'
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-DEFAULT_MAX_ITEMS = 32768
+
+    +DEFAULT_MAX_ITEMS = 32769'
+  verdict: killed by test/test_wire_mutants.py
+  why: 'test_the_default_item_budget_is_exactly_32768_items (a list of 32768 byte strings is 32769 items: refused)'
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-    name = "item"
+
+    +    name = "XXitemXX"'
+  verdict: equivalent
+  why: 'the base Shape''s name is never read: every shape the guard walks sets its own (Bytes has a name field,
+    Fields, ListOf and Either take one), and the messages name the enclosing list'
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-    name = "item"
+
+    +    name = None'
+  verdict: equivalent
+  why: 'as for ''XXitemXX'': the base Shape''s name is never read'
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-    accepts_bytes = False
+
+    +    accepts_bytes = None'
+  verdict: equivalent
+  why: 'None is as false as False: the walk only asks `not child.accepts_bytes`'
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-@dataclass(frozen=True)
+
+    +@dataclass(frozen=False)'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_a_byte_string_shape_cannot_be_changed (the shared BYTES is frozen)
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-    name: str = "bytes"
+
+    +    name: str = "XXbytesXX"'
+  verdict: equivalent
+  why: a Bytes shape's name is read only by its length check, and every Bytes with a length is given a name (address,
+    storage key); the nameless BYTES has no length
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-    name: str = "bytes"
+
+    +    name: str = None'
+  verdict: equivalent
+  why: 'as for ''XXbytesXX'': the default name of a Bytes shape is never read'
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-    embedded: Optional[Callable[[bytes, int, int, "_Budget"], None]] = None
+
+    +    embedded: Optional[Callable[[bytes, int, int, "XX_BudgetXX"], None]] = None'
+  verdict: equivalent
+  why: a type annotation (postponed by `from __future__ import annotations`), never evaluated
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-            raise _ShapeError(f"{self.name} is {end - start} bytes, expected {self.length}", start)
+
+    +            raise _ShapeError(f"XX{self.name} is {end - start} bytes, expected {self.length}XX", start)'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_a_block_refusal_names_the_part_and_the_count ('address is 19 bytes, expected 20' word for word)
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-        self.name = name
+
+    +        self.name = None'
+  verdict: killed by test/test_wire_mutants.py
+  why: 'test_a_block_refusal_names_the_part_and_the_count (''block has 2 items, expected 3'': the Fields name)'
+  hunk: 127
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-            raise _ShapeError(f"{self.name} has more than {len(self.items)} items")
+
+    +            raise _ShapeError(f"XX{self.name} has more than {len(self.items)} itemsXX")'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_a_block_refusal_names_the_part_and_the_count ('block has more than 3 items')
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-            return f"{self.name} has {count} items, expected {len(self.items)}"
+
+    +            return f"XX{self.name} has {count} items, expected {len(self.items)}XX"'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_a_block_refusal_names_the_part_and_the_count ('block has 2 items, expected 3')
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-        super().__init__("payload", item)
+
+    +        super().__init__("XXpayloadXX", item)'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_a_block_refusal_names_the_part_and_the_count and test_a_typed_transaction_of_only_its_type_byte_holds_no_payload
+    ('payload has 0 items, expected 1')
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-            raise _ShapeError("trailing bytes after the payload")
+
+    +            raise _ShapeError("XXtrailing bytes after the payloadXX")'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_a_block_refusal_names_the_part_and_the_count and test_the_offset_is_the_first_byte_of_the_item_that_is_wrong
+    ('trailing bytes after the payload')
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-            raise _ShapeError(f"{self.name} has more than {self.max_len} items")
+
+    +            raise _ShapeError(f"XX{self.name} has more than {self.max_len} itemsXX")'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_a_block_refusal_names_the_part_and_the_count ('header has more than 16 items', 'uncles has more than
+    2 items')
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-            return f"{self.name} has {count} items, expected at least {self.min_len}"
+
+    +            return f"XX{self.name} has {count} items, expected at least {self.min_len}XX"'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_a_block_refusal_names_the_part_and_the_count ('header has 14 items, expected at least 15')
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-        self.name = name
+
+    +        self.name = None'
+  verdict: equivalent
+  why: 'Either''s name is never read: the guard''s messages name the enclosing list (shape_here), and an Either
+    is only ever a child, never the list being walked'
+  hunk: 177
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-            raise _ShapeError(f"more than {self.max_items} RLP items", offset)
+
+    +            raise _ShapeError(f"XXmore than {self.max_items} RLP itemsXX", offset)'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_the_default_item_budget_is_exactly_32768_items ('more than 32768 RLP items' word for word)

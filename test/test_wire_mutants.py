@@ -1,0 +1,74 @@
+"""The RLP shape guard's refusals word for word (the kind, the reason, the byte) and its
+default budgets at their exact bounds: what a mutation of poi_chain/wire.py got past the
+guard's security tests, which match a part of the reason."""
+import dataclasses
+
+import pytest
+import rlp
+
+from poi_chain import wire
+from poi_chain.errors import MalformedPayload
+from rlp_attacks import nested_lists
+
+BIG = 2 * 1024 * 1024
+HEADER = [b""] * 16
+
+
+def refusal(check, payload, **kw):
+    with pytest.raises(MalformedPayload) as info:
+        check(payload, **kw)
+    return info.value.what, info.value.reason, info.value.offset
+
+
+@pytest.mark.parametrize("payload, reason", [
+    (rlp.encode([HEADER, []]), "block has 2 items, expected 3"),
+    (rlp.encode([HEADER, [], [], []]), "block has more than 3 items"),
+    (rlp.encode([HEADER, [[b""] * 8], []]), "legacy transaction has 8 items, expected 9"),
+    (rlp.encode([[b""] * 14, [], []]), "header has 14 items, expected at least 15"),
+    (rlp.encode([[b""] * 17, [], []]), "header has more than 16 items"),
+    (rlp.encode([HEADER, [], [HEADER] * 3]), "uncles has more than 2 items"),
+    (rlp.encode([HEADER, [], []]) + b"\x00", "trailing bytes after the payload"),
+    (rlp.encode([HEADER, [b"\x02"], []]), "payload has 0 items, expected 1"),
+    (rlp.encode([HEADER, [b"\x02" + rlp.encode([b""] * 8 + [[[b"\x00" * 19, []]]] + [b""] * 3)], []]),
+     "address is 19 bytes, expected 20"),
+])
+def test_a_block_refusal_names_the_part_and_the_count(payload, reason):
+    what, got, _offset = refusal(wire.check_block, payload, max_bytes=BIG)
+    assert (what, got) == ("block", reason)
+
+
+def test_the_offset_is_the_first_byte_of_the_item_that_is_wrong():
+    good = rlp.encode([HEADER, [], []])
+    assert refusal(wire.check_block, good + b"\x00", max_bytes=BIG) == \
+        ("block", "trailing bytes after the payload", len(good))
+    # the header list is 17 bytes (prefix + 16 empty strings): the 17th item starts at byte 1 + 1 + 16
+    assert refusal(wire.check_block, rlp.encode([[b""] * 17, [], []]), max_bytes=BIG) == \
+        ("block", "header has more than 16 items", 18)
+
+
+def test_a_typed_transaction_of_only_its_type_byte_holds_no_payload():
+    assert refusal(wire.check_transaction, b"\x02", max_bytes=BIG) == \
+        ("transaction", "payload has 0 items, expected 1", 1)
+
+
+def test_the_default_item_budget_is_exactly_32768_items():
+    shape = wire.ListOf("flat", wire.BYTES, max_len=10**6)
+    fits = rlp.encode([b"a"] * (wire.DEFAULT_MAX_ITEMS - 1))   # the list itself is one item
+    assert wire.check_shape(fits, shape, what="flat", max_bytes=BIG) == fits
+    over = rlp.encode([b"a"] * wire.DEFAULT_MAX_ITEMS)
+    what, reason, _ = refusal(wire.check_shape, over, shape=shape, what="flat", max_bytes=BIG)
+    assert reason == "more than 32768 RLP items"
+    assert wire.DEFAULT_MAX_ITEMS == 32768
+
+
+def test_the_default_depth_budget_is_exactly_8_lists():
+    tower = wire.ListOf("tower", wire.BYTES, max_len=1)
+    tower.item = tower  # a self-similar shape: only the depth budget stops it
+    wire.check_shape(nested_lists(8), tower, what="tower", max_bytes=100)
+    _, reason, _ = refusal(wire.check_shape, nested_lists(9), shape=tower, what="tower", max_bytes=100)
+    assert reason == "nested deeper than 8 lists"
+
+
+def test_a_byte_string_shape_cannot_be_changed():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        wire.BYTES.length = 1
