@@ -98,7 +98,7 @@ def _simulate_wall(wall_on_left: bool, ticks=400):
         out = []
         for ang in PROXIMITY_ANGLES_DEG:
             t = h + math.radians(ang)
-            sx, sy = x + radius * math.cos(t), y + radius * math.sin(t)
+            sy = y + radius * math.sin(t)
             s = math.sin(t)
             d = (wall - sy) / s if s * (wall - sy) > 0 else math.inf
             out.append(max(0.0, 1.0 - d / rng_max))

@@ -30,7 +30,8 @@ def test_first_packet_of_a_sender_counts_and_later_ones_are_skipped():
     st = state()
     hear(b, st, [(1, 1, 120), (1, 0, 130), (2, 0, 125)])
     hear(b, st, [(1, 0, 110)])  # sent earlier, handed over late: it is the first of sender 1
-    assert [(h.sender, h.opinion, h.stamp_tick) for h in b.heard(st, 200, random.Random(0))] == [(1, 0, 110), (2, 0, 125)]
+    heard = b.heard(st, 200, random.Random(0))
+    assert [(h.sender, h.opinion, h.stamp_tick) for h in heard] == [(1, 0, 110), (2, 0, 125)]
 
 
 def test_the_window_takes_the_senders_first_heard_last():

@@ -42,7 +42,9 @@ def test_agent_quality_is_exact_from_batched_counts():
     s+1..e of an exploration from step s to step e, whatever the stepping."""
     cfg = AgentConfig(robot_id=4, rule="dmmd", seed=11, initial_opinion=1)
     agent = Agent(cfg)
-    ground = lambda k: 1 if k % 4 == 0 else 0  # black on one tick in four
+    def ground(k):
+        return 1 if k % 4 == 0 else 0  # black on one tick in four
+
     cmd = agent.step(Observation(0, 4, ground(0), 0, 1))
     start, end = agent.state.phase_start_tick, agent.state.phase_end_tick
     last = 0

@@ -273,7 +273,8 @@ def test_a_bad_radio_filter_is_refused_and_changes_nothing():
     world = two_robots()
     world.observation(0)
     for kw, match in ((dict(radio_from_tick=-1), "radio_from_tick"), (dict(radio_from_tick=2.5), "radio_from_tick"),
-                      (dict(radio_kinds=(1, 300)), "radio_kinds"), (dict(radio_kinds=tuple(range(257))), "radio_kinds")):
+                      (dict(radio_kinds=(1, 300)), "radio_kinds"),
+                      (dict(radio_kinds=tuple(range(257))), "radio_kinds")):
         with pytest.raises(CommandError, match=match):
             world.apply(0, Command(0.1, 0.1, sleep_until_tick=50, **kw))
         assert world.arena.wheels(0) == (0.0, 0.0) and world.scheduler.lease(0) is None

@@ -71,4 +71,5 @@ def test_sybil_identities_are_refused_by_a_poi_swarm_and_admitted_by_a_pow_swarm
     _, poi = run_from_config("sybil", 78, tmp_path / "poi", approach="poi", byzantine=1, max_time=120)
     assert poi["registered_voters"] == 6.0
     _, pow_ = run_from_config("sybil", 79, tmp_path / "pow", approach="pow", byzantine=1, max_time=400)
-    assert pow_["registered_voters"] == 11.0, {k: pow_[k] for k in ("registered_voters", "consensus_time_s", "end_reason", "blocks", "txs", "sim_time_s")}
+    shown = ("registered_voters", "consensus_time_s", "end_reason", "blocks", "txs", "sim_time_s")
+    assert pow_["registered_voters"] == 11.0, {k: pow_[k] for k in shown}

@@ -131,7 +131,8 @@ def consensus_scenario(robots: int = 4, approach: str = "classical", **kw) -> Sc
     sc.white = sum(1 for r in sc.robot_ids if not sc.byzantine(r))
     if approach != "classical":
         sc.chain = {r: dict(height=10 + r, forks=1, reorgs=r, orphaned_blocks=2 * r,
-                            rejected_blocks=1, deferred_blocks=2, equivocations=r % 2, txs_sent=3 + r, blocks_sealed=2, seal_cpu_s=0.5,
+                            rejected_blocks=1, deferred_blocks=2, equivocations=r % 2, txs_sent=3 + r,
+                            blocks_sealed=2, seal_cpu_s=0.5,
                             verify_cpu_s=0.25, head_hash=bytes([r]) * 32, engine=approach)
                     for r in sc.robot_ids}
     return sc

@@ -10,7 +10,13 @@ from eth.vm.forks.london.blocks import LondonBlock
 from poi_chain import errors as E
 from poi_chain.chain import RobotChain
 from poi_chain.engines import make_engine
-from poi_chain.genesis import DECISION_CONTRACT_ADDRESS, GenesisConfig, build_genesis, decode_genesis_extra, run_constructor
+from poi_chain.genesis import (
+    DECISION_CONTRACT_ADDRESS,
+    GenesisConfig,
+    build_genesis,
+    decode_genesis_extra,
+    run_constructor,
+)
 from poi_chain.testing import (
     COUNTER_RUNTIME,
     address,

@@ -50,7 +50,7 @@ def test_valid_block_is_accepted_and_author_is_recovered(swarm):
     outcome="rejected: rule `wrong_difficulty`",
 )
 def test_error_message_names_rule_field_and_hash(swarm):
-    a, x = swarm.chains[0], swarm.chains[4]
+    x = swarm.chains[4]
     raw = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]],
                           timestamp=10, difficulty=5)
     exc = rejects(x, raw, 10, "wrong_difficulty")
@@ -66,7 +66,8 @@ def test_error_message_names_rule_field_and_hash(swarm):
 )
 def test_bad_seal(swarm):
     x = swarm.chains[4]
-    good = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]], timestamp=10)
+    good = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]],
+                           timestamp=10)
     block = rlp.decode(good, sedes=LondonBlock)
     extra = block.header.extra_data
     # high-s twin of a valid signature (malleability) is refused
@@ -171,7 +172,8 @@ def test_certificate_from_another_controller_or_chain(swarm):
     rejects(x, forge_poi_block(x, x.head, key=swarm.keys[0], certificate=cert, timestamp=10), 10, "bad_certificate")
     cert = issue_certificate(swarm.controller_key, swarm.addresses[0], 1, 10**9, x.chain_id + 1)
     rejects(x, forge_poi_block(x, x.head, key=swarm.keys[0], certificate=cert, timestamp=10), 10, "bad_certificate")
-    rejects(x, forge_poi_block(x, x.head, key=swarm.keys[0], certificate=b"\x01\x02", timestamp=10), 10, "bad_certificate")
+    junk = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=b"\x01\x02", timestamp=10)
+    rejects(x, junk, 10, "bad_certificate")
 
 
 @pytest.mark.security(
@@ -223,7 +225,8 @@ def test_revoked_certificate(swarm):
 )
 def test_future_block(swarm):
     x = swarm.chains[4]
-    raw = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]], timestamp=12)
+    raw = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=swarm.certificates[swarm.addresses[0]],
+                          timestamp=12)
     rejects(x, raw, 10, "future_timestamp")   # 12 > 10 + drift 1
     x.import_block(raw, 11)                   # within the allowed drift later on
 
@@ -242,7 +245,7 @@ def _slot(x, miner, o):
     outcome="rejected: rule `timestamp_too_early`",
 )
 def test_timestamp_priority_lower_bound(swarm):
-    a, x = swarm.chains[0], swarm.chains[4]
+    x = swarm.chains[4]
     cert = swarm.certificates[swarm.addresses[0]]
     b1 = forge_poi_block(x, x.head, key=swarm.keys[0], certificate=cert, timestamp=10)
     x.import_block(b1, 10)
@@ -256,7 +259,8 @@ def test_timestamp_priority_lower_bound(swarm):
     x.import_block(ok, lower)
     # somebody else (o = 0) may follow after ceil(r / 5) <= 2 s
     ts = lower + _slot(x, swarm.addresses[1], 0)
-    other = forge_poi_block(x, x.head, key=swarm.keys[1], certificate=swarm.certificates[swarm.addresses[1]], timestamp=ts)
+    other = forge_poi_block(x, x.head, key=swarm.keys[1], certificate=swarm.certificates[swarm.addresses[1]],
+                            timestamp=ts)
     x.import_block(other, ts)
 
 

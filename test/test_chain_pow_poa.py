@@ -71,7 +71,8 @@ def test_pow_nonce_search_is_the_definition(start, difficulty):
     mining_hash = bytes(range(32))
     target = min(2**256 // difficulty, 2**256 - 1).to_bytes(32, "big")
     for count in (0, 1, 80):  # from 2**64 - 40, 80 nonces cross the wrap
-        assert _search_nonce(mining_hash, start, count, target) == _first_solution(mining_hash, start, count, difficulty)
+        expected = _first_solution(mining_hash, start, count, difficulty)
+        assert _search_nonce(mining_hash, start, count, target) == expected
 
 
 def test_pow_nonce_search_finds_past_the_wrap():

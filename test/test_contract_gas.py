@@ -52,7 +52,8 @@ def test_deploy_gas_and_deployed_code(mode):
     # genesis placement's code; strobel's constructor appends its immutable (the zero controller)
     assert code == ch.artifact.runtime_bytecode + (bytes(32) if mode == "strobel" else b"")
     _record(f"{mode}: deploy tx gas", m.gas_used[0], "gas")
-    _record(f"{mode}: init / runtime code size", f"{len(ch.artifact.bytecode)}/{len(ch.artifact.runtime_bytecode)}", "B")
+    sizes = f"{len(ch.artifact.bytecode)}/{len(ch.artifact.runtime_bytecode)}"
+    _record(f"{mode}: init / runtime code size", sizes, "B")
     assert m.gas_used[0] < 1_500_000
     out = ch.view(ch.contract.counts_calldata(), to=created)
     assert ch.contract.decode_counts(out) == (0, 0)
@@ -66,7 +67,9 @@ def test_strobel_gas_and_timing():
     _record("strobel: register (first robot / later robot)", f"{m.gas_used[0]}/{m.gas_used[1]}", "gas")
     assert max(m.gas_used) < 200_000
     asg = [ch.assignment(i) for i in range(n)]
-    vote = lambda i: ch.tx(i, "vote", asg[i].opinion, 5000 + i, asg[i].stable_block, asg[i].stable_hash)
+    def vote(i):
+        return ch.tx(i, "vote", asg[i].opinion, 5000 + i, asg[i].stable_block, asg[i].stable_hash)
+
     m = ch.mine([vote(i) for i in range(n)])
     _record("strobel: first vote of a robot (1st in block / later)", f"{m.gas_used[0]}/{m.gas_used[1]}", "gas")
     times = []

@@ -42,7 +42,7 @@ def test_the_rules_table_fails_on_every_broken_contract(tmp_path):
     proc = subprocess.run([sys.executable, str(HERE / "contract_mutant_run.py"), str(MUTANTS)],
                           capture_output=True, text=True, timeout=3600, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    results = [json.loads(l) for l in proc.stdout.splitlines() if l.startswith("{")]
+    results = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
     assert [r["id"] for r in results] == [m["id"] for m in mutants()]
     not_compiled = [r for r in results if not r["compiled"]]
     survived = [r["id"] for r in results if r["compiled"] and r["pytest_exit"] == 0]

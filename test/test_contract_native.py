@@ -68,7 +68,7 @@ def test_dmmd_majority_of_all_current_opinions():
     ch = swarm(opinions)
     for i in range(len(opinions) + 1):                   # robot 5 never published
         assert ch.ask(i, C.RULE_DMMD) == C.WHITE
-    m = ch.mine([ch.tx(0, "publish", C.BLACK, 1000)])    # 2 white, 3 black
+    ch.mine([ch.tx(0, "publish", C.BLACK, 1000)])    # 2 white, 3 black
     assert ch.ask(1, C.RULE_DMMD) == C.BLACK
 
 

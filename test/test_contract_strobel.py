@@ -75,7 +75,8 @@ def test_outdated_vote_rejected():
     assert codes(ch, m) == [C.REJECT_OUTDATED]
     info = ch.info(0)
     assert info.last_code == C.REJECT_OUTDATED and info.vote_count == 1 and not info.is_byzantine
-    assert ch.contract.decode_one("rejected_count", ch.view(ch.contract.calldata("rejected_count", ch.addresses[0]))) == 1
+    out = ch.view(ch.contract.calldata("rejected_count", ch.addresses[0]))
+    assert ch.contract.decode_one("rejected_count", out) == 1
 
 
 def test_no_opinion_for_block_rejected():

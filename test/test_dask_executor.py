@@ -146,7 +146,8 @@ def test_a_scratch_workers_run_files_reach_the_clients_directory(tmp_path):
     scratch, client = tmp_path / "scratch", tmp_path / "client"
     files = {"trajectories/r7.csv": b"tick,time_s\n", "snapshots/r7.json": b"{}",
              "bags/r7/r7_0.mcap": b"\x89MCAP", "bags/r7/metadata.yaml": b"x: 1\n",
-             "trajectories/r8.csv": b"another run", "trajectories/r70.csv": b"another run", "logs/r7/nodes.log": b"stays on the worker"}
+             "trajectories/r8.csv": b"another run", "trajectories/r70.csv": b"another run",
+             "logs/r7/nodes.log": b"stays on the worker"}
     for rel, data in files.items():
         (scratch / rel).parent.mkdir(parents=True, exist_ok=True)
         (scratch / rel).write_bytes(data)

@@ -52,9 +52,9 @@ def assert_consistent(out_dir):
         store.close()
     lines = csv_rows(os.path.join(out_dir, "results.csv"))
     assert lines[0] == list(RESULT_COLUMNS)
-    assert sum(1 for l in lines if l == list(RESULT_COLUMNS)) == 1
-    assert [l[0] for l in lines[1:]] == [r["run_id"] for r in rows]
-    assert all(len(l) == len(RESULT_COLUMNS) for l in lines)
+    assert sum(1 for line in lines if line == list(RESULT_COLUMNS)) == 1
+    assert [line[0] for line in lines[1:]] == [r["run_id"] for r in rows]
+    assert all(len(line) == len(RESULT_COLUMNS) for line in lines)
     assert read_results_csv(os.path.join(out_dir, "results.csv")) == rows
     return rows
 

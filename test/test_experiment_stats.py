@@ -79,5 +79,5 @@ def test_summarize_crafted_rows():
     text = format_summary_table(s)
     lines = text.splitlines()
     assert len(lines) == 2 + len(s)
-    assert len({len(l) for l in lines[:2]}) == 1  # header and rule line aligned
+    assert len({len(line) for line in lines[:2]}) == 1  # header and rule line aligned
     assert "0.50" in text and "poi" in text and "200.0" in text

@@ -201,7 +201,8 @@ def test_controller_refuses_evidence_that_proves_nothing(enrolled):
     outsider = key_from_seed("equiv-ctrl", "outsider")
     foreign = make_swarm("poi", 1, seed="other-controller")  # a certificate another controller signed
     o_raw = forge_poi_block(x, x.head, key=foreign.keys[0],
-                            certificate=foreign.certificates[foreign.addresses[0]], timestamp=x.head.timestamp + SLOT + 5)
+                            certificate=foreign.certificates[foreign.addresses[0]],
+                            timestamp=x.head.timestamp + SLOT + 5)
     forged = forge_poi_block(x, x.head, key=outsider, certificate=certs[address(keys[1])],
                              timestamp=x.head.timestamp + SLOT + 6)  # copied certificate, other key
     later = forge_poi_block(x, _height_one(x), key=keys[1], certificate=certs[address(keys[1])])

@@ -102,15 +102,15 @@ def check(suite):
 def problems(proc):
     """What ``--check`` found wrong, one line each."""
     prefix = "security_table --check: "
-    return [l[len(prefix):] for l in proc.stderr.splitlines()
-            if l.startswith(prefix) and "to regenerate" not in l]
+    return [line[len(prefix):] for line in proc.stderr.splitlines()
+            if line.startswith(prefix) and "to regenerate" not in line]
 
 
 BROKEN_FAILS = "tests/test_attacks.py::test_broken did not pass in this run: failed"
 
 
 def row(text, attack):
-    (line,) = [l for l in text.splitlines() if l.startswith("| ") and f"| {attack} |" in l]
+    (line,) = [cand for cand in text.splitlines() if cand.startswith("| ") and f"| {attack} |" in cand]
     return [c.strip() for c in line.strip("|").split(" | ")]
 
 
