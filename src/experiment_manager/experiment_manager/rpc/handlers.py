@@ -7,6 +7,7 @@ saying this chain is a replay. Each method's parameters are parsed strictly (:mo
 """
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import Any, Callable, Dict, List, Optional
 
 from .params import BLOCK_TAGS, InvalidParams, address, boolean, data, hash32, quantity
@@ -25,6 +26,8 @@ MAX_CALL_GAS = 50_000_000
 DEFAULT_CALL_GAS = 10_000_000
 #: addresses / alternatives per topic position one log filter may list
 MAX_FILTER_VALUES = 64
+#: decoded blocks (and their receipts) kept for repeated questions
+BLOCK_CACHE = 256
 CLIENT_VERSION = "poi-swarm-chain-rpc/0.1.0"
 WRITE_REFUSED = -32601
 SERVER_ERROR = -32000
@@ -74,6 +77,22 @@ class ChainMethods:
     def __init__(self, chain: Any, description: str) -> None:
         self.chain = chain
         self.description = description
+        # a block and its receipts never change for a given hash: keep the recent ones decoded
+        self._blocks: "OrderedDict[bytes, Any]" = OrderedDict()
+        self._block_receipts: "OrderedDict[bytes, list]" = OrderedDict()
+
+    @staticmethod
+    def _remember(cache: "OrderedDict[bytes, Any]", key: bytes, value: Any) -> Any:
+        cache[key] = value
+        if len(cache) > BLOCK_CACHE:
+            cache.popitem(last=False)
+        return value
+
+    def _block(self, block_hash: bytes):
+        block = self._blocks.get(block_hash)
+        if block is None:
+            block = self._remember(self._blocks, block_hash, self.chain.get_block(block_hash))
+        return block
 
     # -- table ---------------------------------------------------------------------------
     def table(self) -> Dict[str, Callable[..., Any]]:
@@ -167,7 +186,7 @@ class ChainMethods:
         header = self.chain.get_header(block_hash)
         if header is None or self.chain.canonical_hash(header.block_number) != block_hash:
             return None
-        return self.chain.get_block(block_hash)
+        return self._block(block_hash)
 
     def eth_getBlockByNumber(self, *args: Any) -> Optional[dict]:
         tag, full = _args("eth_getBlockByNumber", args, 2, 2)
@@ -175,7 +194,7 @@ class ChainMethods:
         full = boolean(full, "full transactions")
         if number is None:
             return None
-        return self._block_json(self.chain.get_block(self.chain.canonical_hash(number)), full)
+        return self._block_json(self._block(self.chain.canonical_hash(number)), full)
 
     def eth_getBlockByHash(self, *args: Any) -> Optional[dict]:
         h, full = _args("eth_getBlockByHash", args, 2, 2)
@@ -209,7 +228,7 @@ class ChainMethods:
         block_hash = self.chain.canonical_hash(number)
         if block_hash is None:
             return None
-        block = self.chain.get_block(block_hash)
+        block = self._block(block_hash)
         if index >= len(block.transactions) or block.transactions[index].hash != tx_hash:
             return None
         return block, index
@@ -246,7 +265,11 @@ class ChainMethods:
         return None if found is None else self._tx_json(found[0].transactions[found[1]], *found)
 
     def _receipts(self, block) -> list:
-        return [self.chain.receipt_of(tx.hash) for tx in block.transactions]
+        receipts = self._block_receipts.get(block.hash)
+        if receipts is None:
+            receipts = self._remember(self._block_receipts, block.hash,
+                                      [self.chain.receipt_of(tx.hash) for tx in block.transactions])
+        return receipts
 
     def _receipt_json(self, block, index: int, receipts: list) -> dict:
         tx = block.transactions[index]
@@ -373,7 +396,7 @@ class ChainMethods:
             numbers = range(first, last + 1)
         out: list = []
         for number in numbers:
-            block = self.chain.get_block(self.chain.canonical_hash(number))
+            block = self._block(self.chain.canonical_hash(number))
             if not block.transactions:
                 continue
             k = 0
