@@ -308,12 +308,16 @@ class ChainBackend:
         q = min(1.0, max(0.0, float(quality)))
         return int(q * steps) * (QUALITY_SCALE // steps)
 
+    def _stored(self, slot: int) -> int:
+        """A word of the decision contract's storage at my head."""
+        return self.chain.storage_of(self.contract.address_bytes, slot)
+
     def _assigned(self):
-        """My assignment on my current head; a view call (~5 ms of EVM) only when the head moved."""
+        """My assignment on my current head: what the contract's ``assignment`` getter returns,
+        read from its storage (an EVM call costs ~5 ms), again only when the head moved."""
         head = self.chain.head_hash
         if self._assignment_at != head:
-            self._assignment = self.contract.decode_assignment(
-                self._view(self.contract.assignment_calldata(self.address)))
+            self._assignment = self.contract.assignment_from_storage(self._stored, self.address)
             self._assignment_at = head
         return self._assignment
 
@@ -334,8 +338,7 @@ class ChainBackend:
         0 with the native contract, which has no registration."""
         if self.config.contract_mode != "strobel":
             return 0
-        out = self._view(self.contract.calldata("robot_count"), as_me=False)
-        return int(self.contract.decode_one("robot_count", out))
+        return self.contract.robot_count_from_storage(self._stored)
 
     def _check_registration(self) -> None:
         if self._registration_done:

@@ -24,7 +24,7 @@ EVM_VERSION = "london"            # must match the VM: LondonVM has no PUSH0
 OPTIMIZE = "gas"
 HERE = pathlib.Path(__file__).resolve().parent
 ARTIFACT_DIR = HERE / "artifacts"
-ARTIFACT_FORMAT = 1
+ARTIFACT_FORMAT = 2  # 2: storage_slots (the compiler's storage layout)
 #: environment variable: directory of the on-disk compile cache ("" disables it);
 #: default ``$XDG_CACHE_HOME/poi_chain/contracts`` (``~/.cache/...``)
 CACHE_ENV = "POI_CONTRACT_CACHE"
@@ -39,6 +39,8 @@ class Artifact:
     source_sha256: str            # hex sha256 of the .vy source bytes
     compiler_version: str
     evm_version: str = EVM_VERSION
+    #: storage variable -> its slot, from the compiler's layout (reads without executing a getter)
+    storage_slots: Dict[str, int] = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> str:
         doc = {
@@ -52,6 +54,7 @@ class Artifact:
             "abi": self.abi,
             "bytecode": "0x" + self.bytecode.hex(),
             "runtime_bytecode": "0x" + self.runtime_bytecode.hex(),
+            "storage_slots": self.storage_slots,
         }
         return json.dumps(doc, indent=1, sort_keys=True) + "\n"
 
@@ -66,6 +69,7 @@ class Artifact:
             source_sha256=doc["source_sha256"],
             compiler_version=doc["compiler_version"],
             evm_version=doc.get("evm_version", EVM_VERSION),
+            storage_slots={str(k): int(v) for k, v in doc["storage_slots"].items()},
         )
 
 
@@ -101,7 +105,7 @@ def compile_contract(mode: str) -> Artifact:
     out = vyper.compile_code(
         src.decode("utf-8"),
         contract_path=f"{mode}.vy",          # fixed name: output independent of checkout path
-        output_formats=["abi", "bytecode", "bytecode_runtime"],
+        output_formats=["abi", "bytecode", "bytecode_runtime", "layout"],
         settings=settings,
     )
     return Artifact(
@@ -111,6 +115,7 @@ def compile_contract(mode: str) -> Artifact:
         runtime_bytecode=_hex(out["bytecode_runtime"]),
         source_sha256=hashlib.sha256(src).hexdigest(),
         compiler_version=vyper.__version__,
+        storage_slots={name: int(v["slot"]) for name, v in out["layout"]["storage_layout"].items()},
     )
 
 

@@ -213,6 +213,33 @@ class DecisionContract:
     def decode_assignment(self, data: bytes) -> Assignment:
         return Assignment(*self.decode("assignment", data))
 
+    # ------------------------------------------------------------------ storage reads
+    # A getter that only returns stored words reads the same from the state trie as from an
+    # EVM call (~5 ms of py-evm a call); a robot asks for its assignment at every new head.
+    def storage_slot(self, variable: str, *keys: Union[int, bytes]) -> int:
+        """The slot of ``variable`` (``variable[k1][k2]...`` for a HashMap): Vyper keeps a
+        HashMap entry at keccak256(slot ++ key), each key a 32-byte word."""
+        try:
+            slot = self.artifact.storage_slots[variable]
+        except KeyError:
+            raise KeyError(f"no storage variable {variable!r} in contract {self.mode!r}") from None
+        for key in keys:
+            word = key.rjust(32, b"\0") if isinstance(key, (bytes, bytearray)) else int(key).to_bytes(32, "big")
+            slot = int.from_bytes(keccak(slot.to_bytes(32, "big") + bytes(word)), "big")
+        return slot
+
+    def assignment_from_storage(self, read_slot, robot: AddressLike) -> Assignment:
+        """What ``assignment(robot)`` returns, from ``read_slot(slot) -> int`` (the contract's
+        storage at some state): colour in the low byte of last_assignment, stable block above."""
+        key = to_canonical_address(robot)
+        packed = read_slot(self.storage_slot("last_assignment", key))
+        stable_hash = read_slot(self.storage_slot("last_assignment_hash", key)).to_bytes(32, "big")
+        return Assignment(packed & 0xFF, packed >> 8, stable_hash)
+
+    def robot_count_from_storage(self, read_slot) -> int:
+        """What ``robot_count()`` returns (robots registered), from ``read_slot``."""
+        return read_slot(self.storage_slot("robot_count"))
+
     def stable_block_calldata(self) -> bytes:
         return self.calldata("stable_block")
 
