@@ -20,11 +20,10 @@ for pkg in sorted((HERE.parent / "src").iterdir()):
     if (pkg / "setup.py").exists() and str(pkg) not in sys.path:
         sys.path.insert(0, str(pkg))
 
-from poi_chain.contract import build  # noqa: E402
-from poi_chain.contract import client  # noqa: E402
-
 
 def main(argv) -> int:
+    from poi_chain.contract import build, client  # once the source tree is first on sys.path
+
     mutants = yaml.safe_load(pathlib.Path(argv[1]).read_text())
     original = build.source_bytes
 

@@ -25,19 +25,13 @@ import tempfile
 import time
 from collections import Counter
 
+from hypothesis import HealthCheck, Phase, given, settings, strategies as st
+
 HERE = pathlib.Path(__file__).resolve().parent
 for pkg in sorted((HERE.parent / "src").iterdir()):
     if (pkg / "setup.py").exists() and str(pkg) not in sys.path:
         sys.path.insert(0, str(pkg))
 sys.path.insert(0, str(HERE))
-
-from hypothesis import (  # noqa: E402
-    HealthCheck,
-    Phase,
-    given,
-    settings,
-    strategies as st,  # noqa: E402
-)
 
 MEMORY_BYTES = 3 * 1024 ** 3
 CPU_HARD_PER_INPUT_S = 5  # SIGXCPU beyond it

@@ -24,17 +24,15 @@ import tempfile
 import time
 from collections import Counter
 
+import rlp
+from hypothesis import HealthCheck, Phase, given, settings, strategies as st
+
+from rlp_attacks import attack_payloads
+
 HERE = pathlib.Path(__file__).resolve().parent
 for pkg in sorted((HERE.parent / "src").iterdir()):
     if (pkg / "setup.py").exists() and str(pkg) not in sys.path:
         sys.path.insert(0, str(pkg))
-sys.path.insert(0, str(HERE))
-
-import rlp  # noqa: E402
-from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from rlp_attacks import attack_payloads  # noqa: E402
 
 #: generous security bounds (CPU seconds per input), not speed goals
 CPU_BOUND_S = 0.100

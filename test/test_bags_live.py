@@ -3,19 +3,15 @@ from __future__ import annotations
 
 import time
 
-import pytest
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
 from experiment_manager.bags.analyze import analyze_bag
 from experiment_manager.bags.recorder import make_recorder_factory
+from poi_interfaces.msg import Poses, RobotState, RunEnd
 from test_bags_helpers import make_run, ros_env
-
-rclpy = pytest.importorskip("rclpy")
-
-from builtin_interfaces.msg import Time  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-
-from poi_interfaces.msg import Poses, RobotState, RunEnd  # noqa: E402
 
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

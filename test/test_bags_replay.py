@@ -9,17 +9,14 @@ import time
 from pathlib import Path
 
 import pytest
+import rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
 from experiment_manager.bags import io as bagio
 from experiment_manager.bags.replay import replay
+from poi_interfaces.msg import ChainStatus, RobotState, RunEnd
 from test_bags_helpers import consensus_scenario, ros_env, write_scenario
-
-rclpy = pytest.importorskip("rclpy")
-
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-
-from poi_interfaces.msg import ChainStatus, RobotState, RunEnd  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,

@@ -18,7 +18,7 @@ from poi_chain.engines.pow import PoWEngine
 from poi_chain.gossip import Gossip
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "bench"))
-import inprocess  # noqa: E402  (the bench's in-process swarm)
+import inprocess  # the bench's in-process swarm
 
 
 def _run(approach, rule, robots, sim_time, profile=None):

@@ -1,11 +1,8 @@
 """The decision contract on the project's own RobotChain (genesis placement, add_transaction,
-mine, view_call, receipt_of). Skipped if the chain layer is not importable."""
-import pytest
+mine, view_call, receipt_of)."""
 
-testing = pytest.importorskip("poi_chain.testing")
-genesis = pytest.importorskip("poi_chain.genesis")
-
-from poi_chain.contract import DecisionContract, constants as C, load_artifact  # noqa: E402
+from poi_chain import genesis, testing
+from poi_chain.contract import DecisionContract, constants as C, load_artifact
 
 
 def test_address_agrees_with_genesis_default():

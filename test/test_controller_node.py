@@ -1,4 +1,4 @@
-"""The rclpy node end to end in one process (skipped until poi_interfaces is built/installed)."""
+"""The rclpy node end to end in one process."""
 import os
 import time
 
@@ -6,18 +6,17 @@ import pytest
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(60 + os.getpid() % 40))
-rclpy = pytest.importorskip("rclpy")
-pytest.importorskip("poi_interfaces")
 
-from eth_keys import keys  # noqa: E402
-from poi_interfaces.msg import RevocationList as RevocationListMsg  # noqa: E402
-from poi_interfaces.srv import GetPublicKey, Revoke, Sign  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+import rclpy
+from eth_keys import keys
+from rclpy.executors import SingleThreadedExecutor
 
-from poi_chain.certificate import verify_certificate  # noqa: E402
-from poi_chain.revocation import RevocationList  # noqa: E402
-from swarm_controller.controller_node import REVOCATIONS_QOS, build_node  # noqa: E402
-from swarm_controller.request import make_sign_request  # noqa: E402
+from poi_chain.certificate import verify_certificate
+from poi_chain.revocation import RevocationList
+from poi_interfaces.msg import RevocationList as RevocationListMsg
+from poi_interfaces.srv import GetPublicKey, Revoke, Sign
+from swarm_controller.controller_node import REVOCATIONS_QOS, build_node
+from swarm_controller.request import make_sign_request
 
 CHAIN = 77
 ROBOT = keys.PrivateKey(b"\x42" * 32)

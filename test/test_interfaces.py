@@ -2,11 +2,7 @@
 import pathlib
 
 import pytest
-
-pytest.importorskip("rclpy")
-interfaces = pytest.importorskip("poi_interfaces")
-
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message
 
 MSG_DIR = pathlib.Path(__file__).resolve().parents[1] / "msg"
 

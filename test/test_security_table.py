@@ -16,10 +16,11 @@ import textwrap
 
 import pytest
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
+import security_doc as doc
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TOOL = ROOT / "tools" / "security_table.py"
-sys.path.insert(0, str(ROOT / "tools"))
-import security_doc as doc  # noqa: E402
 
 MARK = "@pytest.mark." + "security"  # spelt apart: this file carries no mark itself
 

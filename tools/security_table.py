@@ -31,7 +31,7 @@ from typing import Optional
 import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import security_doc as doc  # noqa: E402
+import security_doc as doc
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
