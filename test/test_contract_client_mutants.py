@@ -3,10 +3,11 @@ the rule definitions (contract README): the draws are recomputed here from their
 definition, the outcomes written from the rules, so a changed mirror shows up as a wrong
 colour in milliseconds (the cross-checks against the EVM are in test_contract_strobel.py and
 test_contract_native.py)."""
+import eth_abi
 import pytest
-from eth_utils import keccak
+from eth_utils import keccak, to_checksum_address
 
-from poi_chain.contract import constants as C
+from poi_chain.contract import DecisionContract, constants as C
 from poi_chain.contract.client import native_pick, native_rule, strobel_draw, strobel_rule
 
 W, B, NONE = C.WHITE, C.BLACK, C.NO_COLOUR
@@ -124,3 +125,17 @@ def test_native_alone_keeps_own_and_dc_needs_a_strictly_better_quality(rule):
     assert native_rule(DC, 0, pair, HASHES[0], ROBOTS[0]) == W
     assert native_rule(DC, 0, ((W, 4999), (B, 5000)), HASHES[0], ROBOTS[0]) == B
     assert native_rule(DMVD, 0, pair, HASHES[0], ROBOTS[0]) == B
+
+
+def test_a_hash_of_the_wrong_length_is_refused_naming_the_length():
+    strobel = DecisionContract("strobel")
+    for bad in (bytes(31), bytes(33), "0x" + "00" * 31):
+        with pytest.raises(ValueError, match="^expected a 32-byte hash$"):
+            strobel.vote_calldata(W, 5000, 12, bad)
+
+
+def test_a_decoded_address_is_checksummed():
+    strobel = DecisionContract("strobel")
+    raw = b"\xab" * 20
+    (got,) = strobel.decode("controller", eth_abi.encode(["address"], [raw]))
+    assert got == to_checksum_address(raw) == "0xABaBaBaBABabABabAbAbABAbABabababaBaBABaB"

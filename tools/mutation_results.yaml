@@ -747,3 +747,85 @@
   stopped: true
   command: python tools/mutation.py --only 'wire' --budget-s 600
   date: 2026-12-22 03:39 UTC
+- name: contract client and rules
+  path: src/poi_chain/poi_chain/contract/client.py
+  tests:
+  - test/test_contract_client.py
+  - test/test_contract_client_mutants.py
+  - test/test_contract_native.py::test_dmmd_majority_of_all_current_opinions
+  - test/test_contract_native.py::test_dmmd_tie_keeps_own
+  - test/test_contract_native.py::test_dmvd_and_dc_with_one_other_robot
+  - test/test_contract_native.py::test_alone_keeps_own
+  - test/test_contract_native.py::test_pseudo_random_other_matches_reference
+  - test/test_contract_strobel.py::test_no_votes_in_stable_block_keeps_own
+  - test/test_contract_strobel.py::test_dmmd_majority_of_two_samples_plus_own
+  - test/test_contract_strobel.py::test_rules_match_reference_over_mixed_votes
+  scope: []
+  counts:
+    killed: 31
+    survived: 10
+    timeout: 0
+    suspicious: 0
+    skipped: 0
+    untested: 220
+  survivors:
+  - id: 1
+    diff: "--- src/poi_chain/poi_chain/contract/client.py\n+++ src/poi_chain/poi_chain/contract/client.py\n@@ -20,7\
+      \ +20,7 @@\n from . import constants as C\n from .build import Artifact, load_artifact\n \n-AddressLike =\
+      \ Union[str, bytes]\n+AddressLike = None\n HashLike = Union[str, bytes]"
+  - id: 2
+    diff: "--- src/poi_chain/poi_chain/contract/client.py\n+++ src/poi_chain/poi_chain/contract/client.py\n@@ -21,7\
+      \ +21,7 @@\n from .build import Artifact, load_artifact\n \n AddressLike = Union[str, bytes]\n-HashLike =\
+      \ Union[str, bytes]\n+HashLike = None\n \n \n class Assignment(NamedTuple):"
+  - id: 3
+    diff: "--- src/poi_chain/poi_chain/contract/client.py\n+++ src/poi_chain/poi_chain/contract/client.py\n@@ -43,7\
+      \ +43,7 @@\n     args: Dict[str, Any]\n \n \n-@functools.lru_cache(maxsize=4096)\n+@functools.lru_cache(maxsize=4097)\n\
+      \ def _checksummed(a: AddressLike, _type: type) -> str:\n     return to_checksum_address(a)"
+  - id: 4
+    diff: "--- src/poi_chain/poi_chain/contract/client.py\n+++ src/poi_chain/poi_chain/contract/client.py\n@@ -42,8\
+      \ +42,6 @@\n     name: str\n     args: Dict[str, Any]\n \n-\n-@functools.lru_cache(maxsize=4096)\n def _checksummed(a:\
+      \ AddressLike, _type: type) -> str:\n     return to_checksum_address(a)"
+  - id: 11
+    diff: |-
+      --- src/poi_chain/poi_chain/contract/client.py
+      +++ src/poi_chain/poi_chain/contract/client.py
+      @@ -60,7 +60,7 @@
+               h = bytes.fromhex(h[2:] if h.startswith("0x") else h)
+           h = bytes(h)
+           if len(h) != 32:
+      -        raise ValueError("expected a 32-byte hash")
+      +        raise ValueError("XXexpected a 32-byte hashXX")
+           return h
+  - id: 13
+    diff: "--- src/poi_chain/poi_chain/contract/client.py\n+++ src/poi_chain/poi_chain/contract/client.py\n@@ -65,7\
+      \ +65,7 @@\n \n \n def _norm_arg(typ: str, value: Any) -> Any:\n-    if typ == \"address\":\n+    if typ ==\
+      \ \"XXaddressXX\":\n         return _addr(value)\n     if typ == \"bytes32\":\n         return _b32(value)"
+  - id: 17
+    diff: "--- src/poi_chain/poi_chain/contract/client.py\n+++ src/poi_chain/poi_chain/contract/client.py\n@@ -73,7\
+      \ +73,7 @@\n \n \n def _post(typ: str, value: Any) -> Any:\n-    return to_checksum_address(value) if typ\
+      \ == \"address\" else value\n+    return to_checksum_address(value) if typ == \"XXaddressXX\" else value\n\
+      \ \n \n @functools.lru_cache(maxsize=4096)"
+  - id: 18
+    diff: "--- src/poi_chain/poi_chain/contract/client.py\n+++ src/poi_chain/poi_chain/contract/client.py\n@@ -76,7\
+      \ +76,7 @@\n     return to_checksum_address(value) if typ == \"address\" else value\n \n \n-@functools.lru_cache(maxsize=4096)\n\
+      +@functools.lru_cache(maxsize=4097)\n def _encode_call(selector: bytes, inputs: Tuple[str, ...], values: Tuple[Any,\
+      \ ...], types: tuple) -> bytes:\n     \"\"\"ABI call data, memoised: every robot of a composed run asks the\
+      \ same views (each robot's\n     end-of-run flags are n calls of is_byzantine, n^2 encodings for n robots\
+      \ without it)."
+  - id: 19
+    diff: "--- src/poi_chain/poi_chain/contract/client.py\n+++ src/poi_chain/poi_chain/contract/client.py\n@@ -75,8\
+      \ +75,6 @@\n def _post(typ: str, value: Any) -> Any:\n     return to_checksum_address(value) if typ == \"\
+      address\" else value\n \n-\n-@functools.lru_cache(maxsize=4096)\n def _encode_call(selector: bytes, inputs:\
+      \ Tuple[str, ...], values: Tuple[Any, ...], types: tuple) -> bytes:\n     \"\"\"ABI call data, memoised: every\
+      \ robot of a composed run asks the same views (each robot's\n     end-of-run flags are n calls of is_byzantine,\
+      \ n^2 encodings for n robots without it)."
+  - id: 20
+    diff: "--- src/poi_chain/poi_chain/contract/client.py\n+++ src/poi_chain/poi_chain/contract/client.py\n@@ -81,7\
+      \ +81,7 @@\n     \"\"\"ABI call data, memoised: every robot of a composed run asks the same views (each robot's\n\
+      \     end-of-run flags are n calls of is_byzantine, n^2 encodings for n robots without it).\n     ``types``\
+      \ keys the memo too: True == 1, but eth_abi may treat them differently.\"\"\"\n-    return selector + eth_abi.encode(list(inputs),\
+      \ list(values))\n+    return selector - eth_abi.encode(list(inputs), list(values))\n \n \n class _Fn(NamedTuple):"
+  took_s: 600
+  stopped: true
+  command: python tools/mutation.py --only 'contract' --budget-s 600
+  date: 2026-12-22 03:50 UTC

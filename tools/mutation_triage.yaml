@@ -616,3 +616,56 @@
     +            raise _ShapeError(f"XXmore than {self.max_items} RLP itemsXX", offset)'
   verdict: killed by test/test_wire_mutants.py
   why: test_the_default_item_budget_is_exactly_32768_items ('more than 32768 RLP items' word for word)
+- file: src/poi_chain/poi_chain/contract/client.py
+  diff: '-AddressLike = Union[str, bytes]
+
+    +AddressLike = None'
+  verdict: equivalent
+  why: a type alias used only in annotations, which `from __future__ import annotations` never evaluates
+- file: src/poi_chain/poi_chain/contract/client.py
+  diff: '-HashLike = Union[str, bytes]
+
+    +HashLike = None'
+  verdict: equivalent
+  why: a type alias used only in annotations, never evaluated
+- file: src/poi_chain/poi_chain/contract/client.py
+  diff: '-@functools.lru_cache(maxsize=4096)
+
+    +@functools.lru_cache(maxsize=4097)'
+  verdict: equivalent
+  why: 'the size of a memo (of checksummed addresses, and of encoded calls: the two mutants have one diff): 4096
+    and 4097 entries give the same results'
+- file: src/poi_chain/poi_chain/contract/client.py
+  diff: '-
+
+    -@functools.lru_cache(maxsize=4096)'
+  verdict: equivalent
+  why: 'without the memo (of checksummed addresses, and of encoded calls: the two mutants have one diff) every
+    address is checksummed and every call encoded again: the same result, more work'
+- file: src/poi_chain/poi_chain/contract/client.py
+  diff: '-        raise ValueError("expected a 32-byte hash")
+
+    +        raise ValueError("XXexpected a 32-byte hashXX")'
+  verdict: killed by test/test_contract_client_mutants.py
+  why: 'test_a_hash_of_the_wrong_length_is_refused_naming_the_length (31 and 33 bytes: ''expected a 32-byte hash'')'
+- file: src/poi_chain/poi_chain/contract/client.py
+  diff: '-    if typ == "address":
+
+    +    if typ == "XXaddressXX":'
+  verdict: equivalent
+  why: an address argument then reaches eth_abi unnormalised, and eth_abi encodes every spelling _addr takes (checksummed,
+    lower-case, without 0x, bytes, bytearray) to the same word; only a malformed address is refused with eth_abi's
+    EncodingTypeError instead of ValueError, which no caller tells apart
+- file: src/poi_chain/poi_chain/contract/client.py
+  diff: '-    return to_checksum_address(value) if typ == "address" else value
+
+    +    return to_checksum_address(value) if typ == "XXaddressXX" else value'
+  verdict: killed by test/test_contract_client_mutants.py
+  why: 'test_a_decoded_address_is_checksummed (eth_abi returns lower case: decode(''controller'') must checksum)'
+- file: src/poi_chain/poi_chain/contract/client.py
+  diff: '-    return selector + eth_abi.encode(list(inputs), list(values))
+
+    +    return selector - eth_abi.encode(list(inputs), list(values))'
+  verdict: equivalent
+  why: 'bytes - bytes raises TypeError, which calldata catches to encode the same call data without the memo (its
+    path for unhashable arguments): the result is identical'
