@@ -405,13 +405,13 @@ def test_run_console_script_file(tmp_path):
     assert r.stdout.strip() == f"ENTRY ['{tmp_path}/bin/hello_fakescript', 'y']"
 
 
-def test_run_installed_experiment_manager_ros2():
+def test_run_installed_ros2_adapter_ros2():
     import importlib.metadata
     try:
-        importlib.metadata.distribution('experiment_manager')
+        importlib.metadata.distribution('ros2_adapter')
     except importlib.metadata.PackageNotFoundError:
-        pytest.skip('experiment_manager is not pip-installed yet')
-    r = ros2('run', 'experiment_manager', 'ros2', '--help')
+        pytest.skip('ros2_adapter is not pip-installed yet')
+    r = ros2('run', 'ros2_adapter', 'ros2', '--help')
     assert r.returncode == 0, r.stderr
     assert 'topic echo' in r.stdout
 

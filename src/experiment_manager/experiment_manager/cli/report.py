@@ -51,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Optional[List[str]] = None) -> int:
     args = parse_args_with_bool_flags(build_parser(), argv)
+    # matplotlib: loaded only when a report or a figure is made
     from experiment_manager.report.generate import ReportError, generate_report
 
     try:
@@ -65,6 +66,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     if result.agreement is not None:  # printed even with -q: it is what --compare asks for
         sys.stdout.write("\n" + format_agreement_text(result.agreement))
     if args.export_thesis:
+        # matplotlib: loaded only when a report or a figure is made
         from experiment_manager.report.generate import load_results_dirs
 
         rows, _, _ = load_results_dirs(args.results_dir, args.duplicate_runs)

@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Optional
 
 from experiment_manager.cli.flags import add_bool_flag, parse_args_with_bool_flags
-from experiment_manager.dashboard.feed_check import RUN_ID
 from experiment_manager.live.foxglove_bridge import FoxgloveServeError, add_foxglove_arguments, sweep_port
 from experiment_manager.results.store import read_results
 from experiment_manager.spec.config import (
+    RUN_ID,
     SweepConfigError,
     add_sweep_arguments,
     expand_grid,

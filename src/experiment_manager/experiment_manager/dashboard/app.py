@@ -192,6 +192,7 @@ def create_app(out_dir: "os.PathLike[str] | str", token: str, launcher: SweepLau
 
     @app.post("/api/report", dependencies=[Depends(require_token)])
     def build_report() -> JSONResponse:
+        # matplotlib: loaded only when a report or a figure is made
         from experiment_manager.report.generate import ReportError
 
         try:

@@ -34,6 +34,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not 0 < args.port < 65536:
         print(f"dashboard: --port: invalid value {args.port}: expected 1..65535", file=sys.stderr)
         return 2
+    # fastapi and uvicorn: loaded only when the server starts (not for --help or a refused flag)
     from experiment_manager.dashboard.app import RemoteNotAllowed, create_app
     from experiment_manager.dashboard.server import server_config
 

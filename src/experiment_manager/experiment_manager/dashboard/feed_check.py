@@ -12,10 +12,10 @@ import math
 import re
 from typing import Any, Dict, List, Optional, Tuple
 
+from experiment_manager.spec.config import RUN_ID
 from experiment_manager.spec.limits import MAX_RUNS
 from experiment_manager.sweep.status import RUN_STATES
 
-RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,200}$")
 MAX_QUEUE_ROWS = 300  # runs listed in a reply; the rest are counted (runs_hidden)
 MAX_LIVE_RUNS = 8  # live views read and sent in a reply; the rest are counted (live_hidden)
 MAX_TILES_PER_SIDE = 200

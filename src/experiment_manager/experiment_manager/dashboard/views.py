@@ -83,6 +83,7 @@ def sweep_state(out_dir: Path) -> Dict[str, Any]:
 def _colours() -> Dict[str, str]:
     from matplotlib.colors import to_hex
 
+    # matplotlib: loaded only when a report or a figure is made
     from experiment_manager.report.generate import COLOURS
 
     return {k: to_hex(v) for k, v in COLOURS.items()}
@@ -90,6 +91,7 @@ def _colours() -> Dict[str, str]:
 
 def results_view(out_dir: Path) -> Dict[str, Any]:
     """Rows, the exit-probability and consensus-time figures (Plotly JSON), and which runs have a bag."""
+    # matplotlib: loaded only when a report or a figure is made
     from experiment_manager.report.generate import ReportError, load_results_dir
 
     try:
@@ -109,6 +111,7 @@ def results_view(out_dir: Path) -> Dict[str, Any]:
 
 
 def _base(summaries: Sequence[Any], robots: int):
+    # matplotlib: loaded only when a report or a figure is made
     from experiment_manager.report.generate import base_summaries, canonical_order
 
     base = base_summaries(summaries, robots)
@@ -230,6 +233,7 @@ def build_report_zip(out_dir: Path) -> Path:
     import shutil
     import tempfile
 
+    # matplotlib: loaded only when a report or a figure is made
     from experiment_manager.report.generate import generate_report
 
     with _report_lock:  # two users asking at once get one report each, not a half-written one

@@ -841,6 +841,7 @@ def generate_report(results_dir: "os.PathLike[str] | str | Sequence[os.PathLike[
         table_csv = write_byzantine_csv(summaries, os.path.join(out, "byzantine.csv"))
         result.tables.append(table_csv)
         md.append("Table as CSV: `byzantine.csv`.\n")
+        # scipy: loaded only when the report has Byzantine settings to compare
         from experiment_manager.stats.byzantine_compare import (
             SIGNIFICANCE,
             versus_classical,

@@ -20,12 +20,10 @@ from __future__ import annotations
 from typing import Dict, Optional
 
 from epuck_agent.config import ATTACK_STYLES
+from experiment_manager.spec.config import HASH_POWER_APPROACHES
 
 BLACK = 1
 ATTACK_COLUMNS = ("attacker_hash_share", "attacker_canonical_share", "max_reorg_depth", "decision_flipped")
-#: approaches whose blocks cost hash power; under the others a run is the same at any
-#: attacker_hash_share (no engine reads it), so the sweep's share axis runs once there
-HASH_POWER_APPROACHES = ("pow",)
 
 
 def has_attackers(run) -> bool:

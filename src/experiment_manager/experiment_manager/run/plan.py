@@ -9,8 +9,10 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
 from epuck_agent.byzantine import assign_byzantine
-from epuck_agent.config import ATTACK_STYLES
-from epuck_agent.config import CHAIN_APPROACHES as BLOCKCHAIN_APPROACHES  # noqa: F401 (re-exported)
+from epuck_agent.config import (
+    ATTACK_STYLES,
+    CHAIN_APPROACHES as BLOCKCHAIN_APPROACHES,  # noqa: F401 (re-exported)
+)
 
 WHITE, BLACK = 0, 1
 
@@ -67,7 +69,7 @@ def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = No
     ``derive_keys`` (a preflight check of the configuration, which no key changes) the plan
     holds no key material and placeholder addresses: deriving a thousand keys per run is most of
     the cost of checking a grid."""
-    from experiment_manager.run.secret import process_secret
+    from experiment_manager.run.secret import process_secret  # eth_keys (~0.7 s): only when keys are derived
     from poi_chain import keys as swarm_keys
 
     secret = process_secret() if secret is None else secret

@@ -30,10 +30,9 @@ from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 from epuck_agent.config import (
     APPROACHES,  # one list for the robot and the sweep
     ATTACK_STYLES,
+    BYZANTINE_STYLES as _AGENT_STYLES,
 )
-from epuck_agent.config import BYZANTINE_STYLES as _AGENT_STYLES
 from experiment_manager.cli.flags import add_bool_flag
-from experiment_manager.results.attack_metrics import HASH_POWER_APPROACHES
 from experiment_manager.spec import limits as sweep_limits
 from experiment_manager.spec.user_yaml import UserYamlError, excerpt, load_user_yaml
 
@@ -61,6 +60,11 @@ __all__ = [
 RULES: Tuple[str, ...] = ("dmvd", "dc", "dmmd")
 BYZANTINE_STYLES: Tuple[int, ...] = _AGENT_STYLES[1:]  # 1, 2, 3, 5 and the attack styles 6-9
 ISOLATION_MODES: Tuple[str, ...] = ("composed", "process")
+#: approaches whose blocks cost hash power; under the others a run is the same at any
+#: attacker_hash_share (no engine reads it), so the sweep's share axis runs once there
+HASH_POWER_APPROACHES: Tuple[str, ...] = ("pow",)
+#: what a run id may look like where one comes from outside (a file name, a form, --cancel)
+RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,200}$")
 CONTRACTS: Tuple[str, ...] = ("strobel", "native")
 
 #: Built-in defaults of every top-level key (``config/defaults.yaml`` documents them; a test

@@ -13,6 +13,8 @@ import time
 from pathlib import Path
 from typing import Callable, Optional
 
+from experiment_manager.bags.recorder import make_recorder_factory
+from experiment_manager.live.foxglove_bridge import sweep_extra_nodes
 from experiment_manager.results.row import result_row
 from experiment_manager.run.domain_lease import DomainLease
 from experiment_manager.run.logs import run_log_dir
@@ -96,12 +98,8 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
     recorder = None
     extra = None
     if run.record:
-        from experiment_manager.bags.recorder import make_recorder_factory  # rosbags + rclpy, only when recording
-
         recorder, extra = make_recorder_factory(run, plan, Path(out_dir) / "bags" / run.run_id)
     if foxglove_port is not None:  # --foxglove: this worker serves its runs, one after the other
-        from experiment_manager.live.foxglove_bridge import sweep_extra_nodes  # the Foxglove SDK, only when asked
-
         extra = sweep_extra_nodes(run, plan, foxglove_port, extra)
 
     live = LiveFeed(run, plan, out_dir, extra)  # DIR/live/<run_id>.json, for the dashboard

@@ -1,0 +1,1 @@
+"""The results store (CSV + SQLite) and the columns of a result row."""
