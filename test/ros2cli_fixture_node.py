@@ -11,11 +11,11 @@ import signal
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
 from poi_interfaces.msg import RadioPacket
 from poi_interfaces.srv import GetPublicKey, Sign
-from std_msgs.msg import String
-from std_srvs.srv import Trigger
 
 PUBLIC_KEY = bytes(range(64))
 ADDRESS = '0x' + 'ab' * 20

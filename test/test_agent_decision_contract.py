@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from epuck_agent.decision import DISSEMINATION, EXPLORATION, PENDING, AgentState, ClassicalBackend, HeardOpinion
+from epuck_agent.decision import DISSEMINATION, EXPLORATION, PENDING, ClassicalBackend, HeardOpinion
 from test_agent_decision import diss_state, feed, pkt
 
 ROBOT_STATE_MSG = Path(__file__).resolve().parents[1] / "msg" / "msg" / "RobotState.msg"

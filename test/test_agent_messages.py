@@ -5,8 +5,16 @@ import struct
 import pytest
 from hypothesis import given, strategies as st
 
-from epuck_agent.messages import (KIND_BLOCK, KIND_GET_BLOCKS, KIND_OPINION, KIND_TX, MalformedPacket,
-                                  OPINION_PAYLOAD_LEN, decode_opinion, encode_opinion)
+from epuck_agent.messages import (
+    KIND_BLOCK,
+    KIND_GET_BLOCKS,
+    KIND_OPINION,
+    KIND_TX,
+    OPINION_PAYLOAD_LEN,
+    MalformedPacket,
+    decode_opinion,
+    encode_opinion,
+)
 
 
 def test_kinds_are_distinct_and_as_specified():

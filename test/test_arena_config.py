@@ -4,8 +4,7 @@ import math
 import pytest
 from hypothesis import given, strategies as st
 
-from arena_sim import (BLACK, WHITE, ArenaConfig, ArenaConfigError, difficulty_from_share,
-                       share_from_difficulty)
+from arena_sim import BLACK, WHITE, ArenaConfig, ArenaConfigError, difficulty_from_share, share_from_difficulty
 
 
 def test_defaults_are_the_benchmark():

@@ -4,8 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from arena_sim import (Arena, ArenaConfig, CommandError, PlacementError, TileMap,
-                       UnknownRobotError)
+from arena_sim import Arena, ArenaConfig, CommandError, PlacementError, TileMap, UnknownRobotError
 
 R = 0.035
 

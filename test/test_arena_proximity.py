@@ -4,7 +4,7 @@ import math
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from arena_sim import (SENSOR_ANGLES_DEG, Arena, ArenaConfig, CommandError, TileMap)
+from arena_sim import SENSOR_ANGLES_DEG, Arena, ArenaConfig, CommandError, TileMap
 from arena_sim.sensors import proximity_readings
 
 R, RANGE, L = 0.035, 0.07, 2.0

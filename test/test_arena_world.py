@@ -3,7 +3,6 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-import numpy as np
 import pytest
 
 from arena_sim import ArenaConfig, Command, CommandError, Observation, World

@@ -200,8 +200,9 @@ def test_revocation_rejections():
     with pytest.raises(RevocationError):
         RevocationList.from_bytes(rlp.encode(fields), CTRL_ADDR, CHAIN)
     # unsorted entries are refused even when correctly signed
-    from poi_chain.revocation import REVOCATION_DOMAIN
     from eth_utils import keccak
+
+    from poi_chain.revocation import REVOCATION_DOMAIN
     entries = [[b"\x02" * 20, 1, 0], [b"\x01" * 20, 1, 0]]
     digest = keccak(rlp.encode([REVOCATION_DOMAIN, CHAIN, 1, entries]))
     sig = CTRL.sign_msg_hash(digest).to_bytes()

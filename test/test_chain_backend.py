@@ -13,8 +13,6 @@ import random
 from types import SimpleNamespace
 
 import eth_abi
-import rlp
-from eth.vm.forks.london.transactions import LondonTransactionBuilder
 
 from epuck_agent.chain_backend import ChainBackend, ChainBackendConfig
 from epuck_agent.decision import DISSEMINATION, EXPLORATION, PENDING, AgentState

@@ -2,14 +2,16 @@
 import itertools
 
 import pytest
-from chain_assertions import rejects
 import rlp
 from eth.db.trie import make_trie_root_and_nodes
 from eth.vm.forks.london.blocks import LondonBlock
 
+from chain_assertions import rejects
 from poi_chain import errors as E
 from poi_chain.chain import RobotChain
+from poi_chain.crypto import SEAL_BYTES
 from poi_chain.engines import make_engine
+from poi_chain.engines.poi import POI_VANITY, poi_difficulty
 from poi_chain.genesis import (
     DECISION_CONTRACT_ADDRESS,
     GenesisConfig,
@@ -28,8 +30,6 @@ from poi_chain.testing import (
     reseal,
     sign_tx,
 )
-from poi_chain.crypto import SEAL_BYTES
-from poi_chain.engines.poi import POI_VANITY, poi_difficulty
 
 CID = 1337
 

@@ -1,14 +1,14 @@
 """Process-wide execution cache: same results as executing, fewer EVM runs, still checks."""
-import rlp
 import pytest
-from eth.rlp.accounts import Account
+import rlp
 from eth.constants import BLANK_ROOT_HASH, EMPTY_SHA3
+from eth.rlp.accounts import Account
 from trie import HexaryTrie
 from trie.iter import NodeIterator
 
 from poi_chain import errors as E
-from poi_chain.engines.poi import POI_VANITY, poi_difficulty
 from poi_chain.crypto import SEAL_BYTES
+from poi_chain.engines.poi import POI_VANITY, poi_difficulty
 from poi_chain.execcache import ExecOutcome, ExecutionCache
 from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
 from poi_chain.testing import COUNTER_RUNTIME, block_rlp, forge_header, make_swarm, reseal, sign_tx

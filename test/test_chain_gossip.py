@@ -4,6 +4,7 @@ import random
 import pytest
 import rlp
 
+from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
 from poi_chain.gossip import (
     KIND_BLOCK,
     KIND_BLOCKS,
@@ -14,7 +15,6 @@ from poi_chain.gossip import (
     encode_get_blocks,
 )
 from poi_chain.testing import COUNTER_RUNTIME, make_swarm, sign_tx
-from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
 
 
 class Radio:

@@ -3,10 +3,10 @@ import math
 from fractions import Fraction
 
 import pytest
-from chain_assertions import rejects
 import rlp
 from eth.vm.forks.london.blocks import LondonBlock
 
+from chain_assertions import rejects
 from poi_chain.certificate import issue_certificate
 from poi_chain.crypto import SEAL_BYTES, recover_address, seal_hash
 from poi_chain.engines.poi import PoIEngine, poi_difficulty, priority_offset

@@ -1,9 +1,9 @@
 """PoW (keccak target) and Clique-style PoA engines."""
 import pytest
-from chain_assertions import rejects
 import rlp
 from eth.vm.forks.london.blocks import LondonBlock
 
+from chain_assertions import rejects
 from poi_chain.engines import make_engine
 from poi_chain.engines.pow import POW_VANITY, _search_nonce, pow_digest
 from poi_chain.testing import (

@@ -3,8 +3,7 @@ what one robot refuses by its own limits or rules stays refused, whatever anothe
 import pytest
 
 from poi_chain import errors as E
-from poi_chain.chain import block_hash_of, decode_block
-from poi_chain.chain import decode as decoding
+from poi_chain.chain import block_hash_of, decode as decoding, decode_block
 from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
 from poi_chain.testing import COUNTER_RUNTIME, make_swarm, sign_tx
 

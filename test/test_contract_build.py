@@ -10,8 +10,7 @@ import sys
 
 import pytest
 
-from poi_chain.contract import build
-from poi_chain.contract import constants as C
+from poi_chain.contract import build, constants as C
 
 PKG_ROOT = pathlib.Path(build.__file__).resolve().parents[2]       # src/poi_chain
 

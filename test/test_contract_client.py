@@ -4,9 +4,14 @@ from eth.vm.forks.london import LondonVM
 from eth_keys import keys
 from eth_utils import to_checksum_address
 
-from poi_chain.contract import (DECISION_CONTRACT_ADDRESS, DecisionContract, genesis_account, genesis_state,
-                                load_artifact)
-from poi_chain.contract import constants as C
+from poi_chain.contract import (
+    DECISION_CONTRACT_ADDRESS,
+    DecisionContract,
+    constants as C,
+    genesis_account,
+    genesis_state,
+    load_artifact,
+)
 
 KEY = keys.PrivateKey(b"\x07" * 32)
 STABLE_HASH = bytes(range(32))

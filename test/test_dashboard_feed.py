@@ -10,7 +10,6 @@ import os
 import subprocess
 import time
 import zipfile
-from pathlib import Path
 
 import pytest
 

@@ -146,8 +146,8 @@ def test_robot_trusts_configured_controller_and_survives_bad_revocations(graph, 
     from rclpy.parameter import Parameter
 
     from epuck_agent.epuck_node import EpuckNode
-    from poi_interfaces.msg import RevocationList as RevocationListMsg
     from poi_chain.revocation import RevocationList
+    from poi_interfaces.msg import RevocationList as RevocationListMsg
     from swarm_controller.controller_node import REVOCATIONS_QOS, build_node
     from swarm_controller.keystore import write_new_key
 

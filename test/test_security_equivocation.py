@@ -8,7 +8,6 @@ import rlp
 from eth.vm.forks.london.blocks import LondonBlockHeader
 
 from chain_assertions import rejects
-from poi_chain import errors as E
 from poi_chain.chain import RobotChain
 from poi_chain.engines import make_engine
 from poi_chain.evidence import InvalidEvidence, verify_poi_equivocation
@@ -23,7 +22,6 @@ from poi_chain.testing import (
 )
 from swarm_controller.controller import SwarmController
 from swarm_controller.request import make_sign_request
-
 
 #: a timestamp offset past every PoI/PoA slot rule, and a receiver clock just after the blocks
 SLOT = 20
@@ -254,11 +252,10 @@ def test_evidence_over_ros_ends_in_a_published_revocation(tmp_path):
     import time
 
     rclpy = pytest.importorskip("rclpy")
-    from poi_interfaces.msg import EquivocationEvidence
-    from poi_interfaces.msg import RevocationList as RevocationListMsg
     from rclpy.executors import SingleThreadedExecutor
 
     from poi_chain.revocation import RevocationList
+    from poi_interfaces.msg import EquivocationEvidence, RevocationList as RevocationListMsg
     from swarm_controller.controller_node import REVOCATIONS_QOS, build_node
 
     keys = [key_from_seed("equiv-ros", "robot", i) for i in range(3)]

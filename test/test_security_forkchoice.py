@@ -15,9 +15,9 @@ import random
 
 import pytest
 import rlp
-from chain_assertions import rejects
 from eth.vm.forks.london.blocks import LondonBlock
 
+from chain_assertions import rejects
 from poi_chain.chain import RobotChain
 from poi_chain.crypto import SEAL_BYTES, VANITY_BYTES
 from poi_chain.engines import make_engine

@@ -6,8 +6,8 @@ Every attack goes through the public entry point a radio packet reaches,
 import pytest
 
 from poi_chain.chain import block_hash_of
-from poi_chain.gossip import KIND_BLOCK, KIND_BLOCKS, KIND_GET_BLOCKS, KIND_TX, Gossip, encode_get_blocks
 from poi_chain.genesis import DECISION_CONTRACT_ADDRESS
+from poi_chain.gossip import KIND_BLOCK, KIND_BLOCKS, KIND_GET_BLOCKS, KIND_TX, Gossip, encode_get_blocks
 from poi_chain.testing import (
     COUNTER_RUNTIME,
     address,

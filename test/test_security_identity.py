@@ -5,8 +5,8 @@ Swarms of one seed share one genesis (the engine is not part of it), so every bl
 is known to the receiver: the receiving engine's own rule rejects it, not an unknown parent.
 """
 import pytest
-from chain_assertions import rejects
 
+from chain_assertions import rejects
 from poi_chain.engines.poi import poi_difficulty
 from poi_chain.testing import forge_poa_block, forge_pow_block, make_swarm
 
