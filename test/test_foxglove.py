@@ -557,7 +557,8 @@ def test_sweep_serves_its_run_in_foxglove(tmp_path):
     out = tmp_path / "out"
     # paced at 2x real time so the client sees the run while it runs
     proc = subprocess.Popen([sys.executable, "-m", "experiment_manager.cli.sweep", "--robots", "2",
-                             "--approach", "classical", "--difficulty", "0.52", "--max-time", "12", "--repetitions", "1",
+                             "--approach", "classical", "--difficulty", "0.52", "--max-time", "12",
+                             "--repetitions", "1",
                              "--set", "arena.pace=2", "--no-record", "--jobs", "1", "--out", str(out),
                              "--foxglove", "--foxglove-port", str(port)],
                             env=ros_subprocess_env(SWEEP_BASE_DOMAIN), stdout=subprocess.PIPE,

@@ -31,6 +31,7 @@ from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 import yaml
 
+from epuck_agent.config import BLACK, WHITE
 from experiment_manager.bags import io as bagio
 from experiment_manager.bags.io import (
     CONFIG_FILE,
@@ -57,7 +58,6 @@ __all__ = [
     "bag_size_per_sim_minute",
 ]
 
-WHITE, BLACK = 0, 1
 #: Columns that depend on wall-clock time or CPU load; everything else must agree exactly.
 NONDETERMINISTIC_COLUMNS = ("wall_s", "realtime_factor", "seal_cpu_s", "verify_cpu_s")
 DETERMINISTIC_COLUMNS: Tuple[str, ...] = tuple(c for c in RESULT_COLUMNS

@@ -37,6 +37,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple
 
+from epuck_agent.config import BLACK, WHITE
 from experiment_manager.bags import io as bagio
 from experiment_manager.bags.analyze import read_config
 from experiment_manager.bags.io import chain_status_topic, state_topic, tick_to_ns
@@ -90,7 +91,6 @@ MAX_REASONS = 64
 MAX_TEXT = 64
 MAX_HEAD_BYTES = 64
 
-WHITE, BLACK = 0, 1
 OPINION_NAMES = {WHITE: "white", BLACK: "black"}
 # Same conventions as the report's arena figure: robot fill = opinion, red = Byzantine.
 OPINION_COLOURS = {WHITE: (0.97, 0.97, 0.97, 1.0), BLACK: (0.05, 0.05, 0.05, 1.0)}

@@ -11,10 +11,10 @@ from typing import Any, Dict, List, Optional
 from epuck_agent.byzantine import assign_byzantine
 from epuck_agent.config import (
     ATTACK_STYLES,
+    BLACK,
     CHAIN_APPROACHES as BLOCKCHAIN_APPROACHES,  # noqa: F401 (re-exported)
+    WHITE,
 )
-
-WHITE, BLACK = 0, 1
 
 
 @dataclass(frozen=True)
