@@ -89,7 +89,7 @@ DEFAULTS: Dict[str, Any] = {
     "max_speed": 0.16,
     "radio_loss": 0.0,
     "profile": None,
-    # attacks (issue 10, Byzantine styles 6-9): grid dimensions, off by default
+    # attacks (Byzantine styles 6-9, docs/attacks.md): grid dimensions, off by default
     "attacker_hash_share": [],
     "signer_limit": [True],
     "agent": {},
