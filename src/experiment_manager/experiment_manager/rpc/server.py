@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 import socket
 from typing import Any, Callable, Dict, Optional
 
@@ -28,6 +29,11 @@ __all__ = ["MAX_BODY_BYTES", "MAX_BATCH", "make_dispatcher", "answer", "RpcApp",
 MAX_BODY_BYTES = 256 * 1024
 #: requests in one batch
 MAX_BATCH = 100
+#: arrays / objects inside each other: a request needs 4 (batch, request, params, filter);
+#: py_ecc raises Python's recursion limit to 100 000, so json's C parser would overflow the C
+#: stack (a segfault) on "[[[[..." well within the body bound instead of raising
+MAX_NESTING = 32
+PARSE_ERROR = -32700
 INVALID_REQUEST = -32600
 INVALID_PARAMS = -32602
 INTERNAL_ERROR = -32603
@@ -60,8 +66,25 @@ def _error(code: int, message: str) -> bytes:
     return json.dumps({"jsonrpc": "2.0", "id": None, "error": {"code": code, "message": message}}).encode()
 
 
+_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
+_BRACKET = re.compile(rb"[\[\]{}]")
+
+
+def _nesting(body: bytes) -> int:
+    """Deepest nesting of arrays and objects in ``body`` (brackets inside strings not counted)."""
+    if body.count(b"[") + body.count(b"{") <= MAX_NESTING:
+        return 0  # cannot be deeper than the bound: skip the scan
+    depth = deepest = 0
+    for m in _BRACKET.finditer(_STRING.sub(b'""', body)):
+        depth += 1 if m.group() in (b"[", b"{") else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
 def answer(body: bytes, dispatcher: Dispatcher) -> Optional[bytes]:
     """The JSON answer to one request body (None: only notifications, nothing to send)."""
+    if _nesting(body) > MAX_NESTING:
+        return _error(PARSE_ERROR, f"Parse error: JSON nested deeper than {MAX_NESTING} levels")
     request, error = JSONRPCResponseManager.parse_request(body)
     if error is not None:
         return error.json.encode()
