@@ -489,9 +489,9 @@ def test_bag_info_not_a_bag(tmp_path):
 
 def test_set_message_fields_and_yaml():
     from geometry_msgs.msg import Polygon, PoseStamped
-    from ros2_adapter._message import get_interface, message_to_yaml, set_message_fields
 
     from poi_interfaces.msg import RadioPacket
+    from ros2_adapter._message import get_interface, message_to_yaml, set_message_fields
 
     pose = PoseStamped()
     set_message_fields(pose, {'header': {'frame_id': 'map', 'stamp': {'sec': 3}},
