@@ -58,17 +58,16 @@ MODULES = (
     Module("revocation", "src/poi_chain/poi_chain/revocation.py",
            ("test/test_controller_revocation.py", "test/test_security_revocation.py",
             "test/test_revocation_mutants.py")),
-    # not test_the_export_against_itself_through_export_thesis: 76 s a run (a whole thesis
-    # export), while the hand-made data of the others pins every figure it checks
+    # test_agreement_mutants.py pins every criterion, ordering, table and CSV column on summaries
+    # built by hand, in about a second; of test_experiment_compare.py the two quickest (the
+    # tolerance edges, and the hand-made data through one report); the others render a report
+    # each (7 s) for what those check already, and the thesis export takes 76 s
     Module("agreement", "src/experiment_manager/experiment_manager/stats/agreement.py",
            ("test/test_agreement_mutants.py",
             "test/test_experiment_compare.py::test_median_tolerance_edges",
-            "test/test_experiment_compare.py::test_pooled_tolerances_orderings_and_summary",
-            "test/test_experiment_compare.py::test_cells_carry_both_wilson_intervals_medians_and_undecided",
-            "test/test_experiment_compare.py::test_cli_prints_and_writes_the_agreement",
-            "test/test_experiment_compare.py::test_a_malformed_comparison_file_is_a_clear_error")),
+            "test/test_experiment_compare.py::test_pooled_tolerances_orderings_and_summary")),
     Module("wire", "src/poi_chain/poi_chain/wire.py",
-           ("test/test_security_wire.py", "test/test_chain_shared_decoding.py")),
+           ("test/test_wire_mutants.py", "test/test_security_wire.py", "test/test_chain_shared_decoding.py")),
     # test_contract_rules_table.py takes 80 s (every hand-worked case on the EVM) and checks the
     # compiled contract, whose own mutants test_contract_mutants.py runs; the client's calldata,
     # decoders and pure-Python rule mirrors are what these tests pin (the mirrors against the EVM)
@@ -84,7 +83,8 @@ MODULES = (
             "test/test_contract_strobel.py::test_rules_match_reference_over_mixed_votes")),
     Module("engines (verify)", "src/poi_chain/poi_chain/engines/poi.py,src/poi_chain/poi_chain/engines/pow.py,"
            "src/poi_chain/poi_chain/engines/poa.py",
-           ("test/test_chain_poi.py", "test/test_chain_pow_poa.py"), scope=VERIFY_SCOPE),
+           ("test/test_engines_mutants.py", "test/test_poi_offset_rule.py", "test/test_chain_poi.py",
+            "test/test_chain_pow_poa.py"), scope=VERIFY_SCOPE),
 )
 
 # mutmut imports mutmut_config from its working directory: the copy gets one that skips the
@@ -223,7 +223,8 @@ def render(results: list, triage: dict) -> str:
         where = ", ".join(f"`{p}`" for p in r["path"].split(","))
         if r.get("scope"):
             where += (f"; only the functions {', '.join(f'`{f}`' for f in r['scope'])} "
-                      f"({c.get('skipped', 0)} mutants outside them not run)")
+                      f"({c.get('skipped', 0)} mutants outside them skipped before the budget ran out; "
+                      "`not checked` counts the rest the budget left, in these functions or not)")
         out.append(f"| {r['name']} ({where}) | {', '.join(f'`{t}`' for t in r['tests'])} | {total} | "
                    f"{killed} | {survived} | {unchecked}{' (budget)' if r['stopped'] else ''} | {score} | "
                    f"`{r['command']}`, {r['date']}" + (f", {r['took_s']} s" if r.get("took_s") else "") + " |")

@@ -669,3 +669,120 @@
   verdict: equivalent
   why: 'bytes - bytes raises TypeError, which calldata catches to encode the same call data without the memo (its
     path for unhashable arguments): the result is identical'
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner else Fraction(0)
+
+    +    return Fraction(n) if len(recent_authors) >= 0 and recent_authors[0] == miner else Fraction(0)'
+  verdict: killed by test/test_poi_offset_rule.py
+  why: 'test_the_code_counts_only_the_parent_the_text_sums_every_recent_block (no recent block: offset 0, not an
+    IndexError); the test is now in the module''s selection'
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner else Fraction(0)
+
+    +    return Fraction(n) if len(recent_authors) > 1 and recent_authors[0] == miner else Fraction(0)'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_code_rule_counts_the_parent_even_when_it_is_the_only_recent_block
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner else Fraction(0)
+
+    +    return Fraction(n) if len(recent_authors) > 0 and recent_authors[1] == miner else Fraction(0)'
+  verdict: killed by test/test_poi_offset_rule.py
+  why: 'test_the_code_counts_only_the_parent_the_text_sums_every_recent_block ([OTHER, ME, ME]: 0)'
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner else Fraction(0)
+
+    +    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] != miner else Fraction(0)'
+  verdict: killed by test/test_poi_offset_rule.py
+  why: test_the_code_counts_only_the_parent_the_text_sums_every_recent_block
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner else Fraction(0)
+
+    +    return Fraction(n) if len(recent_authors) > 0 or recent_authors[0] == miner else Fraction(0)'
+  verdict: killed by test/test_poi_offset_rule.py
+  why: test_the_code_counts_only_the_parent_the_text_sums_every_recent_block
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner else Fraction(0)
+
+    +    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner else Fraction(1)'
+  verdict: killed by test/test_poi_offset_rule.py
+  why: test_the_code_counts_only_the_parent_the_text_sums_every_recent_block (0, not 1, when another robot sealed
+    the parent)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-    return max(1, PRIORITY_BASE - (timestamp - parent_timestamp))
+
+    +    return max(2, PRIORITY_BASE - (timestamp - parent_timestamp))'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_priority_difficulty_is_the_base_less_the_gap_and_at_least_one (a gap of 2**20 s gives 1)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-    return max(1, PRIORITY_BASE - (timestamp - parent_timestamp))
+
+    +    return max(1, PRIORITY_BASE - (timestamp + parent_timestamp))'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_priority_difficulty_is_the_base_less_the_gap_and_at_least_one
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-        if self.offset_rule == "thesis_code":
+
+    +        if self.offset_rule == "XXthesis_codeXX":'
+  verdict: killed by test/test_poi_offset_rule.py
+  why: test_a_pair_in_radio_contact_seals_far_faster_under_the_code_rule (the code rule's offset)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-        rounded = math.floor(value) if self.offset_rule == "thesis_code" else math.ceil(value)
+
+    +        rounded = math.floor(value) if self.offset_rule == "XXthesis_codeXX" else math.ceil(value)'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_slot_of_each_rule_for_every_noise[thesis_code] (floor, not ceil)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-        return 1 + det_int(b"poi-noise", self.noise_seed, miner, parent_hash) % self.n
+
+    +        return 2 + det_int(b"poi-noise", self.noise_seed, miner, parent_hash) % self.n'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_noise_is_one_plus_the_seeded_draw_modulo_n (r in 1..n)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-        return 1 + det_int(b"poi-noise", self.noise_seed, miner, parent_hash) % self.n
+
+    +        return 1 + det_int(b"XXpoi-noiseXX", self.noise_seed, miner, parent_hash) % self.n'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_noise_is_one_plus_the_seeded_draw_modulo_n (the domain tag b'poi-noise')
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-        if self.offset_rule == "thesis_code":
+
+    +        if self.offset_rule != "thesis_code":'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_slot_of_each_rule_for_every_noise (each rule's noise range)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-            r -= 1  # Go''s rand.Int63n(n): [0, n - 1]
+
+    +            r = 1  # Go''s rand.Int63n(n): [0, n - 1]'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_slot_of_each_rule_for_every_noise[thesis_code]
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-            r -= 1  # Go''s rand.Int63n(n): [0, n - 1]
+
+    +            r += 1  # Go''s rand.Int63n(n): [0, n - 1]'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_slot_of_each_rule_for_every_noise[thesis_code]
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-            r -= 1  # Go''s rand.Int63n(n): [0, n - 1]
+
+    +            r -= 2  # Go''s rand.Int63n(n): [0, n - 1]'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_slot_of_each_rule_for_every_noise[thesis_code]
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-        return self._slot(self.alpha * offset + (1 - self.alpha) * r)
+
+    +        return self._slot(self.alpha * offset + (1 - self.alpha) / r)'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_slot_of_each_rule_for_every_noise[exact] ((1 - alpha) * r)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-        active = {h.coinbase for h in recent if h.timestamp > timestamp - self.active_window_s}
+
+    +        active = {h.coinbase for h in recent if h.timestamp >= timestamp - self.active_window_s}'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_a_signer_is_active_only_if_it_sealed_within_the_window (a block exactly 60 s old makes no signer active)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-        if self.offset_rule == "thesis_code":
+
+    +        if self.offset_rule == "XXthesis_codeXX":'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_the_slot_of_each_rule_for_every_noise[thesis_code] (r - 1)
+  hunk: 195
