@@ -429,3 +429,30 @@ def test_every_method_survives_hostile_parameters(servers):
             error = answer.get("error")
             assert error is None or error["code"] in (-32602, -32000, -32005), (chunk[answer["id"]], answer)
     assert server.alive() and _post(server.address, _rpc("eth_chainId", []))[1]["result"] == "0x539"
+
+
+def test_a_bag_missing_or_altering_a_block_is_refused_naming_it(recorded):
+    """The rebuild checks the bag's blocks again: a gap or a changed byte stops it at that block."""
+    import dataclasses
+
+    from experiment_manager.rpc.rebuild import RebuildError, read_run_chains, rebuild
+
+    bag, facts = recorded
+    run = read_run_chains(bag)
+    robot = min(run.finals)
+    chain = _canonical(facts, robot)
+    gap = dict(run.blocks)
+    del gap[chain[2]]
+    with pytest.raises(RebuildError, match=f"robot {robot}: block 0x{chain[2].hex()} of its chain .height 3. "
+                                           "is not among the bag's sealed blocks"):
+        rebuild(dataclasses.replace(run, blocks=gap), robot)
+    number, parent, raw = run.blocks[chain[0]]
+    forged = dict(run.blocks)
+    forged[chain[0]] = (number, parent, raw[:-1] + bytes([raw[-1] ^ 1]))  # one bit of the last transaction
+    with pytest.raises(RebuildError, match=f"robot {robot}: block #1 0x[0-9a-f]{{64}} refused on import"):
+        rebuild(dataclasses.replace(run, blocks=forged), robot)
+    forged[chain[0]] = (number, parent, b"\xc3\x01\x02\x03")  # RLP, but no block
+    with pytest.raises(RebuildError, match=f"robot {robot}: block #1 0x{chain[0].hex()} refused on import"):
+        rebuild(dataclasses.replace(run, blocks=forged), robot)
+    with pytest.raises(RebuildError, match="robot 10 is not in run"):
+        rebuild(run, 10)

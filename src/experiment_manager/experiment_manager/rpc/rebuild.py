@@ -148,13 +148,13 @@ def _genesis_and_engine(run: RunChains, robot: int):
     return genesis, engine, artifact
 
 
-def canonical_blocks(run: RunChains, robot: int) -> List[bytes]:
-    """Raw blocks of robot ``robot``'s canonical chain, oldest first (genesis excluded)."""
+def canonical_blocks(run: RunChains, robot: int) -> List[Tuple[int, bytes, bytes]]:
+    """(number, hash, raw RLP) of robot ``robot``'s canonical blocks, oldest first (genesis excluded)."""
     final = run.finals.get(robot)
     if final is None:
         raise RebuildError(f"robot {robot}: the bag holds no final chain status (the run did not end "
                            "cleanly, or the robot never built its chain)")
-    out: List[bytes] = []
+    out: List[Tuple[int, bytes, bytes]] = []
     h = final.head_hash
     while len(out) < final.height:
         entry = run.blocks.get(h)
@@ -162,7 +162,7 @@ def canonical_blocks(run: RunChains, robot: int) -> List[bytes]:
             raise RebuildError(f"robot {robot}: block 0x{h.hex()} of its chain (height "
                                f"{final.height - len(out)}) is not among the bag's sealed blocks")
         number, parent, raw = entry
-        out.append(raw)
+        out.append((number, h, raw))
         h = parent
     out.reverse()
     return out
@@ -177,13 +177,12 @@ def rebuild(run: RunChains, robot: int, exec_cache: Any = None) -> RebuiltChain:
     genesis, engine, artifact = _genesis_and_engine(run, robot)
     chain = RobotChain(genesis, engine, name=f"epuck_{robot} (replayed)", exec_cache=exec_cache)
     final = run.finals.get(robot)
-    for raw in canonical_blocks(run, robot):
-        number = run.blocks[_hash_of(raw)][0]
+    for number, block_hash, raw in canonical_blocks(run, robot):
         try:
             # each block at its own sealing time: no "future" or "too old" judgement of a replay
             chain.import_block(raw, now_s=_timestamp_of(raw))
-        except ChainError as exc:
-            raise RebuildError(f"robot {robot}: block #{number} 0x{_hash_of(raw).hex()} refused on "
+        except (ChainError, ValueError, IndexError) as exc:  # a block whose RLP does not even decode
+            raise RebuildError(f"robot {robot}: block #{number} 0x{block_hash.hex()} refused on "
                                f"import: {type(exc).__name__}: {exc}") from None
     if chain.head_hash != final.head_hash:
         raise RebuildError(f"robot {robot}: the rebuilt head #{chain.height} 0x{chain.head_hash.hex()} is "
@@ -191,16 +190,13 @@ def rebuild(run: RunChains, robot: int, exec_cache: Any = None) -> RebuiltChain:
     return RebuiltChain(run, robot, chain, artifact, final)
 
 
-def _hash_of(raw: bytes) -> bytes:
-    from poi_chain.chain import block_hash_of
-
-    return block_hash_of(raw)
-
-
 def _timestamp_of(raw: bytes) -> int:
     import rlp
 
-    return rlp.sedes.big_endian_int.deserialize(rlp.decode(raw)[0][11])
+    try:
+        return rlp.sedes.big_endian_int.deserialize(rlp.decode(raw)[0][11])
+    except Exception as exc:  # noqa: BLE001 - rlp raises many kinds; import_block names the fault
+        raise ValueError(f"not a block header: {exc}") from None
 
 
 @dataclasses.dataclass(frozen=True)
