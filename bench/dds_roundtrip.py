@@ -51,7 +51,11 @@ def round_trips(kind: str, qos_name: str, trips: int, domain: int) -> tuple:
             return RobotCommand(tick=i, robot_id=1, left=0.16, right=0.16, sleep_until_tick=i + 1)
     else:
         out_type = back_type = UInt64
-        out_msg = back_msg = lambda i: UInt64(data=i)  # noqa: E731
+
+        def out_msg(i):
+            return UInt64(data=i)
+
+        back_msg = out_msg
     state = {"n": 0}
     to_robot = arena.create_publisher(out_type, "/bench/sense", qos)
     to_arena = robot.create_publisher(back_type, "/bench/commands", qos)

@@ -10,15 +10,10 @@ import hashlib
 import os
 from pathlib import Path
 
-import pytest
-
-pytest.importorskip("rclpy")
-pytest.importorskip("poi_interfaces")
-
-from experiment_manager.results.row import result_row  # noqa: E402
-from experiment_manager.run.plan import plan_run  # noqa: E402
-from experiment_manager.run.runner import run_composed  # noqa: E402
-from experiment_manager.spec.config import expand_grid, load_sweep  # noqa: E402
+from experiment_manager.results.row import result_row
+from experiment_manager.run.plan import plan_run
+from experiment_manager.run.runner import run_composed
+from experiment_manager.spec.config import expand_grid, load_sweep
 
 SWEEPS = Path(__file__).resolve().parents[1] / "config" / "sweeps"
 

@@ -15,14 +15,11 @@ import time
 
 import pytest
 
-pytest.importorskip("rclpy")
-pytest.importorskip("poi_interfaces")
-
-from experiment_manager.results.store import row_from_run  # noqa: E402
-from experiment_manager.run.outcome import outcome_columns  # noqa: E402
-from experiment_manager.run.plan import plan_run  # noqa: E402
-from experiment_manager.run.runner import run_composed, run_isolated  # noqa: E402
-from experiment_manager.spec.config import expand_grid, load_sweep  # noqa: E402
+from experiment_manager.results.store import row_from_run
+from experiment_manager.run.outcome import outcome_columns
+from experiment_manager.run.plan import plan_run
+from experiment_manager.run.runner import run_composed, run_isolated
+from experiment_manager.spec.config import expand_grid, load_sweep
 
 
 @pytest.fixture(autouse=True)

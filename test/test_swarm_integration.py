@@ -10,14 +10,11 @@ import sys
 
 import pytest
 
-pytest.importorskip("rclpy")
-pytest.importorskip("poi_interfaces")
-
-from experiment_manager.results.store import row_from_run  # noqa: E402
-from experiment_manager.run.outcome import outcome_columns  # noqa: E402
-from experiment_manager.run.plan import plan_run  # noqa: E402
-from experiment_manager.run.runner import run_composed, run_isolated  # noqa: E402
-from experiment_manager.spec.config import expand_grid, load_sweep  # noqa: E402
+from experiment_manager.results.store import row_from_run
+from experiment_manager.run.outcome import outcome_columns
+from experiment_manager.run.plan import plan_run
+from experiment_manager.run.runner import run_composed, run_isolated
+from experiment_manager.spec.config import expand_grid, load_sweep
 
 # Measurements of the machine, not of the run: the only columns allowed to differ.
 WALL_COLUMNS = {"wall_s", "realtime_factor", "isolation", "seal_cpu_s", "verify_cpu_s"}
