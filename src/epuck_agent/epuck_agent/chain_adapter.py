@@ -300,11 +300,11 @@ class ChainAdapter:
             self._publish_sealed(tick, raw)
         self.inner.sealed.clear()
         self._publish_evidence()
-        s = self.chain.status()
-        key = (s.height, s.head_hash, s.reorgs, s.rejected_blocks, s.deferred_blocks, self.inner.txs_sent)
+        key = self._status_key()
         if key == self._last_status and not final:
             return
         self._last_status = key
+        s = self.chain.status()
         reasons = sorted(s.rejected_by_rule)
         by_robot, flagged, voters = [], [], 0
         if final:  # who sealed my canonical chain (robot ids in genesis order); walked once, at the end
@@ -322,6 +322,13 @@ class ChainAdapter:
             seal_cpu_s=s.seal_cpu_s, verify_cpu_s=s.verify_cpu_s, final=final,
             max_reorg_depth=s.max_reorg_depth, canonical_blocks_by_robot=by_robot,
             flagged_byzantine_by_robot=flagged, registered_voters=voters))
+
+    def _status_key(self) -> tuple:
+        """What a new status message would differ in (a full status costs far more than this
+        and is asked for at every step)."""
+        head, st = self.chain.head, self.chain.stats
+        return (head.block_number, head.hash, st.reorgs, sum(st.rejected_by_rule.values()),
+                sum(st.deferred_by_rule.values()), self.inner.txs_sent)
 
     def _publish_evidence(self) -> None:
         """Hand equivocation evidence the chain gathered to the controller (once each)."""
