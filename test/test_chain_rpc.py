@@ -17,11 +17,9 @@ import time
 from pathlib import Path
 
 import pytest
+import web3  # pinned, as are json-rpc and the ROS stack the sweep runs: a missing one fails, not skips
 
 ROOT = Path(__file__).resolve().parents[1]
-rclpy = pytest.importorskip("rclpy")
-web3 = pytest.importorskip("web3")
-pytest.importorskip("jsonrpc")
 
 DOMAIN = 66
 SECRET = "5eed" * 16  # 32 bytes: the run's keys, hence its blocks, are fixed
