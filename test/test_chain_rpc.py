@@ -347,12 +347,15 @@ BAD_PARAMS = [
 ]
 
 
-@pytest.mark.security(finding="chain-rpc front door", attack="malformed JSON, a body over 256 KiB (declared and "
-                      "chunked), a batch of 101 requests, an empty batch, unknown methods and 26 malformed "
-                      "parameter lists (wrong types, sizes, 65-digit numbers, 70 KB call data, 65 filter "
-                      "addresses) sent to `chain-rpc`", engine="poi",
-                      outcome="-32700 / -32600 (HTTP 413 for the body) / -32601 / -32602 naming the parameter, "
-                              "and the server keeps answering")
+@pytest.mark.security(
+    finding="chain-rpc front door",
+    attack="malformed JSON, JSON nested 200 000 levels deep, a body over 256 KiB (declared and chunked), a batch "
+           "of 101 requests, an empty batch, unknown methods and 26 malformed parameter lists (wrong types, sizes, "
+           "65-digit numbers, 70 KB call data, 65 filter addresses) sent to `chain-rpc`",
+    engine="all",
+    outcome="-32700 (the deep nesting before it reaches json's C parser, which segfaulted) / -32600 (HTTP 413 for "
+            "the body) / -32601 / -32602 naming the parameter, and the server keeps answering",
+)
 def test_bad_requests_get_standard_errors_and_the_server_keeps_serving(servers):
     server = servers[0]
     addr = server.address
@@ -395,11 +398,14 @@ HOSTILE = [None, 0, -1, 1.5, 10 ** 80, True, "", "0x", "0x0", "latest", "pending
            {"fromBlock": "0x0", "toBlock": "0x" + "f" * 64}, {"fromBlock": "0x5", "toBlock": "0x1"}, [[[[[]]]]]]
 
 
-@pytest.mark.security(finding="chain-rpc front door", attack="every served method called with 1 to 3 hostile "
-                      "parameters (nulls, negatives, 10^80, floats, 10 000-character strings, nested lists, "
-                      "reversed and 256-bit block ranges, unknown hashes)", engine="poi",
-                      outcome="each answer a result or a standard JSON-RPC error (-32602, -32000, -32005), never "
-                              "an internal error or a dropped connection; the server keeps serving")
+@pytest.mark.security(
+    finding="chain-rpc front door",
+    attack="every served method called with 1 to 3 hostile parameters (nulls, negatives, 10^80, floats, "
+           "10 000-character strings, nested lists, reversed and 256-bit block ranges, unknown hashes)",
+    engine="all",
+    outcome="each answer a result or a standard JSON-RPC error (-32602, -32000, -32005), never an internal error "
+            "or a dropped connection; the server keeps serving",
+)
 def test_every_method_survives_hostile_parameters(servers):
     import itertools
     import random
