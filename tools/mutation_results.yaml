@@ -540,90 +540,44 @@
 - name: agreement
   path: src/experiment_manager/experiment_manager/stats/agreement.py
   tests:
+  - test/test_agreement_mutants.py
   - test/test_experiment_compare.py::test_median_tolerance_edges
   - test/test_experiment_compare.py::test_pooled_tolerances_orderings_and_summary
-  - test/test_experiment_compare.py::test_cells_carry_both_wilson_intervals_medians_and_undecided
-  - test/test_experiment_compare.py::test_cli_prints_and_writes_the_agreement
-  - test/test_experiment_compare.py::test_a_malformed_comparison_file_is_a_clear_error
+  scope: []
   counts:
-    killed: 30
-    survived: 10
-    untested: 307
+    killed: 45
+    survived: 4
+    timeout: 0
+    suspicious: 0
+    skipped: 0
+    untested: 298
   survivors:
   - id: 7
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -54,7 +54,7 @@
-      -_EPS = 1e-9
-      +_EPS = 2e-09
+    diff: "--- src/experiment_manager/experiment_manager/stats/agreement.py\n+++ src/experiment_manager/experiment_manager/stats/agreement.py\n\
+      @@ -60,7 +60,7 @@\n #: the Wilson intervals overlap in at least 90 % of the cells.\n OVERLAP_TARGET = 0.90\n\
+      \ # Absorbs float rounding of differences such as 0.9 - 0.8 (exactly on the tolerance passes).\n-_EPS = 1e-9\n\
+      +_EPS = 2e-09\n \n \n def intervals_overlap(a: Tuple[float, float], b: Tuple[float, float]) -> bool:"
   - id: 10
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -59,7 +59,7 @@
-      -    return a[0] <= b[1] + _EPS and b[0] <= a[1] + _EPS
-      +    return a[0] < b[1] + _EPS and b[0] <= a[1] + _EPS
-  - id: 12
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -59,7 +59,7 @@
-      -    return a[0] <= b[1] + _EPS and b[0] <= a[1] + _EPS
-      +    return a[0] <= b[1] - _EPS and b[0] <= a[1] + _EPS
+    diff: "--- src/experiment_manager/experiment_manager/stats/agreement.py\n+++ src/experiment_manager/experiment_manager/stats/agreement.py\n\
+      @@ -65,7 +65,7 @@\n \n def intervals_overlap(a: Tuple[float, float], b: Tuple[float, float]) -> bool:\n  \
+      \   \"\"\"Closed intervals share at least one point.\"\"\"\n-    return a[0] <= b[1] + _EPS and b[0] <= a[1]\
+      \ + _EPS\n+    return a[0] < b[1] + _EPS and b[0] <= a[1] + _EPS\n \n \n def _ratio(ours: Optional[float],\
+      \ ref: Optional[float]) -> Optional[float]:"
   - id: 14
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -59,7 +59,7 @@
-      -    return a[0] <= b[1] + _EPS and b[0] <= a[1] + _EPS
-      +    return a[0] <= b[1] + _EPS and b[0] < a[1] + _EPS
-  - id: 20
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -63,7 +63,7 @@
-      -    if ours is None or ref is None or ref <= 0.0:
-      +    if ours is None or ref is None or ref < 0.0:
-  - id: 21
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -63,7 +63,7 @@
-      -    if ours is None or ref is None or ref <= 0.0:
-      +    if ours is None or ref is None or ref <= 1.0:
-  - id: 24
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -68,7 +68,7 @@
-      -@dataclass(frozen=True)
-      +@dataclass(frozen=False)
-  - id: 32
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -91,7 +91,7 @@
-      -@dataclass(frozen=True)
-      +@dataclass(frozen=False)
-  - id: 35
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -104,7 +104,7 @@
-      -                   undecided=sum(s.runs - s.consensus_runs for s in summaries),
-      +                   undecided=sum(s.runs + s.consensus_runs for s in summaries),
-  - id: 38
-    diff: |-
-      --- src/experiment_manager/experiment_manager/stats/agreement.py
-      +++ src/experiment_manager/experiment_manager/stats/agreement.py
-      @@ -109,7 +109,7 @@
-      -        return self.successes / self.runs if self.runs else 0.0
-      +        return self.successes / self.runs if self.runs else 1.0
+    diff: "--- src/experiment_manager/experiment_manager/stats/agreement.py\n+++ src/experiment_manager/experiment_manager/stats/agreement.py\n\
+      @@ -65,7 +65,7 @@\n \n def intervals_overlap(a: Tuple[float, float], b: Tuple[float, float]) -> bool:\n  \
+      \   \"\"\"Closed intervals share at least one point.\"\"\"\n-    return a[0] <= b[1] + _EPS and b[0] <= a[1]\
+      \ + _EPS\n+    return a[0] <= b[1] + _EPS and b[0] < a[1] + _EPS\n \n \n def _ratio(ours: Optional[float],\
+      \ ref: Optional[float]) -> Optional[float]:"
+  - id: 47
+    diff: "--- src/experiment_manager/experiment_manager/stats/agreement.py\n+++ src/experiment_manager/experiment_manager/stats/agreement.py\n\
+      @@ -143,7 +143,7 @@\n \n     @property\n     def exit_pass(self) -> bool:\n-        return abs(self.exit_difference)\
+      \ <= EXIT_TOLERANCE + _EPS\n+        return abs(self.exit_difference) < EXIT_TOLERANCE + _EPS\n \n     @property\n\
+      \     def median_ratio(self) -> Optional[float]:"
   took_s: 600
   stopped: true
   command: python tools/mutation.py --only 'agreement' --budget-s 600
-  date: 2026-12-22 03:28 UTC
+  date: 2026-12-22 04:12 UTC
 - name: wire
   path: src/poi_chain/poi_chain/wire.py
   tests:

@@ -786,3 +786,10 @@
   verdict: killed by test/test_engines_mutants.py
   why: test_the_slot_of_each_rule_for_every_noise[thesis_code] (r - 1)
   hunk: 195
+- file: src/experiment_manager/experiment_manager/stats/agreement.py
+  diff: '-        return abs(self.exit_difference) <= EXIT_TOLERANCE + _EPS
+
+    +        return abs(self.exit_difference) < EXIT_TOLERANCE + _EPS'
+  verdict: equivalent
+  why: with the 1e-9 slack, < and <= differ only for an exit difference of exactly 0.10 + 1e-9, which no difference
+    of two run fractions is; exactly 0.10 (9/10 vs 10/10, tested) passes under both
