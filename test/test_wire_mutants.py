@@ -72,3 +72,42 @@ def test_the_default_depth_budget_is_exactly_8_lists():
 def test_a_byte_string_shape_cannot_be_changed():
     with pytest.raises(dataclasses.FrozenInstanceError):
         wire.BYTES.length = 1
+
+
+GOOD = rlp.encode([HEADER, [], []])
+
+
+@pytest.mark.parametrize("payload, reason", [
+    (b"", "empty payload"),
+    (GOOD[:-1], f"item of {len(GOOD) - 1} bytes overruns its container"),
+    (b"\xc3\x81\x05\xc0", "single byte encoded as a string"),
+    (b"\xf8\x03\xc0\xc0\xc0", "long-form prefix for a short item"),
+    (b"\xf9\x00\x40" + b"\x80" * 64, "length prefix starts with a zero byte"),
+    (b"\xb9\x01", "truncated length prefix"),
+    (rlp.encode([b"x", [], []]), "block item 0 must be a list, got a byte string"),
+    (rlp.encode([HEADER, [], [b"x"]]), "uncles item 0 must be a list, got a byte string"),
+    (rlp.encode([[[]] + [b""] * 15, [], []]), "header item 0 must be a byte string, got a list"),
+    (rlp.encode([HEADER, [b"\x05junk"], []]), "unknown transaction type 5"),
+    (rlp.encode([HEADER, [b""], []]), "empty typed transaction"),
+])
+def test_every_prefix_and_shape_refusal_word_for_word(payload, reason):
+    assert refusal(wire.check_block, payload, max_bytes=BIG)[:2] == ("block", reason)
+
+
+def test_the_header_span_refusals_word_for_word():
+    start, end = wire.block_header_span(GOOD)
+    assert GOOD[start:end] == rlp.encode(HEADER)
+    for payload, reason in ((b"", "empty payload"), (b"\x80", "block must be a list, got a byte string"),
+                            (GOOD + b"\x00", "1 bytes after the block"),
+                            (rlp.encode([b"x", [], []]), "block item 0 must be a list, got a byte string"),
+                            (rlp.encode([[b""] * 14, [], []]), "header has 14 items, expected at least 15")):
+        assert refusal(wire.block_header_span, payload)[:2] == ("block", reason), payload
+
+
+def test_the_size_and_type_refusals_word_for_word():
+    assert refusal(wire.check_transaction, b"\xc0" * 11, max_bytes=10)[:2] == ("transaction", "11 bytes > limit 10")
+    assert refusal(wire.check_transaction, b"", max_bytes=10) == ("transaction", "empty payload", 0)
+    assert refusal(wire.check_block, GOOD, max_bytes=len(GOOD) - 1)[:2] == \
+        ("block", f"{len(GOOD)} bytes > limit {len(GOOD) - 1}")
+    assert refusal(wire.check_shape, "text", shape=wire.BYTES, what="x", max_bytes=10)[:2] == \
+        ("x", "payload must be bytes, got str")
