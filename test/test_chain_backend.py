@@ -185,7 +185,7 @@ def test_a_dropped_own_transaction_is_put_back_so_no_nonce_gap_stalls_the_robot(
     nonces = sorted(p.nonce for p in b0.chain.mempool if p.sender == b0.address)
     state_nonce = b0.chain.nonce_of(b0.address)
     assert nonces == list(range(state_nonce, state_nonce + len(nonces))) and nonces[0] == mine[0][0]
-    assert b0.own_txs_restored == 1
+    assert b0.stats.own_txs_restored == 1
 
 
 def test_block_builder_puts_its_own_transactions_first_then_takes_senders_in_turn():
@@ -217,8 +217,8 @@ def test_a_restarted_robot_catches_up_before_it_seals_or_sends():
     net.backends[1] = fresh
     while fresh.awaiting_sync and net.tick < 500:  # head announcements every 10 s, then ancestors
         net.step([exploring(i, net.tick) for i in range(3)])
-        assert chain.status().blocks_sealed_by_me == 0 and fresh.txs_sent == 0
-    assert not fresh.awaiting_sync and fresh.sync_wait_ticks > 0
+        assert chain.status().blocks_sealed_by_me == 0 and fresh.stats.txs_sent == 0
+    assert not fresh.awaiting_sync and fresh.stats.sync_wait_ticks > 0
     assert chain.head_hash == net.backends[0].chain.head_hash
     # it goes on as a registered robot: no second registration, its next vote takes the next nonce
     net.run(20, lambda i, tick: state(i, tick, DISSEMINATION, i % 2, 0.5, 400, 1000))
@@ -260,7 +260,7 @@ def test_a_deep_re_org_that_takes_back_more_than_a_nonce_window_of_my_votes_leav
     net, mined_solo = _partition_then_merge(1600, 900, 1000)
     b0, b1 = net.backends
     assert mined_solo > 64 + 1
-    assert b0.chain.stats.reorgs >= 1 and b0.own_txs_restored > 0
+    assert b0.chain.stats.reorgs >= 1 and b0.stats.own_txs_restored > 0
     sent = max(b0._own) + 1
     assert b0.chain.nonce_of(b0.address) == sent >= mined_solo  # every vote mined again, no gap
     assert b1.chain.nonce_of(b0.address) == sent

@@ -16,10 +16,9 @@ from typing import Optional
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from poi_chain.chain import RobotChain
-from poi_chain.contract.build import load_artifact
-from poi_chain.contract.client import DecisionContract, certified_runtime
+from poi_chain.contract.client import DecisionContract, swarm_genesis
 from poi_chain.engines import make_engine
-from poi_chain.genesis import DEFAULT_CHAIN_ID, GenesisConfig, build_genesis
+from poi_chain.genesis import DEFAULT_CHAIN_ID
 from poi_chain.gossip import Gossip
 from poi_chain.keys import address_of
 from poi_interfaces.msg import ChainStatus, EquivocationEvidence, RevocationList, SealedBlock
@@ -225,13 +224,7 @@ class ChainAdapter:
         addresses = self.swarm_addresses
         if len(addresses) != robots:
             raise IdentityConfigError(f"robot_addresses lists {len(addresses)} robots, robots={robots}")
-        artifact = load_artifact(p["contract"])
-        code = artifact.runtime_bytecode
-        if self.engine_name == "poi" and p["contract"] == "strobel" and controller is not None:
-            code = certified_runtime(controller)  # one identity, one vote: voters need the controller's certificate
-        genesis = build_genesis(GenesisConfig(
-            chain_id=int(p["chain_id"]), accounts=addresses, signers=addresses, controller=controller,
-            contract_code=code))
+        genesis, artifact = swarm_genesis(self.engine_name, p["contract"], int(p["chain_id"]), addresses, controller)
         params = engine_settings(self.engine_name, p)
         if self.engine_name == "poi":
             params.update(key=self.key, certificate=certificate)
@@ -318,7 +311,7 @@ class ChainAdapter:
             orphaned_blocks=s.orphaned_blocks, rejected_blocks=s.rejected_blocks,
             reject_reasons=reasons, reject_counts=[s.rejected_by_rule[r] for r in reasons],
             deferred_blocks=s.deferred_blocks, equivocations=s.equivocations,
-            blocks_sealed=s.blocks_sealed_by_me, txs_sent=self.inner.txs_sent, mempool=s.mempool_size,
+            blocks_sealed=s.blocks_sealed_by_me, txs_sent=self.inner.stats.txs_sent, mempool=s.mempool_size,
             seal_cpu_s=s.seal_cpu_s, verify_cpu_s=s.verify_cpu_s, final=final,
             max_reorg_depth=s.max_reorg_depth, canonical_blocks_by_robot=by_robot,
             flagged_byzantine_by_robot=flagged, registered_voters=voters))
@@ -328,7 +321,7 @@ class ChainAdapter:
         and is asked for at every step)."""
         head, st = self.chain.head, self.chain.stats
         return (head.block_number, head.hash, st.reorgs, sum(st.rejected_by_rule.values()),
-                sum(st.deferred_by_rule.values()), self.inner.txs_sent)
+                sum(st.deferred_by_rule.values()), self.inner.stats.txs_sent)
 
     def _publish_evidence(self) -> None:
         """Hand equivocation evidence the chain gathered to the controller (once each)."""

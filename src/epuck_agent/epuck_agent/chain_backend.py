@@ -140,6 +140,21 @@ class ChainBackendConfig:
             raise ValueError(f"mine_window_s must be >= 0, got {self.mine_window_s!r}")
 
 
+@dataclass
+class BackendStats:
+    """What a chain robot's decision side counts (its chain's own counters: ChainStats)."""
+    txs_sent: int = 0
+    tx_errors: int = 0  # my transactions my own chain refused
+    votes_sent: int = 0
+    votes_skipped: int = 0  # honest votes not sent: my chain assigns me another colour (re-org)
+    decision_wait_ticks: int = 0  # steps spent waiting for my rule call to be mined
+    own_txs_restored: int = 0  # my dropped transactions put back into my mempool
+    own_txs_unrestorable: int = 0
+    own_txs_reannounced: int = 0
+    txs_held_back: int = 0  # transactions not sent: MAX_OWN_PENDING of mine unmined
+    sync_wait_ticks: int = 0  # a rejoining robot's steps before its chain caught up
+
+
 class ChainBackend:
     """A :class:`epuck_agent.decision.DecisionBackend` over a per-robot chain."""
 
@@ -164,18 +179,10 @@ class ChainBackend:
         #: an attacker strategy of :mod:`epuck_agent.attacks` (None: an honest chain robot)
         self.attack = attack
         self._voted_at: Optional[int] = None
-        self.txs_sent = 0
-        self.tx_errors = 0
-        self.votes_sent = 0
-        self.votes_skipped = 0  # honest votes not sent: my chain assigns me another colour (re-org)
-        self.decision_wait_ticks = 0  # steps spent waiting for my rule call to be mined
-        self.own_txs_restored = 0  # my dropped transactions put back into my mempool
-        self.own_txs_unrestorable = 0
-        self.txs_held_back = 0  # transactions not sent: MAX_OWN_PENDING of mine unmined
+        self.stats = BackendStats()
         self._own: dict = {}  # nonce -> signed bytes of my unmined and recently mined transactions
         self._own_next = 0  # one past the highest nonce I signed
         self._last_resend_s: Optional[float] = None
-        self.own_txs_reannounced = 0
         self.sealed: List[bytes] = []  # raw blocks sealed since the adapter last looked
         self._register_sent = False
         self._voters_certified: Optional[bool] = None  # the contract's controller is set (read once)
@@ -192,7 +199,6 @@ class ChainBackend:
         #: bare genesis would be a second block at a height its earlier life sealed
         #: (equivocation), and a transaction signed there would reuse a nonce already mined
         self.awaiting_sync = False
-        self.sync_wait_ticks = 0
         #: my last step changed nothing and left nothing to send: until a packet or one of my
         #: timers (:meth:`next_wake_tick`) the steps I would get every tick are no-ops
         self._quiet = False
@@ -228,11 +234,11 @@ class ChainBackend:
             if nonce not in pooled and nonce in self._own:
                 try:
                     self.gossip.publish_tx(self._own[nonce], now_s)
-                    self.own_txs_restored += 1
+                    self.stats.own_txs_restored += 1
                 except NonceGap:
                     break  # beyond my chain's nonce window: the rest follow as these are mined
                 except TransactionRejected:
-                    self.own_txs_unrestorable += 1
+                    self.stats.own_txs_unrestorable += 1
 
     def _resend_due(self, now_s: float) -> bool:
         return self._last_resend_s is None or not now_s - self._last_resend_s < OWN_RESEND_S
@@ -245,7 +251,7 @@ class ChainBackend:
         for nonce, _ in pooled[:OWN_RESEND_MAX]:
             raw = self._own.get(nonce)
             if raw is not None and self.gossip.reannounce_tx(raw):
-                self.own_txs_reannounced += 1
+                self.stats.own_txs_reannounced += 1
 
     def _unmined_own(self) -> int:
         return max(0, self._own_next - self.chain.nonce_of(self.address))
@@ -257,7 +263,7 @@ class ChainBackend:
         if self.awaiting_sync:
             return None  # my nonce is not known before my chain has caught up
         if self._unmined_own() >= MAX_OWN_PENDING:
-            self.txs_held_back += 1  # my chain is not mining my transactions: do not pile up more
+            self.stats.txs_held_back += 1  # my chain is not mining my transactions: do not pile up more
             return None
         nonce = self._nonce()
         raw = self.contract.signed_tx(
@@ -267,9 +273,9 @@ class ChainBackend:
         try:
             self.gossip.publish_tx(raw, self._now_s(tick))
         except TransactionRejected:
-            self.tx_errors += 1  # counted in the chain's tx_rejected_by_rule as well
+            self.stats.tx_errors += 1  # counted in the chain's tx_rejected_by_rule as well
             return None
-        self.txs_sent += 1
+        self.stats.txs_sent += 1
         self._own[nonce] = raw
         self._own_next = nonce + 1
         return nonce
@@ -357,12 +363,12 @@ class ChainBackend:
         if colour != assignment.opinion and not state.byzantine:
             # a re-org moved my rule call: voting my opinion would flag me, voting the new
             # colour would carry a quality measured for another colour -- skip until my next rule
-            self.votes_skipped += 1
+            self.stats.votes_skipped += 1
             return
         quality = self.on_chain_quality(state.quality)
         if self._send(self.contract.vote_calldata(colour, quality, assignment.stable_block,
                                                   assignment.stable_hash), tick) is not None:
-            self.votes_sent += 1
+            self.stats.votes_sent += 1
 
     def _sealing(self, state: AgentState) -> bool:
         if self.attack is not None and self.attack.mines_always:
@@ -379,6 +385,11 @@ class ChainBackend:
         return (self.config.gossip_while_exploring or state.phase == DISSEMINATION
                 or self.config.mine_always or not self._registration_done)
 
+    def _activity(self) -> tuple:
+        """What a step that did something changes (a step that changes none of it was quiet)."""
+        st = self.stats
+        return self.chain.head_hash, st.txs_sent, st.own_txs_restored, st.own_txs_reannounced
+
     # -- DecisionBackend protocol ----------------------------------------------------
     def on_step(self, obs, agent_state: AgentState) -> List[OutPacket]:
         tick = int(obs.tick)
@@ -392,14 +403,14 @@ class ChainBackend:
         self._seals_in = None
         self._last_step_tick = tick
         self._quiet = False
-        before = (self.chain.head_hash, self.txs_sent, self.own_txs_restored, self.own_txs_reannounced)
+        before = self._activity()
         connected = self._connected(agent_state)
         if connected:
             for packet in obs.radio:
                 if packet.kind >= 2:  # chain traffic (opinion beacons are kind 1)
                     self.gossip.on_packet(packet.kind, packet.payload, now, sender=packet.sender)
         if self.awaiting_sync and not self._caught_up():
-            self.sync_wait_ticks += 1  # listen, relay and request ancestors only
+            self.stats.sync_wait_ticks += 1  # listen, relay and request ancestors only
             return [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
         self._restore_own(now)
         if self.config.contract_mode == "strobel":
@@ -426,7 +437,7 @@ class ChainBackend:
             return []  # my own transactions and blocks wait in my chain until I listen again
         self._reannounce_own(now)
         out = [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
-        unchanged = before == (self.chain.head_hash, self.txs_sent, self.own_txs_restored, self.own_txs_reannounced)
+        unchanged = before == self._activity()
         self._quiet = (unchanged and not out and raw is None and self.attack is None
                        and self.gossip.quiet())
         if self._quiet and sealing and self.chain.slot_wait_s() is None:
@@ -459,7 +470,7 @@ class ChainBackend:
             self._rule_nonce = None
             assignment = self._assigned()
             return AGENT_COLOUR.get(assignment.opinion if assignment is not None else 0)
-        self.decision_wait_ticks += 1
+        self.stats.decision_wait_ticks += 1
         return PENDING
 
     def _rule_call(self) -> bytes:
