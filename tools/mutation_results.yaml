@@ -786,6 +786,8 @@
 - name: engines (verify)
   path: src/poi_chain/poi_chain/engines/poi.py,src/poi_chain/poi_chain/engines/pow.py,src/poi_chain/poi_chain/engines/poa.py
   tests:
+  - test/test_engines_mutants.py
+  - test/test_poi_offset_rule.py
   - test/test_chain_poi.py
   - test/test_chain_pow_poa.py
   scope:
@@ -808,144 +810,131 @@
   - expected_difficulty
   - recently_signed
   counts:
-    killed: 25
-    survived: 19
+    killed: 65
+    survived: 9
     timeout: 0
     suspicious: 0
-    skipped: 64
-    untested: 424
+    skipped: 104
+    untested: 356
   survivors:
-  - id: 21
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -102,7 +102,7\
-      \ @@\n def thesis_code_offset(miner: bytes, recent_authors: Sequence[bytes], n: int) -> Fraction:\n     \"\
-      \"\"The thesis code's Eq. 6.1: ``sum (1 / i) * n`` in integers, i.e. n if the miner sealed\n     the parent\
-      \ (i = 1), else 0.\"\"\"\n-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner\
-      \ else Fraction(0)\n+    return Fraction(n) if len(recent_authors) >= 0 and recent_authors[0] == miner else\
-      \ Fraction(0)\n \n \n def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:"
-  - id: 22
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -102,7 +102,7\
-      \ @@\n def thesis_code_offset(miner: bytes, recent_authors: Sequence[bytes], n: int) -> Fraction:\n     \"\
-      \"\"The thesis code's Eq. 6.1: ``sum (1 / i) * n`` in integers, i.e. n if the miner sealed\n     the parent\
-      \ (i = 1), else 0.\"\"\"\n-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner\
-      \ else Fraction(0)\n+    return Fraction(n) if len(recent_authors) > 1 and recent_authors[0] == miner else\
-      \ Fraction(0)\n \n \n def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:"
-  - id: 23
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -102,7 +102,7\
-      \ @@\n def thesis_code_offset(miner: bytes, recent_authors: Sequence[bytes], n: int) -> Fraction:\n     \"\
-      \"\"The thesis code's Eq. 6.1: ``sum (1 / i) * n`` in integers, i.e. n if the miner sealed\n     the parent\
-      \ (i = 1), else 0.\"\"\"\n-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner\
-      \ else Fraction(0)\n+    return Fraction(n) if len(recent_authors) > 0 and recent_authors[1] == miner else\
-      \ Fraction(0)\n \n \n def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:"
-  - id: 24
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -102,7 +102,7\
-      \ @@\n def thesis_code_offset(miner: bytes, recent_authors: Sequence[bytes], n: int) -> Fraction:\n     \"\
-      \"\"The thesis code's Eq. 6.1: ``sum (1 / i) * n`` in integers, i.e. n if the miner sealed\n     the parent\
-      \ (i = 1), else 0.\"\"\"\n-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner\
-      \ else Fraction(0)\n+    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] != miner else\
-      \ Fraction(0)\n \n \n def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:"
-  - id: 25
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -102,7 +102,7\
-      \ @@\n def thesis_code_offset(miner: bytes, recent_authors: Sequence[bytes], n: int) -> Fraction:\n     \"\
-      \"\"The thesis code's Eq. 6.1: ``sum (1 / i) * n`` in integers, i.e. n if the miner sealed\n     the parent\
-      \ (i = 1), else 0.\"\"\"\n-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner\
-      \ else Fraction(0)\n+    return Fraction(n) if len(recent_authors) > 0 or recent_authors[0] == miner else\
-      \ Fraction(0)\n \n \n def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:"
-  - id: 26
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -102,7 +102,7\
-      \ @@\n def thesis_code_offset(miner: bytes, recent_authors: Sequence[bytes], n: int) -> Fraction:\n     \"\
-      \"\"The thesis code's Eq. 6.1: ``sum (1 / i) * n`` in integers, i.e. n if the miner sealed\n     the parent\
-      \ (i = 1), else 0.\"\"\"\n-    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner\
-      \ else Fraction(0)\n+    return Fraction(n) if len(recent_authors) > 0 and recent_authors[0] == miner else\
-      \ Fraction(1)\n \n \n def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:"
-  - id: 27
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -106,7 +106,7\
-      \ @@\n \n \n def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:\n-    return max(1, PRIORITY_BASE\
-      \ - (timestamp - parent_timestamp))\n+    return max(2, PRIORITY_BASE - (timestamp - parent_timestamp))\n\
-      \ \n \n class PoIEngine(ConsensusEngine):"
-  - id: 29
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -106,7 +106,7\
-      \ @@\n \n \n def poi_difficulty(timestamp: int, parent_timestamp: int) -> int:\n-    return max(1, PRIORITY_BASE\
-      \ - (timestamp - parent_timestamp))\n+    return max(1, PRIORITY_BASE - (timestamp + parent_timestamp))\n\
-      \ \n \n class PoIEngine(ConsensusEngine):"
-  - id: 80
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -174,7 +174,7\
-      \ @@\n         return [h.coinbase for h in view.recent_headers(parent, self.n)]\n \n     def _offset_of(self,\
-      \ miner: bytes, recent_authors: Sequence[bytes]) -> Fraction:\n-        if self.offset_rule == \"thesis_code\"\
-      :\n+        if self.offset_rule == \"XXthesis_codeXX\":\n             return thesis_code_offset(miner, recent_authors,\
-      \ self.n)\n         return priority_offset(miner, recent_authors, self.n)"
-  - id: 82
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -182,7 +182,7\
-      \ @@\n         return self._offset_of(miner, self._authors_of(parent, view))\n \n     def _slot(self, value:\
-      \ Fraction) -> int:\n-        rounded = math.floor(value) if self.offset_rule == \"thesis_code\" else math.ceil(value)\n\
-      +        rounded = math.floor(value) if self.offset_rule == \"XXthesis_codeXX\" else math.ceil(value)\n  \
-      \       return max(self.min_gap_s, rounded)\n \n     def min_gap(self, offset: Fraction) -> int:"
-  - id: 85
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -191,7 +191,7\
-      \ @@\n \n     def noise(self, miner: bytes, parent_hash: bytes) -> int:\n         \"\"\"r in [1, n], deterministic\
-      \ in (swarm seed, miner, parent): checkable by everyone.\"\"\"\n-        return 1 + det_int(b\"poi-noise\"\
-      , self.noise_seed, miner, parent_hash) % self.n\n+        return 2 + det_int(b\"poi-noise\", self.noise_seed,\
-      \ miner, parent_hash) % self.n\n \n     def target_gap(self, miner: bytes, offset: Fraction, parent_hash:\
-      \ bytes) -> int:\n         r = self.noise(miner, parent_hash)"
-  - id: 87
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -191,7 +191,7\
-      \ @@\n \n     def noise(self, miner: bytes, parent_hash: bytes) -> int:\n         \"\"\"r in [1, n], deterministic\
-      \ in (swarm seed, miner, parent): checkable by everyone.\"\"\"\n-        return 1 + det_int(b\"poi-noise\"\
-      , self.noise_seed, miner, parent_hash) % self.n\n+        return 1 + det_int(b\"XXpoi-noiseXX\", self.noise_seed,\
-      \ miner, parent_hash) % self.n\n \n     def target_gap(self, miner: bytes, offset: Fraction, parent_hash:\
-      \ bytes) -> int:\n         r = self.noise(miner, parent_hash)"
-  - id: 90
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -195,7 +195,7\
-      \ @@\n \n     def target_gap(self, miner: bytes, offset: Fraction, parent_hash: bytes) -> int:\n         r\
-      \ = self.noise(miner, parent_hash)\n-        if self.offset_rule == \"thesis_code\":\n+        if self.offset_rule\
-      \ != \"thesis_code\":\n             r -= 1  # Go's rand.Int63n(n): [0, n - 1]\n         return self._slot(self.alpha\
-      \ * offset + (1 - self.alpha) * r)"
-  - id: 91
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -195,7 +195,7\
-      \ @@\n \n     def target_gap(self, miner: bytes, offset: Fraction, parent_hash: bytes) -> int:\n         r\
-      \ = self.noise(miner, parent_hash)\n-        if self.offset_rule == \"thesis_code\":\n+        if self.offset_rule\
-      \ == \"XXthesis_codeXX\":\n             r -= 1  # Go's rand.Int63n(n): [0, n - 1]\n         return self._slot(self.alpha\
-      \ * offset + (1 - self.alpha) * r)"
-  - id: 92
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -196,7 +196,7\
-      \ @@\n     def target_gap(self, miner: bytes, offset: Fraction, parent_hash: bytes) -> int:\n         r =\
-      \ self.noise(miner, parent_hash)\n         if self.offset_rule == \"thesis_code\":\n-            r -= 1  #\
-      \ Go's rand.Int63n(n): [0, n - 1]\n+            r = 1  # Go's rand.Int63n(n): [0, n - 1]\n         return\
-      \ self._slot(self.alpha * offset + (1 - self.alpha) * r)\n \n     def signer_limit_violation(self, miner:\
-      \ bytes, timestamp: int, recent) -> Optional[str]:"
-  - id: 93
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -196,7 +196,7\
-      \ @@\n     def target_gap(self, miner: bytes, offset: Fraction, parent_hash: bytes) -> int:\n         r =\
-      \ self.noise(miner, parent_hash)\n         if self.offset_rule == \"thesis_code\":\n-            r -= 1  #\
-      \ Go's rand.Int63n(n): [0, n - 1]\n+            r += 1  # Go's rand.Int63n(n): [0, n - 1]\n         return\
-      \ self._slot(self.alpha * offset + (1 - self.alpha) * r)\n \n     def signer_limit_violation(self, miner:\
-      \ bytes, timestamp: int, recent) -> Optional[str]:"
-  - id: 94
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -196,7 +196,7\
-      \ @@\n     def target_gap(self, miner: bytes, offset: Fraction, parent_hash: bytes) -> int:\n         r =\
-      \ self.noise(miner, parent_hash)\n         if self.offset_rule == \"thesis_code\":\n-            r -= 1  #\
-      \ Go's rand.Int63n(n): [0, n - 1]\n+            r -= 2  # Go's rand.Int63n(n): [0, n - 1]\n         return\
-      \ self._slot(self.alpha * offset + (1 - self.alpha) * r)\n \n     def signer_limit_violation(self, miner:\
-      \ bytes, timestamp: int, recent) -> Optional[str]:"
-  - id: 99
-    diff: "--- src/poi_chain/poi_chain/engines/poi.py\n+++ src/poi_chain/poi_chain/engines/poi.py\n@@ -197,7 +197,7\
-      \ @@\n         r = self.noise(miner, parent_hash)\n         if self.offset_rule == \"thesis_code\":\n    \
-      \         r -= 1  # Go's rand.Int63n(n): [0, n - 1]\n-        return self._slot(self.alpha * offset + (1 -\
-      \ self.alpha) * r)\n+        return self._slot(self.alpha * offset + (1 - self.alpha) / r)\n \n     def signer_limit_violation(self,\
-      \ miner: bytes, timestamp: int, recent) -> Optional[str]:\n         if not self.signer_limit:"
-  - id: 101
+  - id: 156
     diff: |-
       --- src/poi_chain/poi_chain/engines/poi.py
       +++ src/poi_chain/poi_chain/engines/poi.py
-      @@ -202,7 +202,7 @@
-           def signer_limit_violation(self, miner: bytes, timestamp: int, recent) -> Optional[str]:
-               if not self.signer_limit:
-                   return None
-      -        active = {h.coinbase for h in recent if h.timestamp > timestamp - self.active_window_s}
-      +        active = {h.coinbase for h in recent if h.timestamp >= timestamp - self.active_window_s}
-               active.add(miner)
-               k = len(active) // 2
-               last_k = [h.coinbase for h in recent[:k]]
+      @@ -270,7 +270,7 @@
+           def _check_identity(self, header, view: ChainView) -> bytes:
+               """Seal, certificate (controller, chain id, expiry at the block's timestamp), author
+               and revocation: everything that needs no parent.  Returns the author."""
+      -        h = header.hash
+      +        h = None
+               author = self.verify_seal(header)
+               if view.controller is None:
+                   raise BadCertificate("genesis names no PoI controller", block_hash=h)
+  - id: 159
+    diff: |-
+      --- src/poi_chain/poi_chain/engines/poi.py
+      +++ src/poi_chain/poi_chain/engines/poi.py
+      @@ -273,7 +273,7 @@
+               h = header.hash
+               author = self.verify_seal(header)
+               if view.controller is None:
+      -            raise BadCertificate("genesis names no PoI controller", block_hash=h)
+      +            raise BadCertificate("XXgenesis names no PoI controllerXX", block_hash=h)
+               cert_bytes = header.extra_data[VANITY_BYTES:-SEAL_BYTES]
+               try:
+                   cert = self._verify_cert(cert_bytes, view.controller, view.chain_id, header.timestamp)
+  - id: 165
+    diff: |-
+      --- src/poi_chain/poi_chain/engines/poi.py
+      +++ src/poi_chain/poi_chain/engines/poi.py
+      @@ -279,7 +279,7 @@
+                   cert = self._verify_cert(cert_bytes, view.controller, view.chain_id, header.timestamp)
+               except Exception as exc:  # CertificateError and subclasses
+                   reason = type(exc).__name__
+      -            if (self._expired_cls and isinstance(exc, self._expired_cls)) or "Expired" in reason:
+      +            if (self._expired_cls and isinstance(exc, self._expired_cls)) or "XXExpiredXX" in reason:
+                       raise ExpiredCertificate(f"{reason}: {exc}", block_hash=h) from None
+                   raise BadCertificate(f"{reason}: {exc}", block_hash=h) from None
+               if cert.robot_address != author:
+  - id: 167
+    diff: |-
+      --- src/poi_chain/poi_chain/engines/poi.py
+      +++ src/poi_chain/poi_chain/engines/poi.py
+      @@ -279,7 +279,7 @@
+                   cert = self._verify_cert(cert_bytes, view.controller, view.chain_id, header.timestamp)
+               except Exception as exc:  # CertificateError and subclasses
+                   reason = type(exc).__name__
+      -            if (self._expired_cls and isinstance(exc, self._expired_cls)) or "Expired" in reason:
+      +            if (self._expired_cls and isinstance(exc, self._expired_cls)) and "Expired" in reason:
+                       raise ExpiredCertificate(f"{reason}: {exc}", block_hash=h) from None
+                   raise BadCertificate(f"{reason}: {exc}", block_hash=h) from None
+               if cert.robot_address != author:
+  - id: 168
+    diff: |-
+      --- src/poi_chain/poi_chain/engines/poi.py
+      +++ src/poi_chain/poi_chain/engines/poi.py
+      @@ -280,7 +280,7 @@
+               except Exception as exc:  # CertificateError and subclasses
+                   reason = type(exc).__name__
+                   if (self._expired_cls and isinstance(exc, self._expired_cls)) or "Expired" in reason:
+      -                raise ExpiredCertificate(f"{reason}: {exc}", block_hash=h) from None
+      +                raise ExpiredCertificate(f"XX{reason}: {exc}XX", block_hash=h) from None
+                   raise BadCertificate(f"{reason}: {exc}", block_hash=h) from None
+               if cert.robot_address != author:
+                   raise WrongAuthor(
+  - id: 169
+    diff: |-
+      --- src/poi_chain/poi_chain/engines/poi.py
+      +++ src/poi_chain/poi_chain/engines/poi.py
+      @@ -281,7 +281,7 @@
+                   reason = type(exc).__name__
+                   if (self._expired_cls and isinstance(exc, self._expired_cls)) or "Expired" in reason:
+                       raise ExpiredCertificate(f"{reason}: {exc}", block_hash=h) from None
+      -            raise BadCertificate(f"{reason}: {exc}", block_hash=h) from None
+      +            raise BadCertificate(f"XX{reason}: {exc}XX", block_hash=h) from None
+               if cert.robot_address != author:
+                   raise WrongAuthor(
+                       f"block sealed by 0x{author.hex()} but certificate is for 0x{cert.robot_address.hex()}",
+  - id: 171
+    diff: |-
+      --- src/poi_chain/poi_chain/engines/poi.py
+      +++ src/poi_chain/poi_chain/engines/poi.py
+      @@ -284,7 +284,7 @@
+                   raise BadCertificate(f"{reason}: {exc}", block_hash=h) from None
+               if cert.robot_address != author:
+                   raise WrongAuthor(
+      -                f"block sealed by 0x{author.hex()} but certificate is for 0x{cert.robot_address.hex()}",
+      +                f"XXblock sealed by 0x{author.hex()} but certificate is for 0x{cert.robot_address.hex()}XX",
+                       field="extra_data",
+                       block_hash=h,
+                   )
+  - id: 174
+    diff: |-
+      --- src/poi_chain/poi_chain/engines/poi.py
+      +++ src/poi_chain/poi_chain/engines/poi.py
+      @@ -290,7 +290,7 @@
+                   )
+               if header.coinbase != author:
+                   raise WrongAuthor(
+      -                f"coinbase 0x{header.coinbase.hex()} is not the sealer 0x{author.hex()}", block_hash=h
+      +                f"XXcoinbase 0x{header.coinbase.hex()} is not the sealer 0x{author.hex()}XX", block_hash=h
+                   )
+               rl = view.revocations
+               if rl is not None and rl.is_revoked(cert.robot_address, cert.serial, at_s=header.timestamp):
+  - id: 178
+    diff: |-
+      --- src/poi_chain/poi_chain/engines/poi.py
+      +++ src/poi_chain/poi_chain/engines/poi.py
+      @@ -295,7 +295,7 @@
+               rl = view.revocations
+               if rl is not None and rl.is_revoked(cert.robot_address, cert.serial, at_s=header.timestamp):
+                   raise RevokedCertificate(
+      -                f"certificate serial {cert.serial} of 0x{author.hex()} is revoked from "
+      +                f"XXcertificate serial {cert.serial} of 0x{author.hex()} is revoked from XX"
+                       f"{rl.revoked_from(cert.robot_address, cert.serial)} s (list v{rl.version}); "
+                       f"block stamped {header.timestamp}",
+                       block_hash=h,
   took_s: 600
   stopped: true
   command: python tools/mutation.py --only 'engines' --budget-s 600
-  date: 2026-12-22 04:01 UTC
+  date: 2026-12-22 04:23 UTC

@@ -793,3 +793,58 @@
   verdict: equivalent
   why: with the 1e-9 slack, < and <= differ only for an exit difference of exactly 0.10 + 1e-9, which no difference
     of two run fractions is; exactly 0.10 (9/10 vs 10/10, tested) passes under both
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-        h = header.hash
+
+    +        h = None'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_identity_refusals_name_the_robots_and_the_block (the refusal names the block's hash)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-            raise BadCertificate("genesis names no PoI controller", block_hash=h)
+
+    +            raise BadCertificate("XXgenesis names no PoI controllerXX", block_hash=h)'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_a_genesis_without_controller_refuses_every_poi_block ('genesis names no PoI controller')
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-            if (self._expired_cls and isinstance(exc, self._expired_cls)) or "Expired" in reason:
+
+    +            if (self._expired_cls and isinstance(exc, self._expired_cls)) or "XXExpiredXX" in reason:'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_a_verifiers_error_is_an_expiry_when_its_name_says_so[TokenExpired] (an expiry error recognised by its
+    name)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-            if (self._expired_cls and isinstance(exc, self._expired_cls)) or "Expired" in reason:
+
+    +            if (self._expired_cls and isinstance(exc, self._expired_cls)) and "Expired" in reason:'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_a_verifiers_error_is_an_expiry_when_its_name_says_so[TokenExpired] (name or class, not both)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-                raise ExpiredCertificate(f"{reason}: {exc}", block_hash=h) from None
+
+    +                raise ExpiredCertificate(f"XX{reason}: {exc}XX", block_hash=h) from None'
+  verdict: killed by test/test_engines_mutants.py
+  why: 'test_a_verifiers_error_is_an_expiry_when_its_name_says_so[TokenExpired] (''TokenExpired: at 10'')'
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-            raise BadCertificate(f"{reason}: {exc}", block_hash=h) from None
+
+    +            raise BadCertificate(f"XX{reason}: {exc}XX", block_hash=h) from None'
+  verdict: killed by test/test_engines_mutants.py
+  why: 'test_a_verifiers_error_is_an_expiry_when_its_name_says_so[TokenBroken] (''TokenBroken: at 10'')'
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-                f"block sealed by 0x{author.hex()} but certificate is for 0x{cert.robot_address.hex()}",
+
+    +                f"XXblock sealed by 0x{author.hex()} but certificate is for 0x{cert.robot_address.hex()}XX",'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_identity_refusals_name_the_robots_and_the_block (sealer and certificate holder named)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-                f"coinbase 0x{header.coinbase.hex()} is not the sealer 0x{author.hex()}", block_hash=h
+
+    +                f"XXcoinbase 0x{header.coinbase.hex()} is not the sealer 0x{author.hex()}XX", block_hash=h'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_identity_refusals_name_the_robots_and_the_block (coinbase and sealer named)
+- file: src/poi_chain/poi_chain/engines/poi.py
+  diff: '-                f"certificate serial {cert.serial} of 0x{author.hex()} is revoked from "
+
+    +                f"XXcertificate serial {cert.serial} of 0x{author.hex()} is revoked from XX"'
+  verdict: killed by test/test_engines_mutants.py
+  why: test_a_revoked_certificate_is_refused_naming_serial_list_and_time
