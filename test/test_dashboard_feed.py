@@ -266,9 +266,9 @@ def test_the_live_feed_node_takes_real_topics_and_refuses_a_forged_robot(tmp_pat
 
 # -- the form ---------------------------------------------------------------------------------
 def test_the_form_gives_the_sweep_the_same_runs_as_its_flags(tmp_path):
-    from experiment_manager.cli.flags import parse_args_with_bool_flags
     from experiment_manager.cli.sweep import build_parser
     from experiment_manager.spec.config import overrides_from_args
+    from experiment_manager.spec.flags import parse_args_with_bool_flags
 
     values = {"robots": "4", "rule": "dc,dmvd", "difficulty": "0.52, 0.92", "max_time": "90", "repetitions": "2",
               "record": "false", "seed": ""}

@@ -270,7 +270,7 @@ def test_floor_is_resent_every_ten_sim_seconds_and_after_a_loop(view):
 def test_foxglove_flags_take_the_boolean_forms(module):
     import importlib
 
-    from experiment_manager.cli.flags import parse_args_with_bool_flags
+    from experiment_manager.spec.flags import parse_args_with_bool_flags
 
     parser = importlib.import_module(f"experiment_manager.{module}").build_parser()
     bag = ["some.mcap"] if module == "cli.replay" else []

@@ -323,10 +323,10 @@ def test_odd_set_lines_are_refused_up_front(served):
 
 
 def test_form_arguments_are_single_words_the_sweep_parses(tmp_path):
-    from experiment_manager.cli.flags import parse_args_with_bool_flags
     from experiment_manager.cli.sweep import build_parser
     from experiment_manager.dashboard.sweeps import sweep_arguments
     from experiment_manager.spec.config import overrides_from_args
+    from experiment_manager.spec.flags import parse_args_with_bool_flags
 
     args, _ = sweep_arguments({"robots": "4", "rule": "dc"}, "agent.listen_last_s=1", tmp_path)
     assert all(a.startswith("--") and "=" in a for a in args), args

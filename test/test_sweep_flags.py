@@ -17,9 +17,9 @@ from experiment_manager.cli import (
     report as report_cli,
     sweep as sweep_cli,
 )
-from experiment_manager.cli.flags import normalise_bool_argv
 from experiment_manager.run.logs import LogSink, tail
 from experiment_manager.spec.config import load_sweep, overrides_from_args
+from experiment_manager.spec.flags import normalise_bool_argv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 WORKER_DOMAIN = 47  # the sweep gives its one worker ROS_DOMAIN_ID + 1

@@ -19,8 +19,8 @@ from typing import Any, List, Optional, Sequence
 
 from experiment_manager.bags.analyze import analyze_path, compare_with_results
 from experiment_manager.bags.io import BagError
-from experiment_manager.cli.flags import add_bool_flag, parse_args_with_bool_flags
 from experiment_manager.results.store import RESULT_COLUMNS, normalise_row
+from experiment_manager.spec.flags import add_bool_flag, parse_args_with_bool_flags
 from experiment_manager.stats.summary import format_summary_table, summarize
 
 __all__ = ["main", "build_parser", "write_rows_csv", "format_runs_table"]

@@ -16,8 +16,8 @@ from typing import List, Optional
 
 from experiment_manager.bags.io import BagError
 from experiment_manager.bags.replay import replay
-from experiment_manager.cli.flags import add_bool_flag, parse_args_with_bool_flags
 from experiment_manager.live.foxglove_bridge import FoxgloveServeError, add_foxglove_arguments, check_port, serve_replay
+from experiment_manager.spec.flags import add_bool_flag, parse_args_with_bool_flags
 
 __all__ = ["main", "build_parser"]
 

@@ -13,8 +13,8 @@ import argparse
 import sys
 from typing import List, Optional
 
-from experiment_manager.cli.flags import add_bool_flag, parse_args_with_bool_flags
 from experiment_manager.report.thesis_format import export_thesis_csv
+from experiment_manager.spec.flags import add_bool_flag, parse_args_with_bool_flags
 from experiment_manager.stats.agreement import format_agreement_text
 from experiment_manager.stats.summary import format_summary_table
 

@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-from experiment_manager.cli.flags import add_bool_flag, parse_args_with_bool_flags
 from experiment_manager.live.foxglove_bridge import FoxgloveServeError, add_foxglove_arguments, sweep_port
 from experiment_manager.results.store import read_results
 from experiment_manager.spec.config import (
@@ -26,6 +25,7 @@ from experiment_manager.spec.config import (
     load_sweep,
     overrides_from_args,
 )
+from experiment_manager.spec.flags import add_bool_flag, parse_args_with_bool_flags
 from experiment_manager.spec.user_yaml import excerpt
 from experiment_manager.sweep.estimate import estimate_sweep, format_estimate
 from experiment_manager.sweep.local import run_local

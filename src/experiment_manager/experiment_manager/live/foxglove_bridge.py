@@ -42,9 +42,9 @@ from experiment_manager.bags import io as bagio
 from experiment_manager.bags.analyze import read_config
 from experiment_manager.bags.io import chain_status_topic, state_topic, tick_to_ns
 from experiment_manager.bags.recorder import rclpy_qos  # the recorder's QoS matches every publisher
-from experiment_manager.cli.flags import add_bool_flag
 from experiment_manager.live.foxglove_relay import OriginRelay, RelayError, loopback_tls
 from experiment_manager.run.plan import BLOCKCHAIN_APPROACHES, arena_config_kwargs
+from experiment_manager.spec.flags import add_bool_flag
 
 __all__ = [
     "DEFAULT_PORT",

@@ -32,8 +32,8 @@ from epuck_agent.config import (
     ATTACK_STYLES,
     BYZANTINE_STYLES as _AGENT_STYLES,
 )
-from experiment_manager.cli.flags import add_bool_flag
 from experiment_manager.spec import limits as sweep_limits
+from experiment_manager.spec.flags import add_bool_flag
 from experiment_manager.spec.user_yaml import UserYamlError, excerpt, load_user_yaml
 
 __all__ = [
