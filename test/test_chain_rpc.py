@@ -295,7 +295,7 @@ def test_cli_refuses_what_it_cannot_serve(recorded, tmp_path, capsys):
         (["--bag", str(tmp_path), "--robot", "0"], "not a bag"),
         (["--run", str(tmp_path / "runs" / "x"), "--robot", "0"], "no bag for this run"),
         (["--bag", str(bag), "--robot", "0", "--host", "0.0.0.0"], "not a loopback address"),
-        (["--bag", str(bag), "--robot", "0", "--live"], "--live is not available"),
+        (["--bag", str(bag), "--robot", "0", "--live"], "give exactly one of --run RUN_DIR, --bag BAG or --live"),
         (["--bag", str(bag), "--robot", "0", "--port", "70000"], "expected 0..65535"),
     ]
     for argv, needle in cases:

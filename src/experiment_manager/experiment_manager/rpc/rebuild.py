@@ -119,27 +119,36 @@ def read_run_chains(bag: "Path | str") -> RunChains:
 
 
 def _genesis_and_engine(run: RunChains, robot: int):
-    from epuck_agent.chain_backend import engine_settings
-    from poi_chain.contract.build import load_artifact
-    from poi_chain.contract.client import certified_runtime
-    from poi_chain.engines import make_engine
-    from poi_chain.genesis import DEFAULT_CHAIN_ID, GenesisConfig, build_genesis
+    return genesis_and_engine(run.robot_params(robot), robot)
 
-    p = run.robot_params(robot)
-    missing = [k for k in ("approach", "contract", "robots", "robot_addresses") if k not in p]
+
+#: the robot parameters a verifying copy of a robot's chain is built from
+GENESIS_KEYS = ("approach", "contract", "robots", "robot_addresses")
+
+
+def genesis_and_engine(p: Dict[str, Any], robot: int):
+    """(genesis, verifying engine, contract artifact) from robot ``robot``'s node parameters
+    (a run's plan entry, or what the running node reports)."""
+    from epuck_agent.chain_backend import engine_settings
+    from poi_chain.contract.client import swarm_genesis
+    from poi_chain.engines import make_engine
+    from poi_chain.genesis import DEFAULT_CHAIN_ID
+
+    missing = [k for k in GENESIS_KEYS if k not in p]
     if missing:
         raise RebuildError(f"robot {robot}: the run configuration lacks {', '.join(missing)}")
     engine_name = str(p["approach"])
-    addresses = tuple(bytes.fromhex(a.removeprefix("0x")) for a in p.get("robot_addresses", ()))
-    controller_hex = p.get("controller_address") if engine_name == "poi" else None
-    controller = bytes.fromhex(controller_hex.removeprefix("0x")) if controller_hex else None
-    artifact = load_artifact(str(p["contract"]))
-    code = artifact.runtime_bytecode
-    if engine_name == "poi" and p["contract"] == "strobel" and controller is not None:
-        code = certified_runtime(controller)  # what the robots placed in their genesis
-    genesis = build_genesis(GenesisConfig(
-        chain_id=int(p.get("chain_id", DEFAULT_CHAIN_ID)), accounts=addresses, signers=addresses,
-        controller=controller, contract_code=code))
+    try:
+        addresses = tuple(bytes.fromhex(str(a).removeprefix("0x")) for a in p.get("robot_addresses", ()))
+        controller_hex = p.get("controller_address") if engine_name == "poi" else None
+        controller = bytes.fromhex(str(controller_hex).removeprefix("0x")) if controller_hex else None
+    except ValueError as exc:
+        raise RebuildError(f"robot {robot}: robot_addresses / controller_address: not hex: {exc}") from None
+    try:
+        genesis, artifact = swarm_genesis(engine_name, str(p["contract"]), int(p.get("chain_id", DEFAULT_CHAIN_ID)),
+                                          addresses, controller)
+    except (ValueError, KeyError, OSError) as exc:
+        raise RebuildError(f"robot {robot}: cannot build the run's genesis: {type(exc).__name__}: {exc}") from None
     # a verifying engine: no key, no certificate, no coinbase (it seals nothing)
     try:
         engine = make_engine(engine_name, **engine_settings(engine_name, p))

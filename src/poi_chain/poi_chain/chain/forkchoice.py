@@ -45,6 +45,16 @@ class ForkChoice:
                     ChainDB._add_transaction_to_canonical_chain(db, txh, hh, idx)
         return tuple(x.hash for x in new_h), tuple(x.hash for x in old_h)
 
+    def pin_head(self, block_hash: bytes) -> bool:
+        """Make the stored block ``block_hash`` the canonical head whatever fork choice says (a
+        read-only copy that follows another robot's view); False when it is not stored."""
+        header = self.get_header(bytes(block_hash))
+        if header is None:
+            return False
+        if header.hash != self.head_hash:
+            self._move_head(header)
+        return True
+
     def fork_key(self, header, score: Optional[int] = None) -> Tuple[int, int, int]:
         """Fork choice, bigger is better: total difficulty, then the engine's tie-break
         (lower wins; no author can choose it), then the lower hash."""

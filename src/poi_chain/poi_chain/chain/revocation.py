@@ -97,6 +97,12 @@ class ChainRevocation:
             if best is None or key > best[0]:
                 best = (key, h)
         target = best[1]  # genesis is never revoked, so some block is left
+        self._pending = None
+        self._move_head(target)
+
+    def _move_head(self, target) -> None:
+        """Make the stored ``target`` the head, higher or lower than the current one, with the
+        pool bookkeeping of the blocks that join and leave the canonical chain."""
         old_path, new_path = [], []
         a, b = self.head, target
         while a.hash != b.hash:  # walk both back to the common ancestor
@@ -110,7 +116,6 @@ class ChainRevocation:
             self._force_head(target)  # py-evm also de-canonicalises the old blocks above it
         else:
             self._rewind_head(target, len(old_path))
-        self._pending = None
         self._on_head_change(None, tuple(reversed(new_path)), tuple(old_path))
 
     def _rewind_head(self, ancestor, dropped: int) -> None:

@@ -461,3 +461,20 @@ def native_rule(rule: int, robot_index: Optional[int], opinions: Sequence[Tuple[
     if rule == C.RULE_DMVD:
         return c
     return c if q > own_q else own
+
+
+def swarm_genesis(engine_name: str, contract: str, chain_id: int, addresses: Sequence[bytes],
+                  controller: Optional[bytes]):
+    """(genesis, artifact) of a swarm's chain, as every robot builds it: ``addresses`` fund and
+    sign, ``contract`` (``load_artifact`` name) is placed at the decision address; a PoI strobel
+    chain with a controller holds the certified runtime (one identity, one vote)."""
+    from ..genesis import GenesisConfig, build_genesis
+
+    artifact = load_artifact(contract)
+    code = artifact.runtime_bytecode
+    if engine_name == "poi" and contract == "strobel" and controller is not None:
+        code = certified_runtime(controller)  # voters need the controller's certificate
+    genesis = build_genesis(GenesisConfig(
+        chain_id=int(chain_id), accounts=tuple(addresses), signers=tuple(addresses), controller=controller,
+        contract_code=code))
+    return genesis, artifact

@@ -1,0 +1,185 @@
+"""``chain-rpc --live``: the ROS side of following a running robot's chain (a thin adapter).
+
+The genesis comes from robot N's node parameters (``approach``, ``contract``, ``robots``,
+``robot_addresses``, ``controller_address``, ``chain_*``), asked once over its parameter
+service; every ``/epuck_<i>/chain/sealed`` topic found on the graph is followed and robot N's
+``/epuck_N/chain/status`` head pins the served head (:mod:`.follow` does the importing). The
+ROS executor runs in its own thread; the chain is touched only under :attr:`LiveChain.lock`,
+which the JSON-RPC methods take too.
+"""
+from __future__ import annotations
+
+import re
+import threading
+from collections import deque
+from typing import Any, Callable, Dict, Optional
+
+from .rebuild import GENESIS_KEYS, RebuildError, genesis_and_engine
+
+__all__ = ["LiveChain", "LiveError", "locked_table", "PARAMETER_NAMES"]
+
+#: what robot N is asked for: the genesis and the verifying engine's settings
+PARAMETER_NAMES = (*GENESIS_KEYS, "controller_address", "chain_id", "chain_block_period_s", "chain_signer_limit",
+                   "chain_poi_offset_rule", "chain_pow_difficulty", "chain_pow_work_scale")
+SEALED_TOPIC = re.compile(r"^/epuck_(\d{1,6})/chain/sealed$")
+#: sealed topics followed at most (one per robot of the run)
+MAX_ROBOT_TOPICS = 1024
+#: blocks heard before the genesis was known, kept at most (then the oldest go, counted)
+MAX_EARLY_BLOCKS = 4096
+DISCOVERY_PERIOD_S = 0.5
+
+
+class LiveError(Exception):
+    """The running robot cannot be followed: the message says what is missing."""
+
+
+def locked_table(table: Dict[str, Callable[..., Any]], lock: threading.Lock) -> Dict[str, Callable[..., Any]]:
+    """The JSON-RPC methods, each run holding ``lock`` (the ROS thread imports under it)."""
+    def guard(fn: Callable[..., Any]) -> Callable[..., Any]:
+        def method(*args: Any) -> Any:
+            with lock:
+                return fn(*args)
+        method.__name__ = getattr(fn, "__name__", "method")
+        return method
+    return {name: guard(fn) for name, fn in table.items()}
+
+
+class LiveChain:
+    """Robot ``robot``'s chain, followed on the ROS graph of this process's ROS_DOMAIN_ID."""
+
+    def __init__(self, robot: int, max_pending: Optional[int] = None) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        from poi_interfaces.msg import ChainStatus
+
+        self.robot = int(robot)
+        self.max_pending = max_pending
+        self.lock = threading.Lock()
+        self.follower = None  # a LiveFollower once the genesis is known
+        self.artifact = None
+        self.early: "deque[bytes]" = deque()
+        self.early_dropped = 0
+        self.bad_messages = 0
+        self._early_head = None
+        self._topics: Dict[str, Any] = {}
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(f"chain_rpc_live_{self.robot}", context=self.context,
+                                      start_parameter_services=False)
+        # the robot's status publisher: reliable, transient local, depth 100
+        status_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(ChainStatus, f"/epuck_{self.robot}/chain/status", self._on_status, status_qos)
+        self.node.create_timer(DISCOVERY_PERIOD_S, self._discover)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, name="chain-rpc-ros", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    # -- genesis ----------------------------------------------------------------------
+    def robot_parameters(self, timeout_s: float) -> Dict[str, Any]:
+        """Robot N's genesis parameters, asked over its parameter service."""
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+
+        service = f"/epuck_{self.robot}/get_parameters"
+        client = self.node.create_client(GetParameters, service)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                raise LiveError(
+                    f"no parameter service {service} within {timeout_s:g} s: robot {self.robot} is not running on "
+                    "this ROS_DOMAIN_ID, or it runs without parameter services (a composed run starts its "
+                    "robots so: run the sweep with --isolation process to follow it live)")
+            future = client.call_async(GetParameters.Request(names=list(PARAMETER_NAMES)))
+            done = threading.Event()
+            future.add_done_callback(lambda _f: done.set())
+            if not done.wait(timeout_s) or future.result() is None:
+                raise LiveError(f"{service} did not answer within {timeout_s:g} s")
+            values = future.result().values
+        finally:
+            self.node.destroy_client(client)
+        if len(values) != len(PARAMETER_NAMES):
+            raise LiveError(f"{service} answered {len(values)} values for {len(PARAMETER_NAMES)} names")
+        params = {}
+        for name, value in zip(PARAMETER_NAMES, values):
+            if value.type != 0:  # PARAMETER_NOT_SET: the robot does not have it
+                params[name] = parameter_value_to_python(value)
+        return params
+
+    def attach(self, params: Dict[str, Any]) -> None:
+        """Build the verifying chain from ``params`` and import what was heard meanwhile."""
+        from poi_chain.chain import RobotChain
+
+        from .follow import DEFAULT_MAX_PENDING, LiveFollower
+
+        try:
+            genesis, engine, artifact = genesis_and_engine(params, self.robot)
+        except RebuildError as exc:
+            raise LiveError(str(exc)) from None
+        chain = RobotChain(genesis, engine, name=f"epuck_{self.robot} (live)")
+        with self.lock:
+            self.artifact = artifact
+            self.follower = LiveFollower(chain, max_pending=self.max_pending or DEFAULT_MAX_PENDING)
+            while self.early:
+                self.follower.offer(self.early.popleft())
+            if self._early_head is not None:
+                self.follower.report_head(*self._early_head)
+
+    # -- topics -----------------------------------------------------------------------
+    def _discover(self) -> None:
+        from poi_interfaces.msg import SealedBlock
+
+        for name, _types in self.node.get_topic_names_and_types():
+            if name in self._topics or not SEALED_TOPIC.match(name) or len(self._topics) >= MAX_ROBOT_TOPICS:
+                continue
+            # the robots' sealed publisher: reliable, volatile, depth 100
+            self._topics[name] = self.node.create_subscription(SealedBlock, name, self._on_sealed, 100)
+
+    def _on_sealed(self, msg) -> None:
+        try:
+            raw = bytes(msg.rlp)
+        except (TypeError, ValueError):
+            self.bad_messages += 1
+            return
+        with self.lock:
+            if self.follower is not None:
+                self.follower.offer(raw)
+                return
+            if len(self.early) >= MAX_EARLY_BLOCKS:
+                self.early.popleft()
+                self.early_dropped += 1
+            self.early.append(raw)
+
+    def _on_status(self, msg) -> None:
+        try:
+            head = (int(msg.height), bytes(msg.head_hash))
+        except (TypeError, ValueError):
+            self.bad_messages += 1
+            return
+        with self.lock:
+            if self.follower is None:
+                self._early_head = head
+            elif not self.follower.report_head(*head) and len(head[1]) != 32:
+                self.bad_messages += 1
+
+    @property
+    def topics(self) -> int:
+        return len(self._topics)
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=2.0)

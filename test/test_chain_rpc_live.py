@@ -1,0 +1,214 @@
+"""chain-rpc --live: following a running robot's chain from the swarm's sealed blocks.
+
+The follower (experiment_manager.rpc.follow) is tested on real PoW chains without ROS: blocks
+out of order, bad RLP, a forged block, a flood of unknown-parent blocks, the head pinned to the
+robot's report. The live server is tested on a real run: a PoI sweep run (process isolation:
+robot nodes with parameter services) with ``chain-rpc --live`` attached in a subprocess; web3.py
+sees the block number grow, and after the run every served block hash equals the bag's
+canonical chain of that robot (read from the bag's messages, not by the code under test).
+"""
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import rlp
+
+from experiment_manager.rpc.follow import LiveFollower
+from poi_chain.chain import RobotChain
+from poi_chain.engines import make_engine
+from poi_chain.testing import make_swarm
+from test_chain_rpc import _env as replay_env
+
+DOMAIN = 67
+SECRET = "1ive".encode().hex() * 8  # 32 bytes: the run's keys are fixed
+
+
+def _seal(chain, now):
+    raw = None
+    while raw is None:
+        raw = chain.mine(now, 256)
+    chain.import_block(raw, now_s=now)
+    return raw
+
+
+def _pow_chain(n_blocks: int, seed: str = "follow", miner: int = 0, swarm=None):
+    swarm = swarm or make_swarm("pow", 2, seed=seed, engine_params={"difficulty": 2})
+    raws = [_seal(swarm.chains[miner], 100 + i) for i in range(n_blocks)]
+    return swarm, raws
+
+
+def _follower(swarm, max_pending: int = 16) -> LiveFollower:
+    return LiveFollower(RobotChain(swarm.genesis, make_engine("pow", difficulty=2), name="follower"),
+                        max_pending=max_pending)
+
+
+def _hash(raw: bytes) -> bytes:
+    from poi_chain.chain import decode_block
+
+    return decode_block(raw).header.hash
+
+
+def test_blocks_in_reverse_order_wait_for_their_parents_then_all_import():
+    swarm, raws = _pow_chain(6)
+    f = _follower(swarm)
+    outcomes = [f.offer(r) for r in reversed(raws)]
+    assert outcomes == ["pending"] * 5 + ["imported"]
+    assert f.chain.height == 6 and f.chain.head_hash == swarm.chains[0].head_hash
+    assert (f.counts.imported, f.counts.pending, f.counts.pending_dropped) == (6, 0, 0)
+    assert f.offer(raws[2]) == "known" and f.counts.known == 1
+
+
+@pytest.mark.security(
+    attack="bad RLP, a truncated block, a block with a forged state root on a sealed topic",
+    engine="pow",
+    outcome="each refused and counted by kind; the follower keeps importing the honest chain",
+)
+def test_bad_rlp_and_a_forged_block_are_counted_and_never_raise():
+    swarm, raws = _pow_chain(3)
+    f = _follower(swarm)
+    assert f.offer(b"") == "bad_rlp"
+    assert f.offer(b"\xff" * 40) == "bad_rlp"
+    assert f.offer(raws[0][:-7]) == "bad_rlp"
+    assert f.offer(rlp.encode([b"x" * 3, [], []])) == "bad_rlp"  # a list, not a header
+    header, txs, uncles = rlp.decode(raws[0])
+    header[3] = b"\x11" * 32  # state root: the seal no longer matches (PoW hash changes)
+    assert f.offer(rlp.encode([header, txs, uncles])) == "refused"
+    assert f.counts.bad_rlp == 4 and f.counts.refused == 1 and sum(f.counts.refused_by_rule.values()) >= 1
+    assert [f.offer(r) for r in raws] == ["imported"] * 3 and f.chain.height == 3
+
+
+@pytest.mark.security(
+    attack="a flood of valid blocks whose parent never arrives (a withheld branch)",
+    engine="pow",
+    outcome="the buffer holds at most max_pending, the oldest evicted and counted; the honest block still imports",
+)
+def test_a_flood_of_unknown_parent_blocks_stays_bounded():
+    swarm, raws = _pow_chain(40)
+    f = _follower(swarm, max_pending=8)
+    for r in raws[1:]:  # block 1 withheld: 39 orphans for an 8-block buffer
+        assert f.offer(r) == "pending"
+    assert f.counts.pending == 8 and f.counts.pending_dropped == 31
+    assert len(f._pending) == 8 and sum(len(v) for v in f._waiting_on.values()) == 8
+    assert f.offer(raws[0]) == "imported"
+    assert f.chain.height == 1  # blocks 2..32 were evicted: 33..40 still wait for 32
+    assert f.counts.pending == 8
+
+
+def test_the_served_head_is_the_one_the_robot_reported_across_a_fork():
+    swarm = make_swarm("pow", 2, seed="fork", engine_params={"difficulty": 2})
+    a = [_seal(swarm.chains[0], 100), _seal(swarm.chains[0], 101)]
+    b = [_seal(swarm.chains[1], 100)]  # robot 1 mined its own block 1
+    f = _follower(swarm)
+    assert f.report_head(1, _hash(b[0])) is False  # not here yet: fork choice meanwhile
+    for r in a:
+        f.offer(r)
+    assert f.chain.head_hash == _hash(a[1])
+    f.offer(b[0])  # robot 1's block arrives: the served head is robot 1's view, lower or not
+    assert f.chain.head_hash == _hash(b[0]) and f.chain.height == 1 and f.synced
+    assert f.chain.canonical_hash(1) == _hash(b[0]) and f.chain.canonical_hash(2) is None
+    assert f.report_head(2, _hash(a[1])) and f.chain.head_hash == _hash(a[1])
+    assert f.chain.canonical_hash(1) == _hash(a[0]) and f.counts.head_pins == 2
+    assert f.report_head(0, b"short") is False and f.chain.head_hash == _hash(a[1])
+
+
+def test_pin_head_moves_to_an_ancestor_and_refuses_an_unknown_block():
+    swarm, raws = _pow_chain(3)
+    chain = swarm.chains[0]
+    assert chain.pin_head(b"\x00" * 32) is False and chain.height == 3
+    assert chain.pin_head(_hash(raws[0])) is True
+    assert chain.height == 1 and chain.canonical_hash(2) is None
+    assert chain.pin_head(_hash(raws[2])) and chain.height == 3 and chain.canonical_hash(2) == _hash(raws[1])
+
+
+# -- a real run ------------------------------------------------------------------------------
+def _env() -> dict:
+    return dict(replay_env(), ROS_DOMAIN_ID=str(DOMAIN))  # src/ on the path, loopback discovery
+
+
+def _wait(condition, deadline_s: float, what: str, procs=()):
+    end = time.monotonic() + deadline_s
+    while time.monotonic() < end:
+        value = condition()
+        if value:
+            return value
+        for p in procs:
+            assert p.poll() is None, f"{what}: {p.args[:4]} exited {p.returncode} first"
+        time.sleep(0.3)
+    raise AssertionError(f"{what}: not within {deadline_s} s")
+
+
+#: one PoI run in process isolation on this test's domain; prints robot ROBOT's final chain status
+RUN_SCRIPT = """
+import json, pathlib, sys
+from experiment_manager.run.plan import plan_run
+from experiment_manager.run.runner import run_isolated
+from experiment_manager.spec.config import expand_grid, load_sweep
+run = expand_grid(load_sweep(None, {"repetitions": 1, "record": False, "seed": 31, "robots": 6,
+                                    "approach": "poi", "max_time": 60}))[0]
+outcome = run_isolated(plan_run(run, secret=bytes.fromhex(sys.argv[1])), int(sys.argv[2]), pathlib.Path(sys.argv[3]))
+fig = outcome.chains[int(sys.argv[4])]
+print("FINAL " + json.dumps({"height": fig.height, "head_hash": fig.head_hash}), flush=True)
+"""
+
+
+def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
+    from web3 import HTTPProvider, Web3
+    from web3.middleware import ExtraDataToPOAMiddleware
+
+    robot = 2
+    live = subprocess.Popen([sys.executable, "-m", "experiment_manager.rpc.cli", "--live", "--robot", str(robot),
+                             "--port", "0", "--wait", "120"], env=_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    run = subprocess.Popen([sys.executable, "-c", RUN_SCRIPT, SECRET, str(DOMAIN), str(tmp_path / "run"), str(robot)],
+                           env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        port = None
+        for line in live.stdout:  # the banner, once the genesis is known and the port bound
+            m = re.search(r"serving http://127\.0\.0\.1:(\d+)", line)
+            if m:
+                port = int(m.group(1))
+                break
+        assert port is not None, live.stderr.read()[-3000:]
+        w3 = Web3(HTTPProvider(f"http://127.0.0.1:{port}", request_kwargs={"timeout": 10}))
+        w3.middleware_onion.inject(ExtraDataToPOAMiddleware, layer=0)  # PoI seals live in extraData
+        seen = [w3.eth.block_number]
+        _wait(lambda: seen.append(w3.eth.block_number) or seen[-1] >= seen[0] + 2, 240,
+              "the live block number grows", procs=(live, run))
+        run_out, _ = run.communicate(timeout=400)
+        assert run.returncode == 0, run_out[-3000:]
+        final = json.loads(run_out.split("FINAL ", 1)[1])
+        assert final["height"] >= 3
+
+        def synced():
+            return w3.eth.block_number == final["height"] and \
+                bytes(w3.eth.get_block("latest")["hash"]).hex() == final["head_hash"].removeprefix("0x")
+        _wait(synced, 30, "the served head reaches the robot's final head", procs=(live,))
+        # every block of the served chain links to the one below it, down to the genesis
+        blocks = [w3.eth.get_block(n) for n in range(final["height"] + 1)]
+        assert all(blocks[n]["parentHash"] == blocks[n - 1]["hash"] for n in range(1, len(blocks)))
+        assert [b["number"] for b in blocks] == list(range(final["height"] + 1))
+        assert "live follower of robot 2" in w3.client_version
+    finally:
+        for p in (run, live):
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                try:
+                    p.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+    assert live.returncode in (0, -signal.SIGINT), live.stderr.read()[-3000:]
+
+
+def test_live_without_a_running_robot_says_what_is_missing():
+    proc = subprocess.run([sys.executable, "-m", "experiment_manager.rpc.cli", "--live", "--robot", "97",
+                           "--port", "0", "--wait", "2"], env=_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "no parameter service /epuck_97/get_parameters within 2 s" in proc.stderr
+    assert "--isolation process" in proc.stderr
