@@ -111,3 +111,16 @@ def test_the_size_and_type_refusals_word_for_word():
         ("block", f"{len(GOOD)} bytes > limit {len(GOOD) - 1}")
     assert refusal(wire.check_shape, "text", shape=wire.BYTES, what="x", max_bytes=10)[:2] == \
         ("x", "payload must be bytes, got str")
+
+
+def test_prefixes_at_the_very_end_of_the_bytes_are_refused_not_read_past():
+    # an empty block list: the header item would start exactly at the end
+    assert refusal(wire.block_header_span, b"\xc0") == ("block", "truncated item", 1)
+    # a one-byte string prefix with no byte after it
+    assert refusal(wire.check_block, b"\x81", max_bytes=BIG) == ("block", "single byte encoded as a string", 0)
+
+
+def test_the_single_byte_0x80_is_a_canonical_one_byte_string():
+    assert wire.check_shape(b"\x81\x80", wire.BYTES, what="x", max_bytes=10) == b"\x81\x80"
+    assert refusal(wire.check_shape, b"\x81\x7f", shape=wire.BYTES, what="x", max_bytes=10) == \
+        ("x", "single byte encoded as a string", 0)

@@ -581,36 +581,18 @@
 - name: wire
   path: src/poi_chain/poi_chain/wire.py
   tests:
+  - test/test_wire_mutants.py
   - test/test_security_wire.py
   - test/test_chain_shared_decoding.py
   scope: []
   counts:
-    killed: 50
-    survived: 19
+    killed: 95
+    survived: 13
     timeout: 0
-    suspicious: 7
+    suspicious: 0
     skipped: 0
-    untested: 179
+    untested: 147
   survivors:
-  - id: 1
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -53,7 +53,7 @@\n \n #: Deeper\
-      \ than any message of this project (the deepest, an access list inside a typed\n #: transaction inside a block,\
-      \ is 5 levels including the embedding).\n-DEFAULT_MAX_DEPTH = 8\n+DEFAULT_MAX_DEPTH = 9\n #: Item budget of\
-      \ one payload: 1024 typed transactions of 13 items plus access-list items\n #: of >= 21 bytes in a 128 KB\
-      \ block stay under it.\n DEFAULT_MAX_ITEMS = 32768"
-  - id: 3
-    diff: |-
-      --- src/poi_chain/poi_chain/wire.py
-      +++ src/poi_chain/poi_chain/wire.py
-      @@ -56,7 +56,7 @@
-       DEFAULT_MAX_DEPTH = 8
-       #: Item budget of one payload: 1024 typed transactions of 13 items plus access-list items
-       #: of >= 21 bytes in a 128 KB block stay under it.
-      -DEFAULT_MAX_ITEMS = 32768
-      +DEFAULT_MAX_ITEMS = 32769
-       #: Transactions in one block: a 16 M gas block holds at most 761 (21000 gas each).
-       MAX_BLOCK_TRANSACTIONS = 1024
-       #: Blocks in one KIND_BLOCKS reply (robots ask for ``Gossip.request_batch`` = 16).
   - id: 17
     diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -79,7 +79,7 @@\n     a byte\
       \ string that embeds another encoding (a typed transaction in a block).\n     \"\"\"\n \n-    name = \"item\"\
@@ -623,11 +605,6 @@
     diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -80,7 +80,7 @@\n     \"\"\
       \"\n \n     name = \"item\"\n-    accepts_bytes = False\n+    accepts_bytes = None\n \n     @property\n  \
       \   def list_shape(self) -> Optional[\"Shape\"]:"
-  - id: 22
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -97,7 +97,7 @@\n       \
-      \  raise NotImplementedError\n \n \n-@dataclass(frozen=True)\n+@dataclass(frozen=False)\n class Bytes(Shape):\n\
-      \     \"\"\"A byte string (never a list) of ``length`` bytes if given; ``embedded`` checks an\n     encoding\
-      \ carried inside it.\"\"\""
   - id: 24
     diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -102,7 +102,7 @@\n     \"\
       \"\"A byte string (never a list) of ``length`` bytes if given; ``embedded`` checks an\n     encoding carried\
@@ -643,64 +620,93 @@
       \ carried inside it.\"\"\"\n \n     name: str = \"bytes\"\n-    embedded: Optional[Callable[[bytes, int, int,\
       \ \"_Budget\"], None]] = None\n+    embedded: Optional[Callable[[bytes, int, int, \"XX_BudgetXX\"], None]]\
       \ = None\n     length: Optional[int] = None\n     accepts_bytes = True"
-  - id: 36
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -109,7 +109,7 @@\n \n  \
-      \   def check_bytes(self, data: bytes, start: int, end: int, budget: \"_Budget\") -> None:\n         if self.length\
-      \ is not None and end - start != self.length:\n-            raise _ShapeError(f\"{self.name} is {end - start}\
-      \ bytes, expected {self.length}\", start)\n+            raise _ShapeError(f\"XX{self.name} is {end - start}\
-      \ bytes, expected {self.length}XX\", start)\n         if self.embedded is not None:\n             self.embedded(data,\
-      \ start, end, budget)"
-  - id: 40
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -127,7 +127,7 @@\n     \"\
-      \"\"A list of exactly ``len(items)`` items, item ``i`` of shape ``items[i]``.\"\"\"\n \n     def __init__(self,\
-      \ name: str, *items: Shape) -> None:\n-        self.name = name\n+        self.name = None\n         self.items:\
-      \ Tuple[Shape, ...] = tuple(items)\n \n     def child(self, index: int) -> Shape:"
-  - id: 43
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -132,7 +132,7 @@\n \n  \
-      \   def child(self, index: int) -> Shape:\n         if index >= len(self.items):\n-            raise _ShapeError(f\"\
-      {self.name} has more than {len(self.items)} items\")\n+            raise _ShapeError(f\"XX{self.name} has\
-      \ more than {len(self.items)} itemsXX\")\n         return self.items[index]\n \n     def check_count(self,\
-      \ count: int) -> Optional[str]:"
-  - id: 45
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -137,7 +137,7 @@\n \n  \
-      \   def check_count(self, count: int) -> Optional[str]:\n         if count != len(self.items):\n-        \
-      \    return f\"{self.name} has {count} items, expected {len(self.items)}\"\n+            return f\"XX{self.name}\
-      \ has {count} items, expected {len(self.items)}XX\"\n         return None"
-  - id: 46
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -145,7 +145,7 @@\n     \"\
-      \"\"The whole input: exactly one item.\"\"\"\n \n     def __init__(self, item: Shape) -> None:\n-        super().__init__(\"\
-      payload\", item)\n+        super().__init__(\"XXpayloadXX\", item)\n \n     def child(self, index: int) ->\
-      \ Shape:\n         if index >= 1:"
-  - id: 49
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -149,7 +149,7 @@\n \n  \
-      \   def child(self, index: int) -> Shape:\n         if index >= 1:\n-            raise _ShapeError(\"trailing\
-      \ bytes after the payload\")\n+            raise _ShapeError(\"XXtrailing bytes after the payloadXX\")\n \
-      \        return self.items[0]"
-  - id: 57
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -164,7 +164,7 @@\n \n  \
-      \   def child(self, index: int) -> Shape:\n         if index >= self.max_len:\n-            raise _ShapeError(f\"\
-      {self.name} has more than {self.max_len} items\")\n+            raise _ShapeError(f\"XX{self.name} has more\
-      \ than {self.max_len} itemsXX\")\n         return self.item\n \n     def check_count(self, count: int) ->\
-      \ Optional[str]:"
-  - id: 59
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -169,7 +169,7 @@\n \n  \
-      \   def check_count(self, count: int) -> Optional[str]:\n         if count < self.min_len:\n-            return\
-      \ f\"{self.name} has {count} items, expected at least {self.min_len}\"\n+            return f\"XX{self.name}\
-      \ has {count} items, expected at least {self.min_len}XX\"\n         return None"
   - id: 60
     diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -177,7 +177,7 @@\n     \"\
       \"\"A byte string of shape ``as_bytes`` or a list of shape ``as_list``.\"\"\"\n \n     def __init__(self,\
       \ name: str, as_bytes: Bytes, as_list: Shape) -> None:\n-        self.name = name\n+        self.name = None\n\
       \         self._bytes = as_bytes\n         self._list = as_list\n         self.accepts_bytes = True"
-  - id: 76
-    diff: "--- src/poi_chain/poi_chain/wire.py\n+++ src/poi_chain/poi_chain/wire.py\n@@ -208,7 +208,7 @@\n     def\
-      \ take_item(self, offset: int) -> None:\n         self.items_left -= 1\n         if self.items_left < 0:\n\
-      -            raise _ShapeError(f\"more than {self.max_items} RLP items\", offset)\n+            raise _ShapeError(f\"\
-      XXmore than {self.max_items} RLP itemsXX\", offset)\n \n \n # ---------------------------------------------------------------------------------------"
-  took_s: 600
+  - id: 77
+    diff: |-
+      --- src/poi_chain/poi_chain/wire.py
+      +++ src/poi_chain/poi_chain/wire.py
+      @@ -216,7 +216,7 @@
+       # ---------------------------------------------------------------------------------------
+       def _prefix(data: bytes, pos: int, limit: int) -> Tuple[bool, int, int]:
+           """(is_list, payload_start, payload_end) of the item at ``pos``, inside ``[pos, limit)``."""
+      -    if pos >= limit:
+      +    if pos > limit:
+               raise _ShapeError("truncated item", pos)
+           b0 = data[pos]
+           if b0 < _SHORT_STRING:
+  - id: 78
+    diff: |-
+      --- src/poi_chain/poi_chain/wire.py
+      +++ src/poi_chain/poi_chain/wire.py
+      @@ -217,7 +217,7 @@
+       def _prefix(data: bytes, pos: int, limit: int) -> Tuple[bool, int, int]:
+           """(is_list, payload_start, payload_end) of the item at ``pos``, inside ``[pos, limit)``."""
+           if pos >= limit:
+      -        raise _ShapeError("truncated item", pos)
+      +        raise _ShapeError("XXtruncated itemXX", pos)
+           b0 = data[pos]
+           if b0 < _SHORT_STRING:
+               return False, pos, pos + 1
+  - id: 91
+    diff: |-
+      --- src/poi_chain/poi_chain/wire.py
+      +++ src/poi_chain/poi_chain/wire.py
+      @@ -223,7 +223,7 @@
+               return False, pos, pos + 1
+           if b0 < _LONG_STRING:
+               start, length = pos + 1, b0 - _SHORT_STRING
+      -        if length == 1 and (start >= limit or data[start] < _SHORT_STRING):
+      +        if length == 1 and (start > limit or data[start] < _SHORT_STRING):
+                   raise _ShapeError("single byte encoded as a string", pos)
+               is_list = False
+           elif b0 < _SHORT_LIST:
+  - id: 92
+    diff: |-
+      --- src/poi_chain/poi_chain/wire.py
+      +++ src/poi_chain/poi_chain/wire.py
+      @@ -223,7 +223,7 @@
+               return False, pos, pos + 1
+           if b0 < _LONG_STRING:
+               start, length = pos + 1, b0 - _SHORT_STRING
+      -        if length == 1 and (start >= limit or data[start] < _SHORT_STRING):
+      +        if length == 1 and (start >= limit or data[start] <= _SHORT_STRING):
+                   raise _ShapeError("single byte encoded as a string", pos)
+               is_list = False
+           elif b0 < _SHORT_LIST:
+  - id: 97
+    diff: |-
+      --- src/poi_chain/poi_chain/wire.py
+      +++ src/poi_chain/poi_chain/wire.py
+      @@ -225,7 +225,7 @@
+               start, length = pos + 1, b0 - _SHORT_STRING
+               if length == 1 and (start >= limit or data[start] < _SHORT_STRING):
+                   raise _ShapeError("single byte encoded as a string", pos)
+      -        is_list = False
+      +        is_list = None
+           elif b0 < _SHORT_LIST:
+               start, length = _long_length(data, pos, limit, b0 - _LONG_STRING + 1)
+               is_list = False
+  - id: 104
+    diff: |-
+      --- src/poi_chain/poi_chain/wire.py
+      +++ src/poi_chain/poi_chain/wire.py
+      @@ -228,7 +228,7 @@
+               is_list = False
+           elif b0 < _SHORT_LIST:
+               start, length = _long_length(data, pos, limit, b0 - _LONG_STRING + 1)
+      -        is_list = False
+      +        is_list = None
+           elif b0 < _LONG_LIST:
+               start, length, is_list = pos + 1, b0 - _SHORT_LIST, True
+           else:
+  took_s: 480
   stopped: true
-  command: python tools/mutation.py --only 'wire' --budget-s 600
-  date: 2026-12-22 03:39 UTC
+  command: python tools/mutation.py --only 'wire' --budget-s 480
+  date: 2026-12-22 04:32 UTC
 - name: contract client and rules
   path: src/poi_chain/poi_chain/contract/client.py
   tests:

@@ -848,3 +848,35 @@
     +                f"XXcertificate serial {cert.serial} of 0x{author.hex()} is revoked from XX"'
   verdict: killed by test/test_engines_mutants.py
   why: test_a_revoked_certificate_is_refused_naming_serial_list_and_time
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-    if pos >= limit:
+
+    +    if pos > limit:'
+  verdict: killed by test/test_wire_mutants.py
+  why: 'test_prefixes_at_the_very_end_of_the_bytes_are_refused_not_read_past (block_header_span(b''\xc0''): ''truncated
+    item'' at byte 1, where the mutant reads past the end: an IndexError, not a typed refusal)'
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-        raise _ShapeError("truncated item", pos)
+
+    +        raise _ShapeError("XXtruncated itemXX", pos)'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_prefixes_at_the_very_end_of_the_bytes_are_refused_not_read_past ('truncated item' word for word)
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-        if length == 1 and (start >= limit or data[start] < _SHORT_STRING):
+
+    +        if length == 1 and (start > limit or data[start] < _SHORT_STRING):'
+  verdict: killed by test/test_wire_mutants.py
+  why: 'test_prefixes_at_the_very_end_of_the_bytes_are_refused_not_read_past (b''\x81'' alone: refused, where the
+    mutant reads past the end)'
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-        if length == 1 and (start >= limit or data[start] < _SHORT_STRING):
+
+    +        if length == 1 and (start >= limit or data[start] <= _SHORT_STRING):'
+  verdict: killed by test/test_wire_mutants.py
+  why: test_the_single_byte_0x80_is_a_canonical_one_byte_string (b'\x81\x80' accepted, b'\x81\x7f' refused)
+- file: src/poi_chain/poi_chain/wire.py
+  diff: '-        is_list = False
+
+    +        is_list = None'
+  verdict: equivalent
+  why: 'None is as false as False: is_list is only tested for truth (`if is_list`, `if not is_list`)'
