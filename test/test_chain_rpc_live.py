@@ -10,10 +10,12 @@ canonical chain of that robot (read from the bag's messages, not by the code und
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -204,6 +206,112 @@ def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
                     p.kill()
                     p.wait()
     assert live.returncode in (0, -signal.SIGINT), live.stderr.read()[-3000:]
+
+
+class _FakeRobot:
+    """A PoW "robot 5" on the graph: its parameters (a parameter service) and its topics, fed
+    by the test (the blocks are mined on the genesis those parameters describe)."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+
+        from epuck_agent.chain_adapter import STATUS_QOS
+        from poi_chain.contract.client import swarm_genesis
+        from poi_chain.testing import address, key_from_seed
+        from poi_interfaces.msg import ChainStatus, SealedBlock
+
+        addrs = [address(key_from_seed("fake", i)) for i in range(2)]
+        params = {"approach": "pow", "contract": "strobel", "robots": 2, "chain_id": 1337,
+                  "robot_addresses": ["0x" + a.hex() for a in addrs], "controller_address": "",
+                  "chain_pow_difficulty": 2, "chain_pow_work_scale": 1, "chain_block_period_s": 1,
+                  "chain_signer_limit": True, "chain_poi_offset_rule": "exact"}  # all a robot declares
+        genesis, _ = swarm_genesis("pow", "strobel", 1337, addrs, None)
+        self.miner = RobotChain(genesis, make_engine("pow", coinbase=addrs[0], difficulty=2), name="miner")
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=DOMAIN)
+        self.node = rclpy.create_node("epuck_5", context=self.context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()], automatically_declare_parameters_from_overrides=True)
+        self.sealed = self.node.create_publisher(SealedBlock, "/epuck_1/chain/sealed", 100)
+        self.status = self.node.create_publisher(ChainStatus, "/epuck_5/chain/status", STATUS_QOS)
+        self.SealedBlock, self.ChainStatus = SealedBlock, ChainStatus
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)  # answers the parameter request
+        self.thread.start()
+
+    def _spin(self):
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
+
+
+    def publish_block(self, raw: bytes):
+        self.sealed.publish(self.SealedBlock(robot_id=1, rlp=raw))
+
+    def publish_head(self):
+        self.status.publish(self.ChainStatus(robot_id=5, height=self.miner.height, head_hash=self.miner.head_hash))
+
+    def close(self):
+        import rclpy
+
+        self.executor.shutdown()
+        self.thread.join(timeout=5)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.mark.security(
+    attack="junk, truncated and forged blocks, then the honest blocks in reverse order, on a sealed topic",
+    engine="pow",
+    outcome="the live server keeps serving; it reaches the honest head the robot reported, block by block",
+)
+def test_live_server_survives_hostile_sealed_messages_and_reaches_the_reported_head():
+    from web3 import HTTPProvider, Web3
+
+    robot = _FakeRobot()
+    raws = [_seal(robot.miner, 100 + i) for i in range(5)]
+    live = subprocess.Popen([sys.executable, "-m", "experiment_manager.rpc.cli", "--live", "--robot", "5",
+                             "--port", "0", "--wait", "60"], env=_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        port = None
+        for line in live.stdout:
+            m = re.search(r"serving http://127\.0\.0\.1:(\d+)", line)
+            if m:
+                port = int(m.group(1))
+                break
+        assert port is not None, live.stderr.read()[-3000:]
+        w3 = Web3(HTTPProvider(f"http://127.0.0.1:{port}", request_kwargs={"timeout": 10}))
+        _wait(lambda: robot.sealed.get_subscription_count() > 0, 30, "the follower subscribes",
+              procs=(live,))
+        header, txs, uncles = rlp.decode(raws[0])
+        header[3] = b"\x11" * 32
+        for junk in (b"", b"\xff" * 300, raws[0][:-9], rlp.encode([header, txs, uncles]), os.urandom(4096)):
+            robot.publish_block(junk)
+        for raw in reversed(raws):
+            robot.publish_block(raw)
+        robot.publish_head()
+
+        def at_head():
+            return w3.eth.block_number == 5 and bytes(w3.eth.get_block("latest")["hash"]) == robot.miner.head_hash
+        _wait(at_head, 30, "the served head reaches the reported head", procs=(live,))
+        assert [bytes(w3.eth.get_block(n)["hash"]) for n in range(1, 6)] == [_hash(r) for r in raws]
+        assert live.poll() is None
+    finally:
+        if live.poll() is None:
+            live.send_signal(signal.SIGINT)
+            try:
+                live.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                live.kill()
+                live.wait()
+        robot.close()
+    assert live.returncode in (0, -signal.SIGINT)
 
 
 def test_live_without_a_running_robot_says_what_is_missing():
