@@ -145,6 +145,25 @@ def _wait(condition, deadline_s: float, what: str, procs=()):
     raise AssertionError(f"{what}: not within {deadline_s} s")
 
 
+def _port_of(live: subprocess.Popen) -> int:
+    """The port ``chain-rpc --live`` printed, once the genesis is known and the port bound."""
+    for line in live.stdout:
+        m = re.search(r"serving http://127\.0\.0\.1:(\d+)", line)
+        if m:
+            return int(m.group(1))
+    raise AssertionError(f"chain-rpc --live exited {live.wait()}: {live.stderr.read()[-3000:]}")
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 #: one PoI run in process isolation on this test's domain; prints robot ROBOT's final chain status
 RUN_SCRIPT = """
 import json, pathlib, sys
@@ -170,13 +189,7 @@ def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
     run = subprocess.Popen([sys.executable, "-c", RUN_SCRIPT, SECRET, str(DOMAIN), str(tmp_path / "run"), str(robot)],
                            env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        port = None
-        for line in live.stdout:  # the banner, once the genesis is known and the port bound
-            m = re.search(r"serving http://127\.0\.0\.1:(\d+)", line)
-            if m:
-                port = int(m.group(1))
-                break
-        assert port is not None, live.stderr.read()[-3000:]
+        port = _port_of(live)
         w3 = Web3(HTTPProvider(f"http://127.0.0.1:{port}", request_kwargs={"timeout": 10}))
         w3.middleware_onion.inject(ExtraDataToPOAMiddleware, layer=0)  # PoI seals live in extraData
         seen = [w3.eth.block_number]
@@ -198,13 +211,7 @@ def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
         assert "live follower of robot 2" in w3.client_version
     finally:
         for p in (run, live):
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-                try:
-                    p.wait(timeout=20)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait()
+            _stop(p)
     assert live.returncode in (0, -signal.SIGINT), live.stderr.read()[-3000:]
 
 
@@ -279,13 +286,7 @@ def test_live_server_survives_hostile_sealed_messages_and_reaches_the_reported_h
                              "--port", "0", "--wait", "60"], env=_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        port = None
-        for line in live.stdout:
-            m = re.search(r"serving http://127\.0\.0\.1:(\d+)", line)
-            if m:
-                port = int(m.group(1))
-                break
-        assert port is not None, live.stderr.read()[-3000:]
+        port = _port_of(live)
         w3 = Web3(HTTPProvider(f"http://127.0.0.1:{port}", request_kwargs={"timeout": 10}))
         _wait(lambda: robot.sealed.get_subscription_count() > 0, 30, "the follower subscribes",
               procs=(live,))
@@ -303,13 +304,7 @@ def test_live_server_survives_hostile_sealed_messages_and_reaches_the_reported_h
         assert [bytes(w3.eth.get_block(n)["hash"]) for n in range(1, 6)] == [_hash(r) for r in raws]
         assert live.poll() is None
     finally:
-        if live.poll() is None:
-            live.send_signal(signal.SIGINT)
-            try:
-                live.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                live.kill()
-                live.wait()
+        _stop(live)
         robot.close()
     assert live.returncode in (0, -signal.SIGINT)
 
