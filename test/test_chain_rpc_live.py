@@ -21,7 +21,7 @@ import time
 import pytest
 import rlp
 
-from experiment_manager.rpc.follow import LiveFollower
+from experiment_manager.rpc.follow import EarlyBlocks, LiveFollower
 from poi_chain.chain import RobotChain
 from poi_chain.engines import make_engine
 from poi_chain.testing import make_swarm
@@ -100,6 +100,22 @@ def test_a_flood_of_unknown_parent_blocks_stays_bounded():
     assert f.offer(raws[0]) == "imported"
     assert f.chain.height == 1  # blocks 2..32 were evicted: 33..40 still wait for 32
     assert f.counts.pending == 8
+
+
+@pytest.mark.security(
+    attack="a flood of big messages on the sealed topics before the follower knows the genesis",
+    engine="all",
+    outcome="at most max_blocks and max_bytes are kept, the newest; the rest are counted as dropped",
+)
+def test_blocks_heard_before_the_genesis_are_bounded_by_count_and_bytes():
+    early = EarlyBlocks(max_blocks=4, max_bytes=500)
+    for i in range(10):
+        early.add(bytes([i]) * 100)
+    assert len(early) == 4 and early.dropped == 6
+    early.add(b"\xee" * 450)  # the bytes bound: one big block leaves room for nothing else
+    assert early.drain() == [b"\xee" * 450] and early.dropped == 10 and len(early) == 0
+    early.add(b"x")
+    assert early.drain() == [b"x"]
 
 
 def test_the_served_head_is_the_one_the_robot_reported_across_a_fork():

@@ -11,10 +11,10 @@ and is imported once its parent is.
 from __future__ import annotations
 
 import dataclasses
-from collections import OrderedDict
-from typing import Dict, Optional, Set, Tuple
+from collections import OrderedDict, deque
+from typing import Dict, List, Optional, Set, Tuple
 
-__all__ = ["FollowCounts", "LiveFollower", "DEFAULT_MAX_PENDING"]
+__all__ = ["FollowCounts", "LiveFollower", "EarlyBlocks", "DEFAULT_MAX_PENDING"]
 
 #: blocks waiting for their parent (a partition of a few minutes at ~1 block/s, as gossip's pool)
 DEFAULT_MAX_PENDING = 512
@@ -143,3 +143,28 @@ class LiveFollower:
                 if self._import(raw)[0] == "imported":
                     ready.append(child)
         self.counts.pending = len(self._pending)
+
+
+class EarlyBlocks:
+    """Blocks heard before the genesis is known, newest kept: at most ``max_blocks`` and
+    ``max_bytes`` (the oldest go first, counted in ``dropped``)."""
+
+    def __init__(self, max_blocks: int, max_bytes: int) -> None:
+        self.max_blocks, self.max_bytes = int(max_blocks), int(max_bytes)
+        self._blocks: "deque[bytes]" = deque()
+        self._bytes = 0
+        self.dropped = 0
+
+    def add(self, raw: bytes) -> None:
+        self._blocks.append(raw)
+        self._bytes += len(raw)
+        while len(self._blocks) > self.max_blocks or self._bytes > self.max_bytes:
+            self._bytes -= len(self._blocks.popleft())
+            self.dropped += 1
+
+    def drain(self) -> List[bytes]:
+        out, self._blocks, self._bytes = list(self._blocks), deque(), 0
+        return out
+
+    def __len__(self) -> int:
+        return len(self._blocks)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import re
 import threading
-from collections import deque
 from typing import Any, Callable, Dict, Optional
 
 from .rebuild import GENESIS_KEYS, RebuildError, genesis_and_engine
@@ -24,8 +23,10 @@ PARAMETER_NAMES = (*GENESIS_KEYS, "controller_address", "chain_id", "chain_block
 SEALED_TOPIC = re.compile(r"^/epuck_(\d{1,6})/chain/sealed$")
 #: sealed topics followed at most (one per robot of the run)
 MAX_ROBOT_TOPICS = 1024
-#: blocks heard before the genesis was known, kept at most (then the oldest go, counted)
+#: blocks (and their bytes) heard before the genesis was known, kept at most (then the oldest
+#: go, counted): a run seals ~1 block/s, each a few KiB
 MAX_EARLY_BLOCKS = 4096
+MAX_EARLY_BYTES = 32 * 1024 * 1024
 DISCOVERY_PERIOD_S = 0.5
 
 
@@ -59,8 +60,9 @@ class LiveChain:
         self.lock = threading.Lock()
         self.follower = None  # a LiveFollower once the genesis is known
         self.artifact = None
-        self.early: "deque[bytes]" = deque()
-        self.early_dropped = 0
+        from .follow import EarlyBlocks
+
+        self.early = EarlyBlocks(MAX_EARLY_BLOCKS, MAX_EARLY_BYTES)
         self.bad_messages = 0
         self._early_head = None
         self._topics: Dict[str, Any] = {}
@@ -130,8 +132,8 @@ class LiveChain:
         with self.lock:
             self.artifact = artifact
             self.follower = LiveFollower(chain, max_pending=self.max_pending or DEFAULT_MAX_PENDING)
-            while self.early:
-                self.follower.offer(self.early.popleft())
+            for raw in self.early.drain():
+                self.follower.offer(raw)
             if self._early_head is not None:
                 self.follower.report_head(*self._early_head)
 
@@ -146,19 +148,21 @@ class LiveChain:
             self._topics[name] = self.node.create_subscription(SealedBlock, name, self._on_sealed, 100)
 
     def _on_sealed(self, msg) -> None:
+        from poi_chain.chain.decode import DEFAULT_MAX_BLOCK_BYTES
+
         try:
             raw = bytes(msg.rlp)
         except (TypeError, ValueError):
+            self.bad_messages += 1
+            return
+        if len(raw) > DEFAULT_MAX_BLOCK_BYTES:  # no robot's chain takes it: not kept, even before the genesis
             self.bad_messages += 1
             return
         with self.lock:
             if self.follower is not None:
                 self.follower.offer(raw)
                 return
-            if len(self.early) >= MAX_EARLY_BLOCKS:
-                self.early.popleft()
-                self.early_dropped += 1
-            self.early.append(raw)
+            self.early.add(raw)
 
     def _on_status(self, msg) -> None:
         try:
