@@ -231,6 +231,48 @@ def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
     assert live.returncode in (0, -signal.SIGINT), live.stderr.read()[-3000:]
 
 
+#: the same run composed in one process (the default isolation: no parameter services)
+COMPOSED_RUN_SCRIPT = RUN_SCRIPT.replace("run_isolated", "run_composed")
+
+
+def test_live_follower_of_a_composed_run_takes_the_genesis_from_the_run_directory(tmp_path):
+    """A composed run's robots have no parameter services: ``--live --run RUN_DIR`` reads the
+    genesis from the params.yaml the runner writes before the nodes start."""
+    from web3 import HTTPProvider, Web3
+    from web3.middleware import ExtraDataToPOAMiddleware
+
+    robot, run_dir = 1, tmp_path / "run"
+    live = subprocess.Popen([sys.executable, "-m", "experiment_manager.rpc.cli", "--live", "--run", str(run_dir),
+                             "--robot", str(robot), "--port", "0", "--wait", "120"], env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = subprocess.Popen([sys.executable, "-c", COMPOSED_RUN_SCRIPT, SECRET, str(DOMAIN), str(run_dir),
+                            str(robot)], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        port = _port_of(live)
+        w3 = Web3(HTTPProvider(f"http://127.0.0.1:{port}", request_kwargs={"timeout": 10}))
+        w3.middleware_onion.inject(ExtraDataToPOAMiddleware, layer=0)
+        run_out, _ = run.communicate(timeout=400)
+        assert run.returncode == 0, run_out[-3000:]
+        final = json.loads(run_out.split("FINAL ", 1)[1])
+        assert final["height"] >= 3
+
+        def synced():
+            return w3.eth.block_number == final["height"] and \
+                bytes(w3.eth.get_block("latest")["hash"]).hex() == final["head_hash"].removeprefix("0x")
+        _wait(synced, 30, "the served head reaches the composed robot's final head", procs=(live,))
+    finally:
+        for p in (run, live):
+            _stop(p)
+    assert live.returncode in (0, -signal.SIGINT), live.stderr.read()[-3000:]
+
+
+def test_live_run_directory_without_parameters_says_what_is_missing(tmp_path):
+    (tmp_path / "params.yaml").write_text("epuck_0: {ros__parameters: {robots: 2}}\n")
+    proc = subprocess.run([sys.executable, "-m", "experiment_manager.rpc.cli", "--live", "--run", str(tmp_path),
+                           "--robot", "4", "--wait", "1"], env=_env(), capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "has no parameters for robot 4 (epuck_4)" in proc.stderr
+
+
 class _FakeRobot:
     """A PoW "robot 5" on the graph: its parameters (a parameter service) and its topics, fed
     by the test (the blocks are mined on the genesis those parameters describe)."""

@@ -26,8 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                         "(its bag is DIR/bags/<run_id>)")
     source.add_argument("--bag", metavar="BAG", help="a run's bag (rosbag2 directory or .mcap/.db3 file)")
     parser.add_argument("--live", action="store_true",
-                        help="follow robot N's chain in a running run on this ROS_DOMAIN_ID (the robots need "
-                             "parameter services: a run with --isolation process)")
+                        help="follow robot N's chain in a running run on this ROS_DOMAIN_ID; with --run RUN_DIR "
+                             "its genesis comes from RUN_DIR/params.yaml (any run), without it from the robot's "
+                             "parameter service (a run with --isolation process)")
     what = parser.add_mutually_exclusive_group(required=True)
     what.add_argument("--robot", type=int, metavar="N", help="the robot whose chain to serve")
     what.add_argument("--diff", type=int, nargs=2, metavar=("A", "B"),
@@ -57,8 +58,8 @@ def _args(argv: Optional[List[str]]) -> List[str]:
 def main(argv: Optional[List[str]] = None) -> int:
     args = build_parser().parse_args(_args(argv))
     given = [name for name, value in (("--run", args.run), ("--bag", args.bag), ("--live", args.live)) if value]
-    if len(given) != 1:
-        print(f"chain-rpc: give exactly one of --run RUN_DIR, --bag BAG or --live (given: "
+    if len(given) != 1 and given != ["--run", "--live"]:
+        print(f"chain-rpc: give exactly one of --run RUN_DIR, --bag BAG or --live [--run RUN_DIR] (given: "
               f"{' '.join(given) or 'none'}): --live follows a running robot, the others read a finished run's bag",
               file=sys.stderr)
         return 2
@@ -112,7 +113,8 @@ def _serve_live(args) -> int:
     live = LiveChain(args.robot)
     try:
         try:
-            params = live.robot_parameters(args.wait)
+            params = (live.run_parameters(Path(args.run), args.wait) if args.run
+                      else live.robot_parameters(args.wait))
             live.attach(params)
         except LiveError as exc:
             print(f"chain-rpc: --live: {exc}", file=sys.stderr)

@@ -2,7 +2,8 @@
 
 The genesis comes from robot N's node parameters (``approach``, ``contract``, ``robots``,
 ``robot_addresses``, ``controller_address``, ``chain_*``), asked once over its parameter
-service; every ``/epuck_<i>/chain/sealed`` topic found on the graph is followed and robot N's
+service (an isolated run) or read from the run's ``params.yaml`` (``--run``: any run);
+every ``/epuck_<i>/chain/sealed`` topic found on the graph is followed and robot N's
 ``/epuck_N/chain/status`` head pins the served head (:mod:`.follow` does the importing). The
 ROS executor runs in its own thread; the chain is touched only under :attr:`LiveChain.lock`,
 which the JSON-RPC methods take too.
@@ -11,7 +12,13 @@ from __future__ import annotations
 
 import re
 import threading
+import time
+from pathlib import Path
 from typing import Any, Callable, Dict, Optional
+
+import yaml
+
+from experiment_manager.run.runner import PARAMS_FILE
 
 from .rebuild import GENESIS_KEYS, RebuildError, genesis_and_engine
 
@@ -28,6 +35,8 @@ MAX_ROBOT_TOPICS = 1024
 MAX_EARLY_BLOCKS = 4096
 MAX_EARLY_BYTES = 32 * 1024 * 1024
 DISCOVERY_PERIOD_S = 0.5
+#: a run's params.yaml is a few KiB a robot; more is not one
+MAX_PARAMS_BYTES = 16 * 1024 * 1024
 
 
 class LiveError(Exception):
@@ -117,6 +126,29 @@ class LiveChain:
             if value.type != 0:  # PARAMETER_NOT_SET: the robot does not have it
                 params[name] = parameter_value_to_python(value)
         return params
+
+    def run_parameters(self, run_dir: Path, timeout_s: float) -> Dict[str, Any]:
+        """Robot N's genesis parameters from the run's ``params.yaml`` (the runner writes it
+        before any node starts), waiting up to ``timeout_s`` for the run to begin."""
+        path = Path(run_dir) / PARAMS_FILE
+        end = time.monotonic() + timeout_s
+        while not path.is_file():
+            if time.monotonic() > end:
+                raise LiveError(f"no {path} within {timeout_s:g} s: is {run_dir} the directory DIR/runs/<run_id> "
+                                "of a run that has started?")
+            time.sleep(0.2)
+        try:
+            if path.stat().st_size > MAX_PARAMS_BYTES:
+                raise LiveError(f"{path} is larger than {MAX_PARAMS_BYTES} bytes: not a run's parameters file")
+            doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+            section = doc[f"epuck_{self.robot}"]["ros__parameters"]
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+            raise LiveError(f"{path}: unreadable: {type(exc).__name__}: {exc}"[:300]) from None
+        except (KeyError, TypeError):
+            raise LiveError(f"{path} has no parameters for robot {self.robot} (epuck_{self.robot})") from None
+        if not isinstance(section, dict):
+            raise LiveError(f"{path}: epuck_{self.robot}'s parameters are not a mapping")
+        return {name: section[name] for name in PARAMETER_NAMES if name in section}
 
     def attach(self, params: Dict[str, Any]) -> None:
         """Build the verifying chain from ``params`` and import what was heard meanwhile."""

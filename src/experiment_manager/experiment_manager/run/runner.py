@@ -170,6 +170,7 @@ def _run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: O
     from epuck_agent.epuck_node import EpuckNode
     from experiment_manager.run.supervisor import SupervisorNode  # an rclpy node, like the imports above
 
+    write_node_parameters(plan, state_dir)  # for observers of the running run (chain-rpc --live --run)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     executor = EventsExecutor(context=context)
@@ -212,6 +213,9 @@ def _run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: O
         rclpy.try_shutdown(context=context)
 
 
+#: Every node's parameters in a run's state directory (see :func:`write_node_parameters`).
+PARAMS_FILE = "params.yaml"
+
 #: How long the executor runs callbacks between the run loop's own checks (progress, wall
 #: limit, cancel, node processes).
 SPIN_WINDOW_S = 0.05
@@ -227,6 +231,23 @@ def spin_for(executor, seconds: float) -> None:
     from rclpy.task import Future
 
     executor.spin_until_future_complete(Future(), timeout_sec=seconds)
+
+
+def write_node_parameters(plan: RunPlan, state_dir: Path) -> Path:
+    """Every node's parameters as a ROS params file, ``state_dir/params.yaml`` (key files by
+    path only): what the node processes of an isolated run read, and, for a composed run,
+    where ``chain-rpc --live --run`` learns a robot's genesis while the run goes on."""
+    state_dir.mkdir(parents=True, exist_ok=True)
+    params = plan.node_parameters()
+    for robot in plan.robots:
+        params[f"epuck_{robot['robot_id']}"].update(_robot_key_params(plan, state_dir, robot["robot_id"]))
+    if plan.controller is not None:
+        params["swarm_controller"] = _controller_params(plan, state_dir)
+    params_file = state_dir / PARAMS_FILE
+    tmp = params_file.with_suffix(".yaml.tmp")  # complete or absent for a reader polling for it
+    tmp.write_text(yaml.dump({name: {"ros__parameters": p} for name, p in params.items()}, Dumper=_PlainDumper))
+    tmp.replace(params_file)
+    return params_file
 
 
 def _backend_factory(plan: RunPlan):
@@ -314,14 +335,7 @@ def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path,
 
     from experiment_manager.run.supervisor import SupervisorNode  # an rclpy node, like the imports above
 
-    state_dir.mkdir(parents=True, exist_ok=True)
-    params = plan.node_parameters()
-    for robot in plan.robots:
-        params[f"epuck_{robot['robot_id']}"].update(_robot_key_params(plan, state_dir, robot["robot_id"]))
-    if plan.controller is not None:
-        params["swarm_controller"] = _controller_params(plan, state_dir)
-    params_file = state_dir / "params.yaml"
-    params_file.write_text(yaml.dump({name: {"ros__parameters": p} for name, p in params.items()}, Dumper=_PlainDumper))
+    params_file = write_node_parameters(plan, state_dir)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_LOG_DIR=str(log_dir / RCL_LOG_SUBDIR))
     commands = []
