@@ -67,6 +67,7 @@ def test_blocks_in_reverse_order_wait_for_their_parents_then_all_import():
 
 
 @pytest.mark.security(
+    finding="chain-rpc --live topics",
     attack="bad RLP, a truncated block, a block with a forged state root on a sealed topic",
     engine="pow",
     outcome="each refused and counted by kind; the follower keeps importing the honest chain",
@@ -86,6 +87,7 @@ def test_bad_rlp_and_a_forged_block_are_counted_and_never_raise():
 
 
 @pytest.mark.security(
+    finding="chain-rpc --live topics",
     attack="a flood of valid blocks whose parent never arrives (a withheld branch)",
     engine="pow",
     outcome="the buffer holds at most max_pending, the oldest evicted and counted; the honest block still imports",
@@ -103,6 +105,7 @@ def test_a_flood_of_unknown_parent_blocks_stays_bounded():
 
 
 @pytest.mark.security(
+    finding="chain-rpc --live topics",
     attack="a flood of big messages on the sealed topics before the follower knows the genesis",
     engine="all",
     outcome="at most max_blocks and max_bytes are kept, the newest; the rest are counted as dropped",
@@ -331,6 +334,7 @@ class _FakeRobot:
 
 
 @pytest.mark.security(
+    finding="chain-rpc --live topics",
     attack="junk, truncated and forged blocks, then the honest blocks in reverse order, on a sealed topic",
     engine="pow",
     outcome="the live server keeps serving; it reaches the honest head the robot reported, block by block",

@@ -27,6 +27,20 @@ def test_work_scale_is_checked_with_the_key_value_and_bound(scale, named):
         _plan(pow_work_scale=scale)
 
 
+def test_null_difficulty_or_scale_means_the_default_and_is_checked_as_such(tmp_path):
+    """A null chain key is the default (the fuzzer's `chain: {pow_difficulty: null}` raised a
+    bare TypeError); the divisibility check then uses the defaults, 400000 and 40."""
+    f = tmp_path / "sweep.yaml"
+    f.write_text("approach: pow\nchain: {pow_difficulty: null}\n")
+    assert load_sweep(str(f)).robots
+    f.write_text("approach: pow\nchain: {pow_difficulty: null, pow_work_scale: 7}\n")
+    with pytest.raises(SweepConfigError, match=re.escape("must divide chain.pow_difficulty (400000)")):
+        load_sweep(str(f))
+    f.write_text("approach: pow\nchain: {pow_difficulty: 1001, pow_work_scale: null}\n")
+    with pytest.raises(SweepConfigError, match=re.escape("chain.pow_work_scale: invalid value 40: must divide")):
+        load_sweep(str(f))
+
+
 def test_plan_carries_the_scale_and_unscaled_budgets_to_the_engine():
     plan = _plan(hash_budget_by_robot={2: 5000})
     robot = plan.robots[0]

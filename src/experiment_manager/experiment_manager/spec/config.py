@@ -639,7 +639,9 @@ def validate(raw: Mapping[str, Any], source: Optional[str] = None) -> SweepSpec:
         raise _fail("radio_loss", r["radio_loss"], "a loss probability must be in [0, 1)")
 
     sections = {s: _validate_section(s, r[s]) for s in SECTIONS}
-    scale, pow_difficulty = sections["chain"]["pow_work_scale"], sections["chain"]["pow_difficulty"]
+    chain_schema = SECTION_SCHEMA["chain"]  # null: the default, which the nodes use too
+    scale, pow_difficulty = (chain_schema[k][1] if sections["chain"][k] is None else sections["chain"][k]
+                             for k in ("pow_work_scale", "pow_difficulty"))
     if pow_difficulty % scale:
         raise _fail("chain.pow_work_scale", scale, f"must divide chain.pow_difficulty ({pow_difficulty}): "
                     "headers carry pow_difficulty / pow_work_scale")
