@@ -12,7 +12,13 @@ import pytest
 from eth_utils import keccak
 
 from epuck_agent.attacks import (
-    AttackConfigError, SelfCertifiedPoIEngine, SybilVoting, WithholdingGossip, make_attack, sybil_keys)
+    AttackConfigError,
+    SelfCertifiedPoIEngine,
+    SybilVoting,
+    WithholdingGossip,
+    make_attack,
+    sybil_keys,
+)
 from epuck_agent.chain_backend import ChainBackend, ChainBackendConfig
 from epuck_agent.decision import EXPLORATION, AgentState
 from poi_chain.chain import RobotChain, block_hash_of
