@@ -197,10 +197,33 @@ print("FINAL " + json.dumps({"height": fig.height, "head_hash": fig.head_hash}),
 """
 
 
-def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
+def _web3_of(live: subprocess.Popen):
+    """A web3.py client of the live server, once it printed its port."""
     from web3 import HTTPProvider, Web3
     from web3.middleware import ExtraDataToPOAMiddleware
 
+    w3 = Web3(HTTPProvider(f"http://127.0.0.1:{_port_of(live)}", request_kwargs={"timeout": 10}))
+    w3.middleware_onion.inject(ExtraDataToPOAMiddleware, layer=0)  # PoI seals live in extraData
+    return w3
+
+
+def _final_status(run: subprocess.Popen) -> dict:
+    """The robot's final chain status the run script printed, once the run ended."""
+    run_out, _ = run.communicate(timeout=400)
+    assert run.returncode == 0, run_out[-3000:]
+    final = json.loads(run_out.split("FINAL ", 1)[1])
+    assert final["height"] >= 3
+    return final
+
+
+def _wait_synced(w3, final: dict, live: subprocess.Popen) -> None:
+    def synced():
+        return w3.eth.block_number == final["height"] and \
+            bytes(w3.eth.get_block("latest")["hash"]).hex() == final["head_hash"].removeprefix("0x")
+    _wait(synced, 30, "the served head reaches the robot's final head", procs=(live,))
+
+
+def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
     robot = 2
     live = subprocess.Popen([sys.executable, "-m", "experiment_manager.rpc.cli", "--live", "--robot", str(robot),
                              "--port", "0", "--wait", "120"], env=_env(), stdout=subprocess.PIPE,
@@ -208,21 +231,12 @@ def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
     run = subprocess.Popen([sys.executable, "-c", RUN_SCRIPT, SECRET, str(DOMAIN), str(tmp_path / "run"), str(robot)],
                            env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        port = _port_of(live)
-        w3 = Web3(HTTPProvider(f"http://127.0.0.1:{port}", request_kwargs={"timeout": 10}))
-        w3.middleware_onion.inject(ExtraDataToPOAMiddleware, layer=0)  # PoI seals live in extraData
+        w3 = _web3_of(live)
         seen = [w3.eth.block_number]
         _wait(lambda: seen.append(w3.eth.block_number) or seen[-1] >= seen[0] + 2, 240,
               "the live block number grows", procs=(live, run))
-        run_out, _ = run.communicate(timeout=400)
-        assert run.returncode == 0, run_out[-3000:]
-        final = json.loads(run_out.split("FINAL ", 1)[1])
-        assert final["height"] >= 3
-
-        def synced():
-            return w3.eth.block_number == final["height"] and \
-                bytes(w3.eth.get_block("latest")["hash"]).hex() == final["head_hash"].removeprefix("0x")
-        _wait(synced, 30, "the served head reaches the robot's final head", procs=(live,))
+        final = _final_status(run)
+        _wait_synced(w3, final, live)
         # every block of the served chain links to the one below it, down to the genesis
         blocks = [w3.eth.get_block(n) for n in range(final["height"] + 1)]
         assert all(blocks[n]["parentHash"] == blocks[n - 1]["hash"] for n in range(1, len(blocks)))
@@ -241,9 +255,6 @@ COMPOSED_RUN_SCRIPT = RUN_SCRIPT.replace("run_isolated", "run_composed")
 def test_live_follower_of_a_composed_run_takes_the_genesis_from_the_run_directory(tmp_path):
     """A composed run's robots have no parameter services: ``--live --run RUN_DIR`` reads the
     genesis from the params.yaml the runner writes before the nodes start."""
-    from web3 import HTTPProvider, Web3
-    from web3.middleware import ExtraDataToPOAMiddleware
-
     robot, run_dir = 1, tmp_path / "run"
     live = subprocess.Popen([sys.executable, "-m", "experiment_manager.rpc.cli", "--live", "--run", str(run_dir),
                              "--robot", str(robot), "--port", "0", "--wait", "120"], env=_env(),
@@ -251,18 +262,8 @@ def test_live_follower_of_a_composed_run_takes_the_genesis_from_the_run_director
     run = subprocess.Popen([sys.executable, "-c", COMPOSED_RUN_SCRIPT, SECRET, str(DOMAIN), str(run_dir),
                             str(robot)], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        port = _port_of(live)
-        w3 = Web3(HTTPProvider(f"http://127.0.0.1:{port}", request_kwargs={"timeout": 10}))
-        w3.middleware_onion.inject(ExtraDataToPOAMiddleware, layer=0)
-        run_out, _ = run.communicate(timeout=400)
-        assert run.returncode == 0, run_out[-3000:]
-        final = json.loads(run_out.split("FINAL ", 1)[1])
-        assert final["height"] >= 3
-
-        def synced():
-            return w3.eth.block_number == final["height"] and \
-                bytes(w3.eth.get_block("latest")["hash"]).hex() == final["head_hash"].removeprefix("0x")
-        _wait(synced, 30, "the served head reaches the composed robot's final head", procs=(live,))
+        w3 = _web3_of(live)
+        _wait_synced(w3, _final_status(run), live)
     finally:
         for p in (run, live):
             _stop(p)
