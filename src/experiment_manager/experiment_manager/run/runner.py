@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List, Optional, Tuple
 
 import yaml
 
@@ -170,7 +170,8 @@ def _run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: O
     from epuck_agent.epuck_node import EpuckNode
     from experiment_manager.run.supervisor import SupervisorNode  # an rclpy node, like the imports above
 
-    write_node_parameters(plan, state_dir)  # for observers of the running run (chain-rpc --live --run)
+    # written for observers of the running run (chain-rpc --live --run); the nodes take the same values
+    node_params, _ = write_node_parameters(plan, state_dir)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     executor = EventsExecutor(context=context)
@@ -186,12 +187,11 @@ def _run_composed(plan: RunPlan, domain_id: int, state_dir: Path, extra_nodes: O
             from swarm_controller.controller_node import SwarmControllerNode
 
             nodes.append(SwarmControllerNode(context=context, parameter_overrides=_overrides(
-                _controller_params(plan, state_dir))))
+                node_params["swarm_controller"])))
         nodes.append(ArenaNode(context=context, parameter_overrides=_overrides(plan.arena)))
         backend_factory = _backend_factory(plan)
         for robot in plan.robots:
-            params = {k: v for k, v in robot.items() if k != "robot_id"}
-            params.update(_robot_key_params(plan, state_dir, robot["robot_id"]))
+            params = {k: v for k, v in node_params[f"epuck_{robot['robot_id']}"].items() if k != "robot_id"}
             # no parameter services: nobody asks a composed robot for its parameters, and 6
             # services a robot are most of 100 robots' DDS entities (created and destroyed)
             nodes.append(EpuckNode(robot_id=robot["robot_id"], backend_factory=backend_factory,
@@ -233,10 +233,10 @@ def spin_for(executor, seconds: float) -> None:
     executor.spin_until_future_complete(Future(), timeout_sec=seconds)
 
 
-def write_node_parameters(plan: RunPlan, state_dir: Path) -> Path:
-    """Every node's parameters as a ROS params file, ``state_dir/params.yaml`` (key files by
-    path only): what the node processes of an isolated run read, and, for a composed run,
-    where ``chain-rpc --live --run`` learns a robot's genesis while the run goes on."""
+def write_node_parameters(plan: RunPlan, state_dir: Path) -> Tuple[Dict[str, dict], Path]:
+    """Every node's parameters (key files written, by path only), also as a ROS params file
+    ``state_dir/params.yaml``: what the node processes of an isolated run read, and, for a
+    composed run, where ``chain-rpc --live --run`` learns a robot's genesis while it runs."""
     state_dir.mkdir(parents=True, exist_ok=True)
     params = plan.node_parameters()
     for robot in plan.robots:
@@ -247,7 +247,7 @@ def write_node_parameters(plan: RunPlan, state_dir: Path) -> Path:
     tmp = params_file.with_suffix(".yaml.tmp")  # complete or absent for a reader polling for it
     tmp.write_text(yaml.dump({name: {"ros__parameters": p} for name, p in params.items()}, Dumper=_PlainDumper))
     tmp.replace(params_file)
-    return params_file
+    return params, params_file
 
 
 def _backend_factory(plan: RunPlan):
@@ -335,7 +335,7 @@ def _run_isolated(plan: RunPlan, domain_id: int, state_dir: Path, log_dir: Path,
 
     from experiment_manager.run.supervisor import SupervisorNode  # an rclpy node, like the imports above
 
-    params_file = write_node_parameters(plan, state_dir)
+    _, params_file = write_node_parameters(plan, state_dir)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_LOG_DIR=str(log_dir / RCL_LOG_SUBDIR))
     commands = []
