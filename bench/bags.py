@@ -34,7 +34,8 @@ def record_run(approach: str, robots: int, sim_time: float, compression: str, ou
     from experiment_manager.bags.recorder import make_recorder_factory
     from experiment_manager.run.plan import plan_run
     from experiment_manager.run.runner import run_composed
-    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
 
     spec = load_sweep(None, {"robots": robots, "rule": "dc", "difficulty": 0.52, "approach": approach,
                              "max_time": sim_time, "record": True})

@@ -26,7 +26,8 @@ def build(args):
     from epuck_agent.chain_backend import ChainBackend, ChainBackendConfig
     from epuck_agent.config import AgentConfig
     from experiment_manager.run.plan import agent_settings, arena_config_kwargs, plan_run
-    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
     from poi_chain.contract import DecisionContract, load_artifact
     from poi_chain.contract.client import certified_runtime
     from poi_chain.execcache import ExecutionCache

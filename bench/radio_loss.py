@@ -41,7 +41,8 @@ def main(argv=None) -> int:
     from experiment_manager.run.outcome import outcome_columns
     from experiment_manager.run.plan import plan_run
     from experiment_manager.run.runner import run_composed
-    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
 
     losses = _floats(args.loss)
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]

@@ -76,7 +76,8 @@ def whole_runs(args, base: int) -> int:
     """Complete runs through the sweep's own execute_run; the table and the sums."""
     from experiment_manager.run.domain_lease import DomainLease
     from experiment_manager.run.runner import RunFailed
-    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
     from experiment_manager.sweep.worker import execute_run
 
     settings = {"rule": args.rule, "difficulty": args.difficulty, "approach": args.approach,
@@ -154,7 +155,8 @@ def main(argv=None) -> int:
     from experiment_manager.run.domain_lease import DomainLease
     from experiment_manager.run.plan import plan_run
     from experiment_manager.run.runner import RunFailed, run_composed, run_isolated
-    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
 
     print(f"realtime bench: {args.rule}, difficulty {args.difficulty}, {args.sim_time:.0f} simulated s per run, "
           f"{os.cpu_count()} cores")

@@ -121,7 +121,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
     from experiment_manager.sweep.progress import format_duration
 
     spec = load_sweep(args.config, {})

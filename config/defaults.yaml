@@ -1,4 +1,4 @@
-# Defaults of every sweep key (experiment_manager.spec.config.DEFAULTS / SECTION_SCHEMA;
+# Defaults of every sweep key (experiment_manager.spec.keys.DEFAULTS / spec.sections.SECTION_SCHEMA;
 # test_experiment_config.py checks this file against the code). A sweep file or a flag
 # overrides any of them; flags win over the file. On the command line a key is a flag with
 # dashes (byzantine_style -> --byzantine-style), list values are comma-separated

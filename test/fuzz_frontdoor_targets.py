@@ -81,7 +81,8 @@ def fuzz(n: int):
 # inputs
 # ---------------------------------------------------------------------------------------
 def _keys():
-    from experiment_manager.spec.config import DEFAULTS, SECTION_SCHEMA
+    from experiment_manager.spec.keys import DEFAULTS
+    from experiment_manager.spec.sections import SECTION_SCHEMA
 
     top = [k for k in DEFAULTS if k not in SECTION_SCHEMA]
     nested = [f"{s}.{k}" for s, keys in SECTION_SCHEMA.items() for k in keys]
@@ -120,7 +121,8 @@ def yaml_documents():
 # sweep files and --set lines
 # ---------------------------------------------------------------------------------------
 def _load(loader) -> str:
-    from experiment_manager.spec.config import SweepConfigError, count_runs
+    from experiment_manager.spec.axes import count_runs
+    from experiment_manager.spec.errors import SweepConfigError
     from experiment_manager.spec.limits import MAX_RUNS
 
     try:
@@ -135,7 +137,7 @@ def _load(loader) -> str:
 
 
 def target_sweep_file(n: int) -> dict:
-    from experiment_manager.spec.config import load_sweep
+    from experiment_manager.spec.load import load_sweep
 
     t = Tally()
     folder = pathlib.Path(tempfile.mkdtemp(prefix="fuzz-sweep-"))
@@ -155,7 +157,9 @@ def target_sweep_file(n: int) -> dict:
 def target_set_lines(n: int) -> dict:
     from types import SimpleNamespace
 
-    from experiment_manager.spec.config import SweepConfigError, load_sweep, overrides_from_args
+    from experiment_manager.spec.arguments import overrides_from_args
+    from experiment_manager.spec.errors import SweepConfigError
+    from experiment_manager.spec.load import load_sweep
 
     _, nested = _keys()
     line = st.one_of(st.tuples(st.sampled_from(nested) | st.text(max_size=20),

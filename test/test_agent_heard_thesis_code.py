@@ -77,7 +77,8 @@ def test_a_typo_in_either_switch_names_the_key(key, value):
 
 def test_the_thesis_code_profile_sets_both_and_the_code_s_turns():
     from experiment_manager.run.plan import agent_settings, plan_run
-    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
     plan = plan_run(expand_grid(load_sweep(None, {"profile": "thesis-code", "rule": "dmmd", "repetitions": 1}))[0])
     cfg = AgentConfig.from_mapping(agent_settings(plan.robots[0]))
     assert (cfg.heard_keep, cfg.dmmd_overflow, cfg.heard_window) == ("first", "keep", 2)

@@ -47,7 +47,8 @@ def test_stop_rule_over_dds(tmp_path, stop_rule, domain):
     from experiment_manager.run.outcome import outcome_columns
     from experiment_manager.run.plan import plan_run
     from experiment_manager.run.runner import run_composed
-    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
 
     run = expand_grid(load_sweep(None, {
         "robots": 5, "byzantine": 1, "byzantine_style": 2, "rule": "dc", "repetitions": 1,

@@ -13,7 +13,8 @@ from pathlib import Path
 from experiment_manager.results.row import result_row
 from experiment_manager.run.plan import plan_run
 from experiment_manager.run.runner import run_composed
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 
 SWEEPS = Path(__file__).resolve().parents[1] / "config" / "sweeps"
 

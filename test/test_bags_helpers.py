@@ -79,7 +79,8 @@ def clock_cdr(tick: int, tps: int = 10) -> bytes:
 def make_run(robots: int = 4, approach: str = "classical", byzantine: int = 0,
              difficulty: float = 0.52, max_time: float = 100.0, **extra):
     from experiment_manager.run.plan import plan_run
-    from experiment_manager.spec.config import expand_grid, load_sweep
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
 
     spec = load_sweep(None, dict({"robots": robots, "approach": [approach], "byzantine": [byzantine],
                                   "difficulty": [difficulty], "repetitions": 1,

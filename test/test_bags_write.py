@@ -87,7 +87,7 @@ def test_config_in_three_places(mcap_bag):
         assert yaml.safe_load(reader.deserialize(raw, conn[0].msgtype).data) == side
     # the stored RunSpec is the original's dict (tuples stored as lists) and rebuilds it
     from experiment_manager.bags.recorder import _plain
-    from experiment_manager.spec.config import RunSpec
+    from experiment_manager.spec.model import RunSpec
 
     assert side["run"] == _plain(sc.run.to_dict())
     rebuilt = RunSpec.from_dict(side["run"])

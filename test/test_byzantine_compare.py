@@ -6,7 +6,8 @@ import pytest
 
 from experiment_manager.report.generate import generate_report
 from experiment_manager.results.store import ResultStore, row_from_run
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 from experiment_manager.stats.byzantine_compare import versus_classical
 from experiment_manager.stats.summary import summarize
 

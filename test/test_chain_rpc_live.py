@@ -188,7 +188,8 @@ RUN_SCRIPT = """
 import json, pathlib, sys
 from experiment_manager.run.plan import plan_run
 from experiment_manager.run.runner import run_isolated
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 run = expand_grid(load_sweep(None, {"repetitions": 1, "record": False, "seed": 31, "robots": 6,
                                     "approach": "poi", "max_time": 60}))[0]
 outcome = run_isolated(plan_run(run, secret=bytes.fromhex(sys.argv[1])), int(sys.argv[2]), pathlib.Path(sys.argv[3]))

@@ -15,7 +15,8 @@ import pytest
 
 from experiment_manager.dashboard.sweeps import SweepFormError, sweep_arguments
 from experiment_manager.live.state import LiveInputError, LiveRunState, describe_end
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 from experiment_manager.sweep.feed_files import FeedFileError, read_json, write_json_atomic
 from experiment_manager.sweep.progress import Progress
 from experiment_manager.sweep.status import (
@@ -267,7 +268,7 @@ def test_the_live_feed_node_takes_real_topics_and_refuses_a_forged_robot(tmp_pat
 # -- the form ---------------------------------------------------------------------------------
 def test_the_form_gives_the_sweep_the_same_runs_as_its_flags(tmp_path):
     from experiment_manager.cli.sweep import build_parser
-    from experiment_manager.spec.config import overrides_from_args
+    from experiment_manager.spec.arguments import overrides_from_args
     from experiment_manager.spec.flags import parse_args_with_bool_flags
 
     values = {"robots": "4", "rule": "dc,dmvd", "difficulty": "0.52, 0.92", "max_time": "90", "repetitions": "2",

@@ -6,8 +6,13 @@ import re
 import pytest
 import yaml
 
-from experiment_manager.spec import config as sc
-from experiment_manager.spec.config import SweepConfigError, black_share, expand_grid, load_sweep
+from experiment_manager.spec.arguments import add_sweep_arguments, overrides_from_args
+from experiment_manager.spec.errors import SweepConfigError
+from experiment_manager.spec.grid import black_share, derive_seed, expand_grid
+from experiment_manager.spec.keys import DEFAULTS
+from experiment_manager.spec.load import load_sweep
+from experiment_manager.spec.model import RunSpec
+from experiment_manager.spec.sections import SECTION_SCHEMA
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "config" / "sweeps"
@@ -29,8 +34,8 @@ def test_defaults_only():
 def test_defaults_yaml_documents_every_default():
     data = yaml.safe_load((ROOT / "config" / "defaults.yaml").read_text())
     top = {k: v for k, v in data.items() if k not in ("agent", "arena", "chain")}
-    assert top == {k: v for k, v in sc.DEFAULTS.items() if k not in ("agent", "arena", "chain")}
-    for section, schema in sc.SECTION_SCHEMA.items():
+    assert top == {k: v for k, v in DEFAULTS.items() if k not in ("agent", "arena", "chain")}
+    for section, schema in SECTION_SCHEMA.items():
         assert data[section] == {k: spec[1] for k, spec in schema.items()}, section
     # and the file itself is a loadable sweep
     assert load_sweep(str(ROOT / "config" / "defaults.yaml")) == load_sweep()
@@ -124,10 +129,10 @@ def test_flags_override_yaml(tmp_path):
 
 def test_argparse_helpers(tmp_path):
     parser = argparse.ArgumentParser()
-    sc.add_sweep_arguments(parser)
+    add_sweep_arguments(parser)
     args = parser.parse_args(["--rule", "dc", "--byzantine-style", "3", "--byzantine", "0,2",
                               "--set", "chain.vote_period_ticks=4", "--record", "true"])
-    spec = load_sweep(None, sc.overrides_from_args(args))
+    spec = load_sweep(None, overrides_from_args(args))
     assert spec.rule == ("dc",) and spec.byzantine_style == (3,) and spec.byzantine == (0, 2)
     assert spec.chain["vote_period_ticks"] == 4 and spec.record is True
 
@@ -183,7 +188,7 @@ def test_run_ids_and_seeds_stable_and_deterministic():
     # the top 63 bits of sha256(b"run|7|10|classical-dmmd-d0.52-b0s5-r00"), worked out once
     # with hashlib outside the code under test and written here as a number.
     assert first.seed == 2471982306715980204
-    assert sc.derive_seed("run", 7, 10, "classical-dmmd-d0.52-b0s5-r00") == 2471982306715980204
+    assert derive_seed("run", 7, 10, "classical-dmmd-d0.52-b0s5-r00") == 2471982306715980204
     # execution-only keys do not change ids or seeds
     c = expand_grid(load_sweep(None, {**over, "jobs": 4, "out": "elsewhere",
                                       "isolation": "process", "record": True}))
@@ -202,7 +207,7 @@ def test_run_ids_and_seeds_stable_and_deterministic():
 
 def test_runspec_round_trip():
     run = expand_grid(load_sweep(None, {"approach": "poi", "repetitions": 1}))[0]
-    again = sc.RunSpec.from_dict(run.to_dict())
+    again = RunSpec.from_dict(run.to_dict())
     assert again == run
     assert run.black_tiles() == round(400 * 0.52 / 1.52)
     assert run.majority_opinion == "white" and not run.classical
@@ -226,7 +231,7 @@ def test_per_robot_hash_budget_reaches_that_robot_only():
     ([5000], "expected a mapping"),
 ])
 def test_per_robot_hash_budget_is_checked(budgets, named):
-    with pytest.raises(sc.SweepConfigError, match=re.escape(named)):
+    with pytest.raises(SweepConfigError, match=re.escape(named)):
         load_sweep(None, {"robots": 4, "approach": "pow", "repetitions": 1, "chain.hash_budget_by_robot": budgets})
 
 

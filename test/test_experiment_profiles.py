@@ -6,7 +6,10 @@ import pytest
 import yaml
 
 from experiment_manager.run.plan import plan_run
-from experiment_manager.spec.config import DEFAULTS, SweepConfigError, expand_grid, load_sweep
+from experiment_manager.spec.errors import SweepConfigError
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.keys import DEFAULTS
+from experiment_manager.spec.load import load_sweep
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

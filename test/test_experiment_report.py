@@ -10,7 +10,8 @@ import pytest
 from experiment_manager.cli import report as report_cli
 from experiment_manager.report.generate import ReportError, generate_report, load_results_dirs
 from experiment_manager.results.store import ResultStore, row_from_run
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 from experiment_manager.stats.summary import summarize
 
 # the shared data folder next to the repository

@@ -20,7 +20,8 @@ from experiment_manager.results.store import (
     read_results_csv,
     row_from_run,
 )
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 
 PKG = pathlib.Path(__file__).resolve().parents[1] / "src" / "experiment_manager"
 

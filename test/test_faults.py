@@ -19,7 +19,8 @@ from experiment_manager.results.store import row_from_run
 from experiment_manager.run.outcome import outcome_columns
 from experiment_manager.run.plan import plan_run
 from experiment_manager.run.runner import run_composed, run_isolated
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 
 
 @pytest.fixture(autouse=True)

@@ -11,7 +11,8 @@ import yaml
 
 from experiment_manager.run.plan import plan_run
 from experiment_manager.run.secret import SECRET_FILE, SecretFileError, load_or_create_secret
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 from import_graph import src_graph
 from poi_chain import keys as swarm_keys
 from poi_chain.testing import key_from_seed

@@ -5,7 +5,9 @@ import pytest
 
 from epuck_agent.chain_backend import engine_settings
 from experiment_manager.run.plan import plan_run
-from experiment_manager.spec.config import SweepConfigError, expand_grid, load_sweep
+from experiment_manager.spec.errors import SweepConfigError
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 from poi_chain.engines import make_engine
 from poi_chain.testing import forge_header, make_swarm
 

@@ -7,7 +7,8 @@ from experiment_manager.report.attacks import attack_sections
 from experiment_manager.results.attack_metrics import attack_columns
 from experiment_manager.run.outcome import ChainFigures, RunOutcome
 from experiment_manager.run.plan import attacker_budget, plan_run
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 
 
 def _row(approach, byz, style, share=None, canonical=None, depth=None, flipped=None, consensus=1,

@@ -7,7 +7,8 @@ when only ``--max-time`` changed.
 import pytest
 
 from experiment_manager.run.plan import plan_run
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 
 
 @pytest.mark.parametrize("approach", ["classical", "pow", "poi", "poa"])

@@ -19,7 +19,8 @@ from pathlib import Path
 import pytest
 
 from dashboard_server import TOKEN, Served
-from experiment_manager.spec.config import SweepConfigError, load_sweep
+from experiment_manager.spec.errors import SweepConfigError
+from experiment_manager.spec.load import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 BOMB_LEVELS = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]',
@@ -47,7 +48,7 @@ def _secret_tree(tmp_path: Path) -> Path:
 def _store_rows(out_dir: Path, n: int = 2) -> None:
     from experiment_manager.results.store import ResultStore, row_from_run
     from experiment_manager.run.outcome import RunOutcome, outcome_columns
-    from experiment_manager.spec.config import expand_grid
+    from experiment_manager.spec.grid import expand_grid
 
     runs = expand_grid(load_sweep(None, {"robots": 3, "rule": "dc", "max_time": 60, "repetitions": n,
                                          "out": str(out_dir)}))
@@ -254,7 +255,8 @@ def test_a_huge_grid_is_counted_not_built():
 
 
 def test_count_runs_matches_the_expanded_grid():
-    from experiment_manager.spec.config import count_runs, expand_grid
+    from experiment_manager.spec.axes import count_runs
+    from experiment_manager.spec.grid import expand_grid
 
     for keys in ({}, {"approach": "classical,pow,poi,poa", "byzantine": "0,2", "byzantine_style": "5,6,7",
                       "attacker_hash_share": "0.1,0.3", "signer_limit": "true,false", "repetitions": 2},
@@ -325,7 +327,7 @@ def test_odd_set_lines_are_refused_up_front(served):
 def test_form_arguments_are_single_words_the_sweep_parses(tmp_path):
     from experiment_manager.cli.sweep import build_parser
     from experiment_manager.dashboard.sweeps import sweep_arguments
-    from experiment_manager.spec.config import overrides_from_args
+    from experiment_manager.spec.arguments import overrides_from_args
     from experiment_manager.spec.flags import parse_args_with_bool_flags
 
     args, _ = sweep_arguments({"robots": "4", "rule": "dc"}, "agent.listen_last_s=1", tmp_path)
@@ -458,7 +460,7 @@ def test_a_slow_header_client_is_cut_off(tmp_path, monkeypatch):
 
 def test_docs_limits_lists_every_bound():
     from experiment_manager.spec import limits
-    from experiment_manager.spec.config import SECTION_SCHEMA
+    from experiment_manager.spec.sections import SECTION_SCHEMA
 
     text = (ROOT / "docs" / "limits.md").read_text()
     for key, bound in limits.TOP_LIMITS.items():

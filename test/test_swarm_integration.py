@@ -14,7 +14,8 @@ from experiment_manager.results.store import row_from_run
 from experiment_manager.run.outcome import outcome_columns
 from experiment_manager.run.plan import plan_run
 from experiment_manager.run.runner import run_composed, run_isolated
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 
 # Measurements of the machine, not of the run: the only columns allowed to differ.
 WALL_COLUMNS = {"wall_s", "realtime_factor", "isolation", "seal_cpu_s", "verify_cpu_s"}

@@ -6,7 +6,8 @@ import pytest
 
 from experiment_manager.cli import sweep as sweep_cli
 from experiment_manager.results.store import ResultStore, row_from_run
-from experiment_manager.spec.config import expand_grid, load_sweep
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.load import load_sweep
 from experiment_manager.sweep.estimate import MIN_TIMED_RUNS, estimate_sweep
 
 GRID = ["--robots", "4", "--approach", "classical,poi", "--rule", "dc,dmvd", "--difficulty", "0.52",

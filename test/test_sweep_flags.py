@@ -18,8 +18,9 @@ from experiment_manager.cli import (
     sweep as sweep_cli,
 )
 from experiment_manager.run.logs import LogSink, tail
-from experiment_manager.spec.config import load_sweep, overrides_from_args
+from experiment_manager.spec.arguments import overrides_from_args
 from experiment_manager.spec.flags import normalise_bool_argv
+from experiment_manager.spec.load import load_sweep
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 WORKER_DOMAIN = 47  # the sweep gives its one worker ROS_DOMAIN_ID + 1

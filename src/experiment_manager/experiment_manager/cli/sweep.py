@@ -17,15 +17,12 @@ from typing import Optional
 
 from experiment_manager.live.foxglove_bridge import FoxgloveServeError, add_foxglove_arguments, sweep_port
 from experiment_manager.results.store import read_results
-from experiment_manager.spec.config import (
-    RUN_ID,
-    SweepConfigError,
-    add_sweep_arguments,
-    expand_grid,
-    load_sweep,
-    overrides_from_args,
-)
+from experiment_manager.spec.arguments import add_sweep_arguments, overrides_from_args
+from experiment_manager.spec.errors import SweepConfigError
 from experiment_manager.spec.flags import add_bool_flag, parse_args_with_bool_flags
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.keys import RUN_ID
+from experiment_manager.spec.load import load_sweep
 from experiment_manager.spec.user_yaml import excerpt
 from experiment_manager.sweep.estimate import estimate_sweep, format_estimate
 from experiment_manager.sweep.local import run_local

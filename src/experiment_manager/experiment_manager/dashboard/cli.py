@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import List, Optional
 
-from experiment_manager.spec.config import DEFAULTS
+from experiment_manager.spec.keys import DEFAULTS
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -12,7 +12,7 @@ import math
 import re
 from typing import Any, Dict, List, Optional, Tuple
 
-from experiment_manager.spec.config import RUN_ID
+from experiment_manager.spec.keys import RUN_ID
 from experiment_manager.spec.limits import MAX_RUNS
 from experiment_manager.sweep.status import RUN_STATES
 

@@ -17,15 +17,11 @@ from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 from experiment_manager.dashboard import safe_files
-from experiment_manager.spec.config import (
-    DEFAULTS,
-    FLAG_HELP,
-    SECTIONS,
-    SweepConfigError,
-    expand_grid,
-    load_sweep,
-    overrides_from_args,
-)
+from experiment_manager.spec.arguments import FLAG_HELP, overrides_from_args
+from experiment_manager.spec.errors import SweepConfigError
+from experiment_manager.spec.grid import expand_grid
+from experiment_manager.spec.keys import DEFAULTS, SECTIONS
+from experiment_manager.spec.load import load_sweep
 from experiment_manager.spec.user_yaml import excerpt
 from experiment_manager.sweep.prepare import preflight, with_record
 from experiment_manager.sweep.status import ControlWriter, read_status

@@ -18,7 +18,7 @@ from experiment_manager.dashboard.feed_check import MAX_LIVE_RUNS, RUN_ID, BadEn
 from experiment_manager.live.feed import live_path
 from experiment_manager.live.state import describe_end
 from experiment_manager.results.store import CSV_NAME, RESULT_COLUMNS, SQLITE_NAME
-from experiment_manager.spec.config import APPROACHES, RULES
+from experiment_manager.spec.keys import APPROACHES, RULES
 from experiment_manager.stats.summary import summarize
 from experiment_manager.sweep.feed_files import FeedFileError, read_json
 from experiment_manager.sweep.status import read_status

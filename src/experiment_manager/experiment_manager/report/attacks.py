@@ -21,7 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from experiment_manager.spec.config import APPROACHES  # noqa: E402
+from experiment_manager.spec.keys import APPROACHES  # noqa: E402
 
 SELFISH_STYLES = (6, 9)
 COLLUSION_STYLE = 7

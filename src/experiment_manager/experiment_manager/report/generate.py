@@ -56,7 +56,7 @@ from experiment_manager.report.attacks import attack_sections  # noqa: E402
 from experiment_manager.report.reference_data import ReferenceNotFoundError, is_reference_name, reference_path  # noqa: E402
 from experiment_manager.report.thesis_format import THESIS_COLUMNS, ThesisFormatError, import_thesis_csv  # noqa: E402
 from experiment_manager.results.store import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
-from experiment_manager.spec.config import APPROACHES, RULES  # noqa: E402
+from experiment_manager.spec.keys import APPROACHES, RULES  # noqa: E402
 from experiment_manager.stats.agreement import (  # noqa: E402
     Agreement,
     CellAgreement,

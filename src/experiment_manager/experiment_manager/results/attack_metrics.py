@@ -20,7 +20,7 @@ from __future__ import annotations
 from typing import Dict, Optional
 
 from epuck_agent.config import ATTACK_STYLES, BLACK
-from experiment_manager.spec.config import HASH_POWER_APPROACHES
+from experiment_manager.spec.keys import HASH_POWER_APPROACHES
 
 ATTACK_COLUMNS = ("attacker_hash_share", "attacker_canonical_share", "max_reorg_depth", "decision_flipped")
 

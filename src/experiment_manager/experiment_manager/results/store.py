@@ -204,7 +204,7 @@ def _csv_line(values: Sequence[Any]) -> str:
 
 
 def row_from_run(run: Any, **outcome: Any) -> Dict[str, Any]:
-    """A result row for a :class:`~experiment_manager.spec.config.RunSpec` plus its outcome.
+    """A result row for a :class:`~experiment_manager.spec.model.RunSpec` plus its outcome.
 
     Fills the identity/config columns from the run; ``outcome`` supplies the measured ones
     (consensus, consensus_opinion, consensus_time_s, end_reason, sim_time_s, final_white,

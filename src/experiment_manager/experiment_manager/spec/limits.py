@@ -1,7 +1,7 @@
 """Upper bounds of every size a sweep states (no ROS here; ``docs/limits.md`` is their table).
 
 The sweep's flags, sweep files, profiles and the dashboard's form all reach
-:func:`experiment_manager.spec.config.validate`, which checks each value against these bounds
+:func:`experiment_manager.spec.validate.validate`, which checks each value against these bounds
 and counts the grid (:data:`MAX_RUNS`) before any run is built, so a request for a million
 robots, a billion repetitions or a run that never ends is refused with the key, the value and
 the bound. The bounds are far above every experiment of the thesis (at most 100 robots,

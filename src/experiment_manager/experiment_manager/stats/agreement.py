@@ -26,7 +26,7 @@ import os
 from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-from experiment_manager.spec.config import APPROACHES, RULES
+from experiment_manager.spec.keys import APPROACHES, RULES
 from experiment_manager.stats.summary import (
     SettingSummary,
     format_aligned_table,

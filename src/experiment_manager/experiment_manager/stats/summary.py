@@ -16,7 +16,7 @@ from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from experiment_manager.spec.config import APPROACHES, RULES
+from experiment_manager.spec.keys import APPROACHES, RULES
 
 __all__ = [
     "wilson_interval",
