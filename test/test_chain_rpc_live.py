@@ -218,10 +218,16 @@ def _final_status(run: subprocess.Popen) -> dict:
 
 
 def _wait_synced(w3, final: dict, live: subprocess.Popen) -> None:
+    seen = {}
+
     def synced():
-        return w3.eth.block_number == final["height"] and \
-            bytes(w3.eth.get_block("latest")["hash"]).hex() == final["head_hash"].removeprefix("0x")
-    _wait(synced, 30, "the served head reaches the robot's final head", procs=(live,))
+        seen["height"], seen["hash"] = w3.eth.block_number, bytes(w3.eth.get_block("latest")["hash"]).hex()
+        return seen["height"] == final["height"] and seen["hash"] == final["head_hash"].removeprefix("0x")
+    # 60 s: the follower imports (and checks) every block it missed, on a machine busy with other tests
+    try:
+        _wait(synced, 60, "the served head reaches the robot's final head", procs=(live,))
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}; served {seen}, the robot's final head {final}") from None
 
 
 def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
@@ -249,25 +255,37 @@ def test_live_follower_of_a_running_poi_run_serves_the_robots_chain(tmp_path):
     assert live.returncode in (0, -signal.SIGINT), live.stderr.read()[-3000:]
 
 
-#: the same run composed in one process (the default isolation: no parameter services)
-COMPOSED_RUN_SCRIPT = RUN_SCRIPT.replace("run_isolated", "run_composed")
+#: the same run composed in one process (the default isolation: no parameter services), paced at
+#: twice real time (60 wall s for 120 simulated s), so a follower that attaches seconds after the start
+#: finds the robots still running, with blocks already sealed
+COMPOSED_RUN_SCRIPT = RUN_SCRIPT.replace("run_isolated", "run_composed").replace(
+    '"max_time": 60', '"max_time": 120, "arena": {"pace": 2.0}')
+assert "run_composed" in COMPOSED_RUN_SCRIPT and '"pace": 2.0' in COMPOSED_RUN_SCRIPT
 
 
-def test_live_follower_of_a_composed_run_takes_the_genesis_from_the_run_directory(tmp_path):
+def test_live_follower_attached_late_to_a_composed_run_syncs_from_the_sealed_history(tmp_path):
     """A composed run's robots have no parameter services: ``--live --run RUN_DIR`` reads the
-    genesis from the params.yaml the runner writes before the nodes start."""
+    genesis from the params.yaml the runner writes before the nodes start. The follower starts
+    only seconds after the robots (their registration blocks are sealed by then): the sealed
+    topics' transient-local history hands it those blocks, so it still reaches the final head."""
     robot, run_dir = 1, tmp_path / "run"
-    live = subprocess.Popen([sys.executable, "-m", "experiment_manager.rpc.cli", "--live", "--run", str(run_dir),
-                             "--robot", str(robot), "--port", "0", "--wait", "120"], env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     run = subprocess.Popen([sys.executable, "-c", COMPOSED_RUN_SCRIPT, SECRET, str(DOMAIN), str(run_dir),
                             str(robot)], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    live = None
     try:
+        _wait(lambda: (run_dir / "params.yaml").is_file(), 120, "the run writes its params.yaml", procs=(run,))
+        time.sleep(8)  # ~16 simulated s: the robots register and seal meanwhile, nobody subscribed to their blocks
+        assert run.poll() is None, "the run ended before the follower attached: lengthen COMPOSED_RUN_SCRIPT"
+        live = subprocess.Popen([sys.executable, "-m", "experiment_manager.rpc.cli", "--live", "--run", str(run_dir),
+                                 "--robot", str(robot), "--port", "0", "--wait", "10"], env=_env(),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         w3 = _web3_of(live)
         _wait_synced(w3, _final_status(run), live)
+        assert w3.eth.get_block(1)["number"] == 1  # the chain below the attach is served, not only its top
     finally:
         for p in (run, live):
-            _stop(p)
+            if p is not None:
+                _stop(p)
     assert live.returncode in (0, -signal.SIGINT), live.stderr.read()[-3000:]
 
 
@@ -287,7 +305,7 @@ class _FakeRobot:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
 
-        from epuck_agent.chain_adapter import STATUS_QOS
+        from epuck_agent.chain_adapter import SEALED_QOS, STATUS_QOS
         from poi_chain.contract.client import swarm_genesis
         from poi_chain.testing import address, key_from_seed
         from poi_interfaces.msg import ChainStatus, SealedBlock
@@ -303,7 +321,7 @@ class _FakeRobot:
         rclpy.init(context=self.context, domain_id=DOMAIN)
         self.node = rclpy.create_node("epuck_5", context=self.context, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()], automatically_declare_parameters_from_overrides=True)
-        self.sealed = self.node.create_publisher(SealedBlock, "/epuck_1/chain/sealed", 100)
+        self.sealed = self.node.create_publisher(SealedBlock, "/epuck_1/chain/sealed", SEALED_QOS)
         self.status = self.node.create_publisher(ChainStatus, "/epuck_5/chain/status", STATUS_QOS)
         self.SealedBlock, self.ChainStatus = SealedBlock, ChainStatus
         self.executor = SingleThreadedExecutor(context=self.context)

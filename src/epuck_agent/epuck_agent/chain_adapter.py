@@ -31,6 +31,11 @@ from .decision import AgentState
 
 STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: the blocks a robot seals: kept for late subscribers (a chain-rpc --live follower that attaches
+#: after the first blocks, a follower whose subscription matched late), the last SEALED_HISTORY
+SEALED_HISTORY = 100
+SEALED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SEALED_HISTORY, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 CHAIN_PARAMETERS = {
@@ -128,7 +133,7 @@ class ChainAdapter:
         self._last_status = None
         rid = agent_config.robot_id
         self.status_pub = node.create_publisher(ChainStatus, f"/epuck_{rid}/chain/status", STATUS_QOS)
-        self.sealed_pub = node.create_publisher(SealedBlock, f"/epuck_{rid}/chain/sealed", 100)
+        self.sealed_pub = node.create_publisher(SealedBlock, f"/epuck_{rid}/chain/sealed", SEALED_QOS)
         self.evidence_pub = node.create_publisher(EquivocationEvidence, EVIDENCE_TOPIC, EVIDENCE_QOS)
         if self.engine_name == "poi" and self.attack_name == "selfish_uncertified":
             self._build(controller=self.controller_address, certificate=None)  # no enrollment: no certificate

@@ -171,13 +171,15 @@ class LiveChain:
 
     # -- topics -----------------------------------------------------------------------
     def _discover(self) -> None:
+        from epuck_agent.chain_adapter import SEALED_QOS
         from poi_interfaces.msg import SealedBlock
 
         for name, _types in self.node.get_topic_names_and_types():
             if name in self._topics or not SEALED_TOPIC.match(name) or len(self._topics) >= MAX_ROBOT_TOPICS:
                 continue
-            # the robots' sealed publisher: reliable, volatile, depth 100
-            self._topics[name] = self.node.create_subscription(SealedBlock, name, self._on_sealed, 100)
+            # transient local, as the robots publish: the blocks sealed before this subscription
+            # matched (up to SEALED_HISTORY a robot) arrive too, so a late attach still syncs
+            self._topics[name] = self.node.create_subscription(SealedBlock, name, self._on_sealed, SEALED_QOS)
 
     def _on_sealed(self, msg) -> None:
         from poi_chain.chain.decode import DEFAULT_MAX_BLOCK_BYTES
