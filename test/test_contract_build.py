@@ -47,7 +47,7 @@ def test_cli_writes_identical_artifacts(tmp_path):
     """A separate process (the CLI) produces the same bytes as an in-process compile."""
     subprocess.run([sys.executable, "-m", "poi_chain.contract.build", "--out", str(tmp_path)], check=True,
                    cwd=PKG_ROOT, capture_output=True)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["native.json", "strobel.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["economy.json", "native.json", "strobel.json"]
     for mode in build.MODES:
         text = (tmp_path / f"{mode}.json").read_text()
         assert text == compiled(mode).to_json()

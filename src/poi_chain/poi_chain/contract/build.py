@@ -19,7 +19,7 @@ import pathlib
 import sys
 from typing import Any, Dict, List, Sequence
 
-MODES = ("strobel", "native")
+MODES = ("strobel", "native", "economy")
 EVM_VERSION = "london"            # must match the VM: LondonVM has no PUSH0
 OPTIMIZE = "gas"
 HERE = pathlib.Path(__file__).resolve().parent

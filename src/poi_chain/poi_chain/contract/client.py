@@ -360,10 +360,15 @@ def genesis_account(artifact: Union[Artifact, str],
     """(20-byte address, runtime code, storage) for placing the contract in genesis state.
 
     The runtime code as compiled, constructor not run: all storage starts at zero and
-    strobel's ``controller`` is empty (open registration, as on PoW and PoA chains).
+    strobel's ``controller`` is empty (open registration, as on PoW and PoA chains). The
+    economy's constructor runs with the default ``EconomyParams`` and no controller.
     """
     if isinstance(artifact, str):
         artifact = load_artifact(artifact)
+    if artifact.mode == "economy":  # its constants are immutables: the constructor must run
+        from .economy import economy_runtime
+
+        return to_canonical_address(address), economy_runtime(), {}
     return to_canonical_address(address), artifact.runtime_bytecode, {}
 
 
@@ -464,16 +469,25 @@ def native_rule(rule: int, robot_index: Optional[int], opinions: Sequence[Tuple[
 
 
 def swarm_genesis(engine_name: str, contract: str, chain_id: int, addresses: Sequence[bytes],
-                  controller: Optional[bytes]):
+                  controller: Optional[bytes], economy: Optional[Any] = None):
     """(genesis, artifact) of a swarm's chain, as every robot builds it: ``addresses`` fund and
     sign, ``contract`` (``load_artifact`` name) is placed at the decision address; a PoI strobel
-    chain with a controller holds the certified runtime (one identity, one vote)."""
+    chain with a controller holds the certified runtime (one identity, one vote). ``economy``:
+    the ``economy.EconomyParams`` of contract "economy" (None: the defaults); on a PoI chain
+    with a controller only certified robots register (one identity, one balance)."""
     from ..genesis import GenesisConfig, build_genesis
 
     artifact = load_artifact(contract)
     code = artifact.runtime_bytecode
+    if economy is not None and contract != "economy":
+        raise ValueError(f"economy parameters given for contract {contract!r}")
     if engine_name == "poi" and contract == "strobel" and controller is not None:
         code = certified_runtime(controller)  # voters need the controller's certificate
+    if contract == "economy":
+        from .economy import EconomyParams, economy_runtime
+
+        certifier = controller if engine_name == "poi" else None
+        code = economy_runtime(economy if economy is not None else EconomyParams(), certifier)
     genesis = build_genesis(GenesisConfig(
         chain_id=int(chain_id), accounts=tuple(addresses), signers=tuple(addresses), controller=controller,
         contract_code=code))

@@ -1,6 +1,6 @@
-"""Numbers shared by both decision contracts and their callers (stdlib only).
+"""Numbers shared by the contracts and their callers (stdlib only).
 
-Must agree with the constants at the top of ``strobel.vy`` / ``native.vy``.
+Must agree with the constants at the top of ``strobel.vy`` / ``native.vy`` / ``economy.vy``.
 """
 
 #: The decision contract lives in genesis state at this fixed address (both modes; one
@@ -58,6 +58,19 @@ CODE_NAMES = {
     REJECT_BAD_RULE: "bad_rule",
     REJECT_NOT_CERTIFIED: "not_certified",
 }
+
+
+# mode economy (Strobel, Pacheco & Dorigo 2023's token economy; its constructor arguments are
+# economy.EconomyParams)
+ESTIMATE_SCALE = 10_000_000   # estimate fixed point: Strobel's controller sends int(estimate * 1e7)
+ECONOMY_MAX_ROBOTS = 1024     # robots, and submissions per round
+ECONOMY_MAX_UBI_STEPS = 64    # bound of the basic income's step table
+
+
+def estimate_to_fixed(share: float) -> int:
+    """White share in [0, 1] -> the economy's estimate integer in [0, ESTIMATE_SCALE] (rounded, clamped)."""
+    e = int(round(float(share) * ESTIMATE_SCALE))
+    return max(0, min(ESTIMATE_SCALE, e))
 
 
 def quality_to_fixed(quality: float) -> int:
