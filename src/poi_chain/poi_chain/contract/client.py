@@ -366,7 +366,7 @@ def genesis_account(artifact: Union[Artifact, str],
     if isinstance(artifact, str):
         artifact = load_artifact(artifact)
     if artifact.mode == "economy":  # its constants are immutables: the constructor must run
-        from .economy import economy_runtime
+        from .economy_params import economy_runtime
 
         return to_canonical_address(address), economy_runtime(), {}
     return to_canonical_address(address), artifact.runtime_bytecode, {}
@@ -484,7 +484,7 @@ def swarm_genesis(engine_name: str, contract: str, chain_id: int, addresses: Seq
     if engine_name == "poi" and contract == "strobel" and controller is not None:
         code = certified_runtime(controller)  # voters need the controller's certificate
     if contract == "economy":
-        from .economy import EconomyParams, economy_runtime
+        from .economy_params import EconomyParams, economy_runtime
 
         certifier = controller if engine_name == "poi" else None
         code = economy_runtime(economy if economy is not None else EconomyParams(), certifier)
