@@ -10,6 +10,7 @@ compare code versions (the trajectory digest it prints must not change when only
     python bench/inprocess.py [--robots 20] [--approach poi] [--rule dc] [--sim-time 60]
                               [--profile thesis-code] [--seed 7] [--cprofile out.prof] [--build-stats]
                               [--stages] [--engines testkit|plan] [--pow-work-scale 1]
+                              [--peer-model radio|geth]
 """
 from __future__ import annotations
 
@@ -38,8 +39,13 @@ def build(args):
                 "seed": args.seed, "max_time": args.sim_time, "difficulty": args.difficulty}
     if args.profile:
         settings["profile"] = args.profile
+    chain = {}
     if args.pow_work_scale is not None:
-        settings["chain"] = {"pow_work_scale": args.pow_work_scale}
+        chain["pow_work_scale"] = args.pow_work_scale
+    if args.peer_model is not None:
+        chain["peer_model"] = args.peer_model
+    if chain:
+        settings["chain"] = chain
     plan = plan_run(expand_grid(load_sweep(None, settings))[0])
     world = World(ArenaConfig(**arena_config_kwargs(plan)))
     agents, backends = [], []
@@ -186,6 +192,9 @@ def main(argv=None) -> int:
     parser.add_argument("--pow-work-scale", type=int, default=None,
                         help="chain.pow_work_scale with --engines plan (default: the sweep default; 1: "
                              "the unscaled difficulty and hash budgets)")
+    parser.add_argument("--peer-model", choices=("radio", "geth"), default=None,
+                        help="chain.peer_model (default: the profile's): chain traffic over the radio or over "
+                             "geth peer links (arena_sim.peer_links)")
     parser.add_argument("--stages", action="store_true",
                         help="split a chain run's stepping time into building, sealing, checking, executing "
                              "and contract reads (the chains' stage clocks) and the rest")

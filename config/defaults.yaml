@@ -78,3 +78,6 @@ chain:                          # epuck_agent.chain_adapter.CHAIN_PARAMETERS
   poi_offset_rule: exact         # PoI slot: exact (thesis text Eq. 6.1/6.2) | thesis_code (its Go code: only the parent counts)
   certificate_validity_s: 1000000  # PoI certificate lifetime (sim s), fixed: runs do not depend on max_time
   sybil_identities: 5             # fresh identities a style-8 (Sybil) attacker funds and votes with (<= 32)
+  peer_model: radio              # radio: chain traffic in range | geth: over peer links as the thesis's controller set them
+  peer_link_lag_s: 1.0           # geth: a peer add/remove takes effect this late (a background geth attach; an estimate)
+  peer_drop: unheard             # geth: unheard (the published code: peers = robots heard at that tick) | explore

@@ -92,7 +92,7 @@ class ArenaNode(Node):
         extra = {f.name: self.declare_parameter(f.name, f.default).value
                  for f in dataclasses.fields(ArenaConfig) if f.name not in _SHORT_NAMES.values()}
         self.config = ArenaConfig(**{long: p[short] for short, long in _SHORT_NAMES.items()}, **extra)
-        self.world = World(self.config)
+        self.world = World(self.config, packet_factory=_radio_packet)
         self.robot_ids: List[int] = list(self.world.robot_ids)
         self.max_ticks = int(round(p["max_time"] * self.config.ticks_per_second))
         self.stop = StopCondition(stop_on_consensus=p["stop_on_consensus"], max_ticks=self.max_ticks,
@@ -266,6 +266,8 @@ class ArenaNode(Node):
         if self._pace_timer is not None:
             self._pace_timer.cancel()
         self.get_logger().info(f"run ends at tick {verdict.tick}: {verdict.reason}")
+        if self.world.links is not None:
+            self.get_logger().info(f"peer links: {self.world.links.stats}")
         self._publish_observers()
         # Every live robot gets a final tick so it can publish its final state and chain status.
         self.final_pending = set(self.alive)
@@ -369,6 +371,11 @@ def _command_from_msg(msg: RobotCommand) -> Command:
         radio_from_tick=int(msg.radio_from_tick),
         radio_kinds=tuple(int(k) for k in msg.radio_kinds),
     )
+
+
+def _radio_packet(sender: int, kind: int, payload: bytes, stamp_tick: int) -> RadioPacket:
+    """The packets the world hands over itself (peer-link notices), as the robots' message type."""
+    return RadioPacket(sender=sender, kind=kind, payload=payload, stamp_tick=stamp_tick)
 
 
 def _stamped(packet: RadioPacket, msg: RobotCommand) -> RadioPacket:

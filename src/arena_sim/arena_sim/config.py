@@ -13,6 +13,7 @@ from typing import Any, Mapping, Optional
 
 from .colours import BLACK, WHITE
 from .errors import ArenaConfigError
+from .peer_links import DEFAULT_LAG_S, PEER_DROPS, PEER_MODELS
 
 
 def difficulty_from_share(black_share: float) -> float:
@@ -56,6 +57,11 @@ class ArenaConfig:
     ticks_per_second: int = 10
     physics_substeps: int = 5            # 20 ms solver steps: <= 3.2 mm of approach per step
     seed: int = 0
+    #: how chain traffic travels (arena_sim.peer_links): radio (range-filtered, as every
+    #: packet) or geth (over peer links the robots' controllers set up, whatever the range)
+    peer_model: str = "radio"
+    peer_link_lag_s: float = DEFAULT_LAG_S  # geth: a peer call takes effect this late
+    peer_drop: str = "unheard"  # geth: unheard (the published code) | explore
 
     def __post_init__(self) -> None:
         _int(self, "robot_count", minimum=0)
@@ -69,6 +75,13 @@ class ArenaConfig:
         for key in ("arena_size_m", "robot_radius_m", "axle_length_m", "max_speed_m_s",
                     "proximity_range_m", "comm_range_m"):
             _positive(self, key)
+        if self.peer_model not in PEER_MODELS:
+            raise ArenaConfigError("peer_model", self.peer_model, f"must be one of {', '.join(PEER_MODELS)}")
+        if self.peer_drop not in PEER_DROPS:
+            raise ArenaConfigError("peer_drop", self.peer_drop, f"must be one of {', '.join(PEER_DROPS)}")
+        lag = self.peer_link_lag_s
+        if isinstance(lag, bool) or not isinstance(lag, (int, float)) or not math.isfinite(lag) or lag < 0:
+            raise ArenaConfigError("peer_link_lag_s", lag, "must be a finite number >= 0")
         if 2.0 * self.robot_radius_m >= self.arena_size_m:
             raise ArenaConfigError("robot_radius_m", self.robot_radius_m,
                                    f"a robot must fit in the arena of {self.arena_size_m} m")

@@ -291,6 +291,17 @@ class RadioMedium:
             raise RadioError("unbuffered medium has no inboxes")
         return self._inbox[self._idx(robot_id)]
 
+    def post(self, robot_id: int, packets: Sequence[Any]) -> None:
+        """Put packets that came another way (a peer link) into the robot's inbox, after what
+        the radio delivered; bounded as ever (the oldest go, counted in ``inbox_dropped``)."""
+        box = self._box(robot_id)
+        box.extend(packets)
+        over = len(box) - self._max_inbox
+        if over > 0:
+            for _ in range(over):
+                box.popleft()
+            self._stats["inbox_dropped"] += over
+
     def take_inbox(self, robot_id: int) -> list[Any]:
         """Return and clear the robot's buffered packets, oldest first."""
         box = self._box(robot_id)

@@ -27,6 +27,12 @@ Radio filters: a command may say which packets the robot will read at all (stamp
 after ``radio_from_tick``, of ``radio_kinds``); the others stay in its inbox, bounded as
 ever, and are dropped unread at its next observation, and they do not wake it.
 
+Peer links (``config.peer_model == "geth"``, :mod:`.peer_links`): chain packets (kinds
+``LINK_KINDS``) go over the sender's geth links instead of the radio, delivered at the next
+tick whatever the range; a robot's ``KIND_PEER_STATE`` packets set its side of the
+controller and are never broadcast; a link that comes up puts a ``KIND_PEER_UP`` packet into
+both ends' inboxes. With ``radio`` (the default) none of this exists and every packet is radio.
+
 Resumes: a robot turning away from an obstacle until its front is clear may say what it
 would answer at that clear -- drive ``resume_left/right`` (its walk) and sleep on -- if it
 comes before ``resume_before_tick`` (its walk's next change). The world then switches its
@@ -45,6 +51,7 @@ import numpy as np
 
 from .config import ArenaConfig
 from .errors import CommandError, UnknownRobotError
+from .peer_links import KIND_PEER_STATE, KIND_PEER_UP, LINK_KINDS, LinkPacket, PeerLinks, decode_peer_state
 from .physics import Arena, Pose
 from .radio import RadioMedium, RadioStats
 from .scheduler import WakeScheduler
@@ -164,8 +171,13 @@ class WorldSnapshot:
 
 class World:
     def __init__(self, config: ArenaConfig,
-                 initial_poses: Optional[Mapping[int, Pose]] = None) -> None:
+                 initial_poses: Optional[Mapping[int, Pose]] = None, packet_factory=None) -> None:
+        """``packet_factory(sender, kind, payload, stamp_tick)`` makes the packets the world
+        itself hands over (peer-link notices): the node's message type; by default
+        :class:`.peer_links.LinkPacket`."""
         self.config = config
+        self.links: Optional[PeerLinks] = PeerLinks.from_config(config) if config.peer_model == "geth" else None
+        self._make_packet = LinkPacket if packet_factory is None else packet_factory
         self.tiles = TileMap.from_config(config)
         self.arena = Arena(config, self.tiles, initial_poses)
         self.radio = RadioMedium.from_config(config, buffered=True)
@@ -258,6 +270,7 @@ class World:
                 raise CommandError(f"robot {robot_id!r}: outbox packet with sender "
                                    f"{getattr(packet, 'sender', None)!r}")
         repeat = self._checked_repeat(robot_id, command)
+        peer_states = self._checked_peer_states(robot_id, command)
         radio_filter = _checked_radio_filter(robot_id, command)
         try:
             lease_args = (command.sleep_until_tick, command.wake_on_radio,
@@ -267,7 +280,11 @@ class World:
         except ValueError as exc:
             raise CommandError(f"robot {robot_id!r}: {exc}") from exc
         self.arena.set_wheels(robot_id, command.left, command.right)
+        for state in peer_states:
+            self.links.set_state(robot_id, state)
         for packet in command.outbox:
+            if peer_states and getattr(packet, "kind", None) == KIND_PEER_STATE:
+                continue  # to the world, not the air
             self._send(robot_id, packet)
         if repeat is None:
             self._repeats.pop(robot_id, None)
@@ -282,6 +299,17 @@ class World:
         else:
             self._radio_filters[robot_id] = radio_filter
         self._answered.add(robot_id)
+
+    def _checked_peer_states(self, robot_id: int, command: Command) -> list:
+        """The robot's peer-state packets of this answer (geth peer model only; in order)."""
+        if self.links is None:
+            return []
+        if any(getattr(p, "kind", None) == KIND_PEER_UP for p in command.outbox + command.repeat):
+            raise CommandError(f"robot {robot_id!r}: peer-link notices come from the world, not from a robot")
+        if any(getattr(p, "kind", None) == KIND_PEER_STATE for p in command.repeat):
+            raise CommandError(f"robot {robot_id!r}: a peer-state packet cannot be repeated")
+        return [decode_peer_state(robot_id, p.payload) for p in command.outbox
+                if getattr(p, "kind", None) == KIND_PEER_STATE]
 
     def _checked_repeat(self, robot_id: int, command: Command) -> Optional[_Repeat]:
         if not command.repeat:
@@ -317,8 +345,11 @@ class World:
                 r.next_tick += r.period
 
     def _send(self, robot_id: int, packet: Any) -> None:
-        self.radio.send(self._tick, robot_id, packet)
         kind = getattr(packet, "kind", None)
+        if self.links is not None and kind in LINK_KINDS:
+            self.links.send(robot_id, packet)
+        else:
+            self.radio.send(self._tick, robot_id, packet)
         self._sent_by_kind[kind] = self._sent_by_kind.get(kind, 0) + 1
 
     def take_sent_by_kind(self) -> dict[Any, int]:
@@ -337,14 +368,27 @@ class World:
         consumed) are due again next tick."""
         self.due_robots()  # consumes the leases (and repeats) of the robots due now
         self._send_repeats()
+        if self.links is not None:  # the controllers' UpdateNeighbors of this tick, positions of this tick
+            self.links.update_neighbours(self._tick, self.radio.neighbours)
         self.arena.step()
         self._tick += 1
         self.scheduler.record_grounds(self.arena.grounds())
         self.radio.set_positions_array(self._tick, self.arena.positions())
         self.radio.deliver(self._tick)
+        if self.links is not None:
+            self._step_links()
         self._observed.clear()
         self._answered.clear()
         self._due = None
+
+    def _step_links(self) -> None:
+        """Last tick's link traffic into the inboxes, then the peer calls due now; a link that
+        came up tells both ends (geth's handshake: they exchange heads and pending transactions)."""
+        for rid, packets in self.links.deliver().items():
+            self.radio.post(rid, packets)
+        for a, b in self.links.complete_calls(self._tick):
+            self.radio.post(a, [self._make_packet(b, KIND_PEER_UP, b"", self._tick)])
+            self.radio.post(b, [self._make_packet(a, KIND_PEER_UP, b"", self._tick)])
 
     def radio_stats(self) -> RadioStats:
         return self.radio.stats

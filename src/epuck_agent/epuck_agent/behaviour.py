@@ -199,7 +199,7 @@ class Agent:
         self._next_broadcast = tick
         outbox.extend(self.backend.on_dissemination_start(self._snapshot(tick), tick))
 
-    def _end_dissemination(self, tick: int) -> None:
+    def _end_dissemination(self, tick: int, outbox: List[OutPacket]) -> None:
         previous = self._opinion
         proposed = self.backend.decide(self._snapshot(tick), tick, self._rule_rng)
         if proposed is PENDING:  # e.g. the rule transaction is not mined yet: ask again next step
@@ -214,6 +214,9 @@ class Agent:
         self.decision_count += 1
         self.last_decision = DecisionRecord(tick, previous, proposed, self._opinion)
         self._start_exploration(tick)
+        started = getattr(self.backend, "on_exploration_start", None)  # optional: a chain backend's peers
+        if started is not None:
+            outbox.extend(started(self._snapshot(tick), tick))
 
     # ------------------------------------------------------------------ step
     def step(self, obs) -> Command:
@@ -243,7 +246,7 @@ class Agent:
             if self._phase == EXPLORATION:
                 self._end_exploration(k, outbox)
             else:
-                self._end_dissemination(k)
+                self._end_dissemination(k, outbox)
 
         beaconing = self._phase == DISSEMINATION and not self._awaiting and self._beacons
         period = cfg.broadcast_period_ticks

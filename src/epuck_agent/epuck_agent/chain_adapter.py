@@ -54,6 +54,7 @@ CHAIN_PARAMETERS = {
     "chain_signer_limit": True,  # PoI: a signer seals at most one of floor(N/2)+1 blocks
     "chain_poi_offset_rule": "exact",  # PoI slot: exact | thesis_code (poi_chain.engines.poi.OFFSET_RULES)
     "chain_sybil_identities": 5,  # style-8 attackers: fresh identities voting with them
+    "chain_peer_model": "radio",  # radio | geth: chain traffic over the arena's peer links (arena_sim.peer_links)
 }
 
 
@@ -279,6 +280,9 @@ class ChainAdapter:
 
     def decide(self, agent_state: AgentState, tick: int, rng):
         return self.inner.decide(agent_state, tick, rng)
+
+    def on_exploration_start(self, agent_state: AgentState, tick: int):
+        return self.inner.on_exploration_start(agent_state, tick)
 
     def wants_every_tick(self, agent_state: AgentState) -> bool:
         return self.inner.wants_every_tick(agent_state)

@@ -28,6 +28,15 @@ Contract ``strobel`` -- the loop of Strobel et al. (2018) and of the thesis (6, 
    and its next votes would flag it Byzantine).
 5. Radio: with ``gossip_while_exploring`` False an exploring robot neither takes nor sends
    chain traffic (Strobel's robots drop their peers while exploring); True relays always.
+6. Peer model: with ``peer_model: geth`` the chain traffic goes over the world's geth links
+   (:mod:`arena_sim.peer_links`), not the radio. The robot tells the world its side of the
+   published controller's ``ConnectAndListen`` / ``UpdateNeighbors`` (a ``KIND_PEER_STATE``
+   packet at each change: listening, and so adding the disseminating robots it hears, in the
+   mining window and while waiting for its decision; off, every peer dropped, when it
+   explores; always on until registration ends) and takes whatever its links bring, in any
+   phase (a robot that explores may still be linked by a peer that has not dropped it yet).
+   A link that comes up (``KIND_PEER_UP``) gets my head block and my pooled transactions, as
+   geth's handshake and ``syncTransactions`` do; the peer asks for the ancestors it lacks.
 
 A Byzantine robot votes its fixed colour, which the contract detects (wrong colour) and
 ignores from then on. An honest robot whose assignment was moved by a re-org skips its votes
@@ -56,6 +65,7 @@ from poi_chain.gossip import Gossip
 from .command import OutPacket
 from .config import BLACK, WHITE
 from .decision import DISSEMINATION, PENDING, AgentState
+from .messages import KIND_PEER_STATE, KIND_PEER_UP, encode_peer_state
 
 # The contract keeps 0 for "no colour", so its colour numbers are not the agent's opinions.
 CONTRACT_COLOUR = {WHITE: contract_constants.WHITE, BLACK: contract_constants.BLACK}
@@ -78,6 +88,7 @@ OWN_RESEND_MAX = MAX_OWN_PENDING
 #: comes first)
 SEAL_AHEAD_TICKS = 50
 SEAL_AHEAD_KECCAKS = 500
+PEER_MODELS = ("radio", "geth")  # arena_sim.peer_links.PEER_MODELS
 
 
 def _first_tick_when(due, estimate_s: float, ticks_per_second: float) -> int:
@@ -116,6 +127,7 @@ class ChainBackendConfig:
     gossip_while_exploring: bool = True  # False: explorers drop chain traffic (Strobel's code)
     quality_steps: int = QUALITY_SCALE  # on-chain quality resolution (Strobel's code: 100)
     hash_budget: int = 400  # PoW hashes per tick (the robot's mining power)
+    peer_model: str = "radio"  # radio: chain traffic over the radio; geth: over the world's peer links
     max_fee_per_gas: int = 100 * 10**9
     max_priority_fee_per_gas: int = 10**9
 
@@ -129,7 +141,8 @@ class ChainBackendConfig:
             vote_period_ticks=int(p["chain_vote_period_ticks"]), mine_always=bool(p["chain_mine_always"]),
             mine_window_s=float(p["chain_mine_window_s"]),
             gossip_while_exploring=bool(p["chain_gossip_while_exploring"]),
-            quality_steps=int(p["chain_quality_steps"]), hash_budget=int(p["chain_hash_budget"]))
+            quality_steps=int(p["chain_quality_steps"]), hash_budget=int(p["chain_hash_budget"]),
+            peer_model=str(p.get("chain_peer_model", "radio")))
 
     def __post_init__(self) -> None:
         if self.contract_mode not in ("strobel", "native"):
@@ -138,6 +151,8 @@ class ChainBackendConfig:
             raise ValueError(f"quality_steps must divide {QUALITY_SCALE}, got {self.quality_steps!r}")
         if self.mine_window_s < 0:
             raise ValueError(f"mine_window_s must be >= 0, got {self.mine_window_s!r}")
+        if self.peer_model not in PEER_MODELS:
+            raise ValueError(f"peer_model must be one of {', '.join(PEER_MODELS)}, got {self.peer_model!r}")
 
 
 @dataclass
@@ -153,6 +168,8 @@ class BackendStats:
     own_txs_reannounced: int = 0
     txs_held_back: int = 0  # transactions not sent: MAX_OWN_PENDING of mine unmined
     sync_wait_ticks: int = 0  # a rejoining robot's steps before its chain caught up
+    peer_links_up: int = 0  # geth peer model: links that came up (the world's notices)
+    bad_peer_notices: int = 0  # link notices with a payload (the world sends none): ignored
 
 
 class ChainBackend:
@@ -205,6 +222,9 @@ class ChainBackend:
         self._slept_every_tick = False  # next_wake_tick let me sleep through an every-tick phase
         self._seals_in: Optional[int] = None  # which of my next mine() calls seals (PoW)
         self._last_step_tick: Optional[int] = None
+        self._geth = config.peer_model == "geth"
+        self._peer_sent = (False, 0)  # the peer state the world has from me (it starts off)
+        self._peer_joined = False  # a link came up: announce my transactions at this step
 
     # -- helpers ---------------------------------------------------------------------
     def _now_s(self, tick: int) -> float:
@@ -244,8 +264,9 @@ class ChainBackend:
         return self._last_resend_s is None or not now_s - self._last_resend_s < OWN_RESEND_S
 
     def _reannounce_own(self, now_s: float) -> None:
-        if not self._resend_due(now_s):
+        if not (self._resend_due(now_s) or self._peer_joined):
             return
+        self._peer_joined = False
         self._last_resend_s = now_s
         pooled = sorted((ptx.nonce, ptx.tx_hash) for ptx in self.chain.mempool if ptx.sender == self.address)
         for nonce, _ in pooled[:OWN_RESEND_MAX]:
@@ -382,8 +403,39 @@ class ChainBackend:
         return state.tick >= state.phase_end_tick - self._window_ticks
 
     def _connected(self, state: AgentState) -> bool:
-        return (self.config.gossip_while_exploring or state.phase == DISSEMINATION
+        return (self._geth or self.config.gossip_while_exploring or state.phase == DISSEMINATION
                 or self.config.mine_always or not self._registration_done)
+
+    def _peer_state(self, state: AgentState) -> tuple:
+        """(on, listening from tick): what the published controller does in this phase."""
+        if (self.attack is not None and self.attack.mines_always) or self.config.mine_always \
+                or not self._registration_done:
+            return True, 0
+        if state.phase != DISSEMINATION:
+            return False, 0  # exploring: UpdateNeighbors({}) and my board shows 5
+        if state.awaiting_decision or self._window_ticks == 0:
+            return True, state.phase_start_tick
+        return True, max(state.phase_start_tick, state.phase_end_tick - self._window_ticks)
+
+    def _peer_packets(self, state: AgentState) -> List[OutPacket]:
+        """My peer state for the world when it changed (geth peer model; else nothing)."""
+        if not self._geth:
+            return []
+        on, start = self._peer_state(state)
+        last_on, last_start = self._peer_sent
+        tick = int(state.tick)
+        if on == last_on and (start == last_start or (on and last_start <= tick and start <= tick)):
+            return []  # the same, or listening already either way
+        self._peer_sent = (on, start)
+        return [OutPacket(KIND_PEER_STATE, encode_peer_state(on, start))]
+
+    def _on_peer_up(self, packet) -> None:
+        if len(packet.payload):
+            self.stats.bad_peer_notices += 1
+            return
+        self.stats.peer_links_up += 1
+        self.gossip.announce_head()
+        self._peer_joined = True
 
     def _activity(self) -> tuple:
         """What a step that did something changes (a step that changes none of it was quiet)."""
@@ -407,11 +459,14 @@ class ChainBackend:
         connected = self._connected(agent_state)
         if connected:
             for packet in obs.radio:
-                if packet.kind >= 2:  # chain traffic (opinion beacons are kind 1)
+                if self._geth and packet.kind == KIND_PEER_UP:
+                    self._on_peer_up(packet)
+                elif packet.kind >= 2:  # chain traffic (opinion beacons are kind 1)
                     self.gossip.on_packet(packet.kind, packet.payload, now, sender=packet.sender)
         if self.awaiting_sync and not self._caught_up():
             self.stats.sync_wait_ticks += 1  # listen, relay and request ancestors only
-            return [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
+            return ([OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
+                    + self._peer_packets(agent_state))
         self._restore_own(now)
         if self.config.contract_mode == "strobel":
             if not self._register_sent:
@@ -437,6 +492,7 @@ class ChainBackend:
             return []  # my own transactions and blocks wait in my chain until I listen again
         self._reannounce_own(now)
         out = [OutPacket(kind, payload) for kind, payload in self.gossip.outgoing(now)]
+        out += self._peer_packets(agent_state)
         unchanged = before == self._activity()
         self._quiet = (unchanged and not out and raw is None and self.attack is None
                        and self.gossip.quiet())
@@ -452,7 +508,11 @@ class ChainBackend:
         else:
             colour = CONTRACT_COLOUR[agent_state.opinion]
             self._send(self.contract.publish_calldata(colour, self.on_chain_quality(agent_state.quality)), tick)
-        return []
+        return self._peer_packets(agent_state)
+
+    def on_exploration_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]:
+        """I have my decision and explore: the controller drops every peer (geth peer model)."""
+        return self._peer_packets(agent_state)
 
     def decide(self, agent_state: AgentState, tick: int, rng: random.Random):
         self._next_vote_tick = None

@@ -136,6 +136,9 @@ class DecisionBackend(Protocol):
     Optional extra: ``radio_filter(agent_state) -> (from_tick, kinds)``: the only packets
     ``on_step`` can use in this state -- stamped at or after ``from_tick``, of ``kinds``
     (empty: any); the agent asks the arena to hand over only those.
+
+    Optional extra: ``on_exploration_start(agent_state, tick) -> packets``, called when a
+    decision ends dissemination (after ``decide``), with the state of the new exploration.
     """
 
     def on_dissemination_start(self, agent_state: AgentState, tick: int) -> List[OutPacket]: ...

@@ -5,7 +5,10 @@ Opinion packet (``KIND_OPINION``): 9 bytes, big-endian ``struct`` format ``>Bd``
 The float is sent exactly (Strobel's range-and-bearing packet quantised it to 1e-4) so
 that the direct-comparison rule compares the very numbers the senders measured.
 
-Kinds 2.. are reserved for the blockchain backend's traffic.
+Kinds 2..5 are reserved for the blockchain backend's traffic. With the geth peer model
+(``chain.peer_model: geth``, ``arena_sim.peer_links``) two more go between a chain robot and
+the world, never over the air: ``KIND_PEER_STATE`` (robot -> world, ``>BQ``: on, listening
+from this tick) and ``KIND_PEER_UP`` (world -> robot: a link to the sender came up).
 """
 from __future__ import annotations
 
@@ -17,8 +20,11 @@ KIND_OPINION = 1
 KIND_TX = 2
 KIND_BLOCK = 3
 KIND_GET_BLOCKS = 4
+KIND_PEER_STATE = 6  # the same numbers as arena_sim.peer_links (a test checks)
+KIND_PEER_UP = 7
 
 _OPINION = struct.Struct(">Bd")
+_PEER_STATE = struct.Struct(">BQ")
 OPINION_PAYLOAD_LEN = _OPINION.size  # 9
 
 
@@ -59,7 +65,16 @@ def decode_opinion(payload: bytes) -> OpinionMessage:
     return OpinionMessage(opinion, quality)
 
 
+def encode_peer_state(on: bool, listen_from_tick: int = 0) -> bytes:
+    """My side of the geth controller for the world: off (exploring), or on (my board shows an
+    opinion) and adding the robots I hear from ``listen_from_tick`` on."""
+    if not on and listen_from_tick:
+        raise MalformedPacket("an off robot listens from tick 0")
+    return _PEER_STATE.pack(1 if on else 0, int(listen_from_tick))
+
+
 __all__ = [
-    "KIND_OPINION", "KIND_TX", "KIND_BLOCK", "KIND_GET_BLOCKS", "OPINION_PAYLOAD_LEN",
-    "MalformedPacket", "OpinionMessage", "encode_opinion", "decode_opinion",
+    "KIND_OPINION", "KIND_TX", "KIND_BLOCK", "KIND_GET_BLOCKS", "KIND_PEER_STATE", "KIND_PEER_UP",
+    "OPINION_PAYLOAD_LEN", "MalformedPacket", "OpinionMessage", "encode_opinion", "decode_opinion",
+    "encode_peer_state",
 ]

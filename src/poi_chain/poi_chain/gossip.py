@@ -296,6 +296,14 @@ class Gossip:
         It shares the relayed-transaction turn, so it never delays blocks."""
         return self._enqueue(self._q_txs, KIND_TX, bytes(raw))
 
+    def announce_head(self) -> bool:
+        """Queue my head block for a peer that just connected (geth's handshake tells it my
+        head; it asks for the ancestors it lacks, as for any orphan): False before a head."""
+        if self.chain.height == 0:
+            return False
+        raw = self.chain.get_block_rlp(self.chain.head_hash)
+        return raw is not None and self._enqueue(self._q_blocks, KIND_BLOCK, raw)
+
     def publish_block(self, raw: bytes) -> None:
         """Queue a block this robot sealed (already in its chain)."""
         try:

@@ -45,6 +45,9 @@ def initial_opinions(robots: int) -> Dict[int, int]:
     return {i: (WHITE if i % 2 == 0 else BLACK) for i in range(robots)}
 
 
+#: chain keys the arena takes as well: its peer links (the robots take only the model)
+PEER_LINK_KEYS = ("peer_model", "peer_link_lag_s", "peer_drop")
+
 #: certificate lifetime (simulated s): a fixed configuration value, so a run does not depend
 #: on max_time (``chain.certificate_validity_s`` in a sweep file)
 DEFAULT_CERTIFICATE_VALIDITY_S = 1_000_000
@@ -100,6 +103,9 @@ def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = No
         "stop_on_consensus": True,
     }
     arena.update(spec.arena)
+    for key in PEER_LINK_KEYS:  # the world carries the chain network (arena_sim.peer_links)
+        if key in spec.chain:
+            arena[key] = spec.chain[key]
     robots = []
     for rid in range(spec.robots):
         robot = {
@@ -125,6 +131,8 @@ def plan_run(spec, state_dir: Optional[str] = None, secret: Optional[bytes] = No
                 robot["controller_address"] = "0x" + "00" * 19 + "01"
             chain = dict(spec.chain)
             chain.pop("certificate_validity_s", None)  # the controller's, not the robots'
+            for key in PEER_LINK_KEYS[1:]:
+                chain.pop(key, None)  # the world's; the robots need only chain_peer_model
             boost = chain.pop("hash_budget_by_robot", None) or {}
             robot.update({f"chain_{k}": v for k, v in chain.items()})
             if rid in {int(k) for k in boost}:

@@ -47,6 +47,14 @@ CHAIN_KEYS: Schema = {
                         "or thesis_code (its Go code: only the parent counts, slot truncated)"),
     "quality_steps": ("int>=1", 10000, "on-chain quality resolution: quality truncated to 1/N "
                       "(the thesis's code: 100); must divide 10000"),
+    # the arena carries these too (arena_sim.peer_links): plan_run copies them into its parameters
+    "peer_model": ("str:radio|geth", "radio", "chain traffic over the radio (in range) or over geth peer links "
+                   "as the thesis's controller set them up (radio neighbours added in its mining window, dropped "
+                   "when it explores; any range once up)"),
+    "peer_link_lag_s": ("float>=0", 1.0, "geth: how late a peer add or remove takes effect (a background "
+                        "geth attach; an estimate, the published code gives none)"),
+    "peer_drop": ("str:unheard|explore", "unheard", "geth: drop a peer once unheard in the window (the "
+                  "published code) or keep it until the robot explores"),
 }
 
 #: the arena node's own parameters (arena_sim.arena_node), beside those of ArenaConfig
@@ -60,12 +68,15 @@ ARENA_NODE_KEYS: Schema = {
 
 #: section keys added after sweeps existed -> their default: a run's config_hash includes
 #: one only when it is set away from this default, so older run ids (and resume) stay valid
-KEYS_ADDED_LATER: Dict[Tuple[str, str], Any] = {("arena", "stop_rule"): "honest", ("chain", "poi_offset_rule"): "exact"}
+KEYS_ADDED_LATER: Dict[Tuple[str, str], Any] = {("arena", "stop_rule"): "honest", ("chain", "poi_offset_rule"): "exact",
+                                                 ("chain", "peer_model"): "radio", ("chain", "peer_link_lag_s"): 1.0,
+                                                 ("chain", "peer_drop"): "unheard"}
 
 # Keys the sweep sets itself (top-level flags or per-robot plan), not allowed in the sections.
 _AGENT_OWNED = {"robot_id", "rule", "seed", "initial_opinion", "byzantine", "byzantine_style", "max_speed_m_s",
                 "majority_share"}
-_ARENA_OWNED = {"robot_count", "black_share", "seed", "comm_range_m", "radio_loss_prob", "max_speed_m_s"}
+_ARENA_OWNED = {"robot_count", "black_share", "seed", "comm_range_m", "radio_loss_prob", "max_speed_m_s",
+                "peer_model", "peer_link_lag_s", "peer_drop"}  # the peer keys: from the chain section
 
 
 def _kind_of(value: Any) -> str:
