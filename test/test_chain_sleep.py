@@ -24,7 +24,7 @@ import inprocess  # the bench's in-process swarm
 def _run(approach, rule, robots, sim_time, profile=None):
     args = argparse.Namespace(approach=approach, rule=rule, robots=robots, sim_time=sim_time,
                               seed=7, difficulty=0.52, profile=profile, engines="plan",
-                              pow_work_scale=None)
+                              pow_work_scale=None, peer_model=None)
     world, agents, backends = inprocess.build(args)
     sent = []
     step = behaviour.Agent.step

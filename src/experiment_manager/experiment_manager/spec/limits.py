@@ -59,6 +59,7 @@ SECTION_LIMITS: Dict[tuple, Number] = {
     ("chain", "certificate_validity_s"): 10 ** 9,
     ("chain", "mine_window_s"): 100_000.0,
     ("chain", "sybil_identities"): 32,
+    ("chain", "peer_link_lag_s"): 600.0,  # a peer call late by minutes is no model of a geth attach
     ("chain", "quality_steps"): 10_000,
 }
 #: any other whole-number or real section parameter
