@@ -75,3 +75,27 @@ def test_imports_in_try_and_else_of_type_checking_count(tmp_path):
         "pkg/b.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    pass\nelse:\n    from . import a\n",
     })
     assert find_cycles(import_graph(find_modules([tmp_path / "src"]))) == [["pkg.a", "pkg.b", "pkg.a"]]
+
+
+#: experiment_manager's import direction: cli -> sweep -> run -> spec; the live feed, Foxglove and
+#: the dashboard read the sweep, never the reverse (a sweep gets them as observers from its caller)
+LOWER_LAYERS_MUST_NOT_IMPORT = {
+    "experiment_manager.sweep": ("experiment_manager.live", "experiment_manager.dashboard", "experiment_manager.cli"),
+    "experiment_manager.run": ("experiment_manager.sweep", "experiment_manager.live", "experiment_manager.dashboard",
+                               "experiment_manager.cli"),
+    "experiment_manager.spec": ("experiment_manager.run", "experiment_manager.sweep", "experiment_manager.live",
+                                "experiment_manager.dashboard", "experiment_manager.cli"),
+}
+
+
+def _within(module: str, package: str) -> bool:
+    return module == package or module.startswith(package + ".")
+
+
+def test_experiment_manager_layers_import_downwards_only():
+    graph = src_graph()
+    assert any(_within(m, "experiment_manager.sweep") for m in graph), "the sweep package was found"
+    wrong = sorted((module, target) for module, targets in graph.items() for target in targets
+                   for layer, banned in LOWER_LAYERS_MUST_NOT_IMPORT.items()
+                   if _within(module, layer) and any(_within(target, b) for b in banned))
+    assert not wrong, "imports against the layering:\n" + "\n".join(f"{m} -> {t}" for m, t in wrong)

@@ -15,7 +15,12 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-from experiment_manager.live.foxglove_bridge import FoxgloveServeError, add_foxglove_arguments, sweep_port
+from experiment_manager.live.foxglove_bridge import (
+    FoxgloveObserver,
+    FoxgloveServeError,
+    add_foxglove_arguments,
+    sweep_port,
+)
 from experiment_manager.results.store import read_results
 from experiment_manager.spec.arguments import add_sweep_arguments, overrides_from_args
 from experiment_manager.spec.errors import SweepConfigError
@@ -88,7 +93,14 @@ def main(argv=None) -> int:
         return 2
     if foxglove_port is not None:
         print(f"sweep: Foxglove WebSocket on ws://127.0.0.1:{foxglove_port} (each run appears there as it starts)")
-    return run_local(spec, runs, verbose=bool(args.verbose), foxglove_port=foxglove_port, control=args.control)
+    return run_local(spec, runs, verbose=bool(args.verbose), observers=_observers(foxglove_port), control=args.control)
+
+
+def _observers(foxglove_port: Optional[int]) -> tuple:
+    """What watches each run: the Foxglove bridge (``--foxglove``), then the dashboard's live feed."""
+    from experiment_manager.live.feed import live_feed_observer  # an rclpy node: loaded only for a sweep
+
+    return ((FoxgloveObserver(foxglove_port),) if foxglove_port is not None else ()) + (live_feed_observer,)
 
 
 def _cancel(control: Optional[str], run_ids) -> int:
@@ -134,7 +146,8 @@ def _run_on_dask(args, spec, runs) -> int:
         if args.foxglove:
             raise DaskExecutorError("--foxglove serves runs from this machine; it does not go with --executor dask")
         scheduler = check_scheduler_address(args.scheduler)
-        return run_sweep_on_dask(spec, runs, scheduler, verbose=bool(args.verbose), control=args.control)
+        return run_sweep_on_dask(spec, runs, scheduler, verbose=bool(args.verbose), control=args.control,
+                                 observers=_observers(None))
     except DaskExecutorError as exc:
         print(f"sweep: {exc}", file=sys.stderr)
         return 2

@@ -144,3 +144,12 @@ class LiveFeed:
             write_json_atomic(self.path, self.state.to_dict())
         except OSError:  # the dashboard misses the end; the run's row is unaffected
             pass
+
+
+def live_feed_observer(run: Any, plan: Any, out_dir: "Path | str",
+                       extra_nodes: Optional[Callable[[Any], List[Any]]] = None):
+    """The live feed as a sweep observer (:mod:`experiment_manager.sweep.observers`):
+    ``DIR/live/<run_id>.json`` for the dashboard, its end written by the finisher."""
+    feed = LiveFeed(run, plan, out_dir, extra_nodes)
+    return feed.extra_nodes, feed.finish
+

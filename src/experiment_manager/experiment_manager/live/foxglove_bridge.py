@@ -720,6 +720,18 @@ def make_bridge_node(view: RunView, context: Any = None, node_name: str = "foxgl
     return FoxgloveBridgeNode()
 
 
+@dataclass(frozen=True)
+class FoxgloveObserver:
+    """``--foxglove`` as a sweep observer (:mod:`experiment_manager.sweep.observers`): each run
+    of this worker appears on the Foxglove server on ``port`` (started at its first run)."""
+
+    port: int
+
+    def __call__(self, run: Any, plan: Any, out_dir: Any,
+                 extra_nodes: Optional[Callable[[Any], List[Any]]] = None):
+        return sweep_extra_nodes(run, plan, self.port, extra_nodes), None
+
+
 def sweep_extra_nodes(run: Any, plan: Any, port: int,
                       inner: Optional[Callable[[Any], List[Any]]] = None) -> Callable[[Any], List[Any]]:
     """``extra_nodes`` for a sweep run: ``inner``'s nodes (e.g. the recorder) plus a bridge to

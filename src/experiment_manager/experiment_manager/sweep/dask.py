@@ -122,7 +122,7 @@ class SweepWorkerSetup(_WorkerPlugin):
         return f"SweepWorkerSetup(out_dir={self.out_dir!r}, key={self.key!r})"
 
 
-def run_on_worker(run, plugin_name: str, topic: str, verbose: bool = False) -> dict:
+def run_on_worker(run, plugin_name: str, topic: str, verbose: bool = False, observers: Sequence = ()) -> dict:
     """The dask task: run ``run`` in a child process on this worker and return its row.
 
     Returns ``{"row", "worker", "artifacts"}``; ``artifacts`` (relative path -> bytes) is
@@ -144,7 +144,7 @@ def run_on_worker(run, plugin_name: str, topic: str, verbose: bool = False) -> d
 
     with DomainLease(plugin.domain_base) as domain:
         event("started", domain=domain, max_time=float(run.max_time))
-        row = _run_in_child(run, work_dir, domain, verbose, lambda sim: event("running", sim=sim), who)
+        row = _run_in_child(run, work_dir, domain, verbose, lambda sim: event("running", sim=sim), who, observers)
     artifacts = {} if plugin.shared else _collect_artifacts(work_dir, run.run_id)
     return {"row": row, "worker": who, "artifacts": artifacts}
 
@@ -155,7 +155,8 @@ def _child_env() -> dict:
     return dict(os.environ, PYTHONPATH=path, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
 
 
-def _run_in_child(run, work_dir: Path, domain: int, verbose: bool, on_progress, who: str) -> dict:
+def _run_in_child(run, work_dir: Path, domain: int, verbose: bool, on_progress, who: str,
+                  observers: Sequence = ()) -> dict:
     read_fd, write_fd = os.pipe()
     try:
         proc = subprocess.Popen(
@@ -168,7 +169,7 @@ def _run_in_child(run, work_dir: Path, domain: int, verbose: bool, on_progress, 
     os.close(write_fd)
     result: Optional[dict] = None
     try:
-        proc.stdin.write(pickle.dumps((run, str(work_dir), domain, verbose)))
+        proc.stdin.write(pickle.dumps((run, str(work_dir), domain, verbose, tuple(observers))))
         proc.stdin.close()
         with os.fdopen(read_fd, "rb") as messages:
             for line in messages:
@@ -201,15 +202,15 @@ def _collect_artifacts(work_dir: Path, run_id: str) -> Dict[str, bytes]:
 
 
 def _child_main(fd: int) -> int:
-    """In the child: read (run, work_dir, domain, verbose), run it, write progress and the row."""
+    """In the child: read (run, work_dir, domain, verbose, observers), run it, write progress and the row."""
     channel = os.fdopen(fd, "w", buffering=1)
 
     def on_progress(sim_time_s: float) -> None:
         channel.write(f"progress {float(sim_time_s)}\n")
 
-    run, work_dir, domain, verbose = pickle.loads(sys.stdin.buffer.read())
+    run, work_dir, domain, verbose, observers = pickle.loads(sys.stdin.buffer.read())
     try:
-        row = execute_run(run, work_dir, domain, verbose, on_progress=on_progress)
+        row = execute_run(run, work_dir, domain, verbose, observers, on_progress=on_progress)
     except Exception as exc:  # reported to the task, which raises it (dask's retries apply)
         channel.write("error " + json.dumps(f"{type(exc).__name__}: {exc}") + "\n")
         return 1
@@ -263,7 +264,7 @@ class DaskExecutor:
     come and go), each started and reported through the sweep's event topic."""
 
     def __init__(self, client, scheduler: str, out_dir: Path, plugin: SweepWorkerSetup, key: str, topic: str,
-                 verbose: bool = False) -> None:
+                 verbose: bool = False, observers: Sequence = ()) -> None:
         self.client = client
         self.scheduler = scheduler
         self.out_dir = out_dir
@@ -271,6 +272,7 @@ class DaskExecutor:
         self.key = key
         self.topic = topic
         self.verbose = verbose
+        self.observers = tuple(observers)  # pickled to each task (sweep.observers)
         self.events: "queue_module.Queue" = queue_module.Queue()
         self.tally = _WorkerTally()
         self._worker_of: Dict[str, str] = {}  # run_id -> the worker that returned its row
@@ -287,7 +289,7 @@ class DaskExecutor:
         return max(1, sum(self.client.nthreads().values()))
 
     def submit(self, run, progress):
-        return self.client.submit(run_on_worker, run, self.plugin.name, self.topic, self.verbose,
+        return self.client.submit(run_on_worker, run, self.plugin.name, self.topic, self.verbose, self.observers,
                                   key=f"poi-run-{self.key}-{run.run_id}", pure=False, retries=TASK_RETRIES)
 
     def wait(self, pending: Dict, progress) -> List:
@@ -322,7 +324,7 @@ class DaskExecutor:
 
 
 def run_sweep_on_dask(spec, runs: List, scheduler: str, verbose: bool = False,
-                      control: Optional[str] = None) -> int:
+                      control: Optional[str] = None, observers: Sequence = ()) -> int:
     """Run ``runs`` on the cluster at ``scheduler``; the same exit codes and output as the local sweep."""
     out_dir = Path(spec.out)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -333,7 +335,7 @@ def run_sweep_on_dask(spec, runs: List, scheduler: str, verbose: bool = False,
     try:
         plugin = SweepWorkerSetup(str(out_dir.resolve()), secret, key, int(os.environ.get("ROS_DOMAIN_ID", "0")))
         client.register_plugin(plugin)
-        executor = DaskExecutor(client, scheduler, out_dir, plugin, key, topic, verbose=verbose)
+        executor = DaskExecutor(client, scheduler, out_dir, plugin, key, topic, verbose=verbose, observers=observers)
         client.subscribe_topic(topic, lambda ev: executor.events.put(ev[1]))
         return run_sweep(out_dir, runs, executor, control)
     finally:

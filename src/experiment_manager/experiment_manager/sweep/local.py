@@ -16,18 +16,19 @@ from typing import Any, ContextManager, Dict, List, Optional, Sequence
 
 from experiment_manager.run.secret import load_or_create_secret
 from experiment_manager.sweep.loop import POLL_S, run_sweep
+from experiment_manager.sweep.observers import RunObserver
 from experiment_manager.sweep.worker import execute_run, init_worker
 
 
 class LocalExecutor:
     """A process pool of ``jobs`` workers (fewer if fewer runs are left), each in a leased ROS domain."""
 
-    def __init__(self, out_dir: Path, jobs: int, verbose: bool = False, foxglove_port: Optional[int] = None,
+    def __init__(self, out_dir: Path, jobs: int, verbose: bool = False, observers: Sequence[RunObserver] = (),
                  control: Optional[str] = None) -> None:
         self.out_dir = out_dir
         self.jobs = jobs
         self.verbose = verbose
-        self.foxglove_port = foxglove_port
+        self.observers = tuple(observers)
         self.control = control
         self._ctx = multiprocessing.get_context("spawn")
         self._sim_times = self._ctx.Queue()  # (run_id, simulated seconds) from the workers
@@ -46,7 +47,7 @@ class LocalExecutor:
         return self.jobs
 
     def submit(self, run: Any, progress: Any) -> Any:
-        fut = self._pool.submit(execute_run, run, str(self.out_dir), None, self.verbose, self.foxglove_port,
+        fut = self._pool.submit(execute_run, run, str(self.out_dir), None, self.verbose, self.observers,
                                 self.control)
         progress.started(run.run_id, run.max_time)
         return fut
@@ -84,11 +85,12 @@ class LocalExecutor:
             progress.running(run_id, sim_time_s)
 
 
-def run_local(spec, runs, verbose: bool = False, foxglove_port: Optional[int] = None,
+def run_local(spec, runs, verbose: bool = False, observers: Sequence[RunObserver] = (),
               control: Optional[str] = None) -> int:
-    """The sweep of ``runs`` into ``spec.out`` with ``spec.jobs`` local worker processes."""
+    """The sweep of ``runs`` into ``spec.out`` with ``spec.jobs`` local worker processes, each run
+    watched by ``observers`` (:mod:`experiment_manager.sweep.observers`)."""
     out_dir = Path(spec.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     load_or_create_secret(out_dir)  # created once here, before any worker reads it
-    executor = LocalExecutor(out_dir, spec.jobs, verbose=verbose, foxglove_port=foxglove_port, control=control)
+    executor = LocalExecutor(out_dir, spec.jobs, verbose=verbose, observers=observers, control=control)
     return run_sweep(out_dir, runs, executor, control)

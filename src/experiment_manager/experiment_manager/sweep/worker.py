@@ -1,8 +1,9 @@
-"""The body of one run in a sweep's worker: plan, recorder, live feed, the run itself, its files, its row.
+"""The body of one run in a sweep's worker: plan, recorder, observers, the run itself, its files, its row.
 
 Both executors run :func:`execute_run`: the local one in a worker process of a process pool
 (:func:`init_worker` leases the worker's ROS domain), the dask one in a child process of a dask
-worker, which passes the domain and an ``on_progress`` of its own.
+worker, which passes the domain and an ``on_progress`` of its own. The observers (the live feed,
+Foxglove: :mod:`experiment_manager.sweep.observers`) come from the caller.
 """
 from __future__ import annotations
 
@@ -11,16 +12,16 @@ import shutil
 import sys
 import time
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, Optional, Sequence
 
 from experiment_manager.bags.recorder import make_recorder_factory
-from experiment_manager.live.foxglove_bridge import sweep_extra_nodes
 from experiment_manager.results.row import result_row
 from experiment_manager.run.domain_lease import DomainLease
 from experiment_manager.run.logs import run_log_dir
 from experiment_manager.run.plan import arena_config_kwargs, plan_run
 from experiment_manager.run.runner import RunFailed, RunTimedOut, die_with_parent, run_composed, run_isolated
 from experiment_manager.run.secret import load_or_create_secret
+from experiment_manager.sweep.observers import RunObserver, attach_observers
 from experiment_manager.sweep.status import SweepControl
 
 POLL_S = 0.5  # how often a running run reads the control file
@@ -70,17 +71,16 @@ class _CancelWatch:
 
 
 def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: bool = False,
-                foxglove_port: Optional[int] = None, control: Optional[str] = None,
+                observers: Sequence[RunObserver] = (), control: Optional[str] = None,
                 on_progress: Optional[Callable[[float], None]] = None) -> dict:
     """Run one RunSpec and return its result row (runs in a worker process).
 
     The nodes' output goes to DIR/logs/<run_id>/; ``verbose`` also echoes it to the terminal.
     The run is stopped past ``run.max_wall_s`` (RunTimedOut) or once ``control`` lists it as
     cancelled (RunCancelled). ``on_progress(sim_seconds)`` defaults to this worker's queue to
-    the sweep process (set by :func:`init_worker`).
+    the sweep process (set by :func:`init_worker`). ``observers`` wrap the run's extra nodes in
+    order and are told its outcome after the recorder.
     """
-    from experiment_manager.live.feed import LiveFeed  # an rclpy node: rclpy loads only where a run runs
-
     domain = _worker_domain if domain_id is None else domain_id
     run_dir = Path(out_dir) / "runs" / run.run_id
     if run_dir.exists():
@@ -99,11 +99,7 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
     extra = None
     if run.record:
         recorder, extra = make_recorder_factory(run, plan, Path(out_dir) / "bags" / run.run_id)
-    if foxglove_port is not None:  # --foxglove: this worker serves its runs, one after the other
-        extra = sweep_extra_nodes(run, plan, foxglove_port, extra)
-
-    live = LiveFeed(run, plan, out_dir, extra)  # DIR/live/<run_id>.json, for the dashboard
-    extra = live.extra_nodes
+    extra, finishers = attach_observers(observers, run, plan, out_dir, extra)
     limits = {"wall_limit_s": getattr(run, "max_wall_s", None), "should_stop": _CancelWatch(control, run.run_id)}
     for attempt in (1, 2):
         try:
@@ -125,7 +121,8 @@ def execute_run(run, out_dir: str, domain_id: Optional[int] = None, verbose: boo
             run_dir.mkdir(parents=True)
     if recorder is not None:
         recorder.close(outcome)
-    live.finish(outcome)
+    for finish in finishers:
+        finish(outcome)
     _write_trajectory(Path(out_dir) / "trajectories" / f"{run.run_id}.csv", outcome)
     _write_snapshot(Path(out_dir) / "snapshots" / f"{run.run_id}.json", run, plan, outcome)
     return result_row(run, plan, outcome)
