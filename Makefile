@@ -56,7 +56,7 @@ fuzz: setup
 MUTATION_BUDGET_S ?= 900
 mutation: setup
 	@$(ACTIVATE) && python tools/mutation.py --budget-s $(MUTATION_BUDGET_S) \
-	  && POI_CONTRACT_MUTANTS=1 python -m pytest -q test/test_contract_mutants.py
+	  && POI_CONTRACT_MUTANTS=1 python -m pytest -q test/poi_chain/test_contract_mutants.py
 
 lint: setup
 	@$(ACTIVATE) && ruff check .

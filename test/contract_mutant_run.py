@@ -1,4 +1,4 @@
-"""Run test/test_contract_rules_table.py against broken versions of strobel.vy (one process).
+"""Run test/poi_chain/test_contract_rules_table.py against broken versions of strobel.vy (one process).
 
     python test/contract_mutant_run.py MUTANTS.yaml
 
@@ -41,7 +41,7 @@ def main(argv) -> int:
             compiled, code = False, f"{type(exc).__name__}: {exc}"[:300]
         if compiled:
             code = int(pytest.main(["-x", "-q", "-p", "no:cacheprovider", "--no-header",
-                                    str(HERE / "test_contract_rules_table.py")]))
+                                    str(HERE / "poi_chain" / "test_contract_rules_table.py")]))
         print(json.dumps({"id": m["id"], "compiled": compiled, "pytest_exit": code}), flush=True)
     return 0
 

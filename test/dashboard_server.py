@@ -82,3 +82,19 @@ class Served:
         self.server.should_exit = True
         self.thread.join(timeout=30)
         self.app.state.launcher.stop()
+
+
+def store_rows(out_dir: Path, n: int = 2) -> None:
+    """``n`` result rows of a small dc sweep in ``out_dir``'s results store (what a dashboard serves)."""
+    from experiment_manager.results.store import ResultStore, row_from_run
+    from experiment_manager.run.outcome import RunOutcome, outcome_columns
+    from experiment_manager.spec.grid import expand_grid
+    from experiment_manager.spec.load import load_sweep
+
+    runs = expand_grid(load_sweep(None, {"robots": 3, "rule": "dc", "max_time": 60, "repetitions": n,
+                                         "out": str(out_dir)}))
+    with ResultStore(out_dir) as store:
+        for i, run in enumerate(runs):
+            outcome = RunOutcome(end_tick=200 + i, time_s=20.0 + i, consensus=True, opinion=0, reason="consensus",
+                                 final_white=3, final_black=0, wall_s=2.0)
+            store.append(row_from_run(run, **outcome_columns(outcome)))

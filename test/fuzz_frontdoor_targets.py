@@ -1,7 +1,7 @@
 """Fuzz targets of the researcher's front door: the sweep-file loader, ``--set`` lines, and the
 dashboard's JSON endpoints (a real dashboard on a loopback port).
 
-Run by ``test/test_security_fuzz_frontdoor.py`` in a subprocess, so that a crash fails the test::
+Run by ``test/experiment_manager/test_security_fuzz_frontdoor.py`` in a subprocess, so that a crash fails the test::
 
     python test/fuzz_frontdoor_targets.py TARGET EXAMPLES
 

@@ -1,6 +1,6 @@
 """Fuzz targets for every decoder and handler that hostile bytes reach (issue 9).
 
-Run by ``test/test_security_fuzz.py`` in a subprocess, so that a crash (a segfault too)
+Run by ``test/poi_chain/test_security_fuzz.py`` in a subprocess, so that a crash (a segfault too)
 fails the test::
 
     python test/fuzz_wire_targets.py TARGET EXAMPLES                      # the fixed replay

@@ -54,37 +54,38 @@ VERIFY_SCOPE = ("verify", "verify_seal", "check_header_standalone", "_check_iden
 
 MODULES = (
     Module("decision rules", "src/epuck_agent/epuck_agent/decision.py",
-           ("test/test_agent_decision.py", "test/test_agent_decision_contract.py")),
+           ("test/epuck_agent/test_agent_decision.py", "test/epuck_agent/test_agent_decision_contract.py")),
     Module("revocation", "src/poi_chain/poi_chain/revocation.py",
-           ("test/test_controller_revocation.py", "test/test_security_revocation.py",
-            "test/test_revocation_mutants.py")),
+           ("test/swarm_controller/test_controller_revocation.py", "test/poi_chain/test_security_revocation.py",
+            "test/poi_chain/test_revocation_mutants.py")),
     # test_agreement_mutants.py pins every criterion, ordering, table and CSV column on summaries
     # built by hand, in about a second; of test_experiment_compare.py the two quickest (the
     # tolerance edges, and the hand-made data through one report); the others render a report
     # each (7 s) for what those check already, and the thesis export takes 76 s
     Module("agreement", "src/experiment_manager/experiment_manager/stats/agreement.py",
-           ("test/test_agreement_mutants.py",
-            "test/test_experiment_compare.py::test_median_tolerance_edges",
-            "test/test_experiment_compare.py::test_pooled_tolerances_orderings_and_summary")),
+           ("test/experiment_manager/test_agreement_mutants.py",
+            "test/experiment_manager/test_experiment_compare.py::test_median_tolerance_edges",
+            "test/experiment_manager/test_experiment_compare.py::test_pooled_tolerances_orderings_and_summary")),
     Module("wire", "src/poi_chain/poi_chain/wire.py",
-           ("test/test_wire_mutants.py", "test/test_security_wire.py", "test/test_chain_shared_decoding.py")),
+           ("test/poi_chain/test_wire_mutants.py", "test/poi_chain/test_security_wire.py",
+            "test/poi_chain/test_chain_shared_decoding.py")),
     # test_contract_rules_table.py takes 80 s (every hand-worked case on the EVM) and checks the
     # compiled contract, whose own mutants test_contract_mutants.py runs; the client's calldata,
     # decoders and pure-Python rule mirrors are what these tests pin (the mirrors against the EVM)
     Module("contract client and rules", "src/poi_chain/poi_chain/contract/client.py",
-           ("test/test_contract_client.py", "test/test_contract_client_mutants.py",
-            "test/test_contract_native.py::test_dmmd_majority_of_all_current_opinions",
-            "test/test_contract_native.py::test_dmmd_tie_keeps_own",
-            "test/test_contract_native.py::test_dmvd_and_dc_with_one_other_robot",
-            "test/test_contract_native.py::test_alone_keeps_own",
-            "test/test_contract_native.py::test_pseudo_random_other_matches_reference",
-            "test/test_contract_strobel.py::test_no_votes_in_stable_block_keeps_own",
-            "test/test_contract_strobel.py::test_dmmd_majority_of_two_samples_plus_own",
-            "test/test_contract_strobel.py::test_rules_match_reference_over_mixed_votes")),
+           ("test/poi_chain/test_contract_client.py", "test/poi_chain/test_contract_client_mutants.py",
+            "test/poi_chain/test_contract_native.py::test_dmmd_majority_of_all_current_opinions",
+            "test/poi_chain/test_contract_native.py::test_dmmd_tie_keeps_own",
+            "test/poi_chain/test_contract_native.py::test_dmvd_and_dc_with_one_other_robot",
+            "test/poi_chain/test_contract_native.py::test_alone_keeps_own",
+            "test/poi_chain/test_contract_native.py::test_pseudo_random_other_matches_reference",
+            "test/poi_chain/test_contract_strobel.py::test_no_votes_in_stable_block_keeps_own",
+            "test/poi_chain/test_contract_strobel.py::test_dmmd_majority_of_two_samples_plus_own",
+            "test/poi_chain/test_contract_strobel.py::test_rules_match_reference_over_mixed_votes")),
     Module("engines (verify)", "src/poi_chain/poi_chain/engines/poi.py,src/poi_chain/poi_chain/engines/pow.py,"
            "src/poi_chain/poi_chain/engines/poa.py",
-           ("test/test_engines_mutants.py", "test/test_poi_offset_rule.py", "test/test_chain_poi.py",
-            "test/test_chain_pow_poa.py"), scope=VERIFY_SCOPE),
+           ("test/poi_chain/test_engines_mutants.py", "test/poi_chain/test_poi_offset_rule.py",
+            "test/poi_chain/test_chain_poi.py", "test/poi_chain/test_chain_pow_poa.py"), scope=VERIFY_SCOPE),
 )
 
 # mutmut imports mutmut_config from its working directory: the copy gets one that skips the
@@ -232,9 +233,9 @@ def render(results: list, triage: dict) -> str:
     if skipped:
         out += ["", "Not measured yet (`make mutation` runs them): "
                 + ", ".join(f"{m.name} (`{m.path}`)" for m in skipped) + "."]
-    out += ["", "The contract's rules are tested by mutation too: `test/test_contract_mutants.py` "
+    out += ["", "The contract's rules are tested by mutation too: `test/poi_chain/test_contract_mutants.py` "
             "(in `make mutation`) compiles every broken contract of `test/data/strobel_mutants.yaml` "
-            "and shows that `test/test_contract_rules_table.py` fails on each.", "",
+            "and shows that `test/poi_chain/test_contract_rules_table.py` fails on each.", "",
             "## Surviving mutants", "",
             "Each survivor of the measurement above, with its triage: `killed by` names the test "
             "written for it since (checked by applying the mutant to a copy of the tree), "

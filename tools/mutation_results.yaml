@@ -2,7 +2,7 @@
 - name: decision rules
   path: src/epuck_agent/epuck_agent/decision.py
   tests:
-  - test/test_agent_decision.py
+  - test/epuck_agent/test_agent_decision.py
   counts:
     killed: 52
     survived: 27
@@ -204,8 +204,8 @@
 - name: revocation
   path: src/poi_chain/poi_chain/revocation.py
   tests:
-  - test/test_controller_revocation.py
-  - test/test_security_revocation.py
+  - test/swarm_controller/test_controller_revocation.py
+  - test/poi_chain/test_security_revocation.py
   counts:
     killed: 50
     survived: 46
@@ -540,9 +540,9 @@
 - name: agreement
   path: src/experiment_manager/experiment_manager/stats/agreement.py
   tests:
-  - test/test_agreement_mutants.py
-  - test/test_experiment_compare.py::test_median_tolerance_edges
-  - test/test_experiment_compare.py::test_pooled_tolerances_orderings_and_summary
+  - test/experiment_manager/test_agreement_mutants.py
+  - test/experiment_manager/test_experiment_compare.py::test_median_tolerance_edges
+  - test/experiment_manager/test_experiment_compare.py::test_pooled_tolerances_orderings_and_summary
   scope: []
   counts:
     killed: 45
@@ -581,9 +581,9 @@
 - name: wire
   path: src/poi_chain/poi_chain/wire.py
   tests:
-  - test/test_wire_mutants.py
-  - test/test_security_wire.py
-  - test/test_chain_shared_decoding.py
+  - test/poi_chain/test_wire_mutants.py
+  - test/poi_chain/test_security_wire.py
+  - test/poi_chain/test_chain_shared_decoding.py
   scope: []
   counts:
     killed: 95
@@ -710,16 +710,16 @@
 - name: contract client and rules
   path: src/poi_chain/poi_chain/contract/client.py
   tests:
-  - test/test_contract_client.py
-  - test/test_contract_client_mutants.py
-  - test/test_contract_native.py::test_dmmd_majority_of_all_current_opinions
-  - test/test_contract_native.py::test_dmmd_tie_keeps_own
-  - test/test_contract_native.py::test_dmvd_and_dc_with_one_other_robot
-  - test/test_contract_native.py::test_alone_keeps_own
-  - test/test_contract_native.py::test_pseudo_random_other_matches_reference
-  - test/test_contract_strobel.py::test_no_votes_in_stable_block_keeps_own
-  - test/test_contract_strobel.py::test_dmmd_majority_of_two_samples_plus_own
-  - test/test_contract_strobel.py::test_rules_match_reference_over_mixed_votes
+  - test/poi_chain/test_contract_client.py
+  - test/poi_chain/test_contract_client_mutants.py
+  - test/poi_chain/test_contract_native.py::test_dmmd_majority_of_all_current_opinions
+  - test/poi_chain/test_contract_native.py::test_dmmd_tie_keeps_own
+  - test/poi_chain/test_contract_native.py::test_dmvd_and_dc_with_one_other_robot
+  - test/poi_chain/test_contract_native.py::test_alone_keeps_own
+  - test/poi_chain/test_contract_native.py::test_pseudo_random_other_matches_reference
+  - test/poi_chain/test_contract_strobel.py::test_no_votes_in_stable_block_keeps_own
+  - test/poi_chain/test_contract_strobel.py::test_dmmd_majority_of_two_samples_plus_own
+  - test/poi_chain/test_contract_strobel.py::test_rules_match_reference_over_mixed_votes
   scope: []
   counts:
     killed: 31
@@ -792,10 +792,10 @@
 - name: engines (verify)
   path: src/poi_chain/poi_chain/engines/poi.py,src/poi_chain/poi_chain/engines/pow.py,src/poi_chain/poi_chain/engines/poa.py
   tests:
-  - test/test_engines_mutants.py
-  - test/test_poi_offset_rule.py
-  - test/test_chain_poi.py
-  - test/test_chain_pow_poa.py
+  - test/poi_chain/test_engines_mutants.py
+  - test/poi_chain/test_poi_offset_rule.py
+  - test/poi_chain/test_chain_poi.py
+  - test/poi_chain/test_chain_pow_poa.py
   scope:
   - verify
   - verify_seal

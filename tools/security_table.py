@@ -118,7 +118,7 @@ def run_pytest(tests: pathlib.Path, files: list[str], collect_only: bool,
                test_timeout_s: int = 0, record_to: Optional[pathlib.Path] = None,
                extra: tuple = ()) -> SecurityCollector:
     collector = SecurityCollector(test_timeout_s, record_to)
-    # node ids relative to the repository (test/test_x.py::...), or to the directory above
+    # node ids relative to the repository (test/<package>/test_x.py::...), or to the directory above
     # a test directory elsewhere
     rootdir = ROOT if tests.resolve().is_relative_to(ROOT) else tests.resolve().parent
     args = ["-m", "security", "-p", "no:cacheprovider", "--rootdir", str(rootdir), *extra, *files]
@@ -203,7 +203,7 @@ def main(argv=None) -> int:
     except doc.MeasuredRowError as exc:
         print(f"security_table: {exc}", file=sys.stderr)
         return 2
-    files = doc.marked_files(sorted(args.tests.glob("test_*.py")))
+    files = doc.marked_files(sorted(args.tests.rglob("test_*.py")))  # test/<package>/test_*.py
     if not files:
         print(f"security_table: no test under {args.tests} carries a security mark", file=sys.stderr)
         return 2

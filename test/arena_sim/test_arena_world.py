@@ -424,7 +424,7 @@ def test_separate_processes_agree_bit_for_bit():
     import subprocess
     import sys
     here = pathlib.Path(__file__).resolve().parent
-    paths = [str(here), str(here.parent / "src" / "arena_sim")]
+    paths = [str(here), str(here.parents[1] / "src" / "arena_sim")]
     digests = {trace_digest()}
     for hash_seed in ("1", "2"):
         env = dict(os.environ, PYTHONHASHSEED=hash_seed)

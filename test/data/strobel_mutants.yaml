@@ -1,6 +1,6 @@
 # Broken versions of src/poi_chain/poi_chain/contract/strobel.vy, each one text replacement
-# (`old` must occur exactly once in the source). test/test_contract_mutants.py compiles each
-# and shows that the hand-worked table of test/test_contract_rules_table.py fails on it.
+# (`old` must occur exactly once in the source). test/poi_chain/test_contract_mutants.py compiles each
+# and shows that the hand-worked table of test/poi_chain/test_contract_rules_table.py fails on it.
 # Not listed, because no input tells them from the contract (equivalent; docs/testing.md):
 # DMMD's last `return own` -> `return WHITE` (two draws and a registered robot's own colour
 # never tie), and DMMD not counting the own colour (on a 1-1 split `return own` gives it).

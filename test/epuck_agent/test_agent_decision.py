@@ -3,26 +3,13 @@ import random
 
 import pytest
 
+from agent_packets import diss_state, feed, pkt
 from epuck_agent.behaviour import Agent
 from epuck_agent.command import OutPacket
 from epuck_agent.config import AgentConfig
 from epuck_agent.decision import DISSEMINATION, EXPLORATION, PENDING, AgentState, ClassicalBackend, DecisionBackend
-from epuck_agent.messages import KIND_OPINION, KIND_TX, encode_opinion
-from epuck_agent.observation import Observation, RadioPacket
-
-
-def diss_state(start=100, end=200, listen=None, opinion=0, quality=0.5, rule="dmmd"):
-    return AgentState(robot_id=0, rule=rule, tick=start, opinion=opinion, quality=quality,
-                      phase=DISSEMINATION, byzantine=False, byzantine_style=0, phase_start_tick=start,
-                      phase_end_tick=end, listen_start_tick=start if listen is None else listen)
-
-
-def pkt(sender, opinion, stamp, quality=0.5, kind=KIND_OPINION, payload=None):
-    return RadioPacket(sender, kind, encode_opinion(opinion, quality) if payload is None else payload, stamp)
-
-
-def feed(backend, state, packets, tick=150):
-    backend.on_step(Observation(tick, 0, 0, 1, 0, (0.0,) * 8, list(packets)), state)
+from epuck_agent.messages import KIND_OPINION, KIND_TX
+from epuck_agent.observation import Observation
 
 
 def test_protocol_conformance():

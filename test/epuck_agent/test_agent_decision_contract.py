@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
+from agent_packets import diss_state, feed, pkt
 from epuck_agent.decision import DISSEMINATION, EXPLORATION, PENDING, ClassicalBackend, HeardOpinion
-from test_agent_decision import diss_state, feed, pkt
 
-ROBOT_STATE_MSG = Path(__file__).resolve().parents[1] / "msg" / "msg" / "RobotState.msg"
+ROBOT_STATE_MSG = Path(__file__).resolve().parents[2] / "msg" / "msg" / "RobotState.msg"
 
 
 def test_phase_numbers_are_the_robot_state_message_constants():

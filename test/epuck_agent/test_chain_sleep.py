@@ -17,7 +17,7 @@ from epuck_agent.chain_backend import ChainBackend
 from poi_chain.engines.pow import PoWEngine
 from poi_chain.gossip import Gossip
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "bench"))
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "bench"))
 import inprocess  # the bench's in-process swarm
 
 

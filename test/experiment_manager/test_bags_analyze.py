@@ -5,6 +5,7 @@ import csv
 
 import pytest
 
+from bags_helpers import Scenario, consensus_scenario, make_run, write_scenario
 from experiment_manager.bags.analyze import (
     DETERMINISTIC_COLUMNS,
     analyze_bag,
@@ -14,7 +15,6 @@ from experiment_manager.bags.analyze import (
 )
 from experiment_manager.cli import analyze as analyze_cli
 from experiment_manager.results.store import RESULT_COLUMNS, ResultStore, row_from_run
-from test_bags_helpers import Scenario, consensus_scenario, make_run, write_scenario
 
 
 def test_consensus_time_counts_and_trajectory(tmp_path):

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import pytest
 
+from bags_helpers import consensus_scenario, write_scenario
 from experiment_manager.bags import io as bagio
 from experiment_manager.bags.analyze import analyze_bag
 from experiment_manager.bags.recorder import DEFAULT_COMPRESSION, BagWriter, make_recorder_factory
-from test_bags_helpers import consensus_scenario, write_scenario
 
 
 def _chunk_compressions(bag):

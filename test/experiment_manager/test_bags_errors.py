@@ -9,14 +9,14 @@ from pathlib import Path
 
 import pytest
 
+from bags_helpers import RS, cdr, clock_cdr, consensus_scenario, make_run, write_scenario
 from experiment_manager.bags import io as bagio
 from experiment_manager.bags.analyze import analyze_bag
 from experiment_manager.bags.io import BagError
 from experiment_manager.bags.recorder import BagWriter, run_config_dict
 from experiment_manager.cli import analyze as analyze_cli
-from test_bags_helpers import RS, cdr, clock_cdr, consensus_scenario, make_run, write_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -8,10 +8,10 @@ from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from bags_helpers import make_run, ros_env
 from experiment_manager.bags.analyze import analyze_bag
 from experiment_manager.bags.recorder import make_recorder_factory
 from poi_interfaces.msg import Poses, RobotState, RunEnd
-from test_bags_helpers import make_run, ros_env
 
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

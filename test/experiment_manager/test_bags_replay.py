@@ -13,12 +13,12 @@ import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from bags_helpers import consensus_scenario, ros_env, write_scenario
 from experiment_manager.bags import io as bagio
 from experiment_manager.bags.replay import replay
 from poi_interfaces.msg import ChainStatus, RobotState, RunEnd
-from test_bags_helpers import consensus_scenario, ros_env, write_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 VOL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,

@@ -6,9 +6,9 @@ import sqlite3
 import pytest
 import yaml
 
+from bags_helpers import RS, cdr, clock_cdr, consensus_scenario, make_run, write_scenario
 from experiment_manager.bags import io as bagio
 from experiment_manager.bags.recorder import BagWriter, run_config_dict
-from test_bags_helpers import RS, cdr, clock_cdr, consensus_scenario, make_run, write_scenario
 
 
 @pytest.fixture(scope="module")

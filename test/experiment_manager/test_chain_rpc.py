@@ -9,7 +9,6 @@ so a crash fails the test instead of hiding in a thread.
 from __future__ import annotations
 
 import json
-import os
 import socket
 import subprocess
 import sys
@@ -19,7 +18,9 @@ from pathlib import Path
 import pytest
 import web3  # pinned, as are json-rpc and the ROS stack the sweep runs: a missing one fails, not skips
 
-ROOT = Path(__file__).resolve().parents[1]
+from src_env import src_env
+
+ROOT = Path(__file__).resolve().parents[2]
 
 DOMAIN = 66
 SECRET = "5eed" * 16  # 32 bytes: the run's keys, hence its blocks, are fixed
@@ -28,12 +29,7 @@ OK = 1  # strobel.vy's code of an accepted call
 
 
 def _env() -> dict:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_LOG_DIR=os.environ.get("ROS_LOG_DIR", "/tmp/roslog"),
-               AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix)
-    paths = [str(p) for p in sorted((ROOT / "src").iterdir()) if (p / "setup.py").exists()]
-    env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return env
+    return src_env(DOMAIN)
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,7 @@ from experiment_manager.rpc.follow import EarlyBlocks, LiveFollower
 from poi_chain.chain import RobotChain
 from poi_chain.engines import make_engine
 from poi_chain.testing import make_swarm
-from test_chain_rpc import _env as replay_env
+from src_env import src_env
 
 DOMAIN = 67
 SECRET = "1ive".encode().hex() * 8  # 32 bytes: the run's keys are fixed
@@ -149,7 +149,7 @@ def test_pin_head_moves_to_an_ancestor_and_refuses_an_unknown_block():
 
 # -- a real run ------------------------------------------------------------------------------
 def _env() -> dict:
-    return dict(replay_env(), ROS_DOMAIN_ID=str(DOMAIN))  # src/ on the path, loopback discovery
+    return src_env(DOMAIN)  # src/ on the path, loopback discovery
 
 
 def _wait(condition, deadline_s: float, what: str, procs=()):

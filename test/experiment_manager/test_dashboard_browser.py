@@ -23,7 +23,7 @@ import pytest
 
 from dashboard_server import free_port, wait_for
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOMAIN = 48  # the sweep's worker uses 49
 CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
 SMALL_SWEEP = {"robots": "3", "approach": "classical", "rule": "dc", "max_time": "60", "repetitions": "2",

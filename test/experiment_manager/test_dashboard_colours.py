@@ -17,7 +17,7 @@ import pytest
 from colour_truth import ground_colour_constants, luminance as _luminance
 from experiment_manager.live.state import LiveRunState
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DASHBOARD_JS = ROOT / "src" / "experiment_manager" / "experiment_manager" / "dashboard" / "static" / "dashboard.js"
 CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from experiment_manager.run.domain_lease import DomainLease
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 WORKER = """
 import sys
 from experiment_manager.sweep import worker

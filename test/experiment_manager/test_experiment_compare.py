@@ -15,7 +15,7 @@ from experiment_manager.stats.agreement import compare_summaries, intervals_over
 from experiment_manager.stats.summary import summarize
 
 # the shared data folder next to the repository
-THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[1] / "data" / "reference" / "thesis-export.csv")
+THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[2] / "data" / "reference" / "thesis-export.csv")
 
 # 95 % Wilson intervals, (p + z²/2n ± z·sqrt(p(1-p)/n + z²/4n²)) / (1 + z²/n), z = 1.959964,
 # worked out by hand (and equal to R's binom.wilson to 4 decimals).

@@ -14,7 +14,7 @@ from experiment_manager.spec.load import load_sweep
 from experiment_manager.spec.model import RunSpec
 from experiment_manager.spec.sections import SECTION_SCHEMA
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 SWEEPS = ROOT / "config" / "sweeps"
 
 

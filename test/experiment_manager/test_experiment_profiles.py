@@ -11,7 +11,7 @@ from experiment_manager.spec.grid import expand_grid
 from experiment_manager.spec.keys import DEFAULTS
 from experiment_manager.spec.load import load_sweep
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(autouse=True)

@@ -15,7 +15,7 @@ from experiment_manager.spec.load import load_sweep
 from experiment_manager.stats.summary import summarize
 
 # the shared data folder next to the repository
-THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[1] / "data" / "reference" / "thesis-export.csv")
+THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[2] / "data" / "reference" / "thesis-export.csv")
 
 
 def fill(out_dir, byzantine="0", approach="classical,poi", difficulty="0.52,0.92",

@@ -23,7 +23,7 @@ from experiment_manager.results.store import (
 from experiment_manager.spec.grid import expand_grid
 from experiment_manager.spec.load import load_sweep
 
-PKG = pathlib.Path(__file__).resolve().parents[1] / "src" / "experiment_manager"
+PKG = pathlib.Path(__file__).resolve().parents[2] / "src" / "experiment_manager"
 
 
 def make_row(i, approach="poi"):

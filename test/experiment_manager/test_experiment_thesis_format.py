@@ -19,7 +19,7 @@ from experiment_manager.results.store import RESULT_COLUMNS, ResultStore, read_r
 from experiment_manager.stats.summary import summarize
 
 # the shared data folder next to the repository
-THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[1] / "data" / "reference" / "thesis-export.csv")
+THESIS_CSV = str(pathlib.Path(__file__).resolve().parents[2] / "data" / "reference" / "thesis-export.csv")
 RULE = {"1": "dmvd", "2": "dc", "3": "dmmd"}
 THESIS_DIFFICULTY = {34: 0.52, 36: 0.56, 38: 0.61, 40: 0.67, 42: 0.72, 44: 0.79, 46: 0.85,
                      48: 0.92}

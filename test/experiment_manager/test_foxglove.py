@@ -19,12 +19,12 @@ from pathlib import Path
 
 import pytest
 
+from bags_helpers import consensus_scenario, make_msg, make_run, write_scenario
 from colour_truth import ground_colour_constants, luminance as rgb_luminance
 from experiment_manager.live import foxglove_bridge as fb
 from experiment_manager.live.foxglove_bridge import ArenaLayout, FoxgloveInputError, FoxgloveServeError, RunView
-from test_bags_helpers import consensus_scenario, make_msg, make_run, write_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RS, CS, POSES = "poi_interfaces/msg/RobotState", "poi_interfaces/msg/ChainStatus", "poi_interfaces/msg/Poses"
 SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk's server speaks (and the Foxglove app opens)
 REPLAY_DOMAIN, SWEEP_BASE_DOMAIN = 57, 58  # the sweep's worker uses base + 1
@@ -608,8 +608,8 @@ def test_bridge_node_drops_bad_bytes_and_keeps_going():
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.serialization import serialize_message
 
+    from bags_helpers import ros_env
     from poi_interfaces.msg import RobotState
-    from test_bags_helpers import ros_env
 
     ros_env(56)
     context = rclpy.Context()

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import pytest
 
-from dashboard_server import TOKEN, Served
+from dashboard_server import TOKEN, Served, store_rows as _store_rows
 from experiment_manager.spec.errors import SweepConfigError
 from experiment_manager.spec.load import load_sweep
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BOMB_LEVELS = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]',
                'b: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a]', 'c: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b]',
                'd: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c]', 'e: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d]',
@@ -43,20 +43,6 @@ def _secret_tree(tmp_path: Path) -> Path:
     outside.mkdir()
     (outside / "id_ed25519").write_text("PRIVATE KEY OF SOMEONE ELSE")
     return outside
-
-
-def _store_rows(out_dir: Path, n: int = 2) -> None:
-    from experiment_manager.results.store import ResultStore, row_from_run
-    from experiment_manager.run.outcome import RunOutcome, outcome_columns
-    from experiment_manager.spec.grid import expand_grid
-
-    runs = expand_grid(load_sweep(None, {"robots": 3, "rule": "dc", "max_time": 60, "repetitions": n,
-                                         "out": str(out_dir)}))
-    with ResultStore(out_dir) as store:
-        for i, run in enumerate(runs):
-            outcome = RunOutcome(end_tick=200 + i, time_s=20.0 + i, consensus=True, opinion=0, reason="consensus",
-                                 final_white=3, final_black=0, wall_s=2.0)
-            store.append(row_from_run(run, **outcome_columns(outcome)))
 
 
 # -- 1. symbolic links in DIR ------------------------------------------------------------------

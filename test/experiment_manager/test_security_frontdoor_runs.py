@@ -63,8 +63,8 @@ def _finish(proc: subprocess.Popen, timeout: float) -> str:
                       outcome="stopped at 15 s: every node process killed, the run recorded as failed with "
                               "`timed out ... wall-clock limit of 15 s (max_wall_s)`, earlier rows kept")
 def test_a_run_past_its_wall_limit_is_stopped_and_recorded(tmp_path):
+    from dashboard_server import store_rows as _store_rows
     from experiment_manager.results.store import read_results
-    from test_security_frontdoor import _store_rows
 
     out = tmp_path / "out"
     _store_rows(out)  # results already in DIR: they must survive

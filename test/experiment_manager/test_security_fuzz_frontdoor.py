@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-HARNESS = pathlib.Path(__file__).resolve().parent / "fuzz_frontdoor_targets.py"
+HARNESS = pathlib.Path(__file__).resolve().parents[1] / "fuzz_frontdoor_targets.py"
 
 #: target -> examples (deterministic: derandomize=True)
 EXAMPLES = {"sweep_file": 300, "set_lines": 300, "dashboard": 200}

@@ -22,7 +22,7 @@ from experiment_manager.spec.arguments import overrides_from_args
 from experiment_manager.spec.flags import normalise_bool_argv
 from experiment_manager.spec.load import load_sweep
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 WORKER_DOMAIN = 47  # the sweep gives its one worker ROS_DOMAIN_ID + 1
 
 

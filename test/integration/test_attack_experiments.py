@@ -16,7 +16,7 @@ from experiment_manager.run.runner import run_composed
 from experiment_manager.spec.grid import expand_grid
 from experiment_manager.spec.load import load_sweep
 
-SWEEPS = Path(__file__).resolve().parents[1] / "config" / "sweeps"
+SWEEPS = Path(__file__).resolve().parents[2] / "config" / "sweeps"
 
 
 def run_from_config(name, domain, tmp_path, **overrides):

@@ -28,7 +28,7 @@ def tree_on_pythonpath(monkeypatch):
     """Node processes import this tree's packages, not an older installed copy."""
     import pathlib
 
-    src = pathlib.Path(__file__).resolve().parents[1] / "src"
+    src = pathlib.Path(__file__).resolve().parents[2] / "src"
     paths = [str(p) for p in sorted(src.iterdir()) if (p / "setup.py").exists()]
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join(paths + [os.environ.get("PYTHONPATH", "")]))
 

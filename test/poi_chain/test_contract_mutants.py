@@ -1,6 +1,6 @@
 """The contract rules table catches broken contracts: test/data/strobel_mutants.yaml lists
 broken versions of strobel.vy (one text replacement each); every one must compile and fail
-test/test_contract_rules_table.py.
+test/poi_chain/test_contract_rules_table.py.
 
 Compiling and running the table for each takes minutes of CPU, so the full check runs in
 ``make mutation`` (POI_CONTRACT_MUTANTS=1); ``make test`` checks that every mutant still
@@ -17,7 +17,7 @@ import sys
 import pytest
 import yaml
 
-HERE = pathlib.Path(__file__).resolve().parent
+HERE = pathlib.Path(__file__).resolve().parents[1]                 # test/
 MUTANTS = HERE / "data" / "strobel_mutants.yaml"
 SOURCE = HERE.parent / "src" / "poi_chain" / "poi_chain" / "contract" / "strobel.vy"
 

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-HARNESS = pathlib.Path(__file__).resolve().parent / "fuzz_wire_targets.py"
+HARNESS = pathlib.Path(__file__).resolve().parents[1] / "fuzz_wire_targets.py"
 
 #: target -> examples of the fixed replay (derandomize=True, after the failing examples saved
 #: in test/fuzz-regressions/ by ``make fuzz``; the whole suite stays well under 60 s)

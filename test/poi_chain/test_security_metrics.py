@@ -5,9 +5,9 @@ yet) and rejects none; a real rejection shows up in ``rejected_blocks``, not amo
 """
 import pytest
 
+from gossip_radio import line, run
 from poi_chain.chain import ChainStatus
 from poi_chain.testing import forge_poi_block, key_from_seed
-from test_chain_gossip import line, run
 
 
 @pytest.mark.parametrize("engine", ["poi", "poa", "pow"])

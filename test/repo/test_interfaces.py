@@ -4,7 +4,7 @@ import pathlib
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-MSG_DIR = pathlib.Path(__file__).resolve().parents[1] / "msg"
+MSG_DIR = pathlib.Path(__file__).resolve().parents[2] / "msg"
 
 
 def test_every_definition_in_msg_is_built():

@@ -13,12 +13,13 @@ from experiment_manager.report.reference_data import ReferenceNotFoundError, kno
 from experiment_manager.report.thesis_format import import_thesis_csv
 from experiment_manager.results.store import ResultStore
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 #: the tests that read the reference data (they failed in a bare clone when it lived outside)
-DATA_TESTS = ["test/test_experiment_compare.py", "test/test_experiment_report.py",
-              "test/test_experiment_thesis_format.py",
-              "test/test_repository_standalone.py::test_references_by_name_from_any_directory",
-              "test/test_repository_standalone.py::test_report_compare_takes_a_reference_name"]
+DATA_TESTS = ["test/experiment_manager/test_experiment_compare.py",
+              "test/experiment_manager/test_experiment_report.py",
+              "test/experiment_manager/test_experiment_thesis_format.py",
+              "test/repo/test_repository_standalone.py::test_references_by_name_from_any_directory",
+              "test/repo/test_repository_standalone.py::test_report_compare_takes_a_reference_name"]
 # Spelled in pieces so that this file does not match itself.
 OUTSIDE = ["..", "/shared"], ["/wo", "rk/"]
 

@@ -14,9 +14,9 @@ import time
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 PKG_SRC = ROOT / 'src' / 'experiment_manager'
-FIXTURE_NODE = pathlib.Path(__file__).resolve().parent / 'ros2cli_fixture_node.py'
+FIXTURE_NODE = pathlib.Path(__file__).resolve().parents[1] / 'ros2cli_fixture_node.py'
 DOMAIN_FIXTURE = 71   # the fixture node's graph
 DOMAIN_EMPTY = 72     # a graph nobody publishes on
 DOMAIN_LOCAL = 73     # commands that need no graph at all

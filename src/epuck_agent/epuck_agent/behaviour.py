@@ -52,7 +52,7 @@ the arena the opinion beacon to repeat at the broadcast ticks before the phase e
 judged by their send stamp, so they may be handed over late), and, from a backend with
 ``radio_filter``, which packets it will read at all (the arena keeps the others back).  Steps in between are
 no-ops: stepping the agent every tick or only when it asks gives identical commands,
-broadcasts and decisions for the same world (``test/test_agent_event_driven.py``).
+broadcasts and decisions for the same world (``test/epuck_agent/test_agent_event_driven.py``).
 The arena must step the agent *at* ``sleep_until_tick`` (not later).
 """
 from __future__ import annotations

@@ -19,7 +19,7 @@ stepping disciplines:
 
 Both return a :class:`Trace` with one row per tick (wheel command in force, packets sent,
 public state after the tick), so the two can be compared directly.  Pure Python, used by
-``test/test_agent_event_driven.py``; the arena's authors can use it as the reference of
+``test/epuck_agent/test_agent_event_driven.py``; the arena's authors can use it as the reference of
 the sleeping contract.
 """
 from __future__ import annotations
