@@ -16,12 +16,8 @@ from __future__ import annotations
 import os
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from experiment_manager.spec.keys import APPROACHES  # noqa: E402
+from experiment_manager.report.plotting import plt
+from experiment_manager.spec.keys import APPROACHES
 
 SELFISH_STYLES = (6, 9)
 COLLUSION_STYLE = 7

@@ -45,26 +45,22 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Patch  # noqa: E402
-
-from experiment_manager.report.attacks import attack_sections  # noqa: E402
-from experiment_manager.report.reference_data import ReferenceNotFoundError, is_reference_name, reference_path  # noqa: E402
-from experiment_manager.report.thesis_format import THESIS_COLUMNS, ThesisFormatError, import_thesis_csv  # noqa: E402
-from experiment_manager.results.store import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv  # noqa: E402
-from experiment_manager.spec.keys import APPROACHES, RULES  # noqa: E402
-from experiment_manager.stats.agreement import (  # noqa: E402
+from experiment_manager.report.attacks import attack_sections
+from experiment_manager.report.plotting import Circle, Patch, plt
+from experiment_manager.report.reference_data import ReferenceNotFoundError, is_reference_name, reference_path
+from experiment_manager.report.thesis_format import THESIS_COLUMNS, ThesisFormatError, import_thesis_csv
+from experiment_manager.results.store import CHAIN_COLUMNS, CSV_NAME, SQLITE_NAME, read_results, read_results_csv
+from experiment_manager.spec.keys import APPROACHES, RULES
+from experiment_manager.stats.agreement import (
     Agreement,
     CellAgreement,
     compare_summaries,
     format_agreement_markdown,
     write_agreement_csv,
 )
-from experiment_manager.stats.summary import (  # noqa: E402
+from experiment_manager.stats.summary import (
     SettingSummary,
     format_markdown_table,
     format_summary_markdown,

@@ -83,11 +83,11 @@ class LiveFollower:
         return True
 
     def _import(self, raw: bytes) -> Tuple[str, bytes]:
-        from experiment_manager.rpc.rebuild import _timestamp_of
+        from experiment_manager.rpc.rebuild import block_timestamp_of
         from poi_chain.errors import BlockRejected, UnknownParent
 
         try:
-            now_s = _timestamp_of(raw)  # judged at its own sealing time, as a replay is
+            now_s = block_timestamp_of(raw)  # judged at its own sealing time, as a replay is
         except ValueError:
             self.counts.bad_rlp += 1
             return "bad_rlp", b""

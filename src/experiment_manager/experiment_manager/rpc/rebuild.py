@@ -189,7 +189,7 @@ def rebuild(run: RunChains, robot: int, exec_cache: Any = None) -> RebuiltChain:
     for number, block_hash, raw in canonical_blocks(run, robot):
         try:
             # each block at its own sealing time: no "future" or "too old" judgement of a replay
-            chain.import_block(raw, now_s=_timestamp_of(raw))
+            chain.import_block(raw, now_s=block_timestamp_of(raw))
         except (ChainError, ValueError, IndexError) as exc:  # a block whose RLP does not even decode
             raise RebuildError(f"robot {robot}: block #{number} 0x{block_hash.hex()} refused on "
                                f"import: {type(exc).__name__}: {exc}") from None
@@ -199,7 +199,7 @@ def rebuild(run: RunChains, robot: int, exec_cache: Any = None) -> RebuiltChain:
     return RebuiltChain(run, robot, chain, artifact, final)
 
 
-def _timestamp_of(raw: bytes) -> int:
+def block_timestamp_of(raw: bytes) -> int:
     import rlp
 
     try:

@@ -1,0 +1,12 @@
+"""pyplot for the report, on the Agg backend: it writes files and never opens a window.
+
+Every report module takes ``plt`` (and the patches it draws) from here, so the backend is chosen
+in one place. ``matplotlib.use`` after the import switches pyplot before any figure exists.
+"""
+import matplotlib
+import matplotlib.pyplot as plt
+from matplotlib.patches import Circle, Patch
+
+matplotlib.use("Agg")
+
+__all__ = ["Circle", "Patch", "plt"]
