@@ -119,6 +119,7 @@ class PeerLinks:
         self._state: Dict[int, PeerState] = {rid: PeerState() for rid in self._ids}
         self._wanted: Dict[int, Set[int]] = {rid: set() for rid in self._ids}  # the controller's `neighbors`
         self._holds: Dict[int, Set[int]] = {rid: set() for rid in self._ids}  # geth's peers, once a call is done
+        self._held_by: Dict[int, Set[int]] = {rid: set() for rid in self._ids}  # _holds inverted: peers() per send
         #: (due tick, robot, peer, add) in call order; the lag is one constant, so due ticks never decrease
         self._calls: Deque[Tuple[int, int, int, bool]] = deque()
         self._outgoing: Dict[int, List[Tuple[int, Any]]] = {}  # receiver -> (sender, packet), this tick
@@ -150,7 +151,7 @@ class PeerLinks:
             if not state.on:
                 new: Set[int] = set()
             elif tick >= state.listen_from_tick:
-                heard = {peer for peer in in_range(rid) if self._state[peer].on}
+                heard = {peer for peer in in_range(rid) if peer != rid and self._state[peer].on}
                 new = heard | self._wanted[rid] if self.drop == "explore" else heard
             else:
                 continue  # disseminating before the window: no UpdateNeighbors call
@@ -176,8 +177,10 @@ class PeerLinks:
                 touched[pair] = self.is_linked(*pair)
             if add:
                 self._holds[rid].add(peer)
+                self._held_by[peer].add(rid)
             else:
                 self._holds[rid].discard(peer)
+                self._held_by[peer].discard(rid)
         up = []
         for pair in sorted(touched):
             now = self.is_linked(*pair)
@@ -197,8 +200,7 @@ class PeerLinks:
 
     def peers(self, robot_id: int) -> List[int]:
         """Sorted ids of the robots linked with ``robot_id`` now."""
-        mine = self._holds[robot_id]
-        return [rid for rid in self._ids if rid != robot_id and (rid in mine or robot_id in self._holds[rid])]
+        return sorted(self._holds[robot_id] | self._held_by[robot_id])
 
     def send(self, robot_id: int, packet: Any) -> None:
         """Carry ``packet`` to every robot linked with ``robot_id`` now (delivered by :meth:`deliver`)."""

@@ -276,13 +276,7 @@ class RadioMedium:
             out = dict(sorted(out.items()))
         if self._buffered:
             for rid, pkts in out.items():
-                box = self._inbox[self._index[rid]]
-                box.extend(pkts)
-                over = len(box) - self._max_inbox
-                if over > 0:
-                    for _ in range(over):
-                        box.popleft()
-                    stats["inbox_dropped"] += over
+                self._fill(self._inbox[self._index[rid]], pkts)
         return out
 
     # -- inboxes ------------------------------------------------------------------------
@@ -291,16 +285,19 @@ class RadioMedium:
             raise RadioError("unbuffered medium has no inboxes")
         return self._inbox[self._idx(robot_id)]
 
-    def post(self, robot_id: int, packets: Sequence[Any]) -> None:
-        """Put packets that came another way (a peer link) into the robot's inbox, after what
-        the radio delivered; bounded as ever (the oldest go, counted in ``inbox_dropped``)."""
-        box = self._box(robot_id)
+    def _fill(self, box: deque, packets: Sequence[Any]) -> None:
+        """Append to an inbox, bounded: the oldest go, counted in ``inbox_dropped``."""
         box.extend(packets)
         over = len(box) - self._max_inbox
         if over > 0:
             for _ in range(over):
                 box.popleft()
             self._stats["inbox_dropped"] += over
+
+    def post(self, robot_id: int, packets: Sequence[Any]) -> None:
+        """Put packets that came another way (a peer link) into the robot's inbox, after what
+        the radio delivered; bounded as ever."""
+        self._fill(self._box(robot_id), packets)
 
     def take_inbox(self, robot_id: int) -> list[Any]:
         """Return and clear the robot's buffered packets, oldest first."""

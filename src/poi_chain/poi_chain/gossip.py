@@ -297,8 +297,8 @@ class Gossip:
         return self._enqueue(self._q_txs, KIND_TX, bytes(raw))
 
     def announce_head(self) -> bool:
-        """Queue my head block for a peer that just connected (geth's handshake tells it my
-        head; it asks for the ancestors it lacks, as for any orphan): False before a head."""
+        """Queue my head block (the periodic announcement; for a peer that just connected,
+        geth's handshake: it asks for the ancestors it lacks, as for any orphan): False before a head."""
         if self.chain.height == 0:
             return False
         raw = self.chain.get_block_rlp(self.chain.head_hash)
@@ -542,9 +542,7 @@ class Gossip:
         if self.head_announce_s is not None and self.chain.height > 0:
             if self._last_announce is None or self.announce_due(now_s):
                 self._last_announce = now_s
-                raw = self.chain.get_block_rlp(self.chain.head_hash)
-                if raw is not None:
-                    self._enqueue(self._q_blocks, KIND_BLOCK, raw)
+                self.announce_head()
         out: List[Tuple[int, bytes]] = []
         budget = [self.max_bytes_per_step]
 
