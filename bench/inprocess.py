@@ -10,7 +10,7 @@ compare code versions (the trajectory digest it prints must not change when only
     python bench/inprocess.py [--robots 20] [--approach poi] [--rule dc] [--sim-time 60]
                               [--profile thesis-code] [--seed 7] [--cprofile out.prof] [--build-stats]
                               [--stages] [--engines testkit|plan] [--pow-work-scale 1]
-                              [--peer-model radio|geth]
+                              [--peer-model radio|geth] [--pow-timing searched|drawn]
 """
 from __future__ import annotations
 
@@ -53,6 +53,8 @@ def build(args):
         chain["pow_work_scale"] = args.pow_work_scale
     if args.peer_model is not None:
         chain["peer_model"] = args.peer_model
+    if getattr(args, "pow_timing", None) is not None:
+        chain["pow_timing"] = args.pow_timing
     if chain:
         settings["chain"] = chain
     plan = plan_run(expand_grid(load_sweep(None, settings))[0])
@@ -227,6 +229,8 @@ def main(argv=None) -> int:
     parser.add_argument("--pow-work-scale", type=int, default=None,
                         help="chain.pow_work_scale with --engines plan (default: the sweep default; 1: "
                              "the unscaled difficulty and hash budgets)")
+    parser.add_argument("--pow-timing", choices=("searched", "drawn"), default=None,
+                        help="chain.pow_timing (--engines plan; default: the config default, drawn)")
     parser.add_argument("--peer-model", choices=("radio", "geth"), default=None,
                         help="chain.peer_model (default: the profile's): chain traffic over the radio or over "
                              "geth peer links (arena_sim.peer_links)")

@@ -74,6 +74,7 @@ arena:                          # arena_sim.config.ArenaConfig
 
 chain:                          # epuck_agent.chain_adapter.CHAIN_PARAMETERS
   pow_difficulty: 400000         # constant PoW difficulty: ~10 s blocks with 10 miners at hash_budget 400
+  pow_timing: drawn              # drawn | searched: the PoW solution's tick drawn from its law (candidate built then) or found by hashing tick by tick
   pow_work_scale: 40             # k: headers carry pow_difficulty/k, robots try hash_budget/k keccaks a tick: same chance per tick, k x less work (must divide pow_difficulty)
   hash_budget: 400               # PoW hashes each robot may try per tick (its mining power)
   hash_budget_by_robot: {}       # per-robot overrides {robot_id: hashes per tick}, e.g. a strong miner

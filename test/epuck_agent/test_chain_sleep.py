@@ -21,10 +21,10 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "bench"))
 import inprocess  # the bench's in-process swarm
 
 
-def _run(approach, rule, robots, sim_time, profile=None):
+def _run(approach, rule, robots, sim_time, profile=None, pow_timing=None):
     args = argparse.Namespace(approach=approach, rule=rule, robots=robots, sim_time=sim_time,
                               seed=7, difficulty=0.52, profile=profile, engines="plan",
-                              pow_work_scale=None, peer_model=None)
+                              pow_work_scale=None, peer_model=None, pow_timing=pow_timing)
     world, agents, backends = inprocess.build(args)
     sent = []
     step = behaviour.Agent.step
@@ -49,37 +49,42 @@ def _every_tick(monkeypatch):
     monkeypatch.setattr(ChainBackend, "next_wake_tick", lambda self, state: None)
 
 
-@pytest.mark.parametrize("approach,rule,profile,sim_time", [("poi", "dc", None, 30.0),
-                                                            ("poa", "dmvd", "thesis-code", 30.0),
-                                                            ("pow", "dc", None, 60.0)])
-def test_sleeping_chain_robots_run_as_if_stepped_every_tick(monkeypatch, approach, rule, profile, sim_time):
-    digest, sent, steps, heights = _run(approach, rule, 12, sim_time, profile)
+@pytest.mark.parametrize("approach,rule,profile,sim_time,pow_timing", [("poi", "dc", None, 30.0, None),
+                                                                       ("poa", "dmvd", "thesis-code", 30.0, None),
+                                                                       ("pow", "dc", None, 60.0, "searched"),
+                                                                       ("pow", "dc", None, 60.0, "drawn")])
+def test_sleeping_chain_robots_run_as_if_stepped_every_tick(monkeypatch, approach, rule, profile, sim_time,
+                                                            pow_timing):
+    digest, sent, steps, heights = _run(approach, rule, 12, sim_time, profile, pow_timing)
     with monkeypatch.context() as m:
         _every_tick(m)
-        digest_every, sent_every, steps_every, _ = _run(approach, rule, 12, sim_time, profile)
+        digest_every, sent_every, steps_every, _ = _run(approach, rule, 12, sim_time, profile, pow_timing)
     assert max(heights) >= 1 and len(sent) > 300  # the chains really grew and gossiped
     assert sent == sent_every  # every packet, at the same tick, from the same robot, in order
     assert digest == digest_every
     assert steps < 0.9 * steps_every  # and it sleeps
 
 
-MUTATIONS = {  # a sleep that is not exact, and the swarm whose packets it changes
-    "no head re-announcement timer": ("poi", Gossip, "next_announce_s", lambda self: None),
-    "no round robin for the slept steps": ("poi", Gossip, "skip_quiet_steps", lambda self, count: None),
-    "PoW: no nonces for the slept steps": ("pow", PoWEngine, "skip_seals", lambda self, h, calls, budget: None),
+MUTATIONS = {  # a sleep that is not exact, and the swarm (and PoW timing) whose packets it changes
+    "no head re-announcement timer": ("poi", None, Gossip, "next_announce_s", lambda self: None),
+    "no round robin for the slept steps": ("poi", None, Gossip, "skip_quiet_steps", lambda self, count: None),
+    "PoW: no nonces for the slept steps": ("pow", "searched", PoWEngine, "skip_seals",
+                                           lambda self, h, calls, budget: None),
+    "PoW drawn: no work spent in the slept steps": ("pow", "drawn", PoWEngine, "skip_spends",
+                                                    lambda self, calls, budget: None),
 }
 
 
 @pytest.mark.parametrize("mutation", sorted(MUTATIONS))
 def test_the_comparison_catches_a_sleep_that_is_not_exact(monkeypatch, mutation):
     """Each way of sleeping inexactly changes what goes on the air: the comparison above fails."""
-    approach, cls, name, broken = MUTATIONS[mutation]
+    approach, pow_timing, cls, name, broken = MUTATIONS[mutation]
     with monkeypatch.context() as m:
         _every_tick(m)
-        _, sent_every, _, _ = _run(approach, "dc", 12, 30.0)
+        _, sent_every, _, _ = _run(approach, "dc", 12, 30.0, pow_timing=pow_timing)
     with monkeypatch.context() as m:
         m.setattr(cls, name, broken)
-        _, sent, _, _ = _run(approach, "dc", 12, 30.0)
+        _, sent, _, _ = _run(approach, "dc", 12, 30.0, pow_timing=pow_timing)
     assert sent != sent_every
 
 

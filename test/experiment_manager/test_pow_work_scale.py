@@ -1,4 +1,5 @@
-"""chain.pow_work_scale: checked in the sweep, carried by the plan, applied by the PoW engine."""
+"""chain.pow_work_scale and chain.pow_timing: checked in the sweep, carried by the plan, applied by
+the PoW engine; pow_timing's new default changes PoW run ids only."""
 import re
 
 import pytest
@@ -50,7 +51,7 @@ def test_plan_carries_the_scale_and_unscaled_budgets_to_the_engine():
     # budgets stay the robots' configured mining power (attack shares are set in them)
     assert [r["chain_hash_budget"] for r in plan.robots] == [400, 400, 5000, 400]
     settings = engine_settings("pow", robot)
-    assert settings == {"difficulty": 400_000, "work_scale": 40}
+    assert settings == {"difficulty": 400_000, "work_scale": 40, "timing": "drawn"}
     assert make_engine("pow", coinbase=b"\x01" * 20, **settings).difficulty == 10_000  # the header's
     unscaled = engine_settings("pow", _plan(pow_work_scale=1).robots[0])
     assert make_engine("pow", coinbase=b"\x01" * 20, **unscaled).difficulty == 400_000
@@ -69,3 +70,44 @@ def test_hash_shares_stay_ratios_of_budgets():
             e.seal(header, budget)
         tried.append(e.hashes_tried)
     assert tried == [400, 860, 50_000]  # 400 ticks x budget / 40, exactly
+
+
+def _run_ids(approach, **chain):
+    settings = {"robots": 4, "approach": approach, "repetitions": 2}
+    settings.update({f"chain.{k}": v for k, v in chain.items()})
+    return [r.run_id for r in expand_grid(load_sweep(None, settings))]
+
+
+def test_pow_timing_is_checked_and_old_timing_keeps_old_run_ids():
+    with pytest.raises(SweepConfigError, match=re.escape("chain.pow_timing: invalid value 'guessed'")):
+        _plan(pow_timing="guessed")
+    assert _plan(pow_timing="searched").robots[0]["chain_pow_timing"] == "searched"
+    drawn, searched = _run_ids("pow"), _run_ids("pow", pow_timing="searched")
+    assert drawn != searched  # the draws changed: a drawn run is another run
+    # searched is how PoW ran before the key existed: those run ids (and resume) stay
+    assert searched == [i.rsplit("-", 1)[0] + "-" + _hash_without_timing("pow") for i in searched]
+    for approach in ("poi", "poa", "classical"):  # they never read it: their ids ignore it
+        assert _run_ids(approach) == _run_ids(approach, pow_timing="searched")
+
+
+def _hash_without_timing(approach):
+    """The config hash computed as before chain.pow_timing existed (the key left out)."""
+    import hashlib
+    import json
+
+    from experiment_manager.spec import grid
+
+    spec = load_sweep(None, {"robots": 4, "approach": approach, "repetitions": 2})
+    payload = {k: getattr(spec, k) for k in grid._HASHED_KEYS}
+    payload["chain"] = {k: v for k, v in payload["chain"].items() if k != "pow_timing"}
+    from experiment_manager.spec.sections import KEYS_ADDED_LATER
+
+    for (section, key), default in KEYS_ADDED_LATER.items():
+        if payload[section].get(key) == default:
+            payload[section] = {k: v for k, v in payload[section].items() if k != key}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:6]
+
+
+def test_engine_refuses_an_unknown_timing():
+    with pytest.raises(ValueError, match="timing must be one of searched, drawn, got 'guessed'"):
+        make_engine("pow", coinbase=b"\x01" * 20, timing="guessed")

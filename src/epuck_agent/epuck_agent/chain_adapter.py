@@ -47,6 +47,7 @@ CHAIN_PARAMETERS = {
     "chain_id": DEFAULT_CHAIN_ID,
     "chain_pow_difficulty": 400_000,
     "chain_pow_work_scale": 40,  # PoW difficulty and hash budgets divided by this (poi_chain.engines.pow)
+    "chain_pow_timing": "drawn",  # searched | drawn: how a PoW miner finds its solution's tick (poi_chain.engines.pow)
     "chain_hash_budget": 400,
     "chain_block_period_s": 1,
     "chain_mine_always": False,
@@ -243,7 +244,8 @@ class ChainAdapter:
         elif self.engine_name == "poa":
             params.update(key=self.key, wiggle_seed=f"{self.agent_config.seed}/{self.agent_config.robot_id}".encode())
         elif self.engine_name == "pow":
-            params["coinbase"] = self.address
+            params.update(coinbase=self.address,
+                          draw_seed=f"{self.agent_config.seed}/{self.agent_config.robot_id}/pow".encode())
         if self.engine_name == "poi" and self.attack_name == "selfish_uncertified":
             del params["certificate"]
             engine = SelfCertifiedPoIEngine(chain_id=int(p["chain_id"]), **params)

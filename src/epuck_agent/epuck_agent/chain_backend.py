@@ -111,7 +111,9 @@ def engine_settings(engine_name: str, p) -> dict:
         return {"period_s": int(p["chain_block_period_s"])}
     if engine_name == "pow":
         # difficulty and every robot's hash budget scale by one factor: same chance per tick
-        return {"difficulty": int(p["chain_pow_difficulty"]), "work_scale": int(p["chain_pow_work_scale"])}
+        # robots of runs made before the key existed searched their solutions
+        return {"difficulty": int(p["chain_pow_difficulty"]), "work_scale": int(p["chain_pow_work_scale"]),
+                "timing": str(p.get("chain_pow_timing", "searched"))}
     return {}
 
 

@@ -136,6 +136,7 @@ def make_swarm(
             params.setdefault("key", k)
         elif engine == "pow":
             params.setdefault("coinbase", addrs[i])
+            params.setdefault("draw_seed", f"{seed}/{i}/pow".encode())
         eng = make_engine(engine, **params)
         chains.append(
             RobotChain(genesis, eng, name=f"r{i}", exec_cache=exec_cache, **(chain_params or {}))

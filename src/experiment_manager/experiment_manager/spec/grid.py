@@ -14,7 +14,7 @@ from experiment_manager.spec import limits as sweep_limits
 from experiment_manager.spec.axes import approach_rules, attack_settings, count_runs
 from experiment_manager.spec.errors import SweepConfigError
 from experiment_manager.spec.model import RunSpec, SweepSpec
-from experiment_manager.spec.sections import KEYS_ADDED_LATER
+from experiment_manager.spec.sections import APPROACH_ONLY_KEYS, KEYS_ADDED_LATER
 
 
 def black_share(difficulty: float) -> float:
@@ -41,16 +41,19 @@ _HASHED_KEYS = ("robots", "seed", "max_time", "contract", "comm_range", "max_spe
                 "radio_loss", "agent", "arena", "chain")
 
 
-def config_hash(spec: SweepSpec) -> str:
+def config_hash(spec: SweepSpec, approach: str) -> str:
     """Short hash of the configuration that is not spelled out in the run id.
 
     Execution-only keys (jobs, out, isolation, record, repetitions) are excluded: they do not
     change a run's outcome, so changing them keeps run ids (and resume) intact. A section key
-    of :data:`~experiment_manager.spec.sections.KEYS_ADDED_LATER` at its default is left out.
+    of :data:`~experiment_manager.spec.sections.KEYS_ADDED_LATER` at its default is left out,
+    and one of :data:`~experiment_manager.spec.sections.APPROACH_ONLY_KEYS` from other approaches.
     """
     payload = {k: getattr(spec, k) for k in _HASHED_KEYS}
-    for (section, key), default in KEYS_ADDED_LATER.items():
-        if payload[section].get(key) == default:
+    dropped = [sk for sk, default in KEYS_ADDED_LATER.items() if payload[sk[0]].get(sk[1]) == default]
+    dropped += [sk for sk, only in APPROACH_ONLY_KEYS.items() if approach != only]
+    for section, key in dropped:
+        if key in payload[section]:
             payload[section] = {k: v for k, v in payload[section].items() if k != key}
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:6]
@@ -77,11 +80,11 @@ def expand_grid(spec: SweepSpec) -> List[RunSpec]:
     """
     if count_runs(spec) > sweep_limits.MAX_RUNS:  # a SweepSpec built by hand, not by validate()
         raise SweepConfigError(f"grid: {count_runs(spec)} runs, more than {sweep_limits.MAX_RUNS} (docs/limits.md)")
-    chash = config_hash(spec)
     wall_s = spec.wall_limit_s
     runs: List[RunSpec] = []
     index = 0
     for approach in spec.approach:
+        chash = config_hash(spec, approach)
         for rule in approach_rules(approach, spec.rule):
             for difficulty in spec.difficulty:
                 for byz, style, share, limit in attack_settings(spec, approach):

@@ -30,6 +30,10 @@ CHAIN_KEYS: Schema = {
     "pow_difficulty": ("int>=1", 400000, "constant PoW difficulty: ~10 s blocks with 10 miners at hash_budget 400"),
     "pow_work_scale": ("int>=1", 40, "k: PoW headers carry pow_difficulty/k and robots try hash_budget/k "
                        "keccaks a tick (the same chance per tick, k times less work); must divide pow_difficulty"),
+    "pow_timing": ("str:searched|drawn", "drawn", "how a PoW miner finds its block's tick: drawn (the hashes to "
+                   "the first solution drawn from their geometric law, the candidate built and its nonce "
+                   "searched at that tick) or searched (candidate built on every head, nonces hashed tick by "
+                   "tick); the same law of block times"),
     "hash_budget": ("int>=1", 400, "PoW hashes each robot may try per tick (its mining power)"),
     "hash_budget_by_robot": ("budgets", {}, "per-robot overrides {robot_id: hashes per tick}, e.g. a strong miner"),
     "block_period_s": ("int>=0", 1, "minimum block interval for PoI/PoA (s)"),
@@ -84,11 +88,15 @@ ARENA_NODE_KEYS: Schema = {
 #: one only when it is set away from this default, so older run ids (and resume) stay valid
 KEYS_ADDED_LATER: Dict[Tuple[str, str], Any] = {("arena", "stop_rule"): "honest", ("chain", "poi_offset_rule"): "exact",
                                                  ("chain", "peer_model"): "radio", ("chain", "peer_link_lag_s"): 1.0,
-                                                 ("chain", "peer_drop"): "unheard",
+                                                 ("chain", "peer_drop"): "unheard", ("chain", "pow_timing"): "searched",
                                                  ("arena", "estimate_tolerance"): 0.02,
                                                  ("agent", "estimate_own_weight"): 0.2, ("agent", "wmsr_f"): 1,
                                                  **{("chain", k): CHAIN_KEYS[k][1] for k in CHAIN_KEYS
                                                     if k.startswith("economy_")}}
+
+#: section keys only one approach reads -> that approach: other approaches' run ids leave them out
+#: whatever their value (a new default there changes no result, so it keeps their ids)
+APPROACH_ONLY_KEYS: Dict[Tuple[str, str], str] = {("chain", "pow_timing"): "pow"}
 
 # Keys the sweep sets itself (top-level flags or per-robot plan), not allowed in the sections.
 _AGENT_OWNED = {"robot_id", "rule", "seed", "initial_opinion", "byzantine", "byzantine_style", "max_speed_m_s",

@@ -12,7 +12,7 @@ from eth_utils import ValidationError
 from ..engines.base import floor_s
 from ..mempool import fair_order
 from .execution import executed_outcome
-from .results import PendingBlock
+from .results import DrawnWork, PendingBlock
 from .stats import stage_clock
 
 
@@ -24,26 +24,24 @@ class BlockProducer:
     def _init_producer(self) -> None:
         self._pending: Optional[PendingBlock] = None
         self._idle_until: Optional[Tuple[bytes, int]] = None  # (head, first second of my slot on it)
+        self._work: Optional[DrawnWork] = None  # the head a drawn solution is being worked towards
         #: senders whose transactions this robot's blocks include (None: all); see build_block
         self.tx_filter: Optional[Callable[[bytes], bool]] = None
 
-    def build_block(self, now_s, *, allow_empty: Optional[bool] = None) -> Optional[PendingBlock]:
-        """Execute a new block on the head if the engine allows it now; unsealed result."""
+    def build_block(self, now_s, *, allow_empty: Optional[bool] = None,
+                    work: Optional[DrawnWork] = None) -> Optional[PendingBlock]:
+        """Execute a new block on the head if the engine allows it now; unsealed result.
+        With ``work`` (same head): the block from its template and transactions, those
+        still pooled, built as at ``work.started_s``."""
         allow_empty = self.seal_empty if allow_empty is None else allow_empty
         parent = self.head
-        if self.sealed_at(parent.block_number + 1):
-            return None  # a second block at this height would be an equivocation
-        tpl = self.engine.prepare(parent, now_s, self._view)
-        if tpl is None:
-            return None
-        candidates = fair_order(self.mempool.candidates(self.nonce_of), own=tpl.coinbase)
-        rl = self.revocations
-        if rl is not None:  # no votes from a robot revoked as a whole, even before its time (policy)
-            candidates = [ptx for ptx in candidates if not rl.is_robot_revoked(ptx.sender)]
-        if self.tx_filter is not None:  # a builder's own inclusion policy (e.g. a censoring attacker)
-            candidates = [ptx for ptx in candidates if self.tx_filter(ptx.sender)]
-        if not candidates and not allow_empty:
-            return None
+        if work is None:
+            tpl, candidates = self._block_inputs(parent, now_s, allow_empty)
+            if tpl is None:
+                return None
+        else:
+            tpl, now_s = work.template, work.started_s
+            candidates = [ptx for ptx in work.candidates if ptx.tx_hash in self.mempool]
         t0 = stage_clock()
         header = self._child_header(parent, tpl, gas_limit=parent.gas_limit)
         vm = self._chain.get_vm(header)
@@ -92,6 +90,24 @@ class BlockProducer:
             tx_hashes=tuple(tx.hash for tx in applied),
         )
 
+    def _block_inputs(self, parent, now_s, allow_empty: bool):
+        """(header template, transactions in building order) for a block on ``parent`` now;
+        (None, None) when the engine or the rules refuse one."""
+        if self.sealed_at(parent.block_number + 1):
+            return None, None  # a second block at this height would be an equivocation
+        tpl = self.engine.prepare(parent, now_s, self._view)
+        if tpl is None:
+            return None, None
+        candidates = fair_order(self.mempool.candidates(self.nonce_of), own=tpl.coinbase)
+        rl = self.revocations
+        if rl is not None:  # no votes from a robot revoked as a whole, even before its time (policy)
+            candidates = [ptx for ptx in candidates if not rl.is_robot_revoked(ptx.sender)]
+        if self.tx_filter is not None:  # a builder's own inclusion policy (e.g. a censoring attacker)
+            candidates = [ptx for ptx in candidates if self.tx_filter(ptx.sender)]
+        if not candidates and not allow_empty:
+            return None, None
+        return tpl, candidates
+
     def seal(self, pending: PendingBlock, budget: Optional[int] = None) -> Optional[bytes]:
         """Seal ``pending`` with the engine; on success persist it and return its raw RLP."""
         t0 = stage_clock()
@@ -99,8 +115,9 @@ class BlockProducer:
             sealed = self.engine.seal(pending.block.header, budget)
         finally:
             self.stats.seal_cpu_s += stage_clock() - t0
-        if sealed is None:
-            return None
+        return None if sealed is None else self._seal_done(pending, sealed)
+
+    def _seal_done(self, pending: PendingBlock, sealed) -> bytes:
         block = pending.block.copy(header=sealed)
         raw = rlp.encode(block)
         if self.exec_cache is not None:
@@ -114,7 +131,10 @@ class BlockProducer:
 
         Keeps a PoW block across ticks (the nonce search resumes) until the head moves or
         executable transactions arrive for an empty pending block.  Returns the raw sealed block or None.
+        An engine that draws its solutions builds only at the solution's tick (:meth:`_mine_drawn`).
         """
+        if self.engine.draws_solutions:
+            return self._mine_drawn(now_s, budget)
         p = self._pending = self._resumable_pending()
         if p is None:
             head = self.head_hash
@@ -133,6 +153,46 @@ class BlockProducer:
         if raw is not None:
             self._pending = None
         return raw
+
+    def _mine_drawn(self, now_s, budget: Optional[int]) -> Optional[bytes]:
+        """One mining tick of drawn work: the same calls as :meth:`mine` makes, the candidate
+        built and sealed (a real nonce search) only once this tick reaches the drawn solution."""
+        work = self._current_work(now_s)
+        if work is None or not self.engine.spend(budget):
+            return None
+        self._work = None
+        self.engine.drop_work()
+        pending = self.build_block(now_s, work=work)
+        if pending is None:
+            return None  # every transaction failed validation and empty blocks are off
+        t0 = stage_clock()
+        try:
+            sealed = self.engine.solve(pending.block.header)
+        finally:
+            self.stats.seal_cpu_s += stage_clock() - t0
+        return self._seal_done(pending, sealed)
+
+    def _current_work(self, now_s) -> Optional[DrawnWork]:
+        """The drawn work of this tick: kept while :meth:`mine` would keep its pending block,
+        started again where it would build one (a new head, or transactions for an empty
+        one); a new head draws a new solution."""
+        work, head = self._work, self.head
+        if self._work_resumable():
+            return work
+        tpl, candidates = self._block_inputs(head, now_s, self.seal_empty)
+        if tpl is None:
+            self._work = None
+            return None
+        if work is None or work.parent_hash != head.hash:
+            self.engine.draw_work()
+        self._work = DrawnWork(parent_hash=head.hash, template=tpl, candidates=candidates, started_s=now_s)
+        return self._work
+
+    def _work_resumable(self) -> bool:
+        w = self._work
+        if w is None or w.parent_hash != self.head_hash:
+            return False
+        return bool(w.candidates) or next(self.mempool.candidates(self.nonce_of), None) is None
 
     def slot_wait_s(self) -> Optional[int]:
         """The first second of my slot on the current head while :meth:`mine` is waiting for it
@@ -156,6 +216,8 @@ class BlockProducer:
     def seals_needed(self, budget: Optional[int], max_calls: int, max_keccaks: int) -> Optional[int]:
         """The first of my next :meth:`mine` calls (nothing else changing) that must run
         (:meth:`PoWEngine.seals_needed`), for an engine that can tell; None otherwise."""
+        if self.engine.draws_solutions:
+            return self.engine.calls_to_solution(budget, max_calls) if self._work_resumable() else None
         p = self._resumable_pending()
         ahead = getattr(self.engine, "seals_needed", None)
         if p is None or ahead is None:
@@ -164,5 +226,9 @@ class BlockProducer:
 
     def skip_seals(self, calls: int, budget: Optional[int]) -> None:
         """Account for ``calls`` :meth:`mine` calls that would each have sealed nothing."""
-        if calls > 0:
+        if calls <= 0:
+            return
+        if self.engine.draws_solutions:
+            self.engine.skip_spends(calls, budget)
+        else:
             self.engine.skip_seals(self._pending.block.header, calls, budget)

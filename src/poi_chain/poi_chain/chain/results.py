@@ -86,3 +86,15 @@ class PendingBlock:
     outcome: ExecOutcome
     built_at_s: int
     tx_hashes: Tuple[bytes, ...]
+
+
+@dataclass
+class DrawnWork:
+    """Work on a head whose solution is drawn (PoW, timing "drawn"): what the candidate
+    would have been built from when the work started -- template and transactions -- so
+    the block built at the solution's tick is the one a searching miner would have sealed."""
+
+    parent_hash: bytes
+    template: object
+    candidates: list
+    started_s: float

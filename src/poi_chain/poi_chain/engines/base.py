@@ -148,6 +148,10 @@ class ConsensusEngine(ABC):
     #: the chain then skips building on that parent until then (no per-tick prepare)
     slot_is_exact: bool = False
 
+    #: True for an engine whose solutions are drawn before the block exists (PoW, timing
+    #: "drawn"): the chain builds the candidate only at the solution's tick
+    draws_solutions: bool = False
+
     def earliest_time(self, parent, view: ChainView) -> Optional[int]:
         """Earliest simulated second at which :meth:`prepare` could succeed (None: never/unknown)."""
         return None

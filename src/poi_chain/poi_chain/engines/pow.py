@@ -18,9 +18,21 @@ header carries D/k and every receiver checks the seal against it: the blocks sta
 Budgets are given unscaled (a robot's mining power, the ratios attacks are set in); a
 budget k does not divide is spent as ``floor`` with the remainder carried to the next call,
 so the long-run rate is exactly B/k.
+
+Timing (``timing``): ``searched`` builds the candidate block first and finds the tick of its
+solution by hashing nonces tick by tick, as a miner does.  ``drawn`` uses that the hashes to a
+block's first solution are geometric (each keccak meets the target with chance
+``(target + 1) / 2**256``, independently of the header): when a miner starts work on a head it
+draws that count from its own seeded stream, spends its budget against it tick by tick, and
+only at the solution's tick builds the candidate (with the transactions and timestamp it had
+when the work started, as ``searched`` would have) and searches its nonce for real
+(:meth:`PoWEngine.solve`).  Same law of block times, same blocks, checked the same way; the
+candidates of the heads nobody's work reached are never executed.
 """
 from __future__ import annotations
 
+import math
+import random
 from itertools import chain
 from typing import Dict, Optional, Tuple
 
@@ -30,7 +42,11 @@ from ..crypto import VANITY_BYTES, det_int
 from ..errors import BadExtraData, PowTargetNotMet, WrongDifficulty
 from .base import ChainView, ConsensusEngine, HeaderTemplate, check_vanity, floor_s
 
-__all__ = ["PoWEngine", "pow_digest", "POW_VANITY"]
+__all__ = ["PoWEngine", "pow_digest", "POW_VANITY", "POW_TIMINGS"]
+
+#: how a miner finds the tick of its next block (module docstring)
+POW_TIMINGS = ("searched", "drawn")
+_SOLVE_CHUNK = 1 << 16
 
 POW_VANITY = b"POI-SWARM/pow/v1".ljust(VANITY_BYTES, b"\x00")
 _MASK64 = 2**64 - 1
@@ -72,6 +88,8 @@ class PoWEngine(ConsensusEngine):
         allowed_drift_s: int = 1,
         max_extra_bytes: int = 32,
         max_block_age_s: Optional[int] = None,
+        timing: str = "searched",
+        draw_seed: Optional[bytes] = None,
     ) -> None:
         # No age bound by default: a PoW block carries the time its search began, which an
         # honest miner may finish long after, and a late block wins only what its work paid.
@@ -83,7 +101,13 @@ class PoWEngine(ConsensusEngine):
         if difficulty % work_scale:
             raise ValueError(f"work_scale {work_scale} must divide difficulty {difficulty} "
                              "(the header's difficulty is difficulty / work_scale)")
+        if timing not in POW_TIMINGS:
+            raise ValueError(f"timing must be one of {', '.join(POW_TIMINGS)}, got {timing!r}")
         self._miner = bytes(coinbase) if coinbase is not None else None
+        self.timing = timing
+        #: drawn timing: this miner's stream of solution distances, and the hashes left to the next
+        self._draws = random.Random(b"pow-draws|" + bytes(draw_seed or b"")) if timing == "drawn" else None
+        self._hashes_left: Optional[int] = None
         self.work_scale = work_scale
         #: the header difficulty: the configured one over the work scale
         self.difficulty = int(difficulty) // work_scale
@@ -155,8 +179,7 @@ class PoWEngine(ConsensusEngine):
     def _next_window(self, header, budget: Optional[int]):
         """(mining hash, first nonce, keccaks) of the next :meth:`seal` call on ``header``;
         takes this call's share of the unscaled budget (the carry) out."""
-        budget = max(0, self.hash_budget if budget is None else int(budget))
-        count, self._work_carry = divmod(self._work_carry + budget, self.work_scale)
+        count = self._take_budget(budget)
         mining_hash = self._mining_hash_of(header)
         start = self._search.get(mining_hash)
         if start is None:
@@ -225,6 +248,67 @@ class PoWEngine(ConsensusEngine):
         self._last_mining_hash = (header, mining_hash)  # holds the header: its id stays its own
         return mining_hash
 
+    # -- drawn timing ------------------------------------------------------------------
+    @property
+    def draws_solutions(self) -> bool:
+        """True when :class:`~poi_chain.chain.BlockProducer` builds a candidate only at the
+        solution's tick (``timing="drawn"``)."""
+        return self._draws is not None
+
+    def solution_chance(self) -> float:
+        """The chance one keccak meets this engine's target."""
+        return min(1.0, (self.target + 1) / 2**256)
+
+    def draw_work(self) -> None:
+        """New work (a new head): draw the hashes to its first solution, geometric."""
+        p = self.solution_chance()
+        u = 1.0 - self._draws.random()  # in (0, 1]
+        self._hashes_left = 1 if p >= 1.0 else 1 + int(math.log(u) / math.log1p(-p))
+
+    def drop_work(self) -> None:
+        self._hashes_left = None
+
+    def spend(self, budget: Optional[int]) -> bool:
+        """One mining call of the drawn work: spend this call's keccaks (as :meth:`seal`
+        would try them, carry included); True once the solution is reached."""
+        count = self._take_budget(budget)
+        self._hashes_left -= count
+        return self._hashes_left <= 0
+
+    def calls_to_solution(self, budget: Optional[int], max_calls: int) -> int:
+        """The first of the next :meth:`spend` calls (1 = the next) that reaches the
+        solution, or ``max_calls + 1``; the state stays as it was."""
+        carry, left = self._work_carry, self._hashes_left
+        try:
+            for call in range(1, max_calls + 1):
+                left -= self._take_budget(budget)
+                if left <= 0:
+                    return call
+            return max_calls + 1
+        finally:
+            self._work_carry = carry
+
+    def skip_spends(self, calls: int, budget: Optional[int]) -> None:
+        """The state after ``calls`` :meth:`spend` calls that reach nothing."""
+        for _ in range(calls):
+            self._hashes_left -= self._take_budget(budget)
+
+    def _take_budget(self, budget: Optional[int]) -> int:
+        budget = max(0, self.hash_budget if budget is None else int(budget))
+        count, self._work_carry = divmod(self._work_carry + budget, self.work_scale)
+        return count
+
+    def solve(self, header):
+        """The header sealed with its first nonce from :meth:`start_nonce` that meets the
+        target: a real search, however many keccaks it takes."""
+        mining_hash = self._mining_hash_of(header)
+        start, tried = self.start_nonce(header), 0
+        while True:
+            hit = _search_nonce(mining_hash, start + tried, _SOLVE_CHUNK, self._target_bytes)
+            if hit is not None:
+                return self._sealed(header, mining_hash, tried + hit[0], hit[1], hit[2])
+            tried += _SOLVE_CHUNK
+
     def verify_seal(self, header) -> bytes:
         h = header.hash
         if header.difficulty < 1:
@@ -265,5 +349,6 @@ class PoWEngine(ConsensusEngine):
 
     def describe(self) -> dict:
         d = super().describe()
-        d.update(difficulty=self.difficulty, hash_budget=self.hash_budget, work_scale=self.work_scale)
+        d.update(difficulty=self.difficulty, hash_budget=self.hash_budget, work_scale=self.work_scale,
+                 timing=self.timing)
         return d
