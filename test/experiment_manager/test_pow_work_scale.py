@@ -111,3 +111,24 @@ def _hash_without_timing(approach):
 def test_engine_refuses_an_unknown_timing():
     with pytest.raises(ValueError, match="timing must be one of searched, drawn, got 'guessed'"):
         make_engine("pow", coinbase=b"\x01" * 20, timing="guessed")
+
+
+@pytest.mark.parametrize("budget", [0, 1, 39, 40, 41, 400, 500, 1237])
+def test_drawn_look_ahead_is_the_step_by_step_spending(budget):
+    """calls_to_solution / skip_spends (closed forms) say what spend() call by call does."""
+    for seed in range(30):
+        stepped = make_engine("pow", coinbase=b"\x03" * 20, work_scale=40, difficulty=40_000,
+                              timing="drawn", draw_seed=bytes([seed]))
+        ahead = make_engine("pow", coinbase=b"\x03" * 20, work_scale=40, difficulty=40_000,
+                            timing="drawn", draw_seed=bytes([seed]))
+        for e in (stepped, ahead):
+            e.draw_work()
+            e.spend(seed * 7)  # some carry
+        n = ahead.calls_to_solution(budget, 200)
+        calls = 0
+        while calls < 200 and not stepped.spend(budget):
+            calls += 1
+        assert n == (calls + 1 if calls < 200 else 201)
+        if 1 < n <= 200:
+            ahead.skip_spends(n - 1, budget)
+            assert ahead.spend(budget) and ahead._work_carry == stepped._work_carry

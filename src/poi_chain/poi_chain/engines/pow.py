@@ -277,21 +277,23 @@ class PoWEngine(ConsensusEngine):
 
     def calls_to_solution(self, budget: Optional[int], max_calls: int) -> int:
         """The first of the next :meth:`spend` calls (1 = the next) that reaches the
-        solution, or ``max_calls + 1``; the state stays as it was."""
-        carry, left = self._work_carry, self._hashes_left
-        try:
-            for call in range(1, max_calls + 1):
-                left -= self._take_budget(budget)
-                if left <= 0:
-                    return call
+        solution, or ``max_calls + 1``; the state stays as it was.  After n calls of budget
+        b the keccaks spent are ``floor((carry + n b) / k)``, so the first n reaching ``left``
+        is the least with ``carry + n b >= left k``."""
+        budget = max(0, self.hash_budget if budget is None else int(budget))
+        if self._hashes_left <= 0:
+            return 1
+        if budget == 0:
             return max_calls + 1
-        finally:
-            self._work_carry = carry
+        need = self._hashes_left * self.work_scale - self._work_carry
+        return min(max(1, -(-need // budget)), max_calls + 1)
 
     def skip_spends(self, calls: int, budget: Optional[int]) -> None:
-        """The state after ``calls`` :meth:`spend` calls that reach nothing."""
-        for _ in range(calls):
-            self._hashes_left -= self._take_budget(budget)
+        """The state after ``calls`` :meth:`spend` calls that reach nothing (one division:
+        the same keccaks and carry as ``calls`` single spends)."""
+        budget = max(0, self.hash_budget if budget is None else int(budget))
+        spent, self._work_carry = divmod(self._work_carry + calls * budget, self.work_scale)
+        self._hashes_left -= spent
 
     def _take_budget(self, budget: Optional[int]) -> int:
         budget = max(0, self.hash_budget if budget is None else int(budget))
