@@ -84,28 +84,12 @@ def test_pow_timing_is_checked_and_old_timing_keeps_old_run_ids():
     assert _plan(pow_timing="searched").robots[0]["chain_pow_timing"] == "searched"
     drawn, searched = _run_ids("pow"), _run_ids("pow", pow_timing="searched")
     assert drawn != searched  # the draws changed: a drawn run is another run
-    # searched is how PoW ran before the key existed: those run ids (and resume) stay
-    assert searched == [i.rsplit("-", 1)[0] + "-" + _hash_without_timing("pow") for i in searched]
     for approach in ("poi", "poa", "classical"):  # they never read it: their ids ignore it
         assert _run_ids(approach) == _run_ids(approach, pow_timing="searched")
-
-
-def _hash_without_timing(approach):
-    """The config hash computed as before chain.pow_timing existed (the key left out)."""
-    import hashlib
-    import json
-
-    from experiment_manager.spec import grid
-
-    spec = load_sweep(None, {"robots": 4, "approach": approach, "repetitions": 2})
-    payload = {k: getattr(spec, k) for k in grid._HASHED_KEYS}
-    payload["chain"] = {k: v for k, v in payload["chain"].items() if k != "pow_timing"}
-    from experiment_manager.spec.sections import KEYS_ADDED_LATER
-
-    for (section, key), default in KEYS_ADDED_LATER.items():
-        if payload[section].get(key) == default:
-            payload[section] = {k: v for k, v in payload[section].items() if k != key}
-    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:6]
+    # before the key existed one config hash ended every approach's ids: searched PoW runs
+    # (how PoW ran then) still end in the hash the other approaches keep, so old ids resume
+    hashes = {r.rsplit("-", 1)[1] for a in ("poi", "classical") for r in _run_ids(a)}
+    assert {r.rsplit("-", 1)[1] for r in searched} == hashes != {r.rsplit("-", 1)[1] for r in drawn}
 
 
 def test_engine_refuses_an_unknown_timing():

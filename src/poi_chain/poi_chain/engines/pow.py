@@ -280,7 +280,7 @@ class PoWEngine(ConsensusEngine):
         solution, or ``max_calls + 1``; the state stays as it was.  After n calls of budget
         b the keccaks spent are ``floor((carry + n b) / k)``, so the first n reaching ``left``
         is the least with ``carry + n b >= left k``."""
-        budget = max(0, self.hash_budget if budget is None else int(budget))
+        budget = self._budget(budget)
         if self._hashes_left <= 0:
             return 1
         if budget == 0:
@@ -291,13 +291,16 @@ class PoWEngine(ConsensusEngine):
     def skip_spends(self, calls: int, budget: Optional[int]) -> None:
         """The state after ``calls`` :meth:`spend` calls that reach nothing (one division:
         the same keccaks and carry as ``calls`` single spends)."""
-        budget = max(0, self.hash_budget if budget is None else int(budget))
-        spent, self._work_carry = divmod(self._work_carry + calls * budget, self.work_scale)
+        spent, self._work_carry = divmod(self._work_carry + calls * self._budget(budget), self.work_scale)
         self._hashes_left -= spent
 
+    def _budget(self, budget: Optional[int]) -> int:
+        """A call's unscaled budget: the engine's own when None, never negative."""
+        return max(0, self.hash_budget if budget is None else int(budget))
+
     def _take_budget(self, budget: Optional[int]) -> int:
-        budget = max(0, self.hash_budget if budget is None else int(budget))
-        count, self._work_carry = divmod(self._work_carry + budget, self.work_scale)
+        """This call's keccaks out of its budget and the carry (the carry keeps the rest)."""
+        count, self._work_carry = divmod(self._work_carry + self._budget(budget), self.work_scale)
         return count
 
     def solve(self, header):
