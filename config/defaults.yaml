@@ -48,6 +48,10 @@ agent:                          # epuck_agent.config.AgentConfig (see its docstr
   turn_max_s: 4.5
   avoid_threshold: 0.1
   front_sensors: [0, 1, 6, 7]
+  avoidance: front_threshold      # front_threshold: turn on the spot while a front sensor reads >= avoid_threshold |
+                                 # vector: the thesis's code (pivot on one wheel off the mean reading vector)
+  avoid_alpha_deg: 10.0          # vector: go on while the mean vector is within this of ahead ...
+  avoid_delta: 0.5               # ... and shorter than this
   ticks_per_second: 10
   heard_window: 2
   broadcast_period_ticks: 10
@@ -62,6 +66,7 @@ arena:                          # arena_sim.config.ArenaConfig
   robot_radius_m: 0.035
   axle_length_m: 0.053
   proximity_range_m: 0.07
+  proximity_model: linear        # linear: reading 1 - d / range at the e-puck's sensor angles | argos: ARGoS's e-puck
   max_inbox: 256
   ticks_per_second: 10
   physics_substeps: 5

@@ -12,3 +12,4 @@ uint8 phase
 bool byzantine
 bool final
 float32 estimate   # the estimate task: estimate of the white share (NaN before the first update); 0 otherwise
+int32 heard        # distinct senders heard in the last dissemination (classical backends); -1 before the first decision or when the backend does not count them

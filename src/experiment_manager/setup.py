@@ -25,7 +25,8 @@ setup(
             'replay = experiment_manager.cli.replay:main',
             'report = experiment_manager.cli.report:main',
             'dashboard = experiment_manager.dashboard.cli:main',
-            'chain-rpc = experiment_manager.rpc.cli:main'
+            'chain-rpc = experiment_manager.rpc.cli:main',
+            'calibrate = experiment_manager.cli.calibrate:main'
         ],
     },
 )

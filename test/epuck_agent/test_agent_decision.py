@@ -217,6 +217,7 @@ def test_pending_decision_keeps_the_robot_disseminating_silent_until_the_answer(
     assert all(st.phase == DISSEMINATION and KIND_OPINION not in kinds for _t, st, kinds in waiting)
     assert agent.opinion == 1 and agent.phase == EXPLORATION
     assert agent.last_decision.tick == ticks[-1]
+    assert agent.last_decision.heard == -1  # a backend that does not count its senders
 
 
 def test_a_backend_without_beacons_silences_the_radio_opinions():
@@ -232,3 +233,26 @@ def test_a_backend_without_beacons_silences_the_radio_opinions():
             kinds[id(agent)] += [p.kind for p in cmd.outbox]
     assert KIND_OPINION in kinds[id(loud)]
     assert KIND_OPINION not in kinds[id(quiet)] and KIND_TX in kinds[id(quiet)]
+
+
+def test_senders_heard_counts_every_sender_in_the_window_before_it_is_trimmed():
+    # the thesis code's receivedOpinions.size(): the calibration compares it with ARGoS
+    b = ClassicalBackend("dmmd", heard_window=2)
+    assert b.senders_heard == 0
+    st = diss_state(start=100, end=200, listen=170)
+    feed(b, st, [pkt(1, 0, 150), pkt(2, 1, 180), pkt(3, 1, 175), pkt(4, 0, 190), pkt(4, 0, 195)])
+    b.decide(st, 200, random.Random(0))
+    assert len(b.last_heard) == 2 and b.senders_heard == 3  # sender 1 sent before the window
+    b.decide(st, 201, random.Random(0))
+    assert b.senders_heard == 0  # the next decision heard nobody
+
+
+def test_the_decision_record_carries_the_senders_heard():
+    cfg = AgentConfig(robot_id=0, rule="dmvd", seed=5, initial_opinion=0, broadcast_period_ticks=1, heard_window=2)
+    agent = Agent(cfg)
+    k = 0
+    while agent.decision_count == 0 and k < 5000:
+        radio = [pkt(s, 1, k) for s in (1, 2, 3)] if agent.phase == DISSEMINATION else []
+        agent.step(Observation(k, 0, 0, 1, 0, (0.0,) * 8, radio))
+        k += 1
+    assert agent.last_decision is not None and agent.last_decision.heard == 3

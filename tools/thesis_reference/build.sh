@@ -17,6 +17,8 @@
 #   FIXED_SEED=1    also build .../build_fixed where the loop functions' RNG, which Init() reseeds
 #                   with std::clock() (CPU time), is seeded with the ARGoS random_seed instead, so
 #                   a run is repeatable (the default build is as published: not repeatable)
+#   TRACE=1      also build .../build_trace: build_fixed plus one "TRACE ..." line per robot and
+#                tick on stdout (pose, state, opinions heard, quality, opinion), for `calibrate`
 #   NO_APT=1     only check the build tools, never call apt-get
 set -euo pipefail
 
@@ -121,6 +123,33 @@ PY
   [[ -n "${FIXED_SEED:-}" ]] && variant fixed \
       loop_functions/environment_classification_loop_functions/environment_classification_loop_function.cpp \
       'm_pcRNG->SetSeed(std::clock());' 'm_pcRNG->SetSeed(CSimulator::GetInstance().GetRandomSeed());'
+  if [[ -n "${TRACE:-}" ]]; then
+    # The calibration trace (docs/fidelity.md, `calibrate`): the fixed-seed variant plus one line
+    # per robot and tick from PreStep, before the controllers step: clock, id, x, y, yaw, state
+    # (0 exploring, 1 diffusing), receivedOpinions.size(), quality, actualOpinion (1 white, 2 black).
+    variant trace \
+        loop_functions/environment_classification_loop_functions/environment_classification_loop_function.cpp \
+        'm_pcRNG->SetSeed(std::clock());' 'm_pcRNG->SetSeed(CSimulator::GetInstance().GetRandomSeed());'
+    python3 - "$TH-trace/loop_functions/environment_classification_loop_functions/environment_classification_loop_function.cpp" <<'PY'
+import pathlib, sys
+path = pathlib.Path(sys.argv[1])
+old = "            UpdateCount(collectedData, cell, cPos, opinion, sStateData, id, simulationParam);\n        RandomWalk(movement);\n"
+new = old + (
+    "        {\n"
+    "            CRadians cYaw, cPitch, cRoll;\n"
+    "            cEpuck.GetEmbodiedEntity().GetOriginAnchor().Orientation.ToEulerAngles(cYaw, cPitch, cRoll);\n"
+    "            std::cout << \"TRACE \" << GetSpace().GetSimulationClock() << ' ' << id << ' '\n"
+    "                      << std::setprecision(7) << x << ' ' << y << ' ' << cYaw.GetValue() << ' '\n"
+    "                      << (int)sStateData.State << ' ' << cController.GetReceivedOpinions().size() << ' '\n"
+    "                      << opinion.quality << ' ' << opinion.actualOpinion << '\\n';\n"
+    "        }\n")
+text = path.read_text()
+if text.count(old) != 1:
+    sys.exit(f"trace patch failed: {path}")
+path.write_text(text.replace(old, new))
+PY
+    log "trace lines added to $TH-trace"
+  fi
   true
 fi
 
@@ -137,6 +166,17 @@ if step argos; then
 fi
 
 if step epuck; then
+  # The plugin's camera tools (real-robot vision clients) need Qt5 Widgets, which the simulator
+  # build does not: they are built only where Qt5 Widgets is found (no-op if already guarded).
+  python3 - "$SRCDIR/argos3-epuck/src/plugins/robots/e-puck/CMakeLists.txt" <<'PY'
+import pathlib, sys
+p = pathlib.Path(sys.argv[1]); t = p.read_text()
+old, new = "  include(VisionTools.cmake)\n", "  if(Qt5Widgets_FOUND)\n    include(VisionTools.cmake)\n  endif()\n"
+if new not in t:
+    if t.count(old) != 1:
+        sys.exit(f"patch failed: {p}: expected one {old!r}")
+    p.write_text(t.replace(old, new))
+PY
   rm -rf "$SRCDIR/argos3-epuck/build"; mkdir -p "$SRCDIR/argos3-epuck/build"
   (cd "$SRCDIR/argos3-epuck/build" &&
    PKG_CONFIG_PATH="$PREFIX/lib/pkgconfig" cmake -DCMAKE_INSTALL_PREFIX="$PREFIX" \
@@ -162,6 +202,7 @@ if step thesis; then
   build_thesis "$TH" "$TH/build"
   [[ -n "${LISTEN_WHOLE:-}" ]] && build_thesis "$TH-lt" "$TH/build_lt"
   [[ -n "${FIXED_SEED:-}" ]] && build_thesis "$TH-fixed" "$TH/build_fixed"
+  [[ -n "${TRACE:-}" ]] && build_thesis "$TH-trace" "$TH/build_trace"
   true
 fi
 log "done: PREFIX=$PREFIX thesis=$TH"

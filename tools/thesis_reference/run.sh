@@ -21,6 +21,7 @@
 #   SEED_OFFSET  default 0 (published-code-classical.csv); the ablations used 7
 #   PBS          black percentages (default "34 36 38 40 42 44 46 48")
 #   TIMEOUT      seconds per run (default 900)
+#   TRACE_DIR    with BUILD=build_trace: the TRACE lines of each run go to TRACE_DIR/rule*_black*_run*_seed*.trace
 #   WORKDIR      generated .argos files and the loop functions' data files (default OUT.csv.work)
 set -euo pipefail
 
@@ -36,6 +37,8 @@ THREADS=${THREADS:-0}
 SEED_OFFSET=${SEED_OFFSET:-0}
 PBS=${PBS:-34 36 38 40 42 44 46 48}
 TIMEOUT=${TIMEOUT:-900}
+TRACE_DIR=${TRACE_DIR:-}
+[[ -n "$TRACE_DIR" ]] && { mkdir -p "$TRACE_DIR"; TRACE_DIR=$(cd "$TRACE_DIR" && pwd); }
 mkdir -p "$(dirname "$OUT")"; OUT=$(cd "$(dirname "$OUT")" && pwd)/$(basename "$OUT")
 WORKDIR=${WORKDIR:-$OUT.work}; mkdir -p "$WORKDIR"; WORKDIR=$(cd "$WORKDIR" && pwd)
 RES=$OUT.res.txt; touch "$RES"
@@ -75,8 +78,16 @@ for DECISIONRULE in $RULES; do
       [[ "$BUILD" != build ]] && sed -i "s|\./build/|./$BUILD/|g" "$CFG"
       grep -q "random_seed=\"$SEED\"" "$CFG" || { echo "seed substitution failed in $CFG" >&2; exit 1; }
       # The library paths in the template are relative (./build/...): run from THESIS_DIR.
-      R=$(cd "$THESIS_DIR" && timeout "$TIMEOUT" "$PREFIX/bin/argos3" -c "$CFG" 2>/dev/null |
-          grep -m1 'RESULT {' | sed 's/.*RESULT //' || true)
+      if [[ -n "$TRACE_DIR" ]]; then  # BUILD=build_trace: keep the TRACE lines, one file a run
+        TR="$TRACE_DIR/rule${DECISIONRULE}_black${PERCENT_BLACK}_run${i}_seed${SEED}.trace"
+        (cd "$THESIS_DIR" && timeout "$TIMEOUT" "$PREFIX/bin/argos3" -c "$CFG" 2>/dev/null |
+            grep -E '^(TRACE|RESULT) |RESULT \{' > "$TR.part" || true)
+        R=$(grep -m1 'RESULT {' "$TR.part" | sed 's/.*RESULT //' || true)
+        grep '^TRACE ' "$TR.part" > "$TR" || true; rm -f "$TR.part"
+      else
+        R=$(cd "$THESIS_DIR" && timeout "$TIMEOUT" "$PREFIX/bin/argos3" -c "$CFG" 2>/dev/null |
+            grep -m1 'RESULT {' | sed 's/.*RESULT //' || true)
+      fi
       echo "$DECISIONRULE $PERCENT_BLACK $i $R" >> "$RES"
       if [[ -n "$R" ]]; then n_new=$((n_new + 1)); else n_fail=$((n_fail + 1)); echo "no result: rule $DECISIONRULE pb $PERCENT_BLACK rep $i seed $SEED" >&2; fi
       python3 "$HERE/to_csv.py" "$RES" -o "$OUT" 2>/dev/null

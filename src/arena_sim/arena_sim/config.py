@@ -15,6 +15,8 @@ from .colours import BLACK, WHITE
 from .errors import ArenaConfigError
 from .peer_links import DEFAULT_LAG_S, PEER_DROPS, PEER_MODELS
 
+PROXIMITY_MODELS = ("linear", "argos")  # sensors.SENSOR_MODELS (sensors.py imports msg types: not here)
+
 
 def difficulty_from_share(black_share: float) -> float:
     """black/white ratio for a black share in [0, 1] (``inf`` for an all-black floor)."""
@@ -51,6 +53,7 @@ class ArenaConfig:
     axle_length_m: float = 0.053         # e-puck wheel distance
     max_speed_m_s: float = 0.16          # e-puck top wheel speed
     proximity_range_m: float = 0.07      # IR range measured from the body edge
+    proximity_model: str = "linear"      # linear, or argos: ARGoS's e-puck (sensors.py)
     comm_range_m: float = 0.5            # thesis 8.4.1; Strobel's ARGoS configs used 0.22
     radio_loss_prob: float = 0.0
     max_inbox: int = 256                 # packets kept per sleeping robot before the oldest go
@@ -75,6 +78,9 @@ class ArenaConfig:
         for key in ("arena_size_m", "robot_radius_m", "axle_length_m", "max_speed_m_s",
                     "proximity_range_m", "comm_range_m"):
             _positive(self, key)
+        if self.proximity_model not in PROXIMITY_MODELS:
+            raise ArenaConfigError("proximity_model", self.proximity_model,
+                                   f"must be one of {', '.join(PROXIMITY_MODELS)}")
         if self.peer_model not in PEER_MODELS:
             raise ArenaConfigError("peer_model", self.peer_model, f"must be one of {', '.join(PEER_MODELS)}")
         if self.peer_drop not in PEER_DROPS:

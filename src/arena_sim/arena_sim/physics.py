@@ -40,13 +40,14 @@ except ImportError:  # pragma: no cover - other pymunk layouts fall back to Spac
 from .config import ArenaConfig
 from .errors import CommandError, PlacementError, UnknownRobotError
 from .rng import stream_rng
-from .sensors import NO_READING, SENSOR_ANGLES_RAD, SENSOR_COUNT, proximity_readings, wall_clearance
+from .sensors import NO_READING, SENSOR_COUNT, SENSOR_MODELS, proximity_readings, wall_clearance
 from .tiles import TileMap
 
 #: mask -> the sensor indices it names (bit i = ps_i), for the 254 partial masks
 _MASK_SENSORS = {m: tuple(i for i in range(SENSOR_COUNT) if m >> i & 1) for m in range(1, 0xFF)}
-#: ... and whether all of those rays point forwards (every point of them ahead of the centre)
-_MASK_FORWARD = {m: all(math.cos(SENSOR_ANGLES_RAD[i]) > 0 for i in s) for m, s in _MASK_SENSORS.items()}
+#: per sensor model, mask -> whether all of those rays point forwards (every point of them ahead of the centre)
+_MASK_FORWARD = {name: {m: all(math.cos(model.ray_angles_rad[i]) > 0 for i in s) for m, s in _MASK_SENSORS.items()}
+                 for name, model in SENSOR_MODELS.items()}
 
 Pose = tuple[float, float, float]
 
@@ -76,6 +77,8 @@ class Arena:
         self._size = config.arena_size_m
         self._radius = config.robot_radius_m
         self._range = config.proximity_range_m
+        self._sensor_model = SENSOR_MODELS[config.proximity_model]
+        self._mask_forward = _MASK_FORWARD[config.proximity_model]
         self._vmax = config.max_speed_m_s
         self._substeps = config.physics_substeps
         self._dt = 1.0 / (config.ticks_per_second * config.physics_substeps)
@@ -338,7 +341,7 @@ class Arena:
                 d = self._xy[:, None, :] - self._xy[None, :, :]
                 d2 = np.einsum("ijk,ijk->ij", d, d)
                 np.fill_diagonal(d2, np.inf)
-                reach = 2 * self._radius + self._range
+                reach = 2 * self._radius + self._range + self._sensor_model.origin_offset_m
                 for a, b in zip(*np.nonzero(d2 <= reach * reach)):
                     near[a].append(int(b))
                 nearest = np.sqrt(d2.min(axis=1)).tolist()
@@ -354,7 +357,7 @@ class Arena:
         if cached is not None:
             return cached
         x, y, th = self._poses_as_lists()[i]
-        near_walls = wall_clearance(x, y, self._size) - self._radius <= self._range
+        near_walls = wall_clearance(x, y, self._size) - self._radius <= self._range + self._sensor_model.origin_offset_m
         near = self._neighbourhood()[0][i]
         if not near_walls and not near:
             reading = NO_READING
@@ -362,7 +365,7 @@ class Arena:
             xy = self._poses_as_lists()
             reading = proximity_readings(x, y, th, self._radius, self._range, self._size,
                                          near_walls, [(xy[j][0], xy[j][1]) for j in near],
-                                         self._radius)
+                                         self._radius, model=self._sensor_model)
         self._prox[i] = reading
         return reading
 
@@ -376,7 +379,7 @@ class Arena:
         r = self._radius
         xy = self._poses_as_lists()
         limit2 = (2 * r + reach) ** 2
-        front = _MASK_FORWARD[mask]
+        front = self._mask_forward[mask]
         hx, hy = math.cos(th), math.sin(th)
         others = []
         for j in self._neighbourhood()[0][i]:
@@ -387,7 +390,7 @@ class Arena:
         if not others and not near_walls:
             return False
         readings = proximity_readings(x, y, th, r, self._range, self._size, near_walls, others, r,
-                                      _MASK_SENSORS[mask])
+                                      _MASK_SENSORS[mask], model=self._sensor_model)
         return max(readings) >= threshold
 
     def any_proximity_at_least(self, robot_id: int, threshold: float, mask: int = 0) -> bool:
@@ -400,8 +403,9 @@ class Arena:
         i = self._idx(robot_id)
         cached = self._prox.get(i)
         if cached is None:
-            # A reading >= t needs an obstacle within (1 - t) * range of the body edge.
-            reach = (1.0 - threshold) * self._range
+            # A reading >= t needs an obstacle within the model's reach of t (linear: (1 - t) *
+            # range) of the ray origins.
+            reach = self._sensor_model.reach(threshold, self._range) + self._sensor_model.origin_offset_m
             x, y, th = self._poses_as_lists()[i]
             near_walls = wall_clearance(x, y, self._size) - self._radius <= reach
             if not near_walls and self._neighbourhood()[1][i] - 2 * self._radius > reach:

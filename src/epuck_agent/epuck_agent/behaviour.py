@@ -67,9 +67,12 @@ from .estimation import EstimateBackend
 from .messages import KIND_OPINION, encode_opinion
 from .quality import QualityEstimator
 from .rng import STREAM_PHASES, STREAM_RULE, STREAM_WALK, make_rng
-from .walk import ObstacleAvoidance, RandomWalk, wheels_for
+from .walk import ObstacleAvoidance, RandomWalk, vector_avoidance, wheels_for
 
 N_PROXIMITY = 8
+# the smallest normal float32 (RobotCommand carries float32): a wake threshold any non-zero reading reaches
+ANY_READING = 1.1754943508222875e-38
+TICK_BY_TICK = -1  # "avoiding" under the vector rule: no turn to finish, a fresh decision each tick
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,7 @@ class DecisionRecord:
     previous: int  # opinion before
     proposed: Optional[int]  # what the backend returned (None = keep)
     opinion: int  # opinion after (== previous for a Byzantine robot)
+    heard: int = -1  # distinct senders the backend heard in the window (-1: it does not count them)
 
 
 class Agent:
@@ -116,6 +120,11 @@ class Agent:
         # reading behind the robot need not wake it, nor each tick of the turn
         self._idle_no_ops = bool(getattr(self.backend, "idle_steps_are_no_ops", True))
         self._wake_sensors = config.front_sensors if self._idle_no_ops else ()
+        self._vector_avoid = config.avoidance == "vector"
+        self._wake_level = config.avoid_threshold
+        if self._vector_avoid:  # any reading at all can turn it: wake on the smallest one, all sensors
+            self._wake_sensors = tuple(range(N_PROXIMITY)) if self._idle_no_ops else ()
+            self._wake_level = ANY_READING
         self._next_broadcast: Optional[int] = None
         self._last_tick: Optional[int] = None
         self._last_public: Optional[tuple] = None
@@ -224,7 +233,8 @@ class Agent:
             if not self.config.byzantine:
                 self._opinion = int(proposed)
         self.decision_count += 1
-        self.last_decision = DecisionRecord(tick, previous, proposed, self._opinion)
+        self.last_decision = DecisionRecord(tick, previous, proposed, self._opinion,
+                                            int(getattr(self.backend, "senders_heard", -1)))
         self._start_exploration(tick)
         started = getattr(self.backend, "on_exploration_start", None)  # optional: a chain backend's peers
         if started is not None:
@@ -279,15 +289,21 @@ class Agent:
         repeat = beaconing and self._idle_no_ops and self._next_broadcast < self._phase_end
 
         self._walk.advance(k)
-        if getattr(obs, "resumed", False):  # the arena ended my turn at a clear, as I asked
-            self._avoid.reset()
-        avoiding = self._avoid.update(proximity)
-        motion = avoiding if avoiding is not None else self._walk.motion
-        left, right = wheels_for(motion, self._speed)
+        if self._vector_avoid:
+            # decided afresh each tick from the readings: step every tick while anything is sensed
+            avoiding = TICK_BY_TICK if any(p > 0.0 for p in proximity) else None
+            pivot = vector_avoidance(proximity, self._speed, cfg.avoid_alpha_deg, cfg.avoid_delta)
+            left, right = pivot if pivot is not None else wheels_for(self._walk.motion, self._speed)
+        else:
+            if getattr(obs, "resumed", False):  # the arena ended my turn at a clear, as I asked
+                self._avoid.reset()
+            avoiding = self._avoid.update(proximity)
+            motion = avoiding if avoiding is not None else self._walk.motion
+            left, right = wheels_for(motion, self._speed)
 
         state = self._snapshot(k)
         # turning away: the walk's segment ends change nothing until the front is clear
-        until_clear = avoiding is not None and self._idle_no_ops
+        until_clear = avoiding is not None and self._idle_no_ops and not self._vector_avoid
         wake = self._phase_end if until_clear else min(self._walk.segment_end, self._phase_end)
         if beaconing and not repeat:
             wake = min(wake, self._next_broadcast)
@@ -324,7 +340,7 @@ class Agent:
             radio = dict(radio_from_tick=int(start), radio_kinds=tuple(kinds))
         cmd = Command(left=left, right=right, outbox=outbox, sleep_until_tick=wake,
                       wake_on_radio=bool(self.backend.wake_on_radio(state)),
-                      wake_on_proximity=cfg.avoid_threshold, wake_proximity_sensors=self._wake_sensors,
+                      wake_on_proximity=self._wake_level, wake_proximity_sensors=self._wake_sensors,
                       wake_when_clear=until_clear, **beacon, **resume, **radio)
         self.last_command = cmd
         return cmd

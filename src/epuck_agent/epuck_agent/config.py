@@ -39,6 +39,8 @@ ESTIMATE_RULES = CLASSICAL_ESTIMATE_RULES + CHAIN_ESTIMATE_RULES
 TASKS = ("decision", "estimate")
 DC_DURATIONS = ("g", "g_majority")
 HEARD_KEEP = ("latest", "first")
+# obstacle avoidance: see walk.py
+AVOIDANCE = ("front_threshold", "vector")
 DMMD_OVERFLOW = ("window", "keep")
 
 #: How a robot decides: over the radio (classical) or through its own chain and the contract.
@@ -132,6 +134,12 @@ class AgentConfig:
     # --- obstacle avoidance ---
     avoid_threshold: float = 0.1  # proximity value (1 = touching) that triggers avoidance
     front_sensors: Tuple[int, ...] = (0, 1, 6, 7)  # -17, -49, +49, +17 degrees
+    # "front_threshold": turn on the spot while a front sensor reads >= avoid_threshold;
+    # "vector": the thesis's published controller (walk.vector_avoidance): pivot on one wheel
+    # unless the mean reading vector points within avoid_alpha_deg of ahead and is < avoid_delta
+    avoidance: str = "front_threshold"
+    avoid_alpha_deg: float = 10.0
+    avoid_delta: float = 0.5
     # --- timing / radio ---
     ticks_per_second: int = 10
     heard_window: int = 2  # 0 = every sender heard this period; N = the N most recent senders (see decision.py)
@@ -191,6 +199,12 @@ class AgentConfig:
                 raise AgentConfigError(key, v, "must be a finite number >= 0")
         if not _is_num(self.avoid_threshold) or not 0 < self.avoid_threshold <= 1:
             raise AgentConfigError("avoid_threshold", self.avoid_threshold, "must be in (0, 1]")
+        if self.avoidance not in AVOIDANCE:
+            raise AgentConfigError("avoidance", self.avoidance, f"must be one of {', '.join(AVOIDANCE)}")
+        if not _is_num(self.avoid_alpha_deg) or not 0 <= self.avoid_alpha_deg <= 180:
+            raise AgentConfigError("avoid_alpha_deg", self.avoid_alpha_deg, "must be in [0, 180]")
+        if not _is_num(self.avoid_delta) or self.avoid_delta < 0:
+            raise AgentConfigError("avoid_delta", self.avoid_delta, "must be a finite number >= 0")
         fs = self.front_sensors
         if (not isinstance(fs, tuple) or not fs or len(set(fs)) != len(fs)
                 or not all(_is_int(i) and 0 <= i < len(PROXIMITY_ANGLES_DEG) for i in fs)):

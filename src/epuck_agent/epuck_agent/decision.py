@@ -184,6 +184,9 @@ class ClassicalBackend:
         self._dmmd_keeps_on_overflow = dmmd_overflow == "keep"
         self.malformed = 0
         self.last_heard: List[HeardOpinion] = []
+        # distinct senders in the last decision's window before heard_window trims them: the
+        # thesis code's receivedOpinions.size(), an observable for the calibration against ARGoS
+        self.senders_heard = 0
         # sender -> ((stamp, seq), HeardOpinion): the packet that counts (heard_keep)
         self._by_sender: Dict[int, tuple] = {}
         self._seq = 0
@@ -257,6 +260,7 @@ class ClassicalBackend:
         everyone = self._in_window(agent_state, tick)
         heard = self._windowed(everyone, rng)
         self.last_heard = heard
+        self.senders_heard = len(everyone)
         self._by_sender.clear()
         if not heard:
             return None

@@ -155,13 +155,15 @@ class EpuckNode(Node):
     def _publish_state(self, tick: int, final: bool) -> None:
         s = self.agent.state
         estimate = self._shown_estimate()
-        key = (int(s.opinion), round(float(s.quality), 6), int(s.phase), bool(s.byzantine), repr(estimate))
+        last = self.agent.last_decision
+        heard = -1 if last is None else min(int(last.heard), 2**31 - 1)
+        key = (int(s.opinion), round(float(s.quality), 6), int(s.phase), bool(s.byzantine), repr(estimate), heard)
         if key == self._last_state and not final:
             return
         self._last_state = key
         self.state_pub.publish(RobotState(
             id=self.robot_id, tick=tick, opinion=key[0], quality=float(s.quality), phase=key[2],
-            byzantine=key[3], final=final, estimate=estimate))
+            byzantine=key[3], final=final, estimate=estimate, heard=heard))
 
 
 class _Observation:

@@ -14,6 +14,14 @@ of ``sum(p_i * sin(angle_i))`` over all 8 sensors (positive = obstacle on the le
 turn clockwise/right; a perfectly symmetric reading turns right).  The direction is
 chosen when avoidance starts and kept until the front sensors are all below the
 threshold ("until clear"); then the random walk command resumes.
+
+``avoidance = "vector"`` is the thesis's published controller instead
+(:func:`vector_avoidance`): the 8 readings, as vectors at their sensors' angles, are averaged;
+unless that mean points within ``avoid_alpha_deg`` (10 deg) of ahead *and* is shorter than
+``avoid_delta`` (0.5), the robot pivots on one wheel away from it -- (v, 0) when the mean
+points left, (0, v) otherwise -- for that tick only, the walk's command underneath. An
+obstacle dead ahead (symmetric front readings) therefore does not turn the robot: it drives
+on into it until the walk turns, as the published code's e-pucks do against walls.
 """
 from __future__ import annotations
 
@@ -39,6 +47,22 @@ def wheels_for(motion: int, speed: float) -> Tuple[float, float]:
     if motion == TURN_RIGHT:
         return (speed, -speed)
     raise ValueError(f"unknown motion {motion!r}")
+
+
+_COSINES = tuple(math.cos(math.radians(a)) for a in PROXIMITY_ANGLES_DEG)
+
+
+def vector_avoidance(proximity: Sequence[float], speed: float, alpha_deg: float,
+                     delta: float) -> Optional[Tuple[float, float]]:
+    """The published controller's avoidance: the (left, right) wheels of a pivot away from the
+    mean reading vector, or None to go on with the walk."""
+    n = len(proximity)
+    x = sum(p * c for p, c in zip(proximity, _COSINES)) / n
+    y = sum(p * s for p, s in zip(proximity, _SINES)) / n
+    angle = math.atan2(y, x)  # atan2(0, 0) == 0: nothing sensed is "ahead and short"
+    if abs(angle) <= math.radians(alpha_deg) and math.hypot(x, y) < delta:
+        return None
+    return (speed, 0.0) if angle > 0.0 else (0.0, speed)
 
 
 class RandomWalk:
@@ -117,5 +141,5 @@ class ObstacleAvoidance:
 
 __all__ = [
     "STRAIGHT", "TURN_LEFT", "TURN_RIGHT", "wheels_for", "RandomWalk",
-    "front_level", "obstacle_side", "ObstacleAvoidance",
+    "front_level", "obstacle_side", "ObstacleAvoidance", "vector_avoidance",
 ]

@@ -91,6 +91,9 @@ KEYS_ADDED_LATER: Dict[Tuple[str, str], Any] = {("arena", "stop_rule"): "honest"
                                                  ("chain", "peer_drop"): "unheard", ("chain", "pow_timing"): "searched",
                                                  ("arena", "estimate_tolerance"): 0.02,
                                                  ("agent", "estimate_own_weight"): 0.2, ("agent", "wmsr_f"): 1,
+                                                 ("agent", "avoidance"): "front_threshold",
+                                                 ("agent", "avoid_alpha_deg"): 10.0, ("agent", "avoid_delta"): 0.5,
+                                                 ("arena", "proximity_model"): "linear",
                                                  **{("chain", k): CHAIN_KEYS[k][1] for k in CHAIN_KEYS
                                                     if k.startswith("economy_")}}
 
