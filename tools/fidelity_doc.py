@@ -6,7 +6,8 @@ thesis's references, with the run counts and the tests behind every line.
     python tools/fidelity_doc.py           # write docs/fidelity.md
     python tools/fidelity_doc.py --check   # does docs/fidelity.md match the committed files?
 
-Inputs (``data/results/``, commands in its README): the classical runs of the thesis-code
+Inputs (``data/results/``, commands in its README; ``data/calibration/``): the calibration rows of
+ARGoS and our world (``calibrate``); the classical runs of the thesis-code
 profile against the thesis's published code run as published
 (``data/reference/published-code-classical.csv``); the chain runs (PoI, PoW) against the thesis's
 export (``data/reference/thesis-export.csv``); the two chain networks (``peer-model-*.csv``).
@@ -26,28 +27,43 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "fidelity.md"
 RESULTS = ROOT / "data" / "results"
 
-#: (title, our results file, reference name, what the reference is)
+PUBLISHED = ("published-code-classical",
+             "the thesis's ARGoS code built and run as published (tools/thesis_reference)")
+EXPORT = ("thesis-export", "the thesis tool's results export (the published code needs the thesis's geth fork)")
+BEFORE = ("Made before the calibration: the thesis-code profile then turned robots on the spot and had linear "
+          "proximity sensors over 7 cm (reproduce with `--set agent.avoidance=front_threshold --set "
+          "arena.proximity_model=linear --set arena.proximity_range_m=0.07`).")
+
+#: (title, our results file, (reference name, what the reference is), a note, only the cells ours has)
 COMPARISONS = (
     ("Classical approach: ours against the thesis's published code", "fidelity-classical-thesis-code-10r.csv",
-     "published-code-classical", "the thesis's ARGoS code built and run as published (tools/thesis_reference)"),
-    ("Blockchain approaches: ours against the thesis's export", "fidelity-chain-thesis-code-10r.csv",
-     "thesis-export", "the thesis tool's results export (the published code needs the thesis's geth fork)"),
+     PUBLISHED, "", False),
+    ("Blockchain approaches at 0.52: ours against the thesis's export", "fidelity-chain-thesis-code-10r-0.52.csv",
+     EXPORT, "", True),
+    ("Before the calibration: classical approach against the published code",
+     "fidelity-classical-thesis-code-10r-before-calibration.csv", PUBLISHED, BEFORE, False),
+    ("Before the calibration: blockchain approaches against the export",
+     "fidelity-chain-thesis-code-10r-before-calibration.csv", EXPORT, BEFORE, False),
 )
 PEER_MODELS = ("radio", "geth")
 
 
-def _agreement_section(title: str, ours_file: str, reference: str, what: str) -> list:
+def _agreement_section(title: str, ours_file: str, ref: tuple, note: str, ours_cells_only: bool) -> list:
     from experiment_manager.report.generate import load_compare
     from experiment_manager.results.store import read_results_csv
     from experiment_manager.stats.agreement import compare_summaries, format_agreement_markdown
     from experiment_manager.stats.summary import summarize
 
+    reference, what = ref
     ours_rows = read_results_csv(str(RESULTS / ours_file), complete_only=True)
     ref_rows, label = load_compare(reference)
+    if ours_cells_only:  # a partial grid: the reference's runs of the cells we ran
+        cells = {(r["approach"], r["rule"], round(float(r["difficulty"]), 2)) for r in ours_rows}
+        ref_rows = [r for r in ref_rows if (r["approach"], r["rule"], round(float(r["difficulty"]), 2)) in cells]
     agreement = compare_summaries(summarize(ours_rows), summarize(ref_rows), label)
     return [f"## {title}\n",
             f"Ours: `data/results/{ours_file}` ({len(ours_rows)} runs). Reference: `{reference}`, {what} "
-            f"({len(ref_rows)} runs).\n",
+            f"({len(ref_rows)} runs{', the cells ours has' if ours_cells_only else ''}).{' ' + note if note else ''}\n",
             format_agreement_markdown(agreement)]
 
 
@@ -70,20 +86,47 @@ def _peer_model_section() -> list:
                "canonical blocks (median)", "orphaned blocks (median)"]
     return ["## The chain network: radio links or geth peer links\n",
             "PoI DMVD, thesis-code, 10 robots, 0.52 (`data/results/peer-model-thesis-code-10r-0.52-poi-dmvd-*.csv`). "
-            "The export has 9 of 10 correct there.\n",
+            "The export has 9 of 10 correct there. " + BEFORE + "\n",
             format_markdown_table(headers, rows, left=1)]
+
+
+CALIBRATION = ROOT / "data" / "calibration" / "thesis-code-classical-10r-0.34.csv"
+
+
+def _calibration_section() -> list:
+    from experiment_manager.calibration.compare import format_table, read_rows
+
+    rows = read_rows(CALIBRATION)
+    counts = {}
+    for r in rows:
+        counts.setdefault(r["source"], {}).setdefault(r["rule"], 0)
+        counts[r["source"]][r["rule"]] += 1
+    runs = "; ".join(f"{s}: " + ", ".join(f"{n} {rule.upper()}" for rule, n in sorted(c.items()))
+                     for s, c in counts.items())
+    return ["## Calibration against ARGoS, quantity by quantity\n",
+            "The same controller in both worlds: the thesis's published code in ARGoS (the `TRACE=1` build "
+            "of `tools/thesis_reference`, one line per robot and tick), and our classical robots under "
+            "`--profile thesis-code`, recorded with a pose every tick. `ros2 run experiment_manager calibrate` "
+            "measures both the same way (`experiment_manager.calibration.metrics`). 10 robots, 34 % black, "
+            f"runs to consensus ({runs}); `data/calibration/{CALIBRATION.name}`, commands in "
+            "`data/calibration/README.md`. Medians over runs; the ratio is ours / ARGoS; MW p is a two-sided "
+            "Mann-Whitney test of the per-run values.\n",
+            "`before` is the thesis-code profile as it was: avoidance by turning on the spot while a front "
+            "sensor reads >= 0.1, linear proximity sensors over 7 cm. `after` adds what the table showed missing, "
+            "read from the published controller and ARGoS's e-puck: `agent.avoidance: vector` (the controller's "
+            "mean proximity vector; a pivot on one wheel unless it points within 10 deg ahead and is < 0.5 long, so "
+            "a wall dead ahead is driven into) and `arena.proximity_model: argos` with `proximity_range_m: 0.05` "
+            "(the plugin's 8 rays at 11.25 deg + k 45 deg and its quadratic response over 5 cm).\n",
+            format_table(rows)]
 
 
 def render() -> str:
     parts = ["# Fidelity: our runs against the thesis's references\n",
              "Generated by `python tools/fidelity_doc.py` from the committed result files; do not edit. "
              "`data/results/README.md` gives the command behind each file.\n",
-             "## Calibration against ARGoS, quantity by quantity\n",
-             "Not measured: it needs the thesis's ARGoS build (`tools/thesis_reference/build.sh`) with a "
-             "loop-function patch that logs the per-robot quantities. That build is not on this machine, so "
-             "there is no table of ARGoS against ours yet.\n"]
-    for title, ours_file, reference, what in COMPARISONS:
-        parts += _agreement_section(title, ours_file, reference, what)
+             ] + _calibration_section()
+    for comparison in COMPARISONS:
+        parts += _agreement_section(*comparison)
     parts += _peer_model_section()
     return "\n".join(parts).rstrip() + "\n"
 

@@ -14,9 +14,13 @@ agent:
   broadcast_period_ticks: 1   # the range-and-bearing packet goes out every tick
   heard_keep: first           # receivedOpinions saves a sender's first packet and skips the rest
   dmmd_overflow: keep         # MajorityRule does nothing when more than num_pack_saved (2) opinions came in
+  avoidance: vector           # ControlStep: pivot on one wheel unless the mean proximity vector is within 10 deg ahead and < 0.5
 chain:
   mine_window_s: 3.0          # mining in the last 30 ticks of dissemination and while awaiting the decision
   gossip_while_exploring: false  # explorers drop their peers
   quality_steps: 100          # (uint)(quality * 100) on chain
   poi_offset_rule: thesis_code  # calculateTime: (1 / i) * n in integers (only the parent counts), slot truncated
 signer_limit: [false]         # the thesis's PoI (calculateTime) has no signer limit; ours is an addition
+arena:
+  proximity_model: argos      # the demiurge e-puck's 8 rays (11.25 deg + k 45 deg) and quadratic response ...
+  proximity_range_m: 0.05     # ... over 5 cm (docs/fidelity.md, calibration)
