@@ -161,6 +161,19 @@ class ChainMethods:
         n = quantity(tag, name)
         return n if n <= self.chain.height else None
 
+    def _hash_at(self, number: int) -> bytes:
+        """The served chain's block at ``number`` (at most the head's): the number index, or,
+        where a followed robot's head moves left it without that number, the head's ancestor."""
+        block_hash = self.chain.canonical_hash(number)
+        if block_hash is not None:
+            return block_hash
+        header = self.chain.head
+        while header is not None and header.block_number > number:
+            header = self.chain.get_header(header.parent_hash)
+        if header is None or header.block_number != number:
+            raise RpcFailure(SERVER_ERROR, f"block {number} is not on the served chain")
+        return header.hash
+
     def _header_at(self, tag: Any, name: str = "block"):
         """A state method's block parameter (tag, number or EIP-1898 object) -> header."""
         if tag is None:
@@ -180,7 +193,7 @@ class ChainMethods:
         if number is None:
             raise RpcFailure(SERVER_ERROR, f"header not found: block {tag} is beyond the head "
                                            f"#{self.chain.height}")
-        return self.chain.get_header(self.chain.canonical_hash(number))
+        return self.chain.get_header(self._hash_at(number))
 
     def _canonical_block(self, block_hash: bytes):
         header = self.chain.get_header(block_hash)
@@ -194,7 +207,7 @@ class ChainMethods:
         full = boolean(full, "full transactions")
         if number is None:
             return None
-        return self._block_json(self._block(self.chain.canonical_hash(number)), full)
+        return self._block_json(self._block(self._hash_at(number)), full)
 
     def eth_getBlockByHash(self, *args: Any) -> Optional[dict]:
         h, full = _args("eth_getBlockByHash", args, 2, 2)
@@ -396,7 +409,7 @@ class ChainMethods:
             numbers = range(first, last + 1)
         out: list = []
         for number in numbers:
-            block = self._block(self.chain.canonical_hash(number))
+            block = self._block(self._hash_at(number))
             if not block.transactions:
                 continue
             k = 0
