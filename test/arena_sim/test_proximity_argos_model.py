@@ -80,3 +80,10 @@ def test_cheap_threshold_path_agrees_with_full_readings(x, y, th, dist, bearing,
 def test_an_unknown_model_is_refused():
     with pytest.raises(ArenaConfigError, match="proximity_model"):
         ArenaConfig(proximity_model="argos3")
+
+
+def test_the_config_names_exactly_the_sensor_models():
+    from arena_sim.config import PROXIMITY_MODELS
+    from arena_sim.sensors import SENSOR_MODELS
+
+    assert set(PROXIMITY_MODELS) == set(SENSOR_MODELS)

@@ -70,10 +70,8 @@ class SensorModel:
     origin_offset_m: float           # ray origins this far outside the body edge
     response: Callable[[float, float], float]   # (free distance, range) -> reading in [0, 1]
     reach: Callable[[float, float], float]      # (threshold, range) -> farthest free distance reading >= it
+    cos_sin: tuple = ()                         # (cos, sin) of each ray angle, filled in by _model
 
-    @property
-    def cos_sin(self) -> tuple:
-        return tuple((math.cos(a), math.sin(a)) for a in self.ray_angles_rad)
 
 
 def _argos_ray_angles() -> tuple:
@@ -87,10 +85,13 @@ def _argos_ray_angles() -> tuple:
     return tuple(out)
 
 
-LINEAR = SensorModel("linear", SENSOR_ANGLES_RAD, 0.0, _linear, _linear_reach)
-ARGOS = SensorModel("argos", _argos_ray_angles(), 0.001, _argos, _argos_reach)
+def _model(name, angles, offset, response, reach) -> SensorModel:
+    return SensorModel(name, angles, offset, response, reach, tuple((math.cos(a), math.sin(a)) for a in angles))
+
+
+LINEAR = SensorModel("linear", SENSOR_ANGLES_RAD, 0.0, _linear, _linear_reach, _SENSOR_COS_SIN)
+ARGOS = _model("argos", _argos_ray_angles(), 0.001, _argos, _argos_reach)
 SENSOR_MODELS = {m.name: m for m in (LINEAR, ARGOS)}
-_COS_SIN_OF = {LINEAR.name: None, ARGOS.name: ARGOS.cos_sin}
 
 
 def wall_clearance(x: float, y: float, arena_size: float) -> float:
@@ -114,8 +115,7 @@ def proximity_readings(x: float, y: float, theta: float, radius: float,
     ct, st = math.cos(theta), math.sin(theta)
     r2 = other_radius * other_radius
     out = []
-    table = _COS_SIN_OF[model.name] or _SENSOR_COS_SIN
-    rays = table if sensors is None else [table[i] for i in sensors]
+    rays = model.cos_sin if sensors is None else [model.cos_sin[i] for i in sensors]
     start = radius + model.origin_offset_m
     response = model.response
     for ca, sa in rays:

@@ -12,6 +12,8 @@ import math
 import os
 from typing import Dict, Iterable, List, Sequence
 
+import numpy as np
+
 from experiment_manager.calibration.metrics import METRICS, run_metrics
 from experiment_manager.calibration.trace import Trace
 
@@ -60,11 +62,8 @@ def read_rows(path: "os.PathLike[str] | str") -> List[Dict[str, object]]:
 
 
 def _median(values: Sequence[float]) -> float:
-    v = sorted(x for x in values if not math.isnan(x))
-    if not v:
-        return float("nan")
-    mid = len(v) // 2
-    return v[mid] if len(v) % 2 else 0.5 * (v[mid - 1] + v[mid])
+    v = [x for x in values if not math.isnan(x)]
+    return float(np.median(v)) if v else float("nan")
 
 
 def _mann_whitney(a: Sequence[float], b: Sequence[float]) -> float:

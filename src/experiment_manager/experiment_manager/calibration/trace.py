@@ -141,24 +141,16 @@ def _argos_track(path: Path, rid: int, rows) -> RobotTrack:
     track = RobotTrack(ticks, a[:, 1], a[:, 2], a[:, 3], a[:, 4].astype(np.int8))
     # episodes from the state column: the quality a dissemination starts with is the one the
     # exploration just measured; the heard count grows during a dissemination until the decision
-    start = int(ticks[0])
-    for i in range(1, len(rows)):
-        prev, cur = rows[i - 1], rows[i]
+    start, heard = int(ticks[0]), 0
+    for prev, cur in zip(rows, rows[1:]):
+        heard = max(heard, prev[5])
         if prev[4] == EXPLORING and cur[4] == DISSEMINATING:
             track.explorations.append((start, cur[0], cur[6], prev[7]))
-            start = cur[0]
+            start, heard = cur[0], 0
         elif prev[4] == DISSEMINATING and cur[4] == EXPLORING:
-            heard = max(r[5] for r in rows[_index_of(rows, start, i):i])
             track.disseminations.append((start, cur[0], int(heard)))
-            start = cur[0]
+            start, heard = cur[0], 0
     return track
-
-
-def _index_of(rows, tick: int, hi: int) -> int:
-    lo = hi - 1
-    while lo > 0 and rows[lo - 1][0] >= tick:
-        lo -= 1
-    return lo
 
 
 def trace_from_bag(path: "os.PathLike[str] | str") -> Trace:
